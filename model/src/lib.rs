@@ -1,0 +1,99 @@
+//! Planar hybrid walking models and their once-per-step Poincaré map.
+//!
+//! This crate is the physics under footfall (thesis Ch. 3, 4.1 and App. B):
+//!
+//! - [`chain`]: planar open-chain dynamics from DH parameters and mass properties, pinned at the
+//!   stance foot: M(Θ), C(Θ, Θ̇), g(Θ), viscous friction F_v (3.4), (3.5), 7.3.2; kinematics,
+//!   energy and angular momentum (3.8).
+//! - [`terrain`]: terrain profiles from TOML, their height and the touchdown guard φ (4.8).
+//! - [`integrate`]: an adaptive Dormand–Prince 5(4) integrator with dense output and event
+//!   location, carrying forward sensitivities (B.9)-(B.11) with the state.
+//! - [`models`]: the nonlinear inverted pendulum (Table 3.1), the compass gait walker (Table 3.2,
+//!   Fig 7.1) and the 5-link biped (Table 7.2), with their impact maps (3.6)-(3.12), (4.1),
+//!   sections D / D⁻¹ (4.5) and continuous controllers parameterized by u (4.2), (4.3).
+//! - [`poincare`]: the map P (4.7) and its Jacobians A = ∂P/∂x, B = ∂P/∂u, either analytic from
+//!   one forward integration of the sensitivities plus the impact-time gradient (B.12)-(B.15), or
+//!   by forward / central differences for comparison.
+//! - [`gait`]: Newton's method on P for period-one gaits and their eigenvalues.
+//!
+//! The crate does no I/O and starts no threads: every function is a deterministic function of
+//! its inputs. Models are immutable; the scratch buffers of an evaluation live in a separate
+//! [`poincare::StepData`] that is allocated once (the Model/Data split of Pinocchio and
+//! Crocoddyl), so evaluating P allocates nothing once warmed up.
+
+pub mod ad;
+pub mod chain;
+pub mod gait;
+pub mod integrate;
+pub mod models;
+pub mod poincare;
+pub mod terrain;
+
+pub use chain::{Chain, DhLink};
+pub use models::{AnyWalker, FullState, ModelKind, Walker};
+pub use poincare::{JacobianMethod, StepData, StepOutcome};
+pub use terrain::Terrain;
+
+/// Standard gravity, m/s².
+pub const GRAVITY: f64 = 9.81;
+
+/// The most links a chain may have. The once-per-step maps work on stack arrays of this size so
+/// that they allocate nothing.
+pub const MAX_LINKS: usize = 8;
+
+/// Why a walker did not complete its step. Falls are outcomes of the physics, not bugs: they are
+/// reported as data so that a planner can back away from them.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub enum Fall {
+    /// The hip went below the ground.
+    HipBelowGround { t: f64 },
+    /// The swing foot never met the ground within the time limit (it fell backwards, or
+    /// stalled).
+    NoTouchdown { t_max: f64 },
+    /// The swing foot dropped into a gap below the height of its lips.
+    FootInGap { x: f64 },
+}
+
+impl std::fmt::Display for Fall {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Fall::HipBelowGround { t } => write!(f, "the hip went below the ground at t = {t:.3} s"),
+            Fall::NoTouchdown { t_max } => {
+                write!(f, "no touchdown within {t_max:.2} s (the walker fell back or stalled)")
+            }
+            Fall::FootInGap { x } => write!(f, "the swing foot fell into a gap at x = {x:.3} m"),
+        }
+    }
+}
+
+/// Everything that can go wrong in this crate.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("the walker fell: {0}")]
+    Fell(Fall),
+    #[error("non-finite {what}: {name} = {value}")]
+    NonFinite { what: &'static str, name: String, value: f64 },
+    #[error("{what} has length {got}, expected {expected}")]
+    Dimension { what: &'static str, got: usize, expected: usize },
+    #[error("bad DH data for link {link}: {reason}")]
+    BadDh { link: usize, reason: String },
+    #[error("infeasible section state: {0}")]
+    Infeasible(String),
+    #[error("the integrator failed: {0}")]
+    Integrator(String),
+    #[error("no period-one gait found: {0}")]
+    NoGait(String),
+    #[error(transparent)]
+    Terrain(#[from] terrain::TerrainError),
+}
+
+/// Reject non-finite entries of a vector that came from outside, naming the offending entry.
+pub fn check_finite(what: &'static str, names: &[&str], v: &[f64]) -> Result<(), ModelError> {
+    for (i, &value) in v.iter().enumerate() {
+        if !value.is_finite() {
+            let name = names.get(i).map_or_else(|| format!("[{i}]"), |n| (*n).to_string());
+            return Err(ModelError::NonFinite { what, name, value });
+        }
+    }
+    Ok(())
+}

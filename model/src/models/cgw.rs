@@ -1,0 +1,202 @@
+//! The compass gait walker (thesis 3.2.2, Table 3.2, Fig 7.1): a hip mass and a point mass at
+//! each knee, two straight legs, a free pin at the stance foot, a hip torque and two toe
+//! impulses per step.
+//!
+//! Section coordinates (pre-impact, on the guard): x = [x_stance, step, θ̇1, θ̇2], with `step`
+//! the horizontal distance from the stance foot to the touching foot. With both feet on the
+//! terrain and both legs straight, the hip is the upper intersection of two circles of leg
+//! length around the feet, so x rebuilds the full state exactly: D⁻¹(D(q)) = q on the section.
+//! The foothold that the terrain cost acts on is x_stance + step.
+//!
+//! Controls (4.3), Fig 7.1: u = [u_I1, u_I2, kp1, kp2, kd1, kd2]. u_I1 (N s) pushes the front toe
+//! towards the hip just before touchdown (t_c⁻), removing energy; u_I2 pushes the rear toe
+//! towards the hip just after touchdown (t_c⁺), adding energy. The hip torque is
+//! τ = -(kp1 θ̄1 + kp2 θ̄2 + kd1 θ̄̇1 + kd2 θ̄̇2), with θ̄ = θ - θ_ref(t) the deviation from the
+//! nominal gait installed by [`CompassGait::with_reference`]. Zero gains and impulses give the
+//! passive walker.
+
+use std::sync::Arc;
+
+use super::reference::Reference;
+use super::{
+    direction_angle, distal_impulse, foothold, hip_from_feet, plastic_touchdown, push_direction,
+    FullState, ModelKind, Walker,
+};
+use crate::ad::{c, wrap, Num};
+use crate::chain::{Chain, DhLink};
+use crate::terrain::Terrain;
+use crate::{ModelError, GRAVITY};
+
+/// Physical parameters of the compass gait walker.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct CgwParams {
+    /// Point mass at each knee, kg.
+    pub m_leg: f64,
+    /// Point mass at the hip, kg.
+    pub m_hip: f64,
+    /// Hip to knee, m.
+    pub l_thigh: f64,
+    /// Knee to foot, m.
+    pub l_calf: f64,
+}
+
+impl CgwParams {
+    /// Fig 7.1: m = 5 kg, M = 10 kg, l_thigh = l_calf = 0.5 m.
+    pub const THESIS: CgwParams = CgwParams { m_leg: 5.0, m_hip: 10.0, l_thigh: 0.5, l_calf: 0.5 };
+
+    pub fn leg_length(&self) -> f64 {
+        self.l_thigh + self.l_calf
+    }
+
+    /// The DH table of Table 3.2 (stance leg carries the hip mass).
+    pub fn dh(&self) -> Vec<DhLink> {
+        let (m, mh, lt, lcf) = (self.m_leg, self.m_hip, self.l_thigh, self.l_calf);
+        let l = lt + lcf;
+        // Table 3.2 prints l_c1 = (l_calf m1 + l_thigh m_H)/(m1 + m_H); its own j_1 entry places
+        // the hip mass at l_calf + l_thigh, as the physics does, so that is used here.
+        let lc1 = (lcf * m + l * mh) / (m + mh);
+        let j1 = (l - lc1).powi(2) * mh + (lc1 - lcf).powi(2) * m;
+        vec![DhLink::new(l, m + mh, lc1, j1), DhLink::new(l, m, lt, 0.0)]
+    }
+}
+
+/// The compass gait walker on a terrain.
+#[derive(Debug, Clone)]
+pub struct CompassGait {
+    pub params: CgwParams,
+    chain: Chain,
+    terrain: Terrain,
+    reference: Option<Arc<Reference>>,
+}
+
+const STATE: &[&str] = &["x_stance", "step", "dtheta1", "dtheta2"];
+const CONTROL: &[&str] = &["u_i1", "u_i2", "kp1", "kp2", "kd1", "kd2"];
+
+impl CompassGait {
+    pub fn new(params: CgwParams, terrain: Terrain) -> Result<Self, ModelError> {
+        let chain = Chain::new(params.dh(), GRAVITY)?;
+        Ok(CompassGait { params, chain, terrain, reference: None })
+    }
+
+    /// The walker of Fig 7.1.
+    pub fn thesis(terrain: Terrain) -> Result<Self, ModelError> {
+        Self::new(CgwParams::THESIS, terrain)
+    }
+
+    /// The nominal gait the hip PD acts about.
+    pub fn with_reference(mut self, reference: Reference) -> Self {
+        self.reference = Some(Arc::new(reference));
+        self
+    }
+
+    pub fn reference(&self) -> Option<&Reference> {
+        self.reference.as_deref()
+    }
+
+    /// The same walker on another terrain.
+    pub fn on(&self, terrain: Terrain) -> Self {
+        CompassGait { terrain, ..self.clone() }
+    }
+}
+
+impl Walker for CompassGait {
+    fn kind(&self) -> ModelKind {
+        ModelKind::Cgw
+    }
+    fn chain(&self) -> &Chain {
+        &self.chain
+    }
+    fn terrain(&self) -> &Terrain {
+        &self.terrain
+    }
+    fn state_names(&self) -> &'static [&'static str] {
+        STATE
+    }
+    fn control_names(&self) -> &'static [&'static str] {
+        CONTROL
+    }
+    fn hip_joint(&self) -> usize {
+        1
+    }
+    fn min_step(&self) -> f64 {
+        0.15 * self.params.leg_length()
+    }
+
+    fn unproject<T: Num>(&self, x: &[T], q: &mut FullState<T>) -> Result<(), ModelError> {
+        let l = c::<T>(self.params.leg_length());
+        if x[1].value() <= 0.0 {
+            return Err(ModelError::Infeasible(format!("step {} m is not forward", x[1].value())));
+        }
+        let s0 = foothold(&self.terrain, x[0])?;
+        let f = foothold(&self.terrain, x[0] + x[1])?;
+        let hip = hip_from_feet(s0, l, f, l).ok_or_else(|| {
+            ModelError::Infeasible(format!(
+                "step {:.3} m is longer than two legs of {:.3} m reach",
+                x[1].value(),
+                l.value()
+            ))
+        })?;
+        q.n = 2;
+        q.base = s0;
+        q.phi[0] = direction_angle([hip[0] - s0[0], hip[1] - s0[1]]);
+        let phi2 = direction_angle([f[0] - hip[0], f[1] - hip[1]]);
+        q.phi[1] = q.phi[0] + wrap(phi2 - q.phi[0]);
+        q.dphi[0] = x[2];
+        q.dphi[1] = x[2] + x[3];
+        Ok(())
+    }
+
+    fn project<T: Num>(&self, q: &FullState<T>, _u: &[T], x: &mut [T]) {
+        let foot = self.chain.end_effector(q.base, &q.phi[..2]);
+        x[0] = q.base[0];
+        x[1] = foot[0] - q.base[0];
+        x[2] = q.dphi[0];
+        x[3] = q.dphi[1] - q.dphi[0];
+    }
+
+    fn impact<T: Num>(&self, q: &FullState<T>, u: &[T], out: &mut FullState<T>) {
+        let ch = &self.chain;
+        let mut pre = *q;
+        // front-toe impulse at t_c⁻, old stance foot still pinned
+        let hip = ch.joint(pre.base, &pre.phi[..2], 1);
+        let foot = ch.end_effector(pre.base, &pre.phi[..2]);
+        let d = push_direction(foot, hip);
+        let (phi, dphi) = (pre.phi, &mut pre.dphi);
+        distal_impulse(ch, &phi[..2], &mut dphi[..2], [d[0] * u[0], d[1] * u[0]]);
+        // plastic touchdown, then relabel: the old swing leg becomes the stance leg
+        let mut w = [c::<T>(0.0); 2];
+        plastic_touchdown(ch, &pre, &mut w);
+        *out = FullState::zeros(2);
+        out.base = foot;
+        out.phi[0] = wrap(pre.phi[1] + c::<T>(std::f64::consts::PI));
+        out.phi[1] = out.phi[0] + wrap(pre.phi[0] + c::<T>(std::f64::consts::PI) - out.phi[0]);
+        out.dphi[0] = w[1];
+        out.dphi[1] = w[0];
+        // rear-toe impulse at t_c⁺, new stance foot pinned
+        let hip = ch.joint(out.base, &out.phi[..2], 1);
+        let rear = ch.end_effector(out.base, &out.phi[..2]);
+        let d = push_direction(rear, hip);
+        let phi = out.phi;
+        distal_impulse(ch, &phi[..2], &mut out.dphi[..2], [d[0] * u[1], d[1] * u[1]]);
+    }
+
+    fn control_force<T: Num>(&self, t: f64, phi: &[T], dphi: &[T], u: &[T], out: &mut [T]) {
+        let th = [phi[0], phi[1] - phi[0]];
+        let dth = [dphi[0], dphi[1] - dphi[0]];
+        let (mut pr, mut vr) = ([0.0; 2], [0.0; 2]);
+        match &self.reference {
+            Some(r) => r.eval(t, &mut pr, &mut vr),
+            None => {
+                pr = [th[0].value(), th[1].value()];
+                vr = [dth[0].value(), dth[1].value()];
+            }
+        }
+        let tau = -(u[2] * (th[0] - c::<T>(pr[0]))
+            + u[3] * (th[1] - c::<T>(pr[1]))
+            + u[4] * (dth[0] - c::<T>(vr[0]))
+            + u[5] * (dth[1] - c::<T>(vr[1])));
+        // τ acts at joint 2: Q = Tᵀ⁻¹ [0, τ] = [-τ, τ]
+        out[0] = -tau;
+        out[1] = tau;
+    }
+}

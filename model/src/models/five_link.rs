@@ -1,0 +1,238 @@
+//! The 5-link biped of the thesis' robot (3.2.3, Table 7.2, 7.3.2): stance calf and thigh, a
+//! torso, swing thigh and calf; a free pin at the stance foot, torque at hips and knees, viscous
+//! joint friction F_v.
+//!
+//! Section coordinates (pre-impact, on the guard), exact: x = [x_stance, step, knee_stance,
+//! knee_swing, torso, θ̇1, …, θ̇5]. The knee angles fix both leg lengths, the two feet on the
+//! terrain then fix the hip (upper intersection of the leg circles), and with the torso's
+//! absolute angle the whole configuration follows, so D⁻¹(D(q)) = q on the section.
+//!
+//! Controls (7.1), (7.2), Fig 7.11: u = [Kp3, Kp4, Kd3, Kd4, l_step, l_swing].
+//! - Stance hip (joint 3, thigh to torso): τ3 = -Kp3 (φ_torso - φ_torso,ref) - Kd3 φ̇_torso, which
+//!   holds the torso leaning forward; its reaction drives the stance leg forward and feeds the
+//!   energy the impacts take.
+//! - Swing hip (joint 4): τ4 = -Kp4 (ψ - ψ_ref) - Kd4 ψ̇ on the swing leg's hip-to-foot angle
+//!   ψ, with ψ_ref the angle at which the foot lands `l_step` ahead of the stance foot under a
+//!   hip that bisects the feet.
+//! - Knees, position-controlled as on the robot (stiff PD): the stance knee straight; the swing
+//!   knee bends for foot clearance during the swing and extends to the angle that makes the swing
+//!   leg `l_swing` of its full length at touchdown (Fig 7.11).
+
+use super::{direction_angle, foothold, hip_from_feet, FullState, ModelKind, Walker};
+use crate::ad::{c, wrap, Num};
+use crate::chain::{Chain, DhLink};
+use crate::terrain::Terrain;
+use crate::{ModelError, GRAVITY};
+
+/// The fixed parts of the 5-link controller (not optimized once per step).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct FiveLinkGains {
+    /// Torso lean the stance hip holds (absolute, negative = forward), rad.
+    pub torso_ref: f64,
+    /// Knee position loop stiffness, N m/rad.
+    pub knee_kp: f64,
+    /// Knee position loop damping, N m s/rad.
+    pub knee_kd: f64,
+    /// Extra swing-knee bend at mid-swing for clearance, rad.
+    pub knee_bend: f64,
+    /// Duration of the swing-knee bend, s.
+    pub swing_time: f64,
+}
+
+impl FiveLinkGains {
+    pub const DEFAULT: FiveLinkGains =
+        FiveLinkGains { torso_ref: -0.12, knee_kp: 60.0, knee_kd: 3.0, knee_bend: 0.9, swing_time: 0.45 };
+}
+
+/// The 5-link biped on a terrain.
+#[derive(Debug, Clone)]
+pub struct FiveLink {
+    chain: Chain,
+    terrain: Terrain,
+    pub gains: FiveLinkGains,
+    /// Viscous friction of the actuated joints, N m s/rad.
+    pub friction: f64,
+}
+
+const STATE: &[&str] = &[
+    "x_stance",
+    "step",
+    "knee_stance",
+    "knee_swing",
+    "torso",
+    "dtheta1",
+    "dtheta2",
+    "dtheta3",
+    "dtheta4",
+    "dtheta5",
+];
+const CONTROL: &[&str] = &["kp3", "kp4", "kd3", "kd4", "l_step", "l_swing"];
+
+/// Table 7.2 (SI units), with viscous friction `friction` on joints 2-5.
+pub fn table_7_2(friction: f64) -> Vec<DhLink> {
+    let row = |a, m, lc, j, f| DhLink { a, alpha: 0.0, d: 0.0, mass: m, lc, inertia: j, friction: f };
+    vec![
+        row(0.299, 0.256, 0.157, 0.10, 0.0),
+        row(0.279, 0.822, 0.064, 0.22, friction),
+        row(0.0, 2.865, 0.085, 0.40, friction),
+        row(0.279, 0.822, 0.215, 0.22, friction),
+        row(0.299, 0.256, 0.142, 0.10, friction),
+    ]
+}
+
+impl FiveLink {
+    /// Table 7.2 with a small joint friction (0.02 N m s/rad; the thesis gives no value).
+    pub fn thesis(terrain: Terrain) -> Result<Self, ModelError> {
+        let friction = 0.02;
+        Ok(FiveLink {
+            chain: Chain::new(table_7_2(friction), GRAVITY)?,
+            terrain,
+            gains: FiveLinkGains::DEFAULT,
+            friction,
+        })
+    }
+
+    fn a(&self, i: usize) -> f64 {
+        self.chain.links()[i].a
+    }
+
+    /// Full leg length (knee straight), m.
+    pub fn leg_length(&self) -> f64 {
+        self.a(0) + self.a(1)
+    }
+
+    /// Knee angle that makes a leg `frac` of its full length (knee bending forward, θ ≥ 0).
+    /// `frac` must lie in (0.3, 1); at 1 the knee is straight and the map is not differentiable.
+    pub fn knee_for_length<T: Num>(&self, frac: T) -> T {
+        let (a1, a2) = (self.a(0), self.a(1));
+        let l = frac * (a1 + a2);
+        let cos = (l * l - c::<T>(a1 * a1 + a2 * a2)) / (2.0 * a1 * a2);
+        if cos.value() >= 1.0 {
+            return c(0.0);
+        }
+        cos.acos()
+    }
+
+    /// Offset between a leg's first link and its foot-to-hip line, for knee angle θ.
+    fn leg_offset<T: Num>(a1: f64, a2: f64, knee: T) -> T {
+        (knee.sin() * a2).atan2(knee.cos() * a2 + a1)
+    }
+
+    fn leg_len<T: Num>(a1: f64, a2: f64, knee: T) -> T {
+        (knee.cos() * (2.0 * a1 * a2) + (a1 * a1 + a2 * a2)).sqrt()
+    }
+}
+
+impl Walker for FiveLink {
+    fn kind(&self) -> ModelKind {
+        ModelKind::FiveLink
+    }
+    fn chain(&self) -> &Chain {
+        &self.chain
+    }
+    fn terrain(&self) -> &Terrain {
+        &self.terrain
+    }
+    fn state_names(&self) -> &'static [&'static str] {
+        STATE
+    }
+    fn control_names(&self) -> &'static [&'static str] {
+        CONTROL
+    }
+    fn hip_joint(&self) -> usize {
+        2
+    }
+    fn min_step(&self) -> f64 {
+        0.1 * self.leg_length()
+    }
+    fn passive_control(&self) -> Vec<f64> {
+        vec![0.0, 0.0, 0.0, 0.0, 0.3, 0.97]
+    }
+
+    fn unproject<T: Num>(&self, x: &[T], q: &mut FullState<T>) -> Result<(), ModelError> {
+        if x[1].value() <= 0.0 {
+            return Err(ModelError::Infeasible(format!("step {} m is not forward", x[1].value())));
+        }
+        let (a1, a2, a4, a5) = (self.a(0), self.a(1), self.a(3), self.a(4));
+        let s0 = foothold(&self.terrain, x[0])?;
+        let f = foothold(&self.terrain, x[0] + x[1])?;
+        let l1 = Self::leg_len(a1, a2, x[2]);
+        let l2 = Self::leg_len(a4, a5, x[3]);
+        let hip = hip_from_feet(s0, l1, f, l2).ok_or_else(|| {
+            ModelError::Infeasible(format!("step {:.3} m is out of the legs' reach", x[1].value()))
+        })?;
+        q.n = 5;
+        q.base = s0;
+        let g1 = direction_angle([hip[0] - s0[0], hip[1] - s0[1]]);
+        q.phi[0] = g1 - Self::leg_offset(a1, a2, x[2]);
+        q.phi[1] = q.phi[0] + x[2];
+        q.phi[2] = q.phi[1] + wrap(x[4] - q.phi[1]);
+        let g2 = direction_angle([f[0] - hip[0], f[1] - hip[1]]);
+        let phi4 = g2 - Self::leg_offset(a4, a5, x[3]);
+        q.phi[3] = q.phi[2] + wrap(phi4 - q.phi[2]);
+        q.phi[4] = q.phi[3] + x[3];
+        let mut acc = c::<T>(0.0);
+        for i in 0..5 {
+            acc += x[5 + i];
+            q.dphi[i] = acc;
+        }
+        Ok(())
+    }
+
+    fn project<T: Num>(&self, q: &FullState<T>, _u: &[T], x: &mut [T]) {
+        let foot = self.chain.end_effector(q.base, &q.phi[..5]);
+        x[0] = q.base[0];
+        x[1] = foot[0] - q.base[0];
+        x[2] = wrap(q.phi[1] - q.phi[0]);
+        x[3] = wrap(q.phi[4] - q.phi[3]);
+        x[4] = wrap(q.phi[2]);
+        x[5] = q.dphi[0];
+        for i in 1..5 {
+            x[5 + i] = q.dphi[i] - q.dphi[i - 1];
+        }
+    }
+
+    fn impact<T: Num>(&self, q: &FullState<T>, _u: &[T], out: &mut FullState<T>) {
+        let pi = c::<T>(std::f64::consts::PI);
+        let mut w = [c::<T>(0.0); 5];
+        super::plastic_touchdown(&self.chain, q, &mut w);
+        *out = FullState::zeros(5);
+        out.base = self.chain.end_effector(q.base, &q.phi[..5]);
+        // new chain: swing calf, swing thigh (reversed), torso, stance thigh, stance calf (reversed)
+        let targets = [q.phi[4] + pi, q.phi[3] + pi, q.phi[2], q.phi[1] + pi, q.phi[0] + pi];
+        out.phi[0] = wrap(targets[0]);
+        for i in 1..5 {
+            out.phi[i] = out.phi[i - 1] + wrap(targets[i] - out.phi[i - 1]);
+        }
+        let rates = [w[4], w[3], w[2], w[1], w[0]];
+        out.dphi[..5].copy_from_slice(&rates);
+    }
+
+    fn control_force<T: Num>(&self, t: f64, phi: &[T], dphi: &[T], u: &[T], out: &mut [T]) {
+        let g = &self.gains;
+        let (a4, a5) = (self.a(3), self.a(4));
+        let th = |i: usize| if i == 0 { phi[0] } else { phi[i] - phi[i - 1] };
+        let dth = |i: usize| if i == 0 { dphi[0] } else { dphi[i] - dphi[i - 1] };
+        let mut tau = [c::<T>(0.0); 5];
+        // stance knee straight
+        tau[1] = -(th(1) * g.knee_kp + dth(1) * g.knee_kd);
+        // stance hip holds the torso
+        tau[2] = -(u[0] * (phi[2] - c::<T>(g.torso_ref)) + u[2] * dphi[2]);
+        // swing knee: bend mid-swing, extend to the touchdown length
+        let knee_td = self.knee_for_length(u[5]);
+        let s = (t / g.swing_time).clamp(0.0, 1.0);
+        let bump = (std::f64::consts::PI * s).sin().powi(2) * g.knee_bend;
+        tau[4] = -((th(4) - knee_td - c::<T>(bump)) * g.knee_kp + dth(4) * g.knee_kd);
+        // swing hip: the swing leg's hip-to-foot angle ψ towards the touchdown angle
+        let psi = phi[3] + Self::leg_offset(a4, a5, th(4));
+        let lst = c::<T>(self.leg_length());
+        let half = (u[4] * 0.5 / lst).asin();
+        let psi_ref = c::<T>(std::f64::consts::PI) + half;
+        tau[3] = -(u[1] * (psi - psi_ref) + u[3] * dphi[3]);
+        for v in out.iter_mut().take(5) {
+            *v = c(0.0);
+        }
+        Chain::add_joint_torques(&tau, &mut out[..5]);
+    }
+}
+
