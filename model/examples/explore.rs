@@ -2,11 +2,15 @@ use footfall_model::gait::*;
 use footfall_model::poincare::*;
 use footfall_model::*;
 fn main() {
+    let w = models::FiveLink::thesis(Terrain::flat()).unwrap();
     let s = Settings::default();
-    for (k, sl) in [(ModelKind::Cgw, 3f64.to_radians()), (ModelKind::Cgw, 0.0), (ModelKind::Nip, 3f64.to_radians())] {
-        match starting_gait(k, sl, &s) {
-            Ok((_, g)) => println!("{k:?} {sl}: x={:.5?} u={:.4?} T={:.4} eig={:?}", g.x, g.u, g.period_s, g.eigenvalues.iter().map(|e| e.norm()).collect::<Vec<_>>()),
-            Err(e) => println!("{k:?} {sl}: {e}"),
+    let u = five_link_controls();
+    let mut x = five_link_guess(&w);
+    let mut d = StepData::new(&w);
+    for i in 0..30 {
+        match step(&w, &mut d, &x, &u, None, &s) {
+            Ok(o) => { println!("{i} t={:.3} x={:.3?}", o.t_c, d.x_next); x = d.x_next.clone(); x[0]=0.0; }
+            Err(e) => { println!("{i} err {e}"); break; }
         }
     }
 }

@@ -2,8 +2,9 @@
 //! nominal gait" (Fig 7.1: the CGW's hip PD on θ̄ = θ - θ_ref(t)).
 //!
 //! Stored as the integrator's accepted points (t, θ, θ̇, θ̈) and read back by cubic Hermite
-//! interpolation, which is C¹ in both θ and θ̇. Beyond its end the reference holds its last
-//! posture at rest.
+//! interpolation, which is C¹ in both θ and θ̇. Beyond its end (a step that lasts longer than
+//! the nominal one) the reference continues at its final velocity, so θ_ref and θ̇_ref stay
+//! continuous.
 
 /// A sampled joint-space trajectory of `n` joints.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -37,8 +38,12 @@ impl Reference {
         let n = self.n;
         let last = self.t.len() - 1;
         if t >= self.t[last] {
-            pos[..n].copy_from_slice(&self.y[last * 3 * n..last * 3 * n + n]);
-            vel[..n].iter_mut().for_each(|v| *v = 0.0);
+            let y = &self.y[last * 3 * n..(last + 1) * 3 * n];
+            let dt = t - self.t[last];
+            for j in 0..n {
+                pos[j] = y[j] + y[n + j] * dt;
+                vel[j] = y[n + j];
+            }
             return;
         }
         let i = match self.t.partition_point(|&ti| ti <= t) {
@@ -71,7 +76,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn reproduces_a_cubic_and_holds_at_the_end() {
+    fn reproduces_a_cubic_and_extrapolates_at_the_end() {
         // θ = t³, θ̇ = 3t², θ̈ = 6t sampled at 0, 0.5, 1
         let ts = vec![0.0, 0.5, 1.0];
         let y: Vec<f64> = ts.iter().flat_map(|&t: &f64| [t.powi(3), 3.0 * t * t, 6.0 * t]).collect();
@@ -80,6 +85,6 @@ mod tests {
         r.eval(0.3, &mut p, &mut v);
         assert!((p[0] - 0.027).abs() < 1e-12, "{}", p[0]);
         r.eval(2.0, &mut p, &mut v);
-        assert_eq!((p[0], v[0]), (1.0, 0.0));
+        assert_eq!((p[0], v[0]), (4.0, 3.0));
     }
 }

@@ -1,0 +1,153 @@
+//! `footfall gait`: the model's starting period-one gait, its fixed point and stability.
+
+use std::fmt::Write as _;
+
+use anyhow::{Context, Result};
+use footfall_model::gait::starting_gait;
+use footfall_model::poincare::{step, Settings, StepData};
+use footfall_model::{ModelKind, Walker};
+use serde::Serialize;
+
+use crate::common::{describe_slope, fmt_num, link_names, name_values, unit_of, wrap_angle};
+
+/// Everything `footfall gait` reports. The JSON keys are the field names.
+#[derive(Debug, Clone, Serialize)]
+pub struct GaitReport {
+    pub model: &'static str,
+    pub slope_rad: f64,
+    pub section_names: Vec<&'static str>,
+    /// The pre-impact fixed point x, stance foot at x = 0.
+    pub section: Vec<f64>,
+    pub link_names: Vec<String>,
+    /// Absolute link angles from the vertical at the pre-impact state, wrapped to (-π, π].
+    pub absolute_angles_rad: Vec<f64>,
+    /// Eigenvalues of A without the translation coordinate, as [re, im].
+    pub eigenvalues: Vec<[f64; 2]>,
+    pub eigenvalue_magnitudes: Vec<f64>,
+    pub spectral_radius: f64,
+    pub stable: bool,
+    pub period_s: f64,
+    pub step_length_m: f64,
+    pub speed_mps: f64,
+    pub control_names: Vec<&'static str>,
+    pub controls: Vec<f64>,
+    /// Newton's final periodicity residual (max-norm) and its iterations.
+    pub residual: f64,
+    pub iterations: usize,
+    /// Set when the slope was defaulted (not part of the JSON).
+    #[serde(skip)]
+    pub note: Option<String>,
+}
+
+/// Find the starting gait of `kind` on `slope` and collect the report.
+pub fn compute(kind: ModelKind, slope: f64, note: Option<String>) -> Result<GaitReport> {
+    let settings = Settings::default();
+    let (walker, gait) = starting_gait(kind, slope, &settings)
+        .with_context(|| format!("finding the {} gait on {}", kind.name(), describe_slope(slope)))?;
+    // one step at the gait rebuilds the full pre-impact state D⁻¹(x)
+    let mut data = StepData::new(&walker);
+    step(&walker, &mut data, &gait.x, &gait.u, None, &settings).context("stepping at the gait")?;
+    let q = data.q_minus;
+    let absolute_angles_rad: Vec<f64> = q.phi[..q.n].iter().map(|&a| wrap_angle(a)).collect();
+    let eigenvalues: Vec<[f64; 2]> = gait.eigenvalues.iter().map(|e| [e.re, e.im]).collect();
+    let eigenvalue_magnitudes: Vec<f64> = gait.eigenvalues.iter().map(|e| e.norm()).collect();
+    Ok(GaitReport {
+        model: kind.name(),
+        slope_rad: slope,
+        section_names: walker.state_names().to_vec(),
+        section: gait.x.clone(),
+        link_names: link_names(kind, q.n),
+        absolute_angles_rad,
+        eigenvalues,
+        eigenvalue_magnitudes,
+        spectral_radius: gait.spectral_radius(),
+        stable: gait.is_stable(),
+        period_s: gait.period_s,
+        step_length_m: gait.step_length_m,
+        speed_mps: gait.speed_mps,
+        control_names: walker.control_names().to_vec(),
+        controls: gait.u.clone(),
+        residual: gait.residual,
+        iterations: gait.iterations,
+        note,
+    })
+}
+
+/// The human-readable report.
+pub fn render(r: &GaitReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "model        {}", r.model);
+    let _ = writeln!(s, "terrain      {}", describe_slope(r.slope_rad));
+    if let Some(note) = &r.note {
+        let _ = writeln!(s, "note         {note}");
+    }
+    let _ = writeln!(s, "controls     {}", name_values(&r.control_names, &r.controls));
+    let _ = writeln!(s);
+    let _ = writeln!(s, "pre-impact fixed point (section coordinates, stance foot at x = 0):");
+    let w = r.section_names.iter().map(|n| n.len()).max().unwrap_or(0);
+    for (name, v) in r.section_names.iter().zip(&r.section) {
+        let _ = writeln!(s, "  {name:w$} = {v:>12.6} {}", unit_of(name));
+    }
+    let _ = writeln!(s, "absolute link angles from vertical (φ = 0 up, positive leaning back):");
+    let w = r.link_names.iter().map(|n| n.len()).max().unwrap_or(0);
+    for (name, a) in r.link_names.iter().zip(&r.absolute_angles_rad) {
+        let _ = writeln!(s, "  {name:w$} = {:>9.3}°  ({a:.6} rad)", a.to_degrees());
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "period       {:.6} s", r.period_s);
+    let _ = writeln!(s, "step length  {:.6} m", r.step_length_m);
+    let _ = writeln!(s, "speed        {:.6} m/s", r.speed_mps);
+    let _ = writeln!(s);
+    let _ = writeln!(s, "eigenvalues of A (translation mode removed):");
+    for (e, m) in r.eigenvalues.iter().zip(&r.eigenvalue_magnitudes) {
+        let sign = if e[1] < 0.0 { '-' } else { '+' };
+        let verdict = if *m < 1.0 { "stable" } else { "unstable" };
+        let _ = writeln!(s, "  {:>10.6} {sign} {:.6}i   |λ| = {m:.6}  {verdict}", e[0], e[1].abs());
+    }
+    let _ = writeln!(
+        s,
+        "gait is {} (spectral radius {:.6})",
+        if r.stable { "stable" } else { "unstable" },
+        r.spectral_radius
+    );
+    let _ = writeln!(s, "Newton residual {} after {} iterations", fmt_sci(r.residual), r.iterations);
+    s
+}
+
+fn fmt_sci(v: f64) -> String {
+    if v == 0.0 {
+        fmt_num(v)
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cgw_gait_on_three_degrees() {
+        let r = compute(ModelKind::Cgw, 3f64.to_radians(), None).unwrap();
+        assert_eq!(r.section.len(), 4);
+        assert_eq!(r.absolute_angles_rad.len(), 2);
+        assert!(r.stable);
+        assert!(r.step_length_m > 0.3 && r.step_length_m < 0.8, "{}", r.step_length_m);
+        // stance leg leans forward (negative), swing leg back at touchdown
+        assert!(r.absolute_angles_rad[0] < 0.0 && r.absolute_angles_rad[1] > 0.0, "{:?}", r.absolute_angles_rad);
+        let text = render(&r);
+        for key in ["pre-impact", "step length", "stable", "φ = 0 up", "dtheta1"] {
+            assert!(text.contains(key), "{key} missing in\n{text}");
+        }
+        let json = serde_json::to_value(&r).unwrap();
+        assert!(json.get("note").is_none());
+        assert_eq!(json["eigenvalues"].as_array().unwrap().len(), 3);
+    }
+
+    #[test]
+    fn nip_on_level_ground_explains_the_slope() {
+        let e = compute(ModelKind::Nip, 0.0, None).unwrap_err();
+        let msg = format!("{e:#}");
+        assert!(msg.contains("slope"), "{msg}");
+    }
+}
