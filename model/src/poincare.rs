@@ -416,6 +416,7 @@ fn rollout<W: Walker>(
     let mut q_plus = FullState::<f64>::zeros(n);
     w.impact(&q_minus, u, &mut q_plus);
     check_state("post-impact state", &q_plus)?;
+    w.check_swing(&q_plus, u)?;
     d.q_minus = q_minus;
     d.q_plus = q_plus;
     let dim = 2 * k * if sens { 1 + np } else { 1 };

@@ -178,6 +178,12 @@ pub trait Walker {
         None
     }
 
+    /// Checks on the controls against the post-impact state before the swing starts (the NIP's
+    /// foothold must be on solid ground).
+    fn check_swing(&self, _q_plus: &FullState<f64>, _u: &[f64]) -> Result<(), ModelError> {
+        Ok(())
+    }
+
     /// Total mechanical energy 𝒯 + 𝒰 of a state.
     fn energy(&self, q: &FullState<f64>) -> f64 {
         let ch = self.chain();
@@ -426,6 +432,9 @@ impl Walker for AnyWalker {
     }
     fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
         delegate!(self, w => w.fall(t, q))
+    }
+    fn check_swing(&self, q_plus: &FullState<f64>, u: &[f64]) -> Result<(), ModelError> {
+        delegate!(self, w => w.check_swing(q_plus, u))
     }
     fn energy(&self, q: &FullState<f64>) -> f64 {
         delegate!(self, w => w.energy(q))

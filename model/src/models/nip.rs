@@ -150,6 +150,14 @@ impl Walker for InvertedPendulum {
         u[0] > 0.0 && q.dphi[0] < 0.0
     }
 
+    fn check_swing(&self, q_plus: &FullState<f64>, u: &[f64]) -> Result<(), ModelError> {
+        let x = q_plus.base[0] + u[0];
+        match self.terrain.ground(x) {
+            crate::terrain::Ground::Gap { .. } => Err(ModelError::Fell(Fall::FootInGap { x })),
+            crate::terrain::Ground::Solid { .. } => Ok(()),
+        }
+    }
+
     fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
         let hip = self.chain.joint(q.base, &q.phi[..2], 1);
         (self.terrain.clearance(hip[0], hip[1]) < 0.0).then_some(Fall::HipBelowGround { t })

@@ -1,0 +1,236 @@
+//! `footfall step`: one evaluation of the Poincaré map P and its Jacobians A, B.
+
+use std::fmt::Write as _;
+
+use anyhow::{Context, Result};
+use footfall_model::gait::starting_gait;
+use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
+use footfall_model::terrain::Terrain;
+use footfall_model::{AnyWalker, ModelKind, Walker};
+use serde::Serialize;
+
+use crate::common::{check_len, describe_slope, matrix_table, name_values, parse_values, rows, unit_of};
+
+/// What the user asked for.
+#[derive(Debug, Clone)]
+pub struct StepRequest {
+    pub kind: ModelKind,
+    pub slope: f64,
+    /// Comma-separated section state, or `None` for the starting gait's.
+    pub state: Option<String>,
+    /// Comma-separated controls, or `None` for the starting gait's.
+    pub control: Option<String>,
+    pub method: JacobianMethod,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct StepStats {
+    pub accepted_steps: usize,
+    pub rejected_steps: usize,
+    pub rhs_evals: usize,
+}
+
+/// Everything `footfall step` reports. The JSON keys are the field names.
+#[derive(Debug, Clone, Serialize)]
+pub struct StepReport {
+    pub model: &'static str,
+    pub slope_rad: f64,
+    pub method: JacobianMethod,
+    pub state_names: Vec<&'static str>,
+    pub control_names: Vec<&'static str>,
+    pub state: Vec<f64>,
+    pub control: Vec<f64>,
+    /// Where state and control came from: "given" or "starting gait".
+    pub state_source: &'static str,
+    pub control_source: &'static str,
+    pub x_next: Vec<f64>,
+    pub t_c: f64,
+    /// A = ∂P/∂x, row-major.
+    pub a: Vec<Vec<f64>>,
+    /// B = ∂P/∂u, row-major.
+    pub b: Vec<Vec<f64>>,
+    /// Total mechanical energy at the pre-impact state D⁻¹(x), J (potential from z = 0).
+    pub energy_before_j: f64,
+    /// Just after the impact and impulses, J.
+    pub energy_after_impact_j: f64,
+    /// At the next touchdown (the state x_next describes), J.
+    pub energy_after_j: f64,
+    /// Integrator statistics of the nominal rollout.
+    pub stats: StepStats,
+    /// Warnings to show with the human output (not part of the JSON).
+    #[serde(skip)]
+    pub notes: Vec<String>,
+}
+
+fn parse_opt(option: &str, text: &Option<String>, names: &[&str]) -> Result<Option<Vec<f64>>> {
+    match text {
+        None => Ok(None),
+        Some(t) => {
+            let v = parse_values(option, t)?;
+            check_len(option, names, &v)?;
+            Ok(Some(v))
+        }
+    }
+}
+
+fn terrain(slope: f64) -> Terrain {
+    if slope == 0.0 {
+        Terrain::flat()
+    } else {
+        Terrain::sloped(slope)
+    }
+}
+
+/// Evaluate one step.
+pub fn compute(req: &StepRequest) -> Result<StepReport> {
+    let settings = Settings::default();
+    // the names, to validate the inputs before the (slower) gait search
+    let bare = AnyWalker::new(req.kind, terrain(req.slope))?;
+    let state = parse_opt("--state", &req.state, bare.state_names())?;
+    let control = parse_opt("--control", &req.control, bare.control_names())?;
+    let mut notes = Vec::new();
+
+    // The starting gait gives the defaults and, for the CGW, the reference its hip PD acts about.
+    let (walker, x, u) = match (starting_gait(req.kind, req.slope, &settings), state.clone(), control.clone()) {
+        (Ok((w, g)), s, c) => (w, s.unwrap_or(g.x), c.unwrap_or(g.u)),
+        (Err(e), Some(s), Some(c)) => {
+            if req.kind == ModelKind::Cgw {
+                notes.push(format!(
+                    "no starting gait on {} ({e}); the hip PD has no reference trajectory, so its gains act about the \
+                     current state",
+                    describe_slope(req.slope)
+                ));
+            }
+            (bare, s, c)
+        }
+        (Err(e), _, _) => {
+            return Err(anyhow::Error::new(e).context(format!(
+                "finding the {} starting gait on {} (needed because --state or --control was omitted)",
+                req.kind.name(),
+                describe_slope(req.slope)
+            )))
+        }
+    };
+
+    let mut data = StepData::new(&walker);
+    let out = step(&walker, &mut data, &x, &u, Some(req.method), &settings).with_context(|| {
+        format!("stepping {} from {} under {}", req.kind.name(), name_values(walker.state_names(), &x), name_values(walker.control_names(), &u))
+    })?;
+    Ok(StepReport {
+        model: req.kind.name(),
+        slope_rad: req.slope,
+        method: req.method,
+        state_names: walker.state_names().to_vec(),
+        control_names: walker.control_names().to_vec(),
+        state_source: if state.is_some() { "given" } else { "starting gait" },
+        control_source: if control.is_some() { "given" } else { "starting gait" },
+        state: x,
+        control: u,
+        x_next: data.x_next.clone(),
+        t_c: out.t_c,
+        a: rows(&data.a),
+        b: rows(&data.b),
+        energy_before_j: walker.energy(&data.q_minus),
+        energy_after_impact_j: walker.energy(&data.q_plus),
+        energy_after_j: walker.energy(&data.q_end),
+        stats: StepStats {
+            accepted_steps: out.stats.accepted,
+            rejected_steps: out.stats.rejected,
+            rhs_evals: out.stats.rhs_evals,
+        },
+        notes,
+    })
+}
+
+fn method_name(m: JacobianMethod) -> &'static str {
+    match m {
+        JacobianMethod::Analytic => "analytic (sensitivities + impact-time gradient)",
+        JacobianMethod::Forward => "forward differences",
+        JacobianMethod::Central => "central differences",
+    }
+}
+
+/// The human-readable report.
+pub fn render(r: &StepReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "model    {} on {}", r.model, describe_slope(r.slope_rad));
+    for n in &r.notes {
+        let _ = writeln!(s, "note     {n}");
+    }
+    let _ = writeln!(s, "state    {}  ({})", name_values(&r.state_names, &r.state), r.state_source);
+    let _ = writeln!(s, "control  {}  ({})", name_values(&r.control_names, &r.control), r.control_source);
+    let _ = writeln!(s, "method   {}", method_name(r.method));
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "t_c      {:.6} s  ({} accepted / {} rejected integrator steps, {} rhs evaluations)",
+        r.t_c, r.stats.accepted_steps, r.stats.rejected_steps, r.stats.rhs_evals
+    );
+    let _ = writeln!(s, "x_next:");
+    let w = r.state_names.iter().map(|n| n.len()).max().unwrap_or(0);
+    for ((name, v), x) in r.state_names.iter().zip(&r.x_next).zip(&r.state) {
+        let _ = writeln!(s, "  {name:w$} = {v:>12.6} {:<6} (was {x:.6})", unit_of(name));
+    }
+    let _ = writeln!(s, "energy (total mechanical, potential from z = 0):");
+    let _ = writeln!(s, "  before (pre-impact)    {:>12.6} J", r.energy_before_j);
+    let _ = writeln!(s, "  just after impact      {:>12.6} J", r.energy_after_impact_j);
+    let _ = writeln!(s, "  after (next touchdown) {:>12.6} J", r.energy_after_j);
+    let _ = writeln!(s);
+    let row_names: Vec<String> = r.state_names.iter().map(|n| format!("{n}'")).collect();
+    let a = nalgebra::DMatrix::from_fn(r.a.len(), r.state_names.len(), |i, j| r.a[i][j]);
+    let b = nalgebra::DMatrix::from_fn(r.b.len(), r.control_names.len(), |i, j| r.b[i][j]);
+    let _ = writeln!(s, "A = ∂x_next/∂x (rows: x_next, columns: x):");
+    s.push_str(&matrix_table(&a, &row_names, &r.state_names));
+    let _ = writeln!(s, "B = ∂x_next/∂u (rows: x_next, columns: u):");
+    s.push_str(&matrix_table(&b, &row_names, &r.control_names));
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn req(state: Option<&str>, control: Option<&str>) -> StepRequest {
+        StepRequest {
+            kind: ModelKind::Cgw,
+            slope: 3f64.to_radians(),
+            state: state.map(Into::into),
+            control: control.map(Into::into),
+            method: JacobianMethod::Analytic,
+        }
+    }
+
+    #[test]
+    fn steps_from_the_starting_gait() {
+        let r = compute(&req(None, None)).unwrap();
+        assert_eq!(r.a.len(), 4);
+        assert!(r.a.iter().all(|row| row.len() == 4));
+        assert_eq!(r.b.len(), 4);
+        assert!(r.b.iter().all(|row| row.len() == 6));
+        // a period-one gait: the next state is the same, one step further
+        assert!((r.x_next[0] - r.state[1]).abs() < 1e-8);
+        for i in 1..4 {
+            assert!((r.x_next[i] - r.state[i]).abs() < 1e-8, "{:?} vs {:?}", r.x_next, r.state);
+        }
+        // passive walker downhill: what the impact takes, the slope gives back
+        assert!(r.energy_after_impact_j < r.energy_before_j);
+        assert!((r.energy_after_j - r.energy_after_impact_j).abs() < 1e-6 * r.energy_before_j.abs());
+        let text = render(&r);
+        assert!(text.contains("A = ") && text.contains("dtheta2'") && text.contains("kd2"));
+    }
+
+    #[test]
+    fn rejects_bad_inputs_early() {
+        let e = compute(&req(Some("0,0.5"), Some("0,0,0,0,0,0"))).unwrap_err().to_string();
+        assert_eq!(e, "--state needs 4 values (x_stance, step, dtheta1, dtheta2), got 2");
+        let e = compute(&req(None, Some("0,x,0,0,0,0"))).unwrap_err().to_string();
+        assert!(e.contains("--control") && e.contains("`x`"), "{e}");
+    }
+
+    #[test]
+    fn library_errors_are_errors() {
+        // a step longer than two legs reach
+        let e = compute(&req(Some("0,2.5,-1,1"), Some("0,0,0,0,0,0"))).unwrap_err();
+        assert!(format!("{e:#}").contains("infeasible"), "{e:#}");
+    }
+}
