@@ -16,7 +16,9 @@ use serde::Serialize;
 use crate::common::{describe_slope, name_values};
 
 /// Finite-difference steps (relative to max(1, |v|)) tried for forward and central differences.
-pub const FD_STEPS: [f64; 11] = [1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8];
+pub const FD_STEPS: [f64; 11] = [
+    1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8,
+];
 
 /// The CGW controls of the benchmark: the gait's, with both toe impulses and all hip gains on so
 /// that every column of B is nontrivial.
@@ -24,8 +26,10 @@ pub const CGW_BENCH_CONTROLS: [f64; 6] = [0.2, 0.3, 2.0, 1.0, 0.5, 0.2];
 
 /// Relative tolerance of the reference integration.
 pub const REFERENCE_RTOL: f64 = 1e-13;
-/// Central-difference step of the reference.
-pub const REFERENCE_FD_STEP: f64 = 1e-5;
+/// Central-difference step of the reference. The reference is Richardson-extrapolated from the
+/// steps h and h/2, (4 C(h/2) - C(h)) / 3, whose truncation error is O(h⁴): with h = 1e-3 that is
+/// ~1e-12, and the integration noise at rtol 1e-13 divided by h stays near 1e-10.
+pub const REFERENCE_FD_STEP: f64 = 1e-3;
 
 /// Untimed evaluations before each timed series.
 pub const WARMUP: usize = 5;
@@ -80,11 +84,14 @@ pub struct BenchReport {
     /// [step, error] of the sweeps (error null where the step failed).
     pub forward_sweep: Vec<(f64, Option<f64>)>,
     pub central_sweep: Vec<(f64, Option<f64>)>,
-    /// The reference: central differences at rtol 1e-13 and step 1e-5; `reference_check` is
+    /// The reference: Richardson-extrapolated central differences at rtol 1e-13; `reference_check` is
     /// its max_rel_error against analytic Jacobians at the same tolerance.
     pub reference_rtol: f64,
     pub reference_fd_step: f64,
     pub reference_check: f64,
+    /// The same errors against analytic Jacobians at rtol 1e-13 (a reference without the
+    /// O(h²) truncation error of central differences).
+    pub vs_tight_analytic: TightErrors,
     /// Integrator statistics of one rollout (the analytic rollout takes the same steps).
     pub accepted_steps: usize,
     pub rejected_steps: usize,
@@ -95,10 +102,24 @@ pub struct BenchReport {
     pub t_c: f64,
 }
 
+/// Errors of the three methods against another reference.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TightErrors {
+    pub analytic_error: f64,
+    pub forward_error: f64,
+    pub central_error: f64,
+}
+
 /// [A | B] of the last evaluation.
 fn ab(d: &StepData) -> DMatrix<f64> {
     let (nx, nu) = (d.a.ncols(), d.b.ncols());
-    DMatrix::from_fn(d.a.nrows(), nx + nu, |i, j| if j < nx { d.a[(i, j)] } else { d.b[(i, j - nx)] })
+    DMatrix::from_fn(d.a.nrows(), nx + nu, |i, j| {
+        if j < nx {
+            d.a[(i, j)]
+        } else {
+            d.b[(i, j - nx)]
+        }
+    })
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -112,6 +133,9 @@ fn median(v: &mut [f64]) -> f64 {
         0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }
+
+/// The best step of a sweep: (step, error, [A | B]).
+type Best = (f64, f64, DMatrix<f64>);
 
 struct Point<'a> {
     w: &'a AnyWalker,
@@ -131,7 +155,14 @@ impl Point<'_> {
     }
 
     /// Median wall time of one evaluation over `n` runs after `WARMUP` untimed ones.
-    fn time(&self, d: &mut StepData, m: Option<JacobianMethod>, s: &Settings, n: usize, pb: &ProgressBar) -> Result<f64> {
+    fn time(
+        &self,
+        d: &mut StepData,
+        m: Option<JacobianMethod>,
+        s: &Settings,
+        n: usize,
+        pb: &ProgressBar,
+    ) -> Result<f64> {
         for _ in 0..WARMUP {
             self.eval(d, m, s)?;
             pb.inc(1);
@@ -139,7 +170,14 @@ impl Point<'_> {
         let mut t = Vec::with_capacity(n);
         for _ in 0..n {
             let start = Instant::now();
-            step(self.w, black_box(&mut *d), black_box(self.x), black_box(self.u), m, s)?;
+            step(
+                self.w,
+                black_box(&mut *d),
+                black_box(self.x),
+                black_box(self.u),
+                m,
+                s,
+            )?;
             t.push(start.elapsed().as_secs_f64());
             pb.inc(1);
         }
@@ -154,15 +192,19 @@ impl Point<'_> {
         base: &Settings,
         reference: &DMatrix<f64>,
         pb: &ProgressBar,
-    ) -> (Vec<(f64, Option<f64>)>, Option<(f64, f64)>) {
+    ) -> (Vec<(f64, Option<f64>)>, Option<Best>) {
         let mut rows = Vec::new();
-        let mut best: Option<(f64, f64)> = None;
+        let mut best: Option<Best> = None;
         for h in FD_STEPS {
-            let s = Settings { fd_step: h, ..*base };
-            let err = self.jacobian(d, m, &s).ok().map(|j| max_rel_error(&j, reference));
-            if let Some(e) = err {
-                if best.is_none_or(|(_, be)| e < be) {
-                    best = Some((h, e));
+            let s = Settings {
+                fd_step: h,
+                ..*base
+            };
+            let jac = self.jacobian(d, m, &s).ok();
+            let err = jac.as_ref().map(|j| max_rel_error(j, reference));
+            if let (Some(e), Some(j)) = (err, jac) {
+                if best.as_ref().is_none_or(|(_, be, _)| e < *be) {
+                    best = Some((h, e, j));
                 }
             }
             rows.push((h, err));
@@ -184,35 +226,78 @@ pub fn run(req: &BenchRequest, pb: &ProgressBar) -> Result<BenchReport> {
     }
     let settings = Settings::default();
     pb.set_message("finding the starting gait");
-    let (w, gait) = starting_gait(req.kind, req.slope, &settings)
-        .with_context(|| format!("finding the {} gait on {}", req.kind.name(), describe_slope(req.slope)))?;
+    let (w, gait) = starting_gait(req.kind, req.slope, &settings).with_context(|| {
+        format!(
+            "finding the {} gait on {}",
+            req.kind.name(),
+            describe_slope(req.slope)
+        )
+    })?;
     let x = gait.x.clone();
     let mut u = gait.u.clone();
     if req.kind == ModelKind::Cgw {
         u.copy_from_slice(&CGW_BENCH_CONTROLS);
     }
-    let p = Point { w: &w, x: &x, u: &u };
+    let p = Point {
+        w: &w,
+        x: &x,
+        u: &u,
+    };
     let np = w.nx() + w.nu();
     let mut d = StepData::new(&w);
-    let ctx = || format!("stepping {} from {} under {}", req.kind.name(), name_values(w.state_names(), &x), name_values(w.control_names(), &u));
+    let ctx = || {
+        format!(
+            "stepping {} from {} under {}",
+            req.kind.name(),
+            name_values(w.state_names(), &x),
+            name_values(w.control_names(), &u)
+        )
+    };
 
     pb.set_message("reference Jacobians (rtol 1e-13)");
-    let tight = Settings { tol: settings.tol.with_rtol(REFERENCE_RTOL), fd_step: REFERENCE_FD_STEP };
-    let reference = p.jacobian(&mut d, JacobianMethod::Central, &tight).with_context(ctx)?;
+    let tight = Settings {
+        tol: settings.tol.with_rtol(REFERENCE_RTOL),
+        fd_step: REFERENCE_FD_STEP,
+    };
+    let coarse = p
+        .jacobian(&mut d, JacobianMethod::Central, &tight)
+        .with_context(ctx)?;
+    let half = Settings {
+        fd_step: 0.5 * REFERENCE_FD_STEP,
+        ..tight
+    };
+    let fine = p
+        .jacobian(&mut d, JacobianMethod::Central, &half)
+        .with_context(ctx)?;
+    let reference = (fine * 4.0 - coarse) / 3.0;
     pb.inc(1);
-    let analytic_tight = p.jacobian(&mut d, JacobianMethod::Analytic, &tight).with_context(ctx)?;
+    let analytic_tight = p
+        .jacobian(&mut d, JacobianMethod::Analytic, &tight)
+        .with_context(ctx)?;
     pb.inc(1);
     let reference_check = max_rel_error(&analytic_tight, &reference);
 
     pb.set_message("errors");
-    let analytic_error = max_rel_error(&p.jacobian(&mut d, JacobianMethod::Analytic, &settings).with_context(ctx)?, &reference);
+    let analytic = p
+        .jacobian(&mut d, JacobianMethod::Analytic, &settings)
+        .with_context(ctx)?;
+    let analytic_error = max_rel_error(&analytic, &reference);
     pb.inc(1);
     pb.set_message("forward-difference step sweep");
-    let (forward_sweep, fbest) = p.sweep(&mut d, JacobianMethod::Forward, &settings, &reference, pb);
+    let (forward_sweep, fbest) =
+        p.sweep(&mut d, JacobianMethod::Forward, &settings, &reference, pb);
     pb.set_message("central-difference step sweep");
-    let (central_sweep, cbest) = p.sweep(&mut d, JacobianMethod::Central, &settings, &reference, pb);
-    let (forward_step, forward_error) = fbest.context("forward differences failed at every step size")?;
-    let (central_step, central_error) = cbest.context("central differences failed at every step size")?;
+    let (central_sweep, cbest) =
+        p.sweep(&mut d, JacobianMethod::Central, &settings, &reference, pb);
+    let (forward_step, forward_error, forward) =
+        fbest.context("forward differences failed at every step size")?;
+    let (central_step, central_error, central) =
+        cbest.context("central differences failed at every step size")?;
+    let vs_tight_analytic = TightErrors {
+        analytic_error: max_rel_error(&analytic, &analytic_tight),
+        forward_error: max_rel_error(&forward, &analytic_tight),
+        central_error: max_rel_error(&central, &analytic_tight),
+    };
 
     let n = req.samples;
     pb.set_message("timing the plain rollout");
@@ -220,13 +305,25 @@ pub fn run(req: &BenchRequest, pb: &ProgressBar) -> Result<BenchReport> {
     let stats = d.stats;
     let t_c = d.t_c;
     pb.set_message("timing analytic Jacobians");
-    let analytic_s = p.time(&mut d, Some(JacobianMethod::Analytic), &settings, n, pb).with_context(ctx)?;
+    let analytic_s = p
+        .time(&mut d, Some(JacobianMethod::Analytic), &settings, n, pb)
+        .with_context(ctx)?;
     pb.set_message("timing forward differences");
-    let fs = Settings { fd_step: forward_step, ..settings };
-    let forward_s = p.time(&mut d, Some(JacobianMethod::Forward), &fs, n, pb).with_context(ctx)?;
+    let fs = Settings {
+        fd_step: forward_step,
+        ..settings
+    };
+    let forward_s = p
+        .time(&mut d, Some(JacobianMethod::Forward), &fs, n, pb)
+        .with_context(ctx)?;
     pb.set_message("timing central differences");
-    let cs = Settings { fd_step: central_step, ..settings };
-    let central_s = p.time(&mut d, Some(JacobianMethod::Central), &cs, n, pb).with_context(ctx)?;
+    let cs = Settings {
+        fd_step: central_step,
+        ..settings
+    };
+    let central_s = p
+        .time(&mut d, Some(JacobianMethod::Central), &cs, n, pb)
+        .with_context(ctx)?;
     pb.set_message("done");
 
     Ok(BenchReport {
@@ -257,6 +354,7 @@ pub fn run(req: &BenchRequest, pb: &ProgressBar) -> Result<BenchReport> {
         reference_rtol: REFERENCE_RTOL,
         reference_fd_step: REFERENCE_FD_STEP,
         reference_check,
+        vs_tight_analytic,
         accepted_steps: stats.accepted,
         rejected_steps: stats.rejected,
         rhs_evals: stats.rhs_evals,
@@ -273,49 +371,103 @@ fn ms(s: f64) -> String {
 /// The human-readable table, with the thesis' Table 7.1 beside.
 pub fn render(r: &BenchReport) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "Jacobians of P: {} on {}", r.model, describe_slope(r.slope_rad));
+    let _ = writeln!(
+        s,
+        "Jacobians of P: {} on {}",
+        r.model,
+        describe_slope(r.slope_rad)
+    );
     let _ = writeln!(s, "  x = {}", name_values(&r.state_names, &r.state));
     let _ = writeln!(s, "  u = {}", name_values(&r.control_names, &r.control));
     let _ = writeln!(
         s,
-        "  median of {} runs after {} warm-up runs; rtol {:e}, atol {:e}; one rollout: {} accepted / {} rejected steps, {} rhs evaluations, t_c = {:.4} s",
-        r.samples, r.warmup, r.rtol, r.atol, r.accepted_steps, r.rejected_steps, r.rhs_evals, r.t_c
+        "  rtol {:e}, atol {:e}; one rollout: {} accepted / {} rejected steps, {} rhs evaluations, t_c = {:.4} s",
+        r.rtol, r.atol, r.accepted_steps, r.rejected_steps, r.rhs_evals, r.t_c
     );
-    let _ = writeln!(s);
-    let thesis_note = if r.model == "cgw" { "thesis Table 7.1 (CGW)" } else { "thesis Table 7.1 (CGW, other model)" };
     let _ = writeln!(
         s,
-        "  {:<10} {:>11} {:>11} {:>14} {:>10}   {}",
-        "method", "time", "/ analytic", "max rel error", "FD step", thesis_note
+        "  times: median of {} runs after {} warm-up runs",
+        r.samples, r.warmup
     );
-    let _ = writeln!(s, "  {:<10} {:>11} {:>11} {:>14} {:>10}", "rollout", ms(r.rollout_s), format!("{:.2}x", 1.0 / r.analytic_over_rollout), "-", "-");
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "  {:<9} {:>10} {:>10} {:>8} {:>11} {:>11}  | {:>9} {:>10}",
+        "method", "time", "/analytic", "FD step", "error", "error*", "thesis", "/analytic"
+    );
+    let _ = writeln!(
+        s,
+        "  {:<9} {:>10} {:>10} {:>8} {:>11} {:>11}  | {:>9} {:>10}",
+        "rollout",
+        ms(r.rollout_s),
+        format!("{:.2}x", 1.0 / r.analytic_over_rollout),
+        "-",
+        "-",
+        "-",
+        "-",
+        "-"
+    );
+    let t = &r.vs_tight_analytic;
     let rows = [
-        ("analytic", r.analytic_s, 1.0, r.analytic_error, None, THESIS_S[0]),
-        ("forward", r.forward_s, r.forward_over_analytic, r.forward_error, Some(r.forward_step), THESIS_S[1]),
-        ("central", r.central_s, r.central_over_analytic, r.central_error, Some(r.central_step), THESIS_S[2]),
+        (
+            "analytic",
+            r.analytic_s,
+            1.0,
+            None,
+            r.analytic_error,
+            t.analytic_error,
+            THESIS_S[0],
+        ),
+        (
+            "forward",
+            r.forward_s,
+            r.forward_over_analytic,
+            Some(r.forward_step),
+            r.forward_error,
+            t.forward_error,
+            THESIS_S[1],
+        ),
+        (
+            "central",
+            r.central_s,
+            r.central_over_analytic,
+            Some(r.central_step),
+            r.central_error,
+            t.central_error,
+            THESIS_S[2],
+        ),
     ];
-    for (name, t, ratio, err, h, thesis) in rows {
+    for (name, time, ratio, h, err, err_t, thesis) in rows {
         let h = h.map_or_else(|| "-".to_string(), |h| format!("{h:.0e}"));
         let _ = writeln!(
             s,
-            "  {name:<10} {:>11} {:>11} {:>14.3e} {h:>10}   {:>9} {:>6}",
-            ms(t),
+            "  {name:<9} {:>10} {:>10} {h:>8} {err:>11.2e} {err_t:>11.2e}  | {:>9} {:>10}",
+            ms(time),
             format!("{ratio:.2}x"),
-            err,
             ms(thesis),
             format!("{:.1}x", thesis / THESIS_S[0]),
         );
     }
     let _ = writeln!(s);
+    let _ = writeln!(s, "  thesis: Table 7.1 (CGW), beside for comparison");
     let _ = writeln!(
         s,
-        "  errors are max |J - J_ref| / max(1, |J_ref|) over [A | B]; reference: central differences at rtol {:e}, step {:e} \
-         (agrees with analytic at that tolerance to {:.2e})",
-        r.reference_rtol, r.reference_fd_step, r.reference_check
+        "  error:  max |J - J_ref| / max(1, |J_ref|) over [A | B], J_ref = Richardson-extrapolated central differences at rtol {:e}, steps {:e} and half that;",
+        r.reference_rtol, r.reference_fd_step
     );
     let _ = writeln!(
         s,
-        "  finite differences use the step with the smallest error in the sweep 1e-3 ... 1e-8 ({} / {} rollouts per Jacobian)",
+        "          J_ref differs from analytic Jacobians at that rtol by {:.2e}, so smaller errors are not resolved",
+        r.reference_check
+    );
+    let _ = writeln!(
+        s,
+        "  error*: the same against analytic Jacobians at rtol {:e}",
+        r.reference_rtol
+    );
+    let _ = writeln!(
+        s,
+        "  FD step: the step (relative to max(1, |v|)) with the smallest error in the sweep 1e-3 ... 1e-8; {} / {} rollouts per Jacobian",
         r.forward_rollouts, r.central_rollouts
     );
     s
@@ -334,19 +486,34 @@ mod tests {
 
     #[test]
     fn small_run_is_consistent() {
-        let req = BenchRequest { kind: ModelKind::Cgw, slope: default_slope(ModelKind::Cgw), samples: 3 };
+        let req = BenchRequest {
+            kind: ModelKind::Cgw,
+            slope: default_slope(ModelKind::Cgw),
+            samples: 3,
+        };
         let r = run(&req, &ProgressBar::hidden()).unwrap();
         assert_eq!(r.control, CGW_BENCH_CONTROLS.to_vec());
         for t in [r.rollout_s, r.analytic_s, r.forward_s, r.central_s] {
             assert!(t > 0.0 && t.is_finite());
         }
-        assert!(r.reference_check < 1e-5, "reference check {}", r.reference_check);
-        assert!(r.analytic_error < 1e-5, "analytic error {}", r.analytic_error);
+        assert!(
+            r.reference_check < 1e-5,
+            "reference check {}",
+            r.reference_check
+        );
+        assert!(
+            r.analytic_error < 1e-5,
+            "analytic error {}",
+            r.analytic_error
+        );
         assert!(FD_STEPS.contains(&r.forward_step) && FD_STEPS.contains(&r.central_step));
         assert_eq!(r.forward_sweep.len(), FD_STEPS.len());
         assert_eq!(r.forward_rollouts, 11);
         assert_eq!(r.central_rollouts, 21);
         let text = render(&r);
-        assert!(text.contains("0.930 ms") && text.contains("14.0x"), "{text}");
+        assert!(
+            text.contains("0.930 ms") && text.contains("14.0x"),
+            "{text}"
+        );
     }
 }

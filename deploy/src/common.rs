@@ -49,7 +49,10 @@ pub fn describe_slope(slope: f64) -> String {
         "flat ground".to_string()
     } else {
         let dir = if slope > 0.0 { "downhill" } else { "uphill" };
-        format!("slope {slope:.5} rad ({:.2}°, {dir} in +x)", slope.to_degrees())
+        format!(
+            "slope {slope:.5} rad ({:.2}°, {dir} in +x)",
+            slope.to_degrees()
+        )
     }
 }
 
@@ -64,8 +67,14 @@ pub fn parse_values(option: &str, text: &str) -> Result<Vec<f64>> {
         }
         match tok.parse::<f64>() {
             Ok(v) if v.is_finite() => out.push(v),
-            Ok(_) => bail!("{option}: value {} of {count}, `{tok}`, is not finite", i + 1),
-            Err(_) => bail!("{option}: value {} of {count}, `{tok}`, is not a number", i + 1),
+            Ok(_) => bail!(
+                "{option}: value {} of {count}, `{tok}`, is not finite",
+                i + 1
+            ),
+            Err(_) => bail!(
+                "{option}: value {} of {count}, `{tok}`, is not a number",
+                i + 1
+            ),
         }
     }
     Ok(out)
@@ -103,7 +112,13 @@ pub fn unit_of(name: &str) -> &'static str {
 pub fn link_names(kind: ModelKind, n: usize) -> Vec<String> {
     let known: &[&str] = match kind {
         ModelKind::Nip | ModelKind::Cgw => &["stance leg", "swing leg"],
-        ModelKind::FiveLink => &["stance calf", "stance thigh", "torso", "swing thigh", "swing calf"],
+        ModelKind::FiveLink => &[
+            "stance calf",
+            "stance thigh",
+            "torso",
+            "swing thigh",
+            "swing calf",
+        ],
     };
     (0..n)
         .map(|i| match known.get(i) {
@@ -125,14 +140,25 @@ pub fn wrap_angle(a: f64) -> f64 {
 
 /// Rows of a matrix as nested vectors (row-major), for JSON.
 pub fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
 }
 
 /// A matrix as a text table with row and column names.
 pub fn matrix_table(m: &DMatrix<f64>, row_names: &[String], col_names: &[&str]) -> String {
-    let cells: Vec<Vec<String>> =
-        (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| format!("{:.6e}", m[(i, j)])).collect()).collect();
-    let rw = row_names.iter().map(|s| s.chars().count()).max().unwrap_or(0);
+    let cells: Vec<Vec<String>> = (0..m.nrows())
+        .map(|i| {
+            (0..m.ncols())
+                .map(|j| format!("{:.6e}", m[(i, j)]))
+                .collect()
+        })
+        .collect();
+    let rw = row_names
+        .iter()
+        .map(|s| s.chars().count())
+        .max()
+        .unwrap_or(0);
     let widths: Vec<usize> = (0..m.ncols())
         .map(|j| {
             let cw = cells.iter().map(|r| r[j].len()).max().unwrap_or(0);
@@ -141,7 +167,10 @@ pub fn matrix_table(m: &DMatrix<f64>, row_names: &[String], col_names: &[&str]) 
         .collect();
     let mut out = format!("  {:rw$}", "");
     for (j, w) in widths.iter().enumerate() {
-        out.push_str(&format!("  {:>w$}", col_names.get(j).copied().unwrap_or("")));
+        out.push_str(&format!(
+            "  {:>w$}",
+            col_names.get(j).copied().unwrap_or("")
+        ));
     }
     out.push('\n');
     for (i, row) in cells.iter().enumerate() {
@@ -157,7 +186,12 @@ pub fn matrix_table(m: &DMatrix<f64>, row_names: &[String], col_names: &[&str]) 
 
 /// `name=value` pairs, space-separated.
 pub fn name_values(names: &[&str], values: &[f64]) -> String {
-    names.iter().zip(values).map(|(n, v)| format!("{n}={}", fmt_num(*v))).collect::<Vec<_>>().join(" ")
+    names
+        .iter()
+        .zip(values)
+        .map(|(n, v)| format!("{n}={}", fmt_num(*v)))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// A compact number: integers without decimals, others with up to 6 significant decimals.
@@ -176,9 +210,15 @@ mod tests {
 
     #[test]
     fn parses_lists_and_names_bad_tokens() {
-        assert_eq!(parse_values("--state", "0, 0.5,-1.2,1e-3").unwrap(), vec![0.0, 0.5, -1.2, 1e-3]);
+        assert_eq!(
+            parse_values("--state", "0, 0.5,-1.2,1e-3").unwrap(),
+            vec![0.0, 0.5, -1.2, 1e-3]
+        );
         let e = parse_values("--state", "0,abc,1").unwrap_err().to_string();
-        assert!(e.contains("--state") && e.contains("`abc`") && e.contains("value 2 of 3"), "{e}");
+        assert!(
+            e.contains("--state") && e.contains("`abc`") && e.contains("value 2 of 3"),
+            "{e}"
+        );
         let e = parse_values("--control", "1,,2").unwrap_err().to_string();
         assert!(e.contains("--control") && e.contains("empty"), "{e}");
         assert!(parse_values("--state", "nan").is_err());
@@ -189,8 +229,13 @@ mod tests {
     fn length_errors_name_the_expected_values() {
         let names = ["x_stance", "step", "dtheta1", "dtheta2"];
         assert!(check_len("--state", &names, &[0.0; 4]).is_ok());
-        let e = check_len("--state", &names, &[0.0; 3]).unwrap_err().to_string();
-        assert_eq!(e, "--state needs 4 values (x_stance, step, dtheta1, dtheta2), got 3");
+        let e = check_len("--state", &names, &[0.0; 3])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "--state needs 4 values (x_stance, step, dtheta1, dtheta2), got 3"
+        );
     }
 
     #[test]
@@ -199,9 +244,17 @@ mod tests {
         assert!((s - 3f64.to_radians()).abs() < 1e-15);
         assert!(note.unwrap().contains("slope"));
         assert_eq!(resolve_slope(ModelKind::Cgw, None).unwrap(), (0.0, None));
-        assert_eq!(resolve_slope(ModelKind::FiveLink, None).unwrap(), (0.0, None));
-        assert_eq!(resolve_slope(ModelKind::Nip, Some(0.0)).unwrap(), (0.0, None));
-        let e = resolve_slope(ModelKind::Cgw, Some(3.0)).unwrap_err().to_string();
+        assert_eq!(
+            resolve_slope(ModelKind::FiveLink, None).unwrap(),
+            (0.0, None)
+        );
+        assert_eq!(
+            resolve_slope(ModelKind::Nip, Some(0.0)).unwrap(),
+            (0.0, None)
+        );
+        let e = resolve_slope(ModelKind::Cgw, Some(3.0))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("radians"), "{e}");
         assert!(check_slope(f64::NAN).is_err());
         assert!(check_slope(-0.1).is_ok());
@@ -225,7 +278,10 @@ mod tests {
         assert!(t.contains("-2.500000e0") && t.contains("row2"));
         assert_eq!(rows(&m), vec![vec![1.0, -2.5], vec![0.0, 1e-9]]);
         assert_eq!(name_values(&["a", "b"], &[0.0, 0.25]), "a=0 b=0.25");
-        assert_eq!(link_names(ModelKind::Cgw, 2), vec!["link 1 (stance leg)", "link 2 (swing leg)"]);
+        assert_eq!(
+            link_names(ModelKind::Cgw, 2),
+            vec!["link 1 (stance leg)", "link 2 (swing leg)"]
+        );
         assert_eq!(link_names(ModelKind::FiveLink, 5).len(), 5);
         assert_eq!(unit_of("dtheta3"), "rad/s");
     }

@@ -42,8 +42,13 @@ pub struct GaitReport {
 /// Find the starting gait of `kind` on `slope` and collect the report.
 pub fn compute(kind: ModelKind, slope: f64, note: Option<String>) -> Result<GaitReport> {
     let settings = Settings::default();
-    let (walker, gait) = starting_gait(kind, slope, &settings)
-        .with_context(|| format!("finding the {} gait on {}", kind.name(), describe_slope(slope)))?;
+    let (walker, gait) = starting_gait(kind, slope, &settings).with_context(|| {
+        format!(
+            "finding the {} gait on {}",
+            kind.name(),
+            describe_slope(slope)
+        )
+    })?;
     // one step at the gait rebuilds the full pre-impact state D⁻¹(x)
     let mut data = StepData::new(&walker);
     step(&walker, &mut data, &gait.x, &gait.u, None, &settings).context("stepping at the gait")?;
@@ -81,14 +86,28 @@ pub fn render(r: &GaitReport) -> String {
     if let Some(note) = &r.note {
         let _ = writeln!(s, "note         {note}");
     }
-    let _ = writeln!(s, "controls     {}", name_values(&r.control_names, &r.controls));
+    let _ = writeln!(
+        s,
+        "controls     {}",
+        name_values(&r.control_names, &r.controls)
+    );
     let _ = writeln!(s);
-    let _ = writeln!(s, "pre-impact fixed point (section coordinates, stance foot at x = 0):");
+    let _ = writeln!(
+        s,
+        "pre-impact fixed point (section coordinates, stance foot at x = 0):"
+    );
     let w = r.section_names.iter().map(|n| n.len()).max().unwrap_or(0);
     for (name, v) in r.section_names.iter().zip(&r.section) {
         let _ = writeln!(s, "  {name:w$} = {v:>12.6} {}", unit_of(name));
     }
-    let _ = writeln!(s, "absolute link angles from vertical (φ = 0 up, positive leaning back):");
+    let _ = writeln!(
+        s,
+        "absolute link angles from vertical at touchdown (φ = 0 up, positive leaning back;"
+    );
+    let _ = writeln!(
+        s,
+        "each link points from its proximal joint outwards, so a link hanging from the hip is near ±180°):"
+    );
     let w = r.link_names.iter().map(|n| n.len()).max().unwrap_or(0);
     for (name, a) in r.link_names.iter().zip(&r.absolute_angles_rad) {
         let _ = writeln!(s, "  {name:w$} = {:>9.3}°  ({a:.6} rad)", a.to_degrees());
@@ -102,7 +121,12 @@ pub fn render(r: &GaitReport) -> String {
     for (e, m) in r.eigenvalues.iter().zip(&r.eigenvalue_magnitudes) {
         let sign = if e[1] < 0.0 { '-' } else { '+' };
         let verdict = if *m < 1.0 { "stable" } else { "unstable" };
-        let _ = writeln!(s, "  {:>10.6} {sign} {:.6}i   |λ| = {m:.6}  {verdict}", e[0], e[1].abs());
+        let _ = writeln!(
+            s,
+            "  {:>10.6} {sign} {:.6}i   |λ| = {m:.6}  {verdict}",
+            e[0],
+            e[1].abs()
+        );
     }
     let _ = writeln!(
         s,
@@ -110,7 +134,12 @@ pub fn render(r: &GaitReport) -> String {
         if r.stable { "stable" } else { "unstable" },
         r.spectral_radius
     );
-    let _ = writeln!(s, "Newton residual {} after {} iterations", fmt_sci(r.residual), r.iterations);
+    let _ = writeln!(
+        s,
+        "Newton residual {} after {} iterations",
+        fmt_sci(r.residual),
+        r.iterations
+    );
     s
 }
 
@@ -132,9 +161,19 @@ mod tests {
         assert_eq!(r.section.len(), 4);
         assert_eq!(r.absolute_angles_rad.len(), 2);
         assert!(r.stable);
-        assert!(r.step_length_m > 0.3 && r.step_length_m < 0.8, "{}", r.step_length_m);
-        // stance leg leans forward (negative), swing leg back at touchdown
-        assert!(r.absolute_angles_rad[0] < 0.0 && r.absolute_angles_rad[1] > 0.0, "{:?}", r.absolute_angles_rad);
+        assert!(
+            r.step_length_m > 0.3 && r.step_length_m < 0.8,
+            "{}",
+            r.step_length_m
+        );
+        // at touchdown the stance leg leans forward (negative) and the swing leg points from the
+        // hip down and forward: between -180° and -90°
+        let (stance, swing) = (r.absolute_angles_rad[0], r.absolute_angles_rad[1]);
+        assert!(
+            stance < 0.0 && swing > -std::f64::consts::PI && swing < -std::f64::consts::FRAC_PI_2,
+            "{:?}",
+            r.absolute_angles_rad
+        );
         let text = render(&r);
         for key in ["pre-impact", "step length", "stable", "φ = 0 up", "dtheta1"] {
             assert!(text.contains(key), "{key} missing in\n{text}");

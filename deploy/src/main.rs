@@ -1,1 +1,321 @@
-fn main() {}
+//! The `footfall` command-line tool: gaits, single steps of the Poincaré map and the Jacobian
+//! benchmark of the walking models in `footfall-model`.
+
+mod bench;
+mod common;
+mod gait_cmd;
+mod step_cmd;
+
+use std::io::IsTerminal as _;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use footfall_model::poincare::JacobianMethod;
+use footfall_model::ModelKind;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde::Serialize;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "footfall",
+    version,
+    about = "Planar walking models: gaits, the once-per-step Poincaré map and its Jacobians",
+    long_about = "Planar walking models: gaits, the once-per-step Poincaré map x[n+1] = P(x[n], u[n]) \
+                  and its Jacobians A = ∂P/∂x, B = ∂P/∂u.\n\n\
+                  Models: nip (nonlinear inverted pendulum), cgw (compass gait walker), five-link (5-link biped). \
+                  Angles are in radians, lengths in metres, times in seconds; slopes are positive downhill in +x.\n\n\
+                  Examples:\n  \
+                  footfall gait --model cgw --slope 0.0523599\n  \
+                  footfall step --model cgw --json\n  \
+                  footfall bench jacobians --model cgw"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Find the model's starting period-one gait and its stability.
+    #[command(
+        allow_negative_numbers = true,
+        long_about = "Find the model's starting period-one gait: the pre-impact fixed point of P (section \
+                      coordinates and the absolute link angles from the vertical), the eigenvalues of A at it \
+                      (the translation mode removed), period, step length, speed and the controls that produce it.\n\n\
+                      The CGW walks passively downhill and on flat ground is driven by the rear-toe impulse; the \
+                      5-link uses its default controller; the NIP is passive and has no gait on level ground, so \
+                      without --slope it is put on a 3° (0.05236 rad) downhill slope.\n\n\
+                      Example:\n  \
+                      footfall gait --model cgw --slope 0.0523599\n  \
+                      footfall gait --model five-link --json"
+    )]
+    Gait(GaitArgs),
+    /// Take one step of the Poincaré map P and print A = ∂P/∂x, B = ∂P/∂u.
+    #[command(
+        allow_negative_numbers = true,
+        long_about = "Take one step of the Poincaré map from a pre-impact section state x under the once-per-step \
+                      controls u: print x_next = P(x, u), the swing duration t_c, the Jacobians A = ∂P/∂x and \
+                      B = ∂P/∂u, and the mechanical energy before and after.\n\n\
+                      Without --state or --control the starting gait's are used (see `footfall gait`). The starting \
+                      gait is found in any case when it exists: the CGW's hip PD acts about its swing trajectory.\n\n\
+                      Example:\n  \
+                      footfall step --model cgw --state 0,0.5,-1.2,1.0 --control 0,0.3,2,1,0.5,0.2 --method central\n  \
+                      footfall step --model cgw --json"
+    )]
+    Step(StepArgs),
+    /// Benchmarks.
+    #[command(
+        subcommand,
+        long_about = "Benchmarks of the model library.\n\n\
+                      Example:\n  \
+                      footfall bench jacobians --model cgw"
+    )]
+    Bench(BenchCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCommand {
+    /// Time analytic Jacobians of P against forward and central differences (thesis Table 7.1).
+    #[command(
+        allow_negative_numbers = true,
+        long_about = "Time one evaluation of P without Jacobians, with analytic A, B, and with forward and central \
+                      differences (median over --samples runs, after a warm-up), and measure each method's error \
+                      against a reference (central differences at rtol 1e-13). Finite differences use the step \
+                      with the smallest error from a sweep over 1e-3 ... 1e-8. The CGW runs at its passive 3° gait \
+                      with u = [0.2, 0.3, 2, 1, 0.5, 0.2] so that every column of B is nontrivial; the thesis' \
+                      Table 7.1 is shown beside. Progress goes to stderr.\n\n\
+                      Example:\n  \
+                      footfall bench jacobians --model cgw\n  \
+                      footfall bench jacobians --model cgw --samples 50 --json"
+    )]
+    Jacobians(BenchArgs),
+}
+
+/// The walking models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ModelArg {
+    /// Nonlinear inverted pendulum (point mass, massless legs, foot placement only)
+    Nip,
+    /// Compass gait walker (hip torque, two toe impulses)
+    Cgw,
+    /// 5-link biped (hip and knee torques)
+    #[value(alias = "5-link")]
+    FiveLink,
+}
+
+impl From<ModelArg> for ModelKind {
+    fn from(m: ModelArg) -> ModelKind {
+        match m {
+            ModelArg::Nip => ModelKind::Nip,
+            ModelArg::Cgw => ModelKind::Cgw,
+            ModelArg::FiveLink => ModelKind::FiveLink,
+        }
+    }
+}
+
+/// How to compute A and B.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    /// Forward sensitivities and the impact-time gradient, from one integration
+    Analytic,
+    /// Forward differences (P(x + h e_j) - P(x)) / h
+    Forward,
+    /// Central differences (P(x + h e_j) - P(x - h e_j)) / 2h
+    Central,
+}
+
+impl From<MethodArg> for JacobianMethod {
+    fn from(m: MethodArg) -> JacobianMethod {
+        match m {
+            MethodArg::Analytic => JacobianMethod::Analytic,
+            MethodArg::Forward => JacobianMethod::Forward,
+            MethodArg::Central => JacobianMethod::Central,
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+struct GaitArgs {
+    /// Walking model.
+    #[arg(long, value_enum)]
+    model: ModelArg,
+    /// Terrain slope, rad, positive downhill in +x [default: 0 for cgw and five-link, 0.05236 (3°) for nip].
+    #[arg(long, value_name = "RAD")]
+    slope: Option<f64>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+struct StepArgs {
+    /// Walking model.
+    #[arg(long, value_enum)]
+    model: ModelArg,
+    /// Terrain slope, rad, positive downhill in +x [default: 0 for cgw and five-link, 0.05236 (3°) for nip].
+    #[arg(long, value_name = "RAD")]
+    slope: Option<f64>,
+    /// Pre-impact section state x, comma-separated: cgw x_stance,step (m), dtheta1,dtheta2 (rad/s); nip
+    /// x_stance,step (m), dtheta1 (rad/s); five-link x_stance,step (m), knee_stance,knee_swing,torso (rad),
+    /// dtheta1..dtheta5 (rad/s) [default: the starting gait's].
+    #[arg(long, value_name = "X1,X2,...", allow_hyphen_values = true)]
+    state: Option<String>,
+    /// Once-per-step controls u, comma-separated: cgw u_i1,u_i2 (N s), kp1,kp2 (N m/rad), kd1,kd2 (N m s/rad);
+    /// nip next_step (m); five-link kp3,kp4 (N m/rad), kd3,kd4 (N m s/rad), l_step (m), l_swing (fraction of
+    /// leg length) [default: the starting gait's].
+    #[arg(long, value_name = "U1,U2,...", allow_hyphen_values = true)]
+    control: Option<String>,
+    /// How to compute A and B.
+    #[arg(long, value_enum, default_value = "analytic")]
+    method: MethodArg,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+struct BenchArgs {
+    /// Walking model.
+    #[arg(long, value_enum, default_value = "cgw")]
+    model: ModelArg,
+    /// Terrain slope, rad, positive downhill in +x [default: 0.05236 (3°) for cgw and nip, 0 for five-link].
+    #[arg(long, value_name = "RAD")]
+    slope: Option<f64>,
+    /// Timed runs per method (each a full evaluation of P); the median is reported.
+    #[arg(long, value_name = "N", default_value_t = 200)]
+    samples: usize,
+    /// Print one JSON object instead of the table (progress still goes to stderr).
+    #[arg(long)]
+    json: bool,
+}
+
+fn print_json<T: Serialize>(v: &T) -> Result<()> {
+    println!("{}", serde_json::to_string_pretty(v)?);
+    Ok(())
+}
+
+fn progress_bar(total: u64) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    let style =
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+    pb.set_style(style);
+    pb
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Gait(a) => {
+            let kind = ModelKind::from(a.model);
+            let (slope, note) = common::resolve_slope(kind, a.slope)?;
+            let report = gait_cmd::compute(kind, slope, note)?;
+            if a.json {
+                print_json(&report)
+            } else {
+                print!("{}", gait_cmd::render(&report));
+                Ok(())
+            }
+        }
+        Command::Step(a) => {
+            let kind = ModelKind::from(a.model);
+            let (slope, note) = common::resolve_slope(kind, a.slope)?;
+            let req = step_cmd::StepRequest {
+                kind,
+                slope,
+                state: a.state,
+                control: a.control,
+                method: a.method.into(),
+            };
+            let mut report = step_cmd::compute(&req)?;
+            if a.json {
+                for n in &report.notes {
+                    eprintln!("warning: {n}");
+                }
+                print_json(&report)
+            } else {
+                if let Some(n) = note {
+                    report.notes.insert(0, n);
+                }
+                print!("{}", step_cmd::render(&report));
+                Ok(())
+            }
+        }
+        Command::Bench(BenchCommand::Jacobians(a)) => {
+            let kind = ModelKind::from(a.model);
+            let slope = a.slope.unwrap_or_else(|| bench::default_slope(kind));
+            common::check_slope(slope)?;
+            let req = bench::BenchRequest {
+                kind,
+                slope,
+                samples: a.samples,
+            };
+            let pb = progress_bar(bench::total_ticks(a.samples));
+            let report = bench::run(&req, &pb);
+            pb.finish_and_clear();
+            let report = report?;
+            if a.json {
+                print_json(&report)
+            } else {
+                print!("{}", bench::render(&report));
+                Ok(())
+            }
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn negative_slopes_and_states_parse() {
+        let cli = Cli::try_parse_from([
+            "footfall",
+            "step",
+            "--model",
+            "cgw",
+            "--slope",
+            "-0.01",
+            "--state",
+            "-1,0.5,-1.2,1",
+        ])
+        .unwrap();
+        match cli.command {
+            Command::Step(a) => {
+                assert_eq!(a.slope, Some(-0.01));
+                assert_eq!(a.state.as_deref(), Some("-1,0.5,-1.2,1"));
+                assert_eq!(a.method, MethodArg::Analytic);
+            }
+            other => panic!("{other:?}"),
+        }
+        let cli = Cli::try_parse_from(["footfall", "bench", "jacobians"]).unwrap();
+        match cli.command {
+            Command::Bench(BenchCommand::Jacobians(a)) => {
+                assert_eq!(a.model, ModelArg::Cgw);
+                assert_eq!(a.samples, 200);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

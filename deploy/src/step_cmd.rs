@@ -9,7 +9,9 @@ use footfall_model::terrain::Terrain;
 use footfall_model::{AnyWalker, ModelKind, Walker};
 use serde::Serialize;
 
-use crate::common::{check_len, describe_slope, matrix_table, name_values, parse_values, rows, unit_of};
+use crate::common::{
+    check_len, describe_slope, matrix_table, name_values, parse_values, rows, unit_of,
+};
 
 /// What the user asked for.
 #[derive(Debug, Clone)]
@@ -91,13 +93,18 @@ pub fn compute(req: &StepRequest) -> Result<StepReport> {
     let mut notes = Vec::new();
 
     // The starting gait gives the defaults and, for the CGW, the reference its hip PD acts about.
-    let (walker, x, u) = match (starting_gait(req.kind, req.slope, &settings), state.clone(), control.clone()) {
+    let (walker, x, u) = match (
+        starting_gait(req.kind, req.slope, &settings),
+        state.clone(),
+        control.clone(),
+    ) {
         (Ok((w, g)), s, c) => (w, s.unwrap_or(g.x), c.unwrap_or(g.u)),
         (Err(e), Some(s), Some(c)) => {
             if req.kind == ModelKind::Cgw {
                 notes.push(format!(
-                    "no starting gait on {} ({e}); the hip PD has no reference trajectory, so its gains act about the \
-                     current state",
+                    "no starting gait on {} ({e}); the hip PD has no reference trajectory and its torque is zero \
+                     whatever the gains; the library's analytic A, B still differentiate the gains, so with \
+                     nonzero gains prefer --method central",
                     describe_slope(req.slope)
                 ));
             }
@@ -105,16 +112,21 @@ pub fn compute(req: &StepRequest) -> Result<StepReport> {
         }
         (Err(e), _, _) => {
             return Err(anyhow::Error::new(e).context(format!(
-                "finding the {} starting gait on {} (needed because --state or --control was omitted)",
-                req.kind.name(),
-                describe_slope(req.slope)
-            )))
+            "finding the {} starting gait on {} (needed because --state or --control was omitted)",
+            req.kind.name(),
+            describe_slope(req.slope)
+        )))
         }
     };
 
     let mut data = StepData::new(&walker);
     let out = step(&walker, &mut data, &x, &u, Some(req.method), &settings).with_context(|| {
-        format!("stepping {} from {} under {}", req.kind.name(), name_values(walker.state_names(), &x), name_values(walker.control_names(), &u))
+        format!(
+            "stepping {} from {} under {}",
+            req.kind.name(),
+            name_values(walker.state_names(), &x),
+            name_values(walker.control_names(), &u)
+        )
     })?;
     Ok(StepReport {
         model: req.kind.name(),
@@ -122,8 +134,16 @@ pub fn compute(req: &StepRequest) -> Result<StepReport> {
         method: req.method,
         state_names: walker.state_names().to_vec(),
         control_names: walker.control_names().to_vec(),
-        state_source: if state.is_some() { "given" } else { "starting gait" },
-        control_source: if control.is_some() { "given" } else { "starting gait" },
+        state_source: if state.is_some() {
+            "given"
+        } else {
+            "starting gait"
+        },
+        control_source: if control.is_some() {
+            "given"
+        } else {
+            "starting gait"
+        },
         state: x,
         control: u,
         x_next: data.x_next.clone(),
@@ -157,8 +177,18 @@ pub fn render(r: &StepReport) -> String {
     for n in &r.notes {
         let _ = writeln!(s, "note     {n}");
     }
-    let _ = writeln!(s, "state    {}  ({})", name_values(&r.state_names, &r.state), r.state_source);
-    let _ = writeln!(s, "control  {}  ({})", name_values(&r.control_names, &r.control), r.control_source);
+    let _ = writeln!(
+        s,
+        "state    {}  ({})",
+        name_values(&r.state_names, &r.state),
+        r.state_source
+    );
+    let _ = writeln!(
+        s,
+        "control  {}  ({})",
+        name_values(&r.control_names, &r.control),
+        r.control_source
+    );
     let _ = writeln!(s, "method   {}", method_name(r.method));
     let _ = writeln!(s);
     let _ = writeln!(
@@ -169,11 +199,19 @@ pub fn render(r: &StepReport) -> String {
     let _ = writeln!(s, "x_next:");
     let w = r.state_names.iter().map(|n| n.len()).max().unwrap_or(0);
     for ((name, v), x) in r.state_names.iter().zip(&r.x_next).zip(&r.state) {
-        let _ = writeln!(s, "  {name:w$} = {v:>12.6} {:<6} (was {x:.6})", unit_of(name));
+        let _ = writeln!(
+            s,
+            "  {name:w$} = {v:>12.6} {:<6} (was {x:.6})",
+            unit_of(name)
+        );
     }
     let _ = writeln!(s, "energy (total mechanical, potential from z = 0):");
     let _ = writeln!(s, "  before (pre-impact)    {:>12.6} J", r.energy_before_j);
-    let _ = writeln!(s, "  just after impact      {:>12.6} J", r.energy_after_impact_j);
+    let _ = writeln!(
+        s,
+        "  just after impact      {:>12.6} J",
+        r.energy_after_impact_j
+    );
     let _ = writeln!(s, "  after (next touchdown) {:>12.6} J", r.energy_after_j);
     let _ = writeln!(s);
     let row_names: Vec<String> = r.state_names.iter().map(|n| format!("{n}'")).collect();
@@ -210,20 +248,34 @@ mod tests {
         // a period-one gait: the next state is the same, one step further
         assert!((r.x_next[0] - r.state[1]).abs() < 1e-8);
         for i in 1..4 {
-            assert!((r.x_next[i] - r.state[i]).abs() < 1e-8, "{:?} vs {:?}", r.x_next, r.state);
+            assert!(
+                (r.x_next[i] - r.state[i]).abs() < 1e-8,
+                "{:?} vs {:?}",
+                r.x_next,
+                r.state
+            );
         }
         // passive walker downhill: what the impact takes, the slope gives back
         assert!(r.energy_after_impact_j < r.energy_before_j);
-        assert!((r.energy_after_j - r.energy_after_impact_j).abs() < 1e-6 * r.energy_before_j.abs());
+        assert!(
+            (r.energy_after_j - r.energy_after_impact_j).abs() < 1e-6 * r.energy_before_j.abs()
+        );
         let text = render(&r);
         assert!(text.contains("A = ") && text.contains("dtheta2'") && text.contains("kd2"));
     }
 
     #[test]
     fn rejects_bad_inputs_early() {
-        let e = compute(&req(Some("0,0.5"), Some("0,0,0,0,0,0"))).unwrap_err().to_string();
-        assert_eq!(e, "--state needs 4 values (x_stance, step, dtheta1, dtheta2), got 2");
-        let e = compute(&req(None, Some("0,x,0,0,0,0"))).unwrap_err().to_string();
+        let e = compute(&req(Some("0,0.5"), Some("0,0,0,0,0,0")))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "--state needs 4 values (x_stance, step, dtheta1, dtheta2), got 2"
+        );
+        let e = compute(&req(None, Some("0,x,0,0,0,0")))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("--control") && e.contains("`x`"), "{e}");
     }
 

@@ -44,7 +44,10 @@ where
     F: FnMut(&[Dual64], &mut [Dual64]),
 {
     let n_in = x.len();
-    assert!(n_in <= MAX_AD && n_out <= MAX_AD, "jacobian: dimension over MAX_AD");
+    assert!(
+        n_in <= MAX_AD && n_out <= MAX_AD,
+        "jacobian: dimension over MAX_AD"
+    );
     let mut xin = [Dual64::from(0.0); MAX_AD];
     let mut out = [Dual64::from(0.0); MAX_AD];
     for j in 0..n_in {

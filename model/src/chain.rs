@@ -48,7 +48,15 @@ pub struct DhLink {
 impl DhLink {
     /// A planar link without friction.
     pub fn new(a: f64, mass: f64, lc: f64, inertia: f64) -> Self {
-        DhLink { a, alpha: 0.0, d: 0.0, mass, lc, inertia, friction: 0.0 }
+        DhLink {
+            a,
+            alpha: 0.0,
+            d: 0.0,
+            mass,
+            lc,
+            inertia,
+            friction: 0.0,
+        }
     }
 }
 
@@ -103,10 +111,16 @@ impl Chain {
             });
         }
         if !g.is_finite() || g < 0.0 {
-            return Err(ModelError::BadDh { link: 0, reason: format!("gravity {g} is not >= 0") });
+            return Err(ModelError::BadDh {
+                link: 0,
+                reason: format!("gravity {g} is not >= 0"),
+            });
         }
         for (i, l) in links.iter().enumerate() {
-            let bad = |reason: String| ModelError::BadDh { link: i + 1, reason };
+            let bad = |reason: String| ModelError::BadDh {
+                link: i + 1,
+                reason,
+            };
             for (name, v) in [
                 ("a", l.a),
                 ("alpha", l.alpha),
@@ -130,7 +144,10 @@ impl Chain {
                 return Err(bad("a, mass, inertia and friction must be >= 0".into()));
             }
             if l.lc < 0.0 || (l.a > 0.0 && l.lc > l.a) {
-                return Err(bad(format!("lc = {} must lie on the link (0..={})", l.lc, l.a)));
+                return Err(bad(format!(
+                    "lc = {} must lie on the link (0..={})",
+                    l.lc, l.a
+                )));
             }
         }
         if links[0].friction != 0.0 {
@@ -170,7 +187,10 @@ impl Chain {
             dynamic_dof -= 1;
         }
         if dynamic_dof == 0 {
-            return Err(ModelError::BadDh { link: 1, reason: "the chain has no mass".into() });
+            return Err(ModelError::BadDh {
+                link: 1,
+                reason: "the chain has no mass".into(),
+            });
         }
         for b in 0..dynamic_dof {
             if mu[b * s + b] <= 0.0 {
@@ -180,7 +200,14 @@ impl Chain {
                 });
             }
         }
-        Ok(Chain { links, g, mu, nu, total_mass, dynamic_dof })
+        Ok(Chain {
+            links,
+            g,
+            mu,
+            nu,
+            total_mass,
+            dynamic_dof,
+        })
     }
 
     /// Number of links S.
@@ -274,7 +301,13 @@ impl Chain {
     }
 
     /// Velocity of the centre of mass of link `a`, for a base moving at `base_vel`.
-    pub fn com_velocity<T: Num>(&self, base_vel: [T; 2], phi: &[T], dphi: &[T], a: usize) -> [T; 2] {
+    pub fn com_velocity<T: Num>(
+        &self,
+        base_vel: [T; 2],
+        phi: &[T],
+        dphi: &[T],
+        a: usize,
+    ) -> [T; 2] {
         let mut v = base_vel;
         for b in 0..=a {
             let e = ddir(phi[b]);
@@ -289,7 +322,8 @@ impl Chain {
         let mut t = c::<T>(0.0);
         for (a, l) in self.links.iter().enumerate() {
             let v = self.com_velocity(base_vel, phi, dphi, a);
-            t += (v[0] * v[0] + v[1] * v[1]) * (0.5 * l.mass) + dphi[a] * dphi[a] * (0.5 * l.inertia);
+            t += (v[0] * v[0] + v[1] * v[1]) * (0.5 * l.mass)
+                + dphi[a] * dphi[a] * (0.5 * l.inertia);
         }
         t
     }
@@ -348,15 +382,20 @@ impl Chain {
 
     /// Absolute link angles φ from joint angles Θ.
     pub fn absolute_angles(theta: &[f64]) -> Vec<f64> {
-        theta.iter().scan(0.0, |acc, t| {
-            *acc += t;
-            Some(*acc)
-        }).collect()
+        theta
+            .iter()
+            .scan(0.0, |acc, t| {
+                *acc += t;
+                Some(*acc)
+            })
+            .collect()
     }
 
     /// Joint angles Θ from absolute link angles φ.
     pub fn joint_angles(phi: &[f64]) -> Vec<f64> {
-        (0..phi.len()).map(|i| if i == 0 { phi[0] } else { phi[i] - phi[i - 1] }).collect()
+        (0..phi.len())
+            .map(|i| if i == 0 { phi[0] } else { phi[i] - phi[i - 1] })
+            .collect()
     }
 
     /// T: φ = T Θ.
@@ -452,11 +491,16 @@ impl Chain {
         ddphi: &mut [f64],
     ) {
         let k = self.dynamic_dof;
+        // sin(φ_b - φ_c) is odd and cos even in (b, c): one sin_cos per pair
         for b in 0..k {
-            for cc in 0..k {
+            data.sin_d[b * k + b] = 0.0;
+            data.cos_d[b * k + b] = 1.0;
+            for cc in b + 1..k {
                 let (s, co) = (phi[b] - phi[cc]).sin_cos();
                 data.sin_d[b * k + cc] = s;
                 data.cos_d[b * k + cc] = co;
+                data.sin_d[cc * k + b] = -s;
+                data.cos_d[cc * k + b] = co;
             }
         }
         for b in 0..k {

@@ -32,7 +32,12 @@ pub struct GaitSpec {
 
 impl GaitSpec {
     pub fn passive() -> Self {
-        GaitSpec { free_controls: vec![], pinned: vec![], tol: 1e-10, max_iterations: 40 }
+        GaitSpec {
+            free_controls: vec![],
+            pinned: vec![],
+            tol: 1e-10,
+            max_iterations: 40,
+        }
     }
 }
 
@@ -64,13 +69,22 @@ impl Gait {
     }
 
     pub fn spectral_radius(&self) -> f64 {
-        self.eigenvalues.iter().map(|e| e.norm()).fold(0.0, f64::max)
+        self.eigenvalues
+            .iter()
+            .map(|e| e.norm())
+            .fold(0.0, f64::max)
     }
 }
 
 /// Iterate P from `x` under fixed `u` for `steps` steps (the walker's own basin pulls a stable
 /// gait in); returns the last section state moved back to x_stance = 0.
-pub fn settle<W: Walker>(w: &W, x: &[f64], u: &[f64], steps: usize, settings: &Settings) -> Result<Vec<f64>, ModelError> {
+pub fn settle<W: Walker>(
+    w: &W,
+    x: &[f64],
+    u: &[f64],
+    steps: usize,
+    settings: &Settings,
+) -> Result<Vec<f64>, ModelError> {
     let mut data = StepData::new(w);
     let mut x = x.to_vec();
     for _ in 0..steps {
@@ -91,7 +105,9 @@ pub fn find_gait<W: Walker>(
 ) -> Result<Gait, ModelError> {
     let nx = w.nx();
     if spec.pinned.len() != spec.free_controls.len() {
-        return Err(ModelError::NoGait("pin as many section coordinates as free controls".into()));
+        return Err(ModelError::NoGait(
+            "pin as many section coordinates as free controls".into(),
+        ));
     }
     let mut x = x0.to_vec();
     let mut u = u0.to_vec();
@@ -100,7 +116,9 @@ pub fn find_gait<W: Walker>(
         x[i] = v;
     }
     // unknowns: free section coordinates (1.., not pinned), then free controls
-    let free_x: Vec<usize> = (1..nx).filter(|i| !spec.pinned.iter().any(|p| p.0 == *i)).collect();
+    let free_x: Vec<usize> = (1..nx)
+        .filter(|i| !spec.pinned.iter().any(|p| p.0 == *i))
+        .collect();
     let nk = free_x.len() + spec.free_controls.len();
     let mut data = StepData::new(w);
     let residual = |data: &StepData, x: &[f64]| -> DVector<f64> {
@@ -110,7 +128,14 @@ pub fn find_gait<W: Walker>(
     let mut r_norm = f64::INFINITY;
     for it in 0..spec.max_iterations {
         iterations = it;
-        step(w, &mut data, &x, &u, Some(JacobianMethod::Analytic), settings)?;
+        step(
+            w,
+            &mut data,
+            &x,
+            &u,
+            Some(JacobianMethod::Analytic),
+            settings,
+        )?;
         let r = residual(&data, &x);
         r_norm = r.amax();
         if r_norm < spec.tol {
@@ -155,11 +180,20 @@ pub fn find_gait<W: Walker>(
             alpha *= 0.5;
         }
         if !accepted {
-            return Err(ModelError::NoGait(format!("Newton stalled at residual {r_norm:.3e}")));
+            return Err(ModelError::NoGait(format!(
+                "Newton stalled at residual {r_norm:.3e}"
+            )));
         }
     }
     if r_norm >= spec.tol {
-        step(w, &mut data, &x, &u, Some(JacobianMethod::Analytic), settings)?;
+        step(
+            w,
+            &mut data,
+            &x,
+            &u,
+            Some(JacobianMethod::Analytic),
+            settings,
+        )?;
         r_norm = residual(&data, &x).amax();
         if r_norm >= spec.tol {
             return Err(ModelError::NoGait(format!(
@@ -189,8 +223,16 @@ pub fn find_gait<W: Walker>(
 /// The gait every later stage plans from: the passive gait on a slope (CGW, NIP), a gait driven
 /// by the rear-toe impulse on flat ground (CGW), or the controlled gait of the 5-link. For the
 /// CGW the returned walker carries this gait as the reference its hip PD acts about.
-pub fn starting_gait(kind: ModelKind, slope: f64, settings: &Settings) -> Result<(AnyWalker, Gait), ModelError> {
-    let terrain = if slope == 0.0 { Terrain::flat() } else { Terrain::sloped(slope) };
+pub fn starting_gait(
+    kind: ModelKind,
+    slope: f64,
+    settings: &Settings,
+) -> Result<(AnyWalker, Gait), ModelError> {
+    let terrain = if slope == 0.0 {
+        Terrain::flat()
+    } else {
+        Terrain::sloped(slope)
+    };
     match kind {
         ModelKind::Cgw => {
             let w = CompassGait::thesis(terrain)?;
@@ -205,7 +247,11 @@ pub fn starting_gait(kind: ModelKind, slope: f64, settings: &Settings) -> Result
                 let g3 = find_gait(&slope_w, &x, &passive, &GaitSpec::passive(), settings)?;
                 let mut u = passive.clone();
                 u[1] = 1.0;
-                let spec = GaitSpec { free_controls: vec![1], pinned: vec![(1, g3.x[1])], ..GaitSpec::passive() };
+                let spec = GaitSpec {
+                    free_controls: vec![1],
+                    pinned: vec![(1, g3.x[1])],
+                    ..GaitSpec::passive()
+                };
                 find_gait(&w, &g3.x, &u, &spec, settings)?
             };
             let reference = cgw_reference(&w, &gait, settings)?;
@@ -221,7 +267,11 @@ pub fn starting_gait(kind: ModelKind, slope: f64, settings: &Settings) -> Result
             }
             let w = InvertedPendulum::thesis(terrain)?;
             let step_len = 0.4 * w.leg;
-            let spec = GaitSpec { free_controls: vec![0], pinned: vec![(1, step_len)], ..GaitSpec::passive() };
+            let spec = GaitSpec {
+                free_controls: vec![0],
+                pinned: vec![(1, step_len)],
+                ..GaitSpec::passive()
+            };
             let u = vec![step_len];
             let x = settle(&w, &[0.0, step_len, -1.2], &u, 30, settings)?;
             let gait = find_gait(&w, &x, &u, &spec, settings)?;
@@ -250,17 +300,30 @@ pub fn five_link_guess(w: &FiveLink) -> Vec<f64> {
 }
 
 /// Sample a gait's swing phase as the reference trajectory of the CGW's hip PD.
-pub fn cgw_reference(w: &CompassGait, gait: &Gait, settings: &Settings) -> Result<Reference, ModelError> {
+pub fn cgw_reference(
+    w: &CompassGait,
+    gait: &Gait,
+    settings: &Settings,
+) -> Result<Reference, ModelError> {
     let mut t = Vec::new();
     let mut y = Vec::new();
-    let tol = Tolerances { h_max: 0.01, ..settings.tol };
+    let tol = Tolerances {
+        h_max: 0.01,
+        ..settings.tol
+    };
     crate::poincare::trajectory(w, &gait.x, &gait.u, &tol, &mut |ti, q, ddphi| {
         if t.last().is_some_and(|&l| ti <= l) {
             return;
         }
         t.push(ti);
-        y.extend_from_slice(&[q.phi[0], q.phi[1] - q.phi[0], q.dphi[0], q.dphi[1] - q.dphi[0]]);
+        y.extend_from_slice(&[
+            q.phi[0],
+            q.phi[1] - q.phi[0],
+            q.dphi[0],
+            q.dphi[1] - q.dphi[0],
+        ]);
         y.extend_from_slice(&[ddphi[0], ddphi[1] - ddphi[0]]);
     })?;
-    Reference::new(2, t, y).ok_or_else(|| ModelError::NoGait("the gait's swing is too short to sample".into()))
+    Reference::new(2, t, y)
+        .ok_or_else(|| ModelError::NoGait("the gait's swing is too short to sample".into()))
 }

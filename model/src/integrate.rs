@@ -55,14 +55,25 @@ pub struct Tolerances {
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Tolerances { rtol: 1e-9, atol: 1e-11, h_max: 0.02, h_init: 1e-3, t_max: 5.0, max_steps: 100_000 }
+        Tolerances {
+            rtol: 1e-9,
+            atol: 1e-11,
+            h_max: 0.02,
+            h_init: 1e-3,
+            t_max: 5.0,
+            max_steps: 100_000,
+        }
     }
 }
 
 impl Tolerances {
     /// Same settings at another relative tolerance (absolute tolerance scaled along).
     pub fn with_rtol(self, rtol: f64) -> Self {
-        Tolerances { rtol, atol: rtol * 1e-2, ..self }
+        Tolerances {
+            rtol,
+            atol: rtol * 1e-2,
+            ..self
+        }
     }
 }
 
@@ -70,7 +81,9 @@ impl Tolerances {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Ending {
     /// Touchdown at this time; the integrator's state is the state at touchdown.
-    Touchdown { t: f64 },
+    Touchdown {
+        t: f64,
+    },
     Fell(Fall),
 }
 
@@ -162,7 +175,14 @@ impl Dopri {
     /// One Dormand–Prince step of size `h` from (t, y0) with k[0] = f(t, y0) already set.
     /// Writes the 5th-order solution to `y_new` and k[1..7] (k[6] = f at the new point).
     /// Returns the scaled error norm over the first `n_err` components.
-    fn step<S: OdeSystem>(&mut self, sys: &mut S, t: f64, y0: &[f64], h: f64, tol: &Tolerances) -> f64 {
+    fn step<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        y0: &[f64],
+        h: f64,
+        tol: &Tolerances,
+    ) -> f64 {
         let n = y0.len();
         let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
         let tmp = &mut self.tmp;
@@ -183,22 +203,22 @@ impl Dopri {
         }
         sys.rhs(t + C5 * h, tmp, k5);
         for i in 0..n {
-            tmp[i] = y0[i]
-                + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+            tmp[i] =
+                y0[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
         sys.rhs(t + h, tmp, k6);
         let y_new = &mut self.y_new;
         for i in 0..n {
-            y_new[i] = y0[i]
-                + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+            y_new[i] =
+                y0[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
         sys.rhs(t + h, y_new, k7);
         self.stats.rhs_evals += 6;
         let ne = sys.n_err();
         let mut err = 0.0;
         for i in 0..ne {
-            let e = h
-                * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let e =
+                h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let sc = tol.atol + tol.rtol * y0[i].abs().max(y_new[i].abs());
             err += (e / sc) * (e / sc);
         }
@@ -213,7 +233,8 @@ impl Dopri {
             let r2 = self.y_new[i] - y0;
             let r3 = h * k1[i] - r2;
             let r4 = r2 - h * k7[i] - r3;
-            let r5 = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
+            let r5 =
+                h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
             let th1 = 1.0 - theta;
             self.dense[i] = y0 + theta * (r2 + th1 * (r3 + theta * (r4 + th1 * r5)));
         }
@@ -241,7 +262,10 @@ impl Dopri {
         let mut last_rejected = false;
         loop {
             if self.stats.accepted + self.stats.rejected >= tol.max_steps {
-                return Err(format!("more than {} steps without touchdown", tol.max_steps));
+                return Err(format!(
+                    "more than {} steps without touchdown",
+                    tol.max_steps
+                ));
             }
             if t - t0 >= tol.t_max {
                 return Ok(Ending::Fell(Fall::NoTouchdown { t_max: tol.t_max }));
@@ -297,7 +321,14 @@ impl Dopri {
 
     /// Root of the guard on the dense output of the step [t, t + h]; `None` if the crossing
     /// does not count (a scuff).
-    fn locate<S: OdeSystem>(&mut self, sys: &mut S, t: f64, h: f64, g0: f64, g1: f64) -> Option<f64> {
+    fn locate<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        g0: f64,
+        g1: f64,
+    ) -> Option<f64> {
         let ne = sys.n_err();
         // Illinois (modified regula falsi) on θ ∈ [0, 1].
         let (mut a, mut b, mut ga, mut gb) = (0.0, 1.0, g0, g1);
@@ -340,7 +371,14 @@ impl Dopri {
 
     /// Newton on exact RK steps from (t, z) to the guard's root near `t_e`. Leaves the state at
     /// touchdown in `z` and returns the touchdown time.
-    fn refine<S: OdeSystem>(&mut self, sys: &mut S, t: f64, mut t_e: f64, z: &mut [f64], tol: &Tolerances) -> f64 {
+    fn refine<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        mut t_e: f64,
+        z: &mut [f64],
+        tol: &Tolerances,
+    ) -> f64 {
         let ne = sys.n_err();
         // `z` still holds the state at the start of the step and k[0] its derivative.
         let mut best = (f64::INFINITY, t_e);

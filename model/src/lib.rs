@@ -21,6 +21,9 @@
 //! [`poincare::StepData`] that is allocated once (the Model/Data split of Pinocchio and
 //! Crocoddyl), so evaluating P allocates nothing once warmed up.
 
+// Index loops read like the equations they implement (Σ_c μ_bc …); keep them.
+#![allow(clippy::needless_range_loop)]
+
 pub mod ad;
 pub mod chain;
 pub mod gait;
@@ -57,9 +60,14 @@ pub enum Fall {
 impl std::fmt::Display for Fall {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Fall::HipBelowGround { t } => write!(f, "the hip went below the ground at t = {t:.3} s"),
+            Fall::HipBelowGround { t } => {
+                write!(f, "the hip went below the ground at t = {t:.3} s")
+            }
             Fall::NoTouchdown { t_max } => {
-                write!(f, "no touchdown within {t_max:.2} s (the walker fell back or stalled)")
+                write!(
+                    f,
+                    "no touchdown within {t_max:.2} s (the walker fell back or stalled)"
+                )
             }
             Fall::FootInGap { x } => write!(f, "the swing foot fell into a gap at x = {x:.3} m"),
         }
@@ -72,9 +80,17 @@ pub enum ModelError {
     #[error("the walker fell: {0}")]
     Fell(Fall),
     #[error("non-finite {what}: {name} = {value}")]
-    NonFinite { what: &'static str, name: String, value: f64 },
+    NonFinite {
+        what: &'static str,
+        name: String,
+        value: f64,
+    },
     #[error("{what} has length {got}, expected {expected}")]
-    Dimension { what: &'static str, got: usize, expected: usize },
+    Dimension {
+        what: &'static str,
+        got: usize,
+        expected: usize,
+    },
     #[error("bad DH data for link {link}: {reason}")]
     BadDh { link: usize, reason: String },
     #[error("infeasible section state: {0}")]
@@ -91,7 +107,9 @@ pub enum ModelError {
 pub fn check_finite(what: &'static str, names: &[&str], v: &[f64]) -> Result<(), ModelError> {
     for (i, &value) in v.iter().enumerate() {
         if !value.is_finite() {
-            let name = names.get(i).map_or_else(|| format!("[{i}]"), |n| (*n).to_string());
+            let name = names
+                .get(i)
+                .map_or_else(|| format!("[{i}]"), |n| (*n).to_string());
             return Err(ModelError::NonFinite { what, name, value });
         }
     }

@@ -26,6 +26,9 @@ use crate::integrate::{Dopri, Ending, OdeSystem, Stats, Tolerances};
 use crate::models::{check_inputs, FullState, Walker};
 use crate::{Fall, ModelError, MAX_LINKS};
 
+/// Called with every accepted point of a swing: (t, q, φ̈).
+pub type Recorder<'r> = &'r mut dyn FnMut(f64, &FullState<f64>, &[f64]);
+
 /// How to compute A and B.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -45,7 +48,9 @@ impl std::str::FromStr for JacobianMethod {
             "analytic" => Ok(Self::Analytic),
             "forward" => Ok(Self::Forward),
             "central" => Ok(Self::Central),
-            o => Err(format!("unknown Jacobian method `{o}` (expected analytic, forward or central)")),
+            o => Err(format!(
+                "unknown Jacobian method `{o}` (expected analytic, forward or central)"
+            )),
         }
     }
 }
@@ -60,7 +65,10 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { tol: Tolerances::default(), fd_step: 1e-6 }
+        Settings {
+            tol: Tolerances::default(),
+            fd_step: 1e-6,
+        }
     }
 }
 
@@ -93,6 +101,7 @@ pub struct StepData {
     fd_x: Vec<f64>,
     fd_u: Vec<f64>,
     fd_plus: Vec<f64>,
+    fd_nominal: Vec<f64>,
     /// P(x, u).
     pub x_next: Vec<f64>,
     /// A = ∂P/∂x (n_x × n_x), valid after a call with Jacobians.
@@ -156,6 +165,7 @@ impl StepData {
             fd_x: vec![0.0; nx],
             fd_u: vec![0.0; nu],
             fd_plus: vec![0.0; nx],
+            fd_nominal: vec![0.0; nx],
             x_next: vec![0.0; nx],
             a: DMatrix::zeros(nx, nx),
             b: DMatrix::zeros(nx, nu),
@@ -180,7 +190,7 @@ struct Flow<'a, 'r, W: Walker> {
     nx: usize,
     np: usize,
     sens: bool,
-    recorder: Option<&'r mut dyn FnMut(f64, &FullState<f64>, &[f64])>,
+    recorder: Option<Recorder<'r>>,
 }
 
 impl<W: Walker> Flow<'_, '_, W> {
@@ -194,6 +204,18 @@ impl<W: Walker> Flow<'_, '_, W> {
     /// ∂Q/∂φ, ∂Q/∂φ̇, ∂Q/∂u of the controller by dual numbers, one direction at a time.
     fn force_jacobians(&mut self, t: f64, phi: &[f64], dphi: &[f64]) {
         let (k, nu) = (self.k, self.u.len());
+        let s = &mut *self.s;
+        if self.w.control_force_jacobian(
+            t,
+            phi,
+            dphi,
+            self.u,
+            &mut s.dq_dphi,
+            &mut s.dq_ddphi,
+            &mut s.dq_du,
+        ) {
+            return;
+        }
         let mut pd = [Dual64::from(0.0); MAX_LINKS];
         let mut vd = [Dual64::from(0.0); MAX_LINKS];
         let mut ud = [Dual64::from(0.0); crate::ad::MAX_AD];
@@ -206,7 +228,8 @@ impl<W: Walker> Flow<'_, '_, W> {
             for j in 0..nu {
                 ud[j] = Dual64::new(self.u[j], if dir == 2 * k + j { 1.0 } else { 0.0 });
             }
-            self.w.control_force(t, &pd[..k], &vd[..k], &ud[..nu], &mut out[..k]);
+            self.w
+                .control_force(t, &pd[..k], &vd[..k], &ud[..nu], &mut out[..k]);
             for b in 0..k {
                 let d = out[b].eps;
                 if dir < k {
@@ -231,7 +254,8 @@ impl<W: Walker> OdeSystem for Flow<'_, '_, W> {
     fn rhs(&mut self, t: f64, z: &[f64], dz: &mut [f64]) {
         let k = self.k;
         let (phi, dphi) = (&z[..k], &z[k..2 * k]);
-        self.w.control_force(t, phi, dphi, self.u, &mut self.s.q_force);
+        self.w
+            .control_force(t, phi, dphi, self.u, &mut self.s.q_force);
         let chain = self.w.chain();
         chain.forward_dynamics(self.chain, phi, dphi, &self.s.q_force, &mut self.s.ddphi);
         dz[..k].copy_from_slice(dphi);
@@ -268,7 +292,11 @@ impl<W: Walker> OdeSystem for Flow<'_, '_, W> {
             let (yp, yv) = (&z[off..off + k], &z[off + k..off + 2 * k]);
             dz[off..off + k].copy_from_slice(yv);
             for b in 0..k {
-                let mut acc = if p >= self.nx { s.dq_du[b * nu + p - self.nx] } else { 0.0 };
+                let mut acc = if p >= self.nx {
+                    s.dq_du[b * nu + p - self.nx]
+                } else {
+                    0.0
+                };
                 for cc in 0..k {
                     acc += s.j_phi[b * k + cc] * yp[cc] + s.j_dphi[b * k + cc] * yv[cc];
                 }
@@ -330,7 +358,10 @@ pub fn step<W: Walker>(
         Some(JacobianMethod::Analytic) => rollout(w, data, x, u, true, &settings.tol, None)?,
         Some(m) => finite_differences(w, data, x, u, m, settings)?,
     }
-    Ok(StepOutcome { t_c: data.t_c, stats: data.stats })
+    Ok(StepOutcome {
+        t_c: data.t_c,
+        stats: data.stats,
+    })
 }
 
 /// Integrate one step and record every accepted point: (t, q, φ̈).
@@ -339,7 +370,7 @@ pub fn trajectory<W: Walker>(
     x: &[f64],
     u: &[f64],
     tol: &Tolerances,
-    record: &mut dyn FnMut(f64, &FullState<f64>, &[f64]),
+    record: Recorder<'_>,
 ) -> Result<StepData, ModelError> {
     check_inputs(w, x, u)?;
     let mut data = StepData::new(w);
@@ -356,35 +387,25 @@ fn finite_differences<W: Walker>(
     settings: &Settings,
 ) -> Result<(), ModelError> {
     let (nx, nu) = (d.nx, d.nu);
-    rollout(w, d, x, u, false, &settings.tol, None)?;
-    let nominal = (d.x_next.clone(), d.q_minus, d.q_plus, d.q_end, d.t_c, d.stats);
     let central = method == JacobianMethod::Central;
+    // P(x, u) itself, kept to be restored after the perturbed rollouts reuse the buffers
+    rollout(w, d, x, u, false, &settings.tol, None)?;
+    let nominal = (d.q_minus, d.q_plus, d.q_end, d.t_c, d.stats);
+    d.fd_nominal.copy_from_slice(&d.x_next);
     for j in 0..nx + nu {
-        d.fd_x.copy_from_slice(x);
-        d.fd_u.copy_from_slice(u);
         let v = if j < nx { x[j] } else { u[j - nx] };
         let h = settings.fd_step * v.abs().max(1.0);
-        let slot = |d: &mut StepData, delta: f64| {
-            if j < nx {
-                d.fd_x[j] = x[j] + delta;
-            } else {
-                d.fd_u[j - nx] = u[j - nx] + delta;
-            }
-        };
-        slot(d, h);
-        let (px, pu) = (d.fd_x.clone(), d.fd_u.clone());
-        rollout(w, d, &px, &pu, false, &settings.tol, None)?;
+        perturbed(w, d, x, u, j, h, settings)?;
         d.fd_plus.copy_from_slice(&d.x_next);
-        let (base, scale) = if central {
-            slot(d, -h);
-            let (mx, mu) = (d.fd_x.clone(), d.fd_u.clone());
-            rollout(w, d, &mx, &mu, false, &settings.tol, None)?;
-            (d.x_next.clone(), 2.0 * h)
+        let scale = if central {
+            perturbed(w, d, x, u, j, -h, settings)?;
+            2.0 * h
         } else {
-            (nominal.0.clone(), h)
+            d.x_next.copy_from_slice(&d.fd_nominal);
+            h
         };
         for i in 0..nx {
-            let g = (d.fd_plus[i] - base[i]) / scale;
+            let g = (d.fd_plus[i] - d.x_next[i]) / scale;
             if j < nx {
                 d.a[(i, j)] = g;
             } else {
@@ -392,10 +413,35 @@ fn finite_differences<W: Walker>(
             }
         }
     }
-    d.x_next.copy_from_slice(&nominal.0);
-    (d.q_minus, d.q_plus, d.q_end, d.t_c, d.stats) =
-        (nominal.1, nominal.2, nominal.3, nominal.4, nominal.5);
+    d.x_next.copy_from_slice(&d.fd_nominal);
+    (d.q_minus, d.q_plus, d.q_end, d.t_c, d.stats) = nominal;
     Ok(())
+}
+
+/// P with input `j` of [x; u] moved by `delta`, into `d.x_next`.
+fn perturbed<W: Walker>(
+    w: &W,
+    d: &mut StepData,
+    x: &[f64],
+    u: &[f64],
+    j: usize,
+    delta: f64,
+    settings: &Settings,
+) -> Result<(), ModelError> {
+    let nx = d.nx;
+    let mut fd_x = std::mem::take(&mut d.fd_x);
+    let mut fd_u = std::mem::take(&mut d.fd_u);
+    fd_x.copy_from_slice(x);
+    fd_u.copy_from_slice(u);
+    if j < nx {
+        fd_x[j] += delta;
+    } else {
+        fd_u[j - nx] += delta;
+    }
+    let r = rollout(w, d, &fd_x, &fd_u, false, &settings.tol, None);
+    d.fd_x = fd_x;
+    d.fd_u = fd_u;
+    r
 }
 
 fn rollout<W: Walker>(
@@ -405,7 +451,7 @@ fn rollout<W: Walker>(
     u: &[f64],
     sens: bool,
     tol: &Tolerances,
-    recorder: Option<&mut dyn FnMut(f64, &FullState<f64>, &[f64])>,
+    recorder: Option<Recorder<'_>>,
 ) -> Result<(), ModelError> {
     let (nx, nu, n, k) = (d.nx, d.nu, d.n, d.k);
     let np = nx + nu;
@@ -495,7 +541,9 @@ fn rollout<W: Walker>(
     );
     let denom: f64 = (0..nq).map(|i| d.jg[i] * f[i]).sum();
     if denom.abs() < 1e-12 {
-        return Err(ModelError::Infeasible("grazing touchdown: the foot meets the ground tangentially".into()));
+        return Err(ModelError::Infeasible(
+            "grazing touchdown: the foot meets the ground tangentially".into(),
+        ));
     }
     // (B.12), (B.13), then dq/dp = ∂q/∂p + f ∂t_c/∂p
     for p in 0..np {
@@ -535,7 +583,12 @@ fn rollout<W: Walker>(
 }
 
 /// qsens ← ∂q⁺/∂[x, u] = [∂M/∂q ∂D⁻¹/∂x, ∂M/∂u].
-fn initial_sensitivities<W: Walker>(w: &W, d: &mut StepData, x: &[f64], u: &[f64]) -> Result<(), ModelError> {
+fn initial_sensitivities<W: Walker>(
+    w: &W,
+    d: &mut StepData,
+    x: &[f64],
+    u: &[f64],
+) -> Result<(), ModelError> {
     let (nx, nu, n) = (d.nx, d.nu, d.n);
     let nq = 2 * n + 2;
     let np = nx + nu;
@@ -583,7 +636,11 @@ fn initial_sensitivities<W: Walker>(w: &W, d: &mut StepData, x: &[f64], u: &[f64
 fn check_state(what: &'static str, q: &FullState<f64>) -> Result<(), ModelError> {
     for v in q.phi[..q.n].iter().chain(&q.dphi[..q.n]).chain(&q.base) {
         if !v.is_finite() {
-            return Err(ModelError::NonFinite { what, name: "q".into(), value: *v });
+            return Err(ModelError::NonFinite {
+                what,
+                name: "q".into(),
+                value: *v,
+            });
         }
     }
     Ok(())
@@ -591,7 +648,10 @@ fn check_state(what: &'static str, q: &FullState<f64>) -> Result<(), ModelError>
 
 /// The largest relative difference between two matrices, |a - b| / max(1, |b|) entry-wise.
 pub fn max_rel_error(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
-    a.iter().zip(b.iter()).map(|(x, y)| (x - y).abs() / y.abs().max(1.0)).fold(0.0, f64::max)
+    a.iter()
+        .zip(b.iter())
+        .map(|(x, y)| (x - y).abs() / y.abs().max(1.0))
+        .fold(0.0, f64::max)
 }
 
 impl<T: Num> FullState<T> {

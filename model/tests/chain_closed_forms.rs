@@ -19,8 +19,11 @@ fn close(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
 #[test]
 fn nip_matches_3_13_to_3_15() {
     let (m, l) = (1.3, 0.9);
-    let ch = Chain::new(vec![DhLink::new(l, m, l, 0.0), DhLink::new(l, 0.0, 0.0, 0.0)], GRAVITY)
-        .unwrap();
+    let ch = Chain::new(
+        vec![DhLink::new(l, m, l, 0.0), DhLink::new(l, 0.0, 0.0, 0.0)],
+        GRAVITY,
+    )
+    .unwrap();
     assert_eq!(ch.dynamic_dof(), 1, "the massless swing leg is kinematic");
     for s in STATES {
         let (th, dth) = ([s[0], s[1]], [s[2], s[3]]);
@@ -75,17 +78,32 @@ fn cgw_matches_3_22_to_3_24() {
         let m = DMatrix::from_row_slice(
             2,
             2,
-            &[2.0 * (c1 + c2) * (1.0 + cs) + c3, c1 + (c1 + c2) * cs, c1 + (c1 + c2) * cs, c1],
+            &[
+                2.0 * (c1 + c2) * (1.0 + cs) + c3,
+                c1 + (c1 + c2) * cs,
+                c1 + (c1 + c2) * cs,
+                c1,
+            ],
         );
         assert!(close(&lumped.mass_matrix(&th), &m) < 1e-12, "M at {s:?}");
         let mut mj = m.clone();
         mj[(0, 0)] += j1;
-        assert!(close(&table.mass_matrix(&th), &mj) < 1e-12, "M with j1 at {s:?}");
+        assert!(
+            close(&table.mass_matrix(&th), &mj) < 1e-12,
+            "M with j1 at {s:?}"
+        );
         // (3.23) as printed has two typos: C12 lacks its sin θ2 and C21 carries θ̇2 for θ̇1.
         // The Christoffel form of (3.22) is the standard two-link one:
         let h = (c1 + c2) * s[1].sin();
-        let cm = DMatrix::from_row_slice(2, 2, &[-h * dth[1], -h * (dth[0] + dth[1]), h * dth[0], 0.0]);
-        assert!(close(&table.coriolis_matrix(&th, &dth), &cm) < 1e-12, "C at {s:?}");
+        let cm = DMatrix::from_row_slice(
+            2,
+            2,
+            &[-h * dth[1], -h * (dth[0] + dth[1]), h * dth[0], 0.0],
+        );
+        assert!(
+            close(&table.coriolis_matrix(&th, &dth), &cm) < 1e-12,
+            "C at {s:?}"
+        );
         // and the printed C11, C22 entries agree with it
         assert!((cm[(0, 0)] + (c1 + c2) * s[1].sin() * dth[1]).abs() < 1e-12);
         let g = DVector::from_column_slice(&[
@@ -162,7 +180,10 @@ fn acceleration_jacobian_matches_finite_differences() {
             ch.forward_dynamics(&mut data, &pm.0, &pm.1, &q, &mut b);
             for i in 0..k {
                 let fd = (a[i] - b[i]) / (2.0 * h);
-                assert!((fd - jac[i * k + j]).abs() < 1e-6 * fd.abs().max(1.0), "({i},{j}) {which}");
+                assert!(
+                    (fd - jac[i * k + j]).abs() < 1e-6 * fd.abs().max(1.0),
+                    "({i},{j}) {which}"
+                );
             }
         }
     }

@@ -11,15 +11,27 @@ fn cases(x: &[f64], u: &[f64], kind: ModelKind) -> Vec<(Vec<f64>, Vec<f64>)> {
     let mut out = vec![(x.to_vec(), u.to_vec())];
     let du: Vec<Vec<f64>> = match kind {
         // impulses and hip gains about the nominal gait
-        ModelKind::Cgw => vec![vec![0.2, 0.3, 2.0, 1.0, 0.5, 0.2], vec![0.0, 1.0, 0.0, 5.0, 0.0, 1.0]],
+        ModelKind::Cgw => vec![
+            vec![0.2, 0.3, 2.0, 1.0, 0.5, 0.2],
+            vec![0.0, 1.0, 0.0, 5.0, 0.0, 1.0],
+        ],
         ModelKind::Nip => vec![vec![0.02], vec![-0.03]],
-        ModelKind::FiveLink => vec![vec![2.0, -3.0, 0.5, 0.2, 0.01, -0.01], vec![-5.0, 5.0, -1.0, 0.5, -0.02, 0.005]],
+        ModelKind::FiveLink => vec![
+            vec![2.0, -3.0, 0.5, 0.2, 0.01, -0.01],
+            vec![-5.0, 5.0, -1.0, 0.5, -0.02, 0.005],
+        ],
     };
     for (i, d) in du.iter().enumerate() {
         let xs: Vec<f64> = x
             .iter()
             .enumerate()
-            .map(|(j, v)| if j == 0 { v + 0.1 * i as f64 } else { v * (1.0 + 0.02 * (i as f64 + 1.0) * if j % 2 == 0 { 1.0 } else { -1.0 }) })
+            .map(|(j, v)| {
+                if j == 0 {
+                    v + 0.1 * i as f64
+                } else {
+                    v * (1.0 + 0.02 * (i as f64 + 1.0) * if j % 2 == 0 { 1.0 } else { -1.0 })
+                }
+            })
             .collect();
         let us: Vec<f64> = u.iter().zip(d).map(|(a, b)| a + b).collect();
         out.push((xs, us));
@@ -36,10 +48,21 @@ fn check(kind: ModelKind) {
         let (a, b) = (d.a.clone(), d.b.clone());
         step(&w, &mut d, &x, &u, Some(JacobianMethod::Central), &s).unwrap();
         let (ea, eb) = (max_rel_error(&a, &d.a), max_rel_error(&b, &d.b));
-        assert!(ea <= 1e-6, "{kind:?} A error {ea:.2e} at x={x:?} u={u:?}\nanalytic {a}\ncentral {}", d.a);
-        assert!(eb <= 1e-6, "{kind:?} B error {eb:.2e} at x={x:?} u={u:?}\nanalytic {b}\ncentral {}", d.b);
+        assert!(
+            ea <= 1e-6,
+            "{kind:?} A error {ea:.2e} at x={x:?} u={u:?}\nanalytic {a}\ncentral {}",
+            d.a
+        );
+        assert!(
+            eb <= 1e-6,
+            "{kind:?} B error {eb:.2e} at x={x:?} u={u:?}\nanalytic {b}\ncentral {}",
+            d.b
+        );
         // the derivatives are not trivially zero
-        assert!(a.amax() > 1e-3 && (kind == ModelKind::Nip || b.amax() > 1e-6), "{kind:?}: degenerate A or B");
+        assert!(
+            a.amax() > 1e-3 && (kind == ModelKind::Nip || b.amax() > 1e-6),
+            "{kind:?}: degenerate A or B"
+        );
     }
 }
 
@@ -64,7 +87,15 @@ fn gains_act_about_the_cgw_reference() {
     let (w, gait) = common::gait(ModelKind::Cgw);
     let mut d = StepData::new(&w);
     let s = common::tight();
-    step(&w, &mut d, &gait.x, &gait.u, Some(JacobianMethod::Analytic), &s).unwrap();
+    step(
+        &w,
+        &mut d,
+        &gait.x,
+        &gait.u,
+        Some(JacobianMethod::Analytic),
+        &s,
+    )
+    .unwrap();
     let on = d.b.columns(2, 4).amax();
     let mut x = gait.x.clone();
     x[2] *= 1.05;
@@ -73,4 +104,26 @@ fn gains_act_about_the_cgw_reference() {
     assert!(on < 1e-6, "gain columns on the nominal gait: {on:e}");
     assert!(off > 1e-4, "gain columns off the nominal gait: {off:e}");
     assert_eq!(w.nu(), 6);
+}
+
+#[test]
+fn cgw_without_a_reference_is_passive_and_its_jacobians_still_match() {
+    // no nominal gait installed: the gains have nothing to act about and must not act
+    let w = footfall_model::AnyWalker::new(
+        ModelKind::Cgw,
+        footfall_model::Terrain::sloped(common::SLOPE_3DEG),
+    )
+    .unwrap();
+    let (_, gait) = common::gait(ModelKind::Cgw);
+    let u = [0.1, 0.2, 3.0, 2.0, 1.0, 0.5];
+    let s = common::tight();
+    let mut d = StepData::new(&w);
+    step(&w, &mut d, &gait.x, &u, Some(JacobianMethod::Analytic), &s).unwrap();
+    let (a, b) = (d.a.clone(), d.b.clone());
+    assert!(
+        b.columns(2, 4).amax() == 0.0,
+        "gains act without a reference"
+    );
+    step(&w, &mut d, &gait.x, &u, Some(JacobianMethod::Central), &s).unwrap();
+    assert!(max_rel_error(&a, &d.a) < 1e-6 && max_rel_error(&b, &d.b) < 1e-6);
 }

@@ -1,4 +1,4 @@
-//! Evaluating P, with or without analytic Jacobians, allocates nothing once its StepData exists.
+//! Evaluating P, with or without Jacobians (analytic or finite differences), allocates nothing once its StepData exists.
 
 mod common;
 
@@ -31,8 +31,16 @@ fn poincare_map_allocates_nothing_once_warmed_up() {
         let s = Settings::default();
         let before = ALLOCS.load(Ordering::SeqCst);
         let mut d = StepData::new(&w);
-        assert!(ALLOCS.load(Ordering::SeqCst) > before, "the counter sees allocations");
-        for jac in [None, Some(JacobianMethod::Analytic)] {
+        assert!(
+            ALLOCS.load(Ordering::SeqCst) > before,
+            "the counter sees allocations"
+        );
+        for jac in [
+            None,
+            Some(JacobianMethod::Analytic),
+            Some(JacobianMethod::Forward),
+            Some(JacobianMethod::Central),
+        ] {
             step(&w, &mut d, &gait.x, &gait.u, jac, &s).unwrap();
             let before = ALLOCS.load(Ordering::SeqCst);
             for _ in 0..5 {

@@ -14,10 +14,15 @@ fn energy_is_conserved_in_a_passive_swing() {
         let (w, gait) = common::gait(kind);
         let tol = common::tight().tol;
         let mut energies = Vec::new();
-        trajectory(&w, &gait.x, &w.passive_control(), &tol, &mut |_, q, _| energies.push(w.energy(q)))
-            .unwrap();
+        trajectory(&w, &gait.x, &w.passive_control(), &tol, &mut |_, q, _| {
+            energies.push(w.energy(q))
+        })
+        .unwrap();
         let e0 = energies[0];
-        let drift = energies.iter().map(|e| (e - e0).abs() / e0.abs()).fold(0.0, f64::max);
+        let drift = energies
+            .iter()
+            .map(|e| (e - e0).abs() / e0.abs())
+            .fold(0.0, f64::max);
         assert!(energies.len() > 10);
         assert!(drift <= 1e-9, "{kind:?}: relative energy drift {drift:e}");
     }
@@ -44,7 +49,10 @@ fn angular_momentum_about_the_new_foot_is_conserved_through_impact() {
             let foot = w.chain().end_effector(qm.base, &qm.phi[..qm.n]);
             let (mut qm_dyn, mut qp_dyn) = (qm, qp);
             // the NIP's kinematic swing leg carries no momentum
-            qm_dyn.n = w.chain().dynamic_dof().max(if kind == ModelKind::Nip { 2 } else { 0 });
+            qm_dyn.n = w
+                .chain()
+                .dynamic_dof()
+                .max(if kind == ModelKind::Nip { 2 } else { 0 });
             qp_dyn.n = qm_dyn.n;
             let l_minus = angular_momentum_about(w.chain(), &qm_dyn, foot);
             let l_plus = angular_momentum_about(w.chain(), &qp_dyn, qp.base);
@@ -88,11 +96,20 @@ fn section_maps_invert_each_other_on_the_section() {
         let k = if kind == ModelKind::Nip { 1 } else { q.n };
         for i in 0..k {
             // the same angle; the integrated one may have wound once around
-            let d = (back.phi[i] - q.phi[i]).sin().atan2((back.phi[i] - q.phi[i]).cos());
-            assert!(d.abs() < 1e-12, "{kind:?} φ{i}: {} vs {}", back.phi[i], q.phi[i]);
+            let d = (back.phi[i] - q.phi[i])
+                .sin()
+                .atan2((back.phi[i] - q.phi[i]).cos());
+            assert!(
+                d.abs() < 1e-12,
+                "{kind:?} φ{i}: {} vs {}",
+                back.phi[i],
+                q.phi[i]
+            );
             assert!((back.dphi[i] - q.dphi[i]).abs() < 1e-12, "{kind:?} φ̇{i}");
         }
-        assert!((back.base[0] - q.base[0]).abs() < 1e-15 && (back.base[1] - q.base[1]).abs() < 1e-12);
+        assert!(
+            (back.base[0] - q.base[0]).abs() < 1e-15 && (back.base[1] - q.base[1]).abs() < 1e-12
+        );
         // and x → D⁻¹ → D is the identity
         let mut x2 = vec![0.0; w.nx()];
         w.project(&back, &gait.u, &mut x2);
@@ -104,10 +121,12 @@ fn section_maps_invert_each_other_on_the_section() {
 
 #[test]
 fn passive_cgw_on_3_degrees_has_a_stable_period_one_gait() {
-    let w = footfall_model::models::CompassGait::thesis(Terrain::sloped(common::SLOPE_3DEG)).unwrap();
+    let w =
+        footfall_model::models::CompassGait::thesis(Terrain::sloped(common::SLOPE_3DEG)).unwrap();
     let u = vec![0.0; 6];
     // Newton from a rough guess, after a few passive steps
-    let x = footfall_model::gait::settle(&w, &[0.0, 0.5, -1.2, 1.0], &u, 10, &Settings::default()).unwrap();
+    let x = footfall_model::gait::settle(&w, &[0.0, 0.5, -1.2, 1.0], &u, 10, &Settings::default())
+        .unwrap();
     let g = find_gait(&w, &x, &u, &GaitSpec::passive(), &Settings::default()).unwrap();
     assert!(g.residual < 1e-10);
     assert!(g.is_stable(), "eigenvalues {:?}", g.eigenvalues);
@@ -125,7 +144,9 @@ fn passive_cgw_on_3_degrees_has_a_stable_period_one_gait() {
 #[test]
 fn nip_post_impact_energy_obeys_5_4() {
     let (w, gait) = common::gait(ModelKind::Nip);
-    let AnyWalker::Nip(nip) = &w else { unreachable!() };
+    let AnyWalker::Nip(nip) = &w else {
+        unreachable!()
+    };
     let mut d = StepData::new(&w);
     for (step_len, rate) in [(0.3, -1.0), (0.4, -1.6), (0.6, -2.2)] {
         let x = [0.0, step_len, rate];
@@ -138,7 +159,12 @@ fn nip_post_impact_energy_obeys_5_4() {
         let inter = qm.phi[1] - qm.phi[0];
         let rhs = -0.5 * m * l * l * qm.dphi[0].powi(2) * inter.sin().powi(2)
             - nip.mgl() * (qm.phi[1].cos() + qm.phi[0].cos());
-        assert!((e_plus - e_minus - rhs).abs() < 1e-12, "ΔE {} vs (5.4) {}", e_plus - e_minus, rhs);
+        assert!(
+            (e_plus - e_minus - rhs).abs() < 1e-12,
+            "ΔE {} vs (5.4) {}",
+            e_plus - e_minus,
+            rhs
+        );
         // and on level ground this is the whole story: the world-frame energy only loses the
         // kinetic energy of the velocity component along the new leg
         assert!(w.energy(&qp) < w.energy(&qm));
@@ -149,13 +175,26 @@ fn nip_post_impact_energy_obeys_5_4() {
 fn nip_impact_matches_3_21() {
     let (w, _) = common::gait(ModelKind::Nip);
     let mut d = StepData::new(&w);
-    step(&w, &mut d, &[0.0, 0.45, -1.3], &[0.4], None, &Settings::default()).unwrap();
+    step(
+        &w,
+        &mut d,
+        &[0.0, 0.45, -1.3],
+        &[0.4],
+        None,
+        &Settings::default(),
+    )
+    .unwrap();
     let (qm, qp) = (d.q_minus, d.q_plus);
     let two_alpha = std::f64::consts::PI - (qm.phi[1] - qm.phi[0]).abs();
     assert!((qp.dphi[0] - two_alpha.cos() * qm.dphi[0]).abs() < 1e-13);
     // the old swing leg, reversed, is the new stance leg
     let d = qp.phi[0] - (qm.phi[1] - std::f64::consts::PI);
-    assert!(d.sin().abs() < 1e-12 && d.cos() > 0.0, "φ1⁺ = {}, φ2⁻ = {}", qp.phi[0], qm.phi[1]);
+    assert!(
+        d.sin().abs() < 1e-12 && d.cos() > 0.0,
+        "φ1⁺ = {}, φ2⁻ = {}",
+        qp.phi[0],
+        qm.phi[1]
+    );
     let nip = InvertedPendulum::thesis(Terrain::flat()).unwrap();
     assert!((nip.mgl() - 10.0).abs() < 1e-12);
 }
@@ -193,11 +232,17 @@ fn events_are_located_to_1e_12_seconds() {
     for rtol in [1e-6, 1e-9] {
         let mut z = [1.0, 2.0];
         let mut dp = Dopri::new(2);
-        let tol = Tolerances { h_max: 0.3, ..Tolerances::default().with_rtol(rtol) };
+        let tol = Tolerances {
+            h_max: 0.3,
+            ..Tolerances::default().with_rtol(rtol)
+        };
         let Ending::Touchdown { t } = dp.integrate(&mut Ball, 0.0, &mut z, &tol).unwrap() else {
             panic!("no event")
         };
-        assert!((t - exact).abs() <= 1e-12, "rtol {rtol}: t = {t}, exact {exact}");
+        assert!(
+            (t - exact).abs() <= 1e-12,
+            "rtol {rtol}: t = {t}, exact {exact}"
+        );
         assert!(z[0].abs() < 1e-12);
     }
 }
@@ -226,26 +271,45 @@ fn falls_and_bad_input_are_typed_errors() {
     }
     let e = step(&w, &mut d, &[0.0, f64::NAN, -1.0, 0.0], &gait.u, None, &s).unwrap_err();
     assert!(e.to_string().contains("step"), "{e}");
-    let e = step(&w, &mut d, &gait.x, &[0.0, 0.0, f64::INFINITY, 0.0, 0.0, 0.0], None, &s).unwrap_err();
+    let e = step(
+        &w,
+        &mut d,
+        &gait.x,
+        &[0.0, 0.0, f64::INFINITY, 0.0, 0.0, 0.0],
+        None,
+        &s,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("kp1"), "{e}");
     let e = step(&w, &mut d, &gait.x[..3], &gait.u, None, &s).unwrap_err();
     assert!(matches!(e, ModelError::Dimension { .. }), "{e}");
     let e = step(&w, &mut d, &[0.0, 2.5, -1.0, 0.0], &gait.u, None, &s).unwrap_err();
     assert!(e.to_string().contains("longer"), "{e}");
     // a foothold in a gap
-    let t = Terrain::from_toml_str("profile = [[-5.0, 0.0], [5.0, 0.0]]\ngaps = [[0.4, 0.7]]\n").unwrap();
+    let t = Terrain::from_toml_str("profile = [[-5.0, 0.0], [5.0, 0.0]]\ngaps = [[0.4, 0.7]]\n")
+        .unwrap();
     let wg = footfall_model::models::CompassGait::thesis(t).unwrap();
     let e = step(&wg, &mut d, &[0.0, 0.5, -1.4, 0.0], &[0.0; 6], None, &s).unwrap_err();
     assert!(e.to_string().contains("gap"), "{e}");
     // Jacobians are not computed for a walker that falls either
-    assert!(step(&w, &mut d, &slow, &gait.u, Some(JacobianMethod::Analytic), &s).is_err());
+    assert!(step(
+        &w,
+        &mut d,
+        &slow,
+        &gait.u,
+        Some(JacobianMethod::Analytic),
+        &s
+    )
+    .is_err());
 }
 
 #[test]
 fn a_swing_foot_over_a_gap_falls_in() {
     // a gap right where the passive gait would land: the foot passes the near lip and sinks
     let (w, gait) = common::gait(ModelKind::Cgw);
-    let AnyWalker::Cgw(cgw) = &w else { unreachable!() };
+    let AnyWalker::Cgw(cgw) = &w else {
+        unreachable!()
+    };
     let x_land = gait.x[1] * 2.0;
     let text = format!(
         "profile = [[-5.0, 0.0], [20.0, 0.0]]\nslope = {}\ngaps = [[{}, {}]]\n",
@@ -257,7 +321,9 @@ fn a_swing_foot_over_a_gap_falls_in() {
     let mut d = StepData::new(&wg);
     // the stance foot at 0, the touching foot at `step`: the next swing foot heads for the gap
     match step(&wg, &mut d, &gait.x, &gait.u, None, &Settings::default()) {
-        Err(ModelError::Fell(Fall::FootInGap { x })) => assert!(x > x_land - 0.15 && x < x_land + 0.3),
+        Err(ModelError::Fell(Fall::FootInGap { x })) => {
+            assert!(x > x_land - 0.15 && x < x_land + 0.3)
+        }
         other => panic!("expected the foot in the gap, got {other:?}"),
     }
     // without the gap the same step lands
@@ -266,11 +332,30 @@ fn a_swing_foot_over_a_gap_falls_in() {
 
 #[test]
 fn nip_foothold_in_a_gap_is_a_fall() {
-    let t = Terrain::from_toml_str("profile = [[-5.0, 0.0], [5.0, 0.0]]\nslope = 0.05\ngaps = [[0.7, 0.9]]\n").unwrap();
+    let t = Terrain::from_toml_str(
+        "profile = [[-5.0, 0.0], [5.0, 0.0]]\nslope = 0.05\ngaps = [[0.7, 0.9]]\n",
+    )
+    .unwrap();
     let w = InvertedPendulum::thesis(t).unwrap();
     let mut d = StepData::new(&w);
     // stance foot at 0.4 after impact; the next foothold 0.4 further lies in the gap
-    let e = step(&w, &mut d, &[0.0, 0.4, -1.6], &[0.4], None, &Settings::default()).unwrap_err();
+    let e = step(
+        &w,
+        &mut d,
+        &[0.0, 0.4, -1.6],
+        &[0.4],
+        None,
+        &Settings::default(),
+    )
+    .unwrap_err();
     assert!(matches!(e, ModelError::Fell(Fall::FootInGap { .. })), "{e}");
-    assert!(step(&w, &mut d, &[0.0, 0.4, -1.6], &[0.6], None, &Settings::default()).is_ok());
+    assert!(step(
+        &w,
+        &mut d,
+        &[0.0, 0.4, -1.6],
+        &[0.6],
+        None,
+        &Settings::default()
+    )
+    .is_ok());
 }

@@ -42,7 +42,12 @@ pub struct CgwParams {
 
 impl CgwParams {
     /// Fig 7.1: m = 5 kg, M = 10 kg, l_thigh = l_calf = 0.5 m.
-    pub const THESIS: CgwParams = CgwParams { m_leg: 5.0, m_hip: 10.0, l_thigh: 0.5, l_calf: 0.5 };
+    pub const THESIS: CgwParams = CgwParams {
+        m_leg: 5.0,
+        m_hip: 10.0,
+        l_thigh: 0.5,
+        l_calf: 0.5,
+    };
 
     pub fn leg_length(&self) -> f64 {
         self.l_thigh + self.l_calf
@@ -75,7 +80,12 @@ const CONTROL: &[&str] = &["u_i1", "u_i2", "kp1", "kp2", "kd1", "kd2"];
 impl CompassGait {
     pub fn new(params: CgwParams, terrain: Terrain) -> Result<Self, ModelError> {
         let chain = Chain::new(params.dh(), GRAVITY)?;
-        Ok(CompassGait { params, chain, terrain, reference: None })
+        Ok(CompassGait {
+            params,
+            chain,
+            terrain,
+            reference: None,
+        })
     }
 
     /// The walker of Fig 7.1.
@@ -95,7 +105,10 @@ impl CompassGait {
 
     /// The same walker on another terrain.
     pub fn on(&self, terrain: Terrain) -> Self {
-        CompassGait { terrain, ..self.clone() }
+        CompassGait {
+            terrain,
+            ..self.clone()
+        }
     }
 }
 
@@ -125,7 +138,10 @@ impl Walker for CompassGait {
     fn unproject<T: Num>(&self, x: &[T], q: &mut FullState<T>) -> Result<(), ModelError> {
         let l = c::<T>(self.params.leg_length());
         if x[1].value() <= 0.0 {
-            return Err(ModelError::Infeasible(format!("step {} m is not forward", x[1].value())));
+            return Err(ModelError::Infeasible(format!(
+                "step {} m is not forward",
+                x[1].value()
+            )));
         }
         let s0 = foothold(&self.terrain, x[0])?;
         let f = foothold(&self.terrain, x[0] + x[1])?;
@@ -177,26 +193,73 @@ impl Walker for CompassGait {
         let rear = ch.end_effector(out.base, &out.phi[..2]);
         let d = push_direction(rear, hip);
         let phi = out.phi;
-        distal_impulse(ch, &phi[..2], &mut out.dphi[..2], [d[0] * u[1], d[1] * u[1]]);
+        distal_impulse(
+            ch,
+            &phi[..2],
+            &mut out.dphi[..2],
+            [d[0] * u[1], d[1] * u[1]],
+        );
     }
 
     fn control_force<T: Num>(&self, t: f64, phi: &[T], dphi: &[T], u: &[T], out: &mut [T]) {
+        // Without a nominal gait there is nothing to act about: the walker is passive.
+        let Some(r) = &self.reference else {
+            out[0] = c(0.0);
+            out[1] = c(0.0);
+            return;
+        };
         let th = [phi[0], phi[1] - phi[0]];
         let dth = [dphi[0], dphi[1] - dphi[0]];
         let (mut pr, mut vr) = ([0.0; 2], [0.0; 2]);
-        match &self.reference {
-            Some(r) => r.eval(t, &mut pr, &mut vr),
-            None => {
-                pr = [th[0].value(), th[1].value()];
-                vr = [dth[0].value(), dth[1].value()];
-            }
-        }
+        r.eval(t, &mut pr, &mut vr);
         let tau = -(u[2] * (th[0] - c::<T>(pr[0]))
             + u[3] * (th[1] - c::<T>(pr[1]))
             + u[4] * (dth[0] - c::<T>(vr[0]))
             + u[5] * (dth[1] - c::<T>(vr[1])));
-        // τ acts at joint 2: Q = Tᵀ⁻¹ [0, τ] = [-τ, τ]
+        // τ acts at joint 2: Q = T⁻ᵀ [0, τ] = [-τ, τ]
         out[0] = -tau;
         out[1] = tau;
+    }
+
+    fn control_force_jacobian(
+        &self,
+        t: f64,
+        phi: &[f64],
+        dphi: &[f64],
+        u: &[f64],
+        dq_dphi: &mut [f64],
+        dq_ddphi: &mut [f64],
+        dq_du: &mut [f64],
+    ) -> bool {
+        dq_dphi
+            .iter_mut()
+            .chain(dq_ddphi.iter_mut())
+            .chain(dq_du.iter_mut())
+            .for_each(|v| *v = 0.0);
+        let Some(r) = &self.reference else {
+            return true;
+        };
+        let (mut pr, mut vr) = ([0.0; 2], [0.0; 2]);
+        r.eval(t, &mut pr, &mut vr);
+        let dev = [
+            phi[0] - pr[0],
+            phi[1] - phi[0] - pr[1],
+            dphi[0] - vr[0],
+            dphi[1] - dphi[0] - vr[1],
+        ];
+        // τ = -(kp1 θ̄1 + kp2 θ̄2 + kd1 θ̄̇1 + kd2 θ̄̇2) with θ1 = φ1, θ2 = φ2 - φ1
+        let dtau_dphi = [-(u[2] - u[3]), -u[3]];
+        let dtau_ddphi = [-(u[4] - u[5]), -u[5]];
+        let nu = u.len();
+        for (row, sign) in [(0usize, -1.0), (1, 1.0)] {
+            for j in 0..2 {
+                dq_dphi[row * 2 + j] = sign * dtau_dphi[j];
+                dq_ddphi[row * 2 + j] = sign * dtau_ddphi[j];
+            }
+            for j in 0..4 {
+                dq_du[row * nu + 2 + j] = -sign * dev[j];
+            }
+        }
+        true
     }
 }

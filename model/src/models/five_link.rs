@@ -40,8 +40,13 @@ pub struct FiveLinkGains {
 }
 
 impl FiveLinkGains {
-    pub const DEFAULT: FiveLinkGains =
-        FiveLinkGains { torso_ref: -0.12, knee_kp: 60.0, knee_kd: 3.0, knee_bend: 0.9, swing_time: 0.45 };
+    pub const DEFAULT: FiveLinkGains = FiveLinkGains {
+        torso_ref: -0.12,
+        knee_kp: 60.0,
+        knee_kd: 3.0,
+        knee_bend: 0.9,
+        swing_time: 0.45,
+    };
 }
 
 /// The 5-link biped on a terrain.
@@ -70,7 +75,15 @@ const CONTROL: &[&str] = &["kp3", "kp4", "kd3", "kd4", "l_step", "l_swing"];
 
 /// Table 7.2 (SI units), with viscous friction `friction` on joints 2-5.
 pub fn table_7_2(friction: f64) -> Vec<DhLink> {
-    let row = |a, m, lc, j, f| DhLink { a, alpha: 0.0, d: 0.0, mass: m, lc, inertia: j, friction: f };
+    let row = |a, m, lc, j, f| DhLink {
+        a,
+        alpha: 0.0,
+        d: 0.0,
+        mass: m,
+        lc,
+        inertia: j,
+        friction: f,
+    };
     vec![
         row(0.299, 0.256, 0.157, 0.10, 0.0),
         row(0.279, 0.822, 0.064, 0.22, friction),
@@ -151,7 +164,10 @@ impl Walker for FiveLink {
 
     fn unproject<T: Num>(&self, x: &[T], q: &mut FullState<T>) -> Result<(), ModelError> {
         if x[1].value() <= 0.0 {
-            return Err(ModelError::Infeasible(format!("step {} m is not forward", x[1].value())));
+            return Err(ModelError::Infeasible(format!(
+                "step {} m is not forward",
+                x[1].value()
+            )));
         }
         let (a1, a2, a4, a5) = (self.a(0), self.a(1), self.a(3), self.a(4));
         let s0 = foothold(&self.terrain, x[0])?;
@@ -159,7 +175,10 @@ impl Walker for FiveLink {
         let l1 = Self::leg_len(a1, a2, x[2]);
         let l2 = Self::leg_len(a4, a5, x[3]);
         let hip = hip_from_feet(s0, l1, f, l2).ok_or_else(|| {
-            ModelError::Infeasible(format!("step {:.3} m is out of the legs' reach", x[1].value()))
+            ModelError::Infeasible(format!(
+                "step {:.3} m is out of the legs' reach",
+                x[1].value()
+            ))
         })?;
         q.n = 5;
         q.base = s0;
@@ -199,7 +218,13 @@ impl Walker for FiveLink {
         *out = FullState::zeros(5);
         out.base = self.chain.end_effector(q.base, &q.phi[..5]);
         // new chain: swing calf, swing thigh (reversed), torso, stance thigh, stance calf (reversed)
-        let targets = [q.phi[4] + pi, q.phi[3] + pi, q.phi[2], q.phi[1] + pi, q.phi[0] + pi];
+        let targets = [
+            q.phi[4] + pi,
+            q.phi[3] + pi,
+            q.phi[2],
+            q.phi[1] + pi,
+            q.phi[0] + pi,
+        ];
         out.phi[0] = wrap(targets[0]);
         for i in 1..5 {
             out.phi[i] = out.phi[i - 1] + wrap(targets[i] - out.phi[i - 1]);
@@ -212,7 +237,13 @@ impl Walker for FiveLink {
         let g = &self.gains;
         let (a4, a5) = (self.a(3), self.a(4));
         let th = |i: usize| if i == 0 { phi[0] } else { phi[i] - phi[i - 1] };
-        let dth = |i: usize| if i == 0 { dphi[0] } else { dphi[i] - dphi[i - 1] };
+        let dth = |i: usize| {
+            if i == 0 {
+                dphi[0]
+            } else {
+                dphi[i] - dphi[i - 1]
+            }
+        };
         let mut tau = [c::<T>(0.0); 5];
         // stance knee straight
         tau[1] = -(th(1) * g.knee_kp + dth(1) * g.knee_kd);
@@ -235,4 +266,3 @@ impl Walker for FiveLink {
         Chain::add_joint_torques(&tau, &mut out[..5]);
     }
 }
-

@@ -35,7 +35,12 @@ pub struct FullState<T> {
 
 impl<T: Num> FullState<T> {
     pub fn zeros(n: usize) -> Self {
-        FullState { n, phi: [c(0.0); MAX_LINKS], dphi: [c(0.0); MAX_LINKS], base: [c(0.0); 2] }
+        FullState {
+            n,
+            phi: [c(0.0); MAX_LINKS],
+            dphi: [c(0.0); MAX_LINKS],
+            base: [c(0.0); 2],
+        }
     }
 
     /// Length of the flat layout [φ (n), φ̇ (n), x, z].
@@ -109,7 +114,9 @@ impl std::str::FromStr for ModelKind {
             "nip" => Ok(ModelKind::Nip),
             "cgw" => Ok(ModelKind::Cgw),
             "five-link" | "5-link" | "fivelink" => Ok(ModelKind::FiveLink),
-            other => Err(format!("unknown model `{other}` (expected nip, cgw or five-link)")),
+            other => Err(format!(
+                "unknown model `{other}` (expected nip, cgw or five-link)"
+            )),
         }
     }
 }
@@ -148,6 +155,22 @@ pub trait Walker {
     /// Generalized forces (absolute coordinates, dynamic links) of the continuous controller
     /// (4.2) at time `t` after impact.
     fn control_force<T: Num>(&self, t: f64, phi: &[T], dphi: &[T], u: &[T], out: &mut [T]);
+
+    /// Closed-form Jacobians of [`Walker::control_force`] (row-major k×k, k×k, k×n_u), for
+    /// models that provide them; returning `false` makes the caller use dual numbers instead.
+    #[allow(clippy::too_many_arguments)]
+    fn control_force_jacobian(
+        &self,
+        _t: f64,
+        _phi: &[f64],
+        _dphi: &[f64],
+        _u: &[f64],
+        _dq_dphi: &mut [f64],
+        _dq_ddphi: &mut [f64],
+        _dq_du: &mut [f64],
+    ) -> bool {
+        false
+    }
 
     /// The guard φ (4.8): positive while the swing foot is in the air.
     fn guard<T: Num>(&self, q: &FullState<T>, _u: &[T]) -> T {
@@ -344,10 +367,18 @@ pub fn angular_momentum_about<T: Num>(chain: &Chain, q: &FullState<T>, p: [T; 2]
 /// Check that a control vector and a section vector are finite and of the right length.
 pub fn check_inputs<W: Walker + ?Sized>(w: &W, x: &[f64], u: &[f64]) -> Result<(), ModelError> {
     if x.len() != w.nx() {
-        return Err(ModelError::Dimension { what: "section state x", got: x.len(), expected: w.nx() });
+        return Err(ModelError::Dimension {
+            what: "section state x",
+            got: x.len(),
+            expected: w.nx(),
+        });
     }
     if u.len() != w.nu() {
-        return Err(ModelError::Dimension { what: "control u", got: u.len(), expected: w.nu() });
+        return Err(ModelError::Dimension {
+            what: "control u",
+            got: u.len(),
+            expected: w.nu(),
+        });
     }
     crate::check_finite("section state", w.state_names(), x)?;
     crate::check_finite("control", w.control_names(), u)
@@ -423,6 +454,18 @@ impl Walker for AnyWalker {
     }
     fn guard<T: Num>(&self, q: &FullState<T>, u: &[T]) -> T {
         delegate!(self, w => w.guard(q, u))
+    }
+    fn control_force_jacobian(
+        &self,
+        t: f64,
+        phi: &[f64],
+        dphi: &[f64],
+        u: &[f64],
+        dq_dphi: &mut [f64],
+        dq_ddphi: &mut [f64],
+        dq_du: &mut [f64],
+    ) -> bool {
+        delegate!(self, w => w.control_force_jacobian(t, phi, dphi, u, dq_dphi, dq_ddphi, dq_du))
     }
     fn counts(&self, q: &FullState<f64>, u: &[f64]) -> bool {
         delegate!(self, w => w.counts(q, u))

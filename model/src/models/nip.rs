@@ -39,10 +39,18 @@ impl InvertedPendulum {
     pub fn new(mass: f64, leg: f64, terrain: Terrain) -> Result<Self, ModelError> {
         // Table 3.1: the mass sits at the hip end of the stance leg; the swing leg is massless.
         let chain = Chain::new(
-            vec![DhLink::new(leg, mass, leg, 0.0), DhLink::new(leg, 0.0, 0.0, 0.0)],
+            vec![
+                DhLink::new(leg, mass, leg, 0.0),
+                DhLink::new(leg, 0.0, 0.0, 0.0),
+            ],
             GRAVITY,
         )?;
-        Ok(InvertedPendulum { mass, leg, chain, terrain })
+        Ok(InvertedPendulum {
+            mass,
+            leg,
+            chain,
+            terrain,
+        })
     }
 
     /// mgl = 10 J, l = 1 m.
@@ -95,12 +103,18 @@ impl Walker for InvertedPendulum {
     fn unproject<T: Num>(&self, x: &[T], q: &mut FullState<T>) -> Result<(), ModelError> {
         let l = c::<T>(self.leg);
         if x[1].value() <= 0.0 {
-            return Err(ModelError::Infeasible(format!("step {} m is not forward", x[1].value())));
+            return Err(ModelError::Infeasible(format!(
+                "step {} m is not forward",
+                x[1].value()
+            )));
         }
         let s0 = foothold(&self.terrain, x[0])?;
         let f = foothold(&self.terrain, x[0] + x[1])?;
         let hip = hip_from_feet(s0, l, f, l).ok_or_else(|| {
-            ModelError::Infeasible(format!("step {:.3} m is longer than the legs reach", x[1].value()))
+            ModelError::Infeasible(format!(
+                "step {:.3} m is longer than the legs reach",
+                x[1].value()
+            ))
         })?;
         q.n = 2;
         q.base = s0;
@@ -127,7 +141,10 @@ impl Walker for InvertedPendulum {
         out.phi[1] = out.phi[0] + wrap(q.phi[0] + pi - out.phi[0]);
         // L about the new foot: (hip - foot) × m v_hip = m l² φ̇⁺
         let hip = self.chain.joint(q.base, &q.phi[..2], 1);
-        let v = [-(q.phi[0].cos()) * q.dphi[0] * self.leg, -(q.phi[0].sin()) * q.dphi[0] * self.leg];
+        let v = [
+            -(q.phi[0].cos()) * q.dphi[0] * self.leg,
+            -(q.phi[0].sin()) * q.dphi[0] * self.leg,
+        ];
         let lmom = super::cross2([hip[0] - foot[0], hip[1] - foot[1]], v);
         out.dphi[0] = lmom / (self.leg * self.leg);
         out.dphi[1] = out.dphi[0];

@@ -68,7 +68,12 @@ impl Reference {
 fn hermite(s: f64) -> (f64, f64, f64, f64) {
     let s2 = s * s;
     let s3 = s2 * s;
-    (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2)
+    (
+        2.0 * s3 - 3.0 * s2 + 1.0,
+        s3 - 2.0 * s2 + s,
+        -2.0 * s3 + 3.0 * s2,
+        s3 - s2,
+    )
 }
 
 #[cfg(test)]
@@ -79,7 +84,10 @@ mod tests {
     fn reproduces_a_cubic_and_extrapolates_at_the_end() {
         // θ = t³, θ̇ = 3t², θ̈ = 6t sampled at 0, 0.5, 1
         let ts = vec![0.0, 0.5, 1.0];
-        let y: Vec<f64> = ts.iter().flat_map(|&t: &f64| [t.powi(3), 3.0 * t * t, 6.0 * t]).collect();
+        let y: Vec<f64> = ts
+            .iter()
+            .flat_map(|&t: &f64| [t.powi(3), 3.0 * t * t, 6.0 * t])
+            .collect();
         let r = Reference::new(1, ts, y).unwrap();
         let (mut p, mut v) = ([0.0], [0.0]);
         r.eval(0.3, &mut p, &mut v);

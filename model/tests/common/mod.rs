@@ -19,5 +19,8 @@ pub fn gait(kind: ModelKind) -> (AnyWalker, Gait) {
 /// Tight settings for reference computations.
 pub fn tight() -> Settings {
     let s = Settings::default();
-    Settings { tol: s.tol.with_rtol(1e-12), fd_step: 1e-5 }
+    Settings {
+        tol: s.tol.with_rtol(1e-12),
+        fd_step: 1e-5,
+    }
 }
