@@ -4,6 +4,7 @@ use std::fmt::Write as _;
 
 use anyhow::{Context, Result};
 use footfall_model::gait::starting_gait;
+use footfall_model::models::direction_angle;
 use footfall_model::poincare::{step, Settings, StepData};
 use footfall_model::{ModelKind, Walker};
 use serde::Serialize;
@@ -21,6 +22,9 @@ pub struct GaitReport {
     pub link_names: Vec<String>,
     /// Absolute link angles from the vertical at the pre-impact state, wrapped to (-π, π].
     pub absolute_angles_rad: Vec<f64>,
+    /// Absolute leg angles from the vertical at the pre-impact state: the line from each foot to
+    /// the hip, [stance, swing] (φ = 0 up, positive leaning back).
+    pub leg_angles_rad: [f64; 2],
     /// Eigenvalues of A without the translation coordinate, as [re, im].
     pub eigenvalues: Vec<[f64; 2]>,
     pub eigenvalue_magnitudes: Vec<f64>,
@@ -54,6 +58,11 @@ pub fn compute(kind: ModelKind, slope: f64, note: Option<String>) -> Result<Gait
     step(&walker, &mut data, &gait.x, &gait.u, None, &settings).context("stepping at the gait")?;
     let q = data.q_minus;
     let absolute_angles_rad: Vec<f64> = q.phi[..q.n].iter().map(|&a| wrap_angle(a)).collect();
+    let ch = walker.chain();
+    let hip = ch.joint(q.base, &q.phi[..q.n], walker.hip_joint());
+    let swing_foot = ch.end_effector(q.base, &q.phi[..q.n]);
+    let leg = |foot: [f64; 2]| direction_angle([hip[0] - foot[0], hip[1] - foot[1]]);
+    let leg_angles_rad = [leg(q.base), leg(swing_foot)];
     let eigenvalues: Vec<[f64; 2]> = gait.eigenvalues.iter().map(|e| [e.re, e.im]).collect();
     let eigenvalue_magnitudes: Vec<f64> = gait.eigenvalues.iter().map(|e| e.norm()).collect();
     Ok(GaitReport {
@@ -63,6 +72,7 @@ pub fn compute(kind: ModelKind, slope: f64, note: Option<String>) -> Result<Gait
         section: gait.x.clone(),
         link_names: link_names(kind, q.n),
         absolute_angles_rad,
+        leg_angles_rad,
         eigenvalues,
         eigenvalue_magnitudes,
         spectral_radius: gait.spectral_radius(),
@@ -112,6 +122,12 @@ pub fn render(r: &GaitReport) -> String {
     for (name, a) in r.link_names.iter().zip(&r.absolute_angles_rad) {
         let _ = writeln!(s, "  {name:w$} = {:>9.3}°  ({a:.6} rad)", a.to_degrees());
     }
+    let _ = writeln!(
+        s,
+        "leg angles from vertical (foot to hip): stance {:.3}°, swing {:.3}°",
+        r.leg_angles_rad[0].to_degrees(),
+        r.leg_angles_rad[1].to_degrees()
+    );
     let _ = writeln!(s);
     let _ = writeln!(s, "period       {:.6} s", r.period_s);
     let _ = writeln!(s, "step length  {:.6} m", r.step_length_m);
@@ -178,6 +194,12 @@ mod tests {
         for key in ["pre-impact", "step length", "stable", "φ = 0 up", "dtheta1"] {
             assert!(text.contains(key), "{key} missing in\n{text}");
         }
+        // on a slope the legs straddle the hip: stance leaning forward, swing leaning back
+        assert!(
+            r.leg_angles_rad[0] < 0.0 && r.leg_angles_rad[1] > 0.0,
+            "{:?}",
+            r.leg_angles_rad
+        );
         let json = serde_json::to_value(&r).unwrap();
         assert!(json.get("note").is_none());
         assert_eq!(json["eigenvalues"].as_array().unwrap().len(), 3);
