@@ -110,18 +110,6 @@ pub struct TightErrors {
     pub central_error: f64,
 }
 
-/// [A | B] of the last evaluation.
-fn ab(d: &StepData) -> DMatrix<f64> {
-    let (nx, nu) = (d.a.ncols(), d.b.ncols());
-    DMatrix::from_fn(d.a.nrows(), nx + nu, |i, j| {
-        if j < nx {
-            d.a[(i, j)]
-        } else {
-            d.b[(i, j - nx)]
-        }
-    })
-}
-
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -151,7 +139,7 @@ impl Point<'_> {
 
     fn jacobian(&self, d: &mut StepData, m: JacobianMethod, s: &Settings) -> Result<DMatrix<f64>> {
         self.eval(d, Some(m), s)?;
-        Ok(ab(d))
+        Ok(d.ab())
     }
 
     /// Median wall time of one evaluation over `n` runs after `WARMUP` untimed ones.

@@ -19,17 +19,6 @@ const FD_STEPS: [f64; 11] = [
     1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8,
 ];
 
-fn ab(d: &StepData) -> DMatrix<f64> {
-    let (nx, nu) = (d.a.ncols(), d.b.ncols());
-    DMatrix::from_fn(d.a.nrows(), nx + nu, |i, j| {
-        if j < nx {
-            d.a[(i, j)]
-        } else {
-            d.b[(i, j - nx)]
-        }
-    })
-}
-
 struct Point {
     w: AnyWalker,
     x: Vec<f64>,
@@ -49,7 +38,7 @@ impl Point {
 
     fn jacobian(&self, d: &mut StepData, m: JacobianMethod, s: &Settings) -> Option<DMatrix<f64>> {
         step(&self.w, d, &self.x, &self.u, Some(m), s).ok()?;
-        Some(ab(d))
+        Some(d.ab())
     }
 
     /// The step of `m` whose [A | B] is closest to central differences at rtol 1e-13.

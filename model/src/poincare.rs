@@ -26,6 +26,20 @@ use crate::integrate::{Dopri, Ending, OdeSystem, Stats, Tolerances};
 use crate::models::{check_inputs, FullState, Walker};
 use crate::{Fall, ModelError, MAX_LINKS};
 
+impl StepData {
+    /// [A | B] of the last evaluation with Jacobians, as one n_x × (n_x + n_u) matrix.
+    pub fn ab(&self) -> DMatrix<f64> {
+        let nx = self.nx;
+        DMatrix::from_fn(nx, nx + self.nu, |i, j| {
+            if j < nx {
+                self.a[(i, j)]
+            } else {
+                self.b[(i, j - nx)]
+            }
+        })
+    }
+}
+
 /// Called with every accepted point of a swing: (t, q, φ̈).
 pub type Recorder<'r> = &'r mut dyn FnMut(f64, &FullState<f64>, &[f64]);
 

@@ -18,10 +18,7 @@
 use std::sync::Arc;
 
 use super::reference::Reference;
-use super::{
-    direction_angle, distal_impulse, foothold, hip_from_feet, plastic_touchdown, push_direction,
-    FullState, ModelKind, Walker,
-};
+use super::{distal_impulse, plastic_touchdown, push_direction, FullState, ModelKind, Walker};
 use crate::ad::{c, wrap, Num};
 use crate::chain::{Chain, DhLink};
 use crate::terrain::Terrain;
@@ -136,27 +133,7 @@ impl Walker for CompassGait {
     }
 
     fn unproject<T: Num>(&self, x: &[T], q: &mut FullState<T>) -> Result<(), ModelError> {
-        let l = c::<T>(self.params.leg_length());
-        if x[1].value() <= 0.0 {
-            return Err(ModelError::Infeasible(format!(
-                "step {} m is not forward",
-                x[1].value()
-            )));
-        }
-        let s0 = foothold(&self.terrain, x[0])?;
-        let f = foothold(&self.terrain, x[0] + x[1])?;
-        let hip = hip_from_feet(s0, l, f, l).ok_or_else(|| {
-            ModelError::Infeasible(format!(
-                "step {:.3} m is longer than two legs of {:.3} m reach",
-                x[1].value(),
-                l.value()
-            ))
-        })?;
-        q.n = 2;
-        q.base = s0;
-        q.phi[0] = direction_angle([hip[0] - s0[0], hip[1] - s0[1]]);
-        let phi2 = direction_angle([f[0] - hip[0], f[1] - hip[1]]);
-        q.phi[1] = q.phi[0] + wrap(phi2 - q.phi[0]);
+        super::straight_legs(&self.terrain, x, self.params.leg_length(), q)?;
         q.dphi[0] = x[2];
         q.dphi[1] = x[2] + x[3];
         Ok(())

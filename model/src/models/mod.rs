@@ -243,6 +243,38 @@ pub fn foothold<T: Num>(terrain: &Terrain, x: T) -> Result<[T; 2], ModelError> {
     }
 }
 
+/// D⁻¹ for a walker with two straight legs of length `leg` (NIP, CGW): the stance foot at
+/// x[0], the touching foot `x[1]` ahead, both on the terrain, the hip above both. Fills the
+/// angles and base of `q` (two links); the caller sets the rates.
+pub fn straight_legs<T: Num>(
+    terrain: &Terrain,
+    x: &[T],
+    leg: f64,
+    q: &mut FullState<T>,
+) -> Result<(), ModelError> {
+    let l = c::<T>(leg);
+    if x[1].value() <= 0.0 {
+        return Err(ModelError::Infeasible(format!(
+            "step {} m is not forward",
+            x[1].value()
+        )));
+    }
+    let s0 = foothold(terrain, x[0])?;
+    let f = foothold(terrain, x[0] + x[1])?;
+    let hip = hip_from_feet(s0, l, f, l).ok_or_else(|| {
+        ModelError::Infeasible(format!(
+            "step {:.3} m is longer than two legs of {leg:.3} m reach",
+            x[1].value()
+        ))
+    })?;
+    q.n = 2;
+    q.base = s0;
+    q.phi[0] = direction_angle([hip[0] - s0[0], hip[1] - s0[1]]);
+    let phi2 = direction_angle([f[0] - hip[0], f[1] - hip[1]]);
+    q.phi[1] = q.phi[0] + crate::ad::wrap(phi2 - q.phi[0]);
+    Ok(())
+}
+
 /// Direction angle of a vector: the φ with e(φ) ∥ v.
 pub fn direction_angle<T: Num>(v: [T; 2]) -> T {
     (-v[0]).atan2(v[1])

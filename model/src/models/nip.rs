@@ -15,7 +15,7 @@
 //!
 //! The parameters default to mgl = 10 J with l = 1 m, as Fig 5.6 and 7.4 use.
 
-use super::{direction_angle, foothold, hip_from_feet, FullState, ModelKind, Walker};
+use super::{FullState, ModelKind, Walker};
 use crate::ad::{c, wrap, Num};
 use crate::chain::{Chain, DhLink};
 use crate::terrain::Terrain;
@@ -101,26 +101,7 @@ impl Walker for InvertedPendulum {
     }
 
     fn unproject<T: Num>(&self, x: &[T], q: &mut FullState<T>) -> Result<(), ModelError> {
-        let l = c::<T>(self.leg);
-        if x[1].value() <= 0.0 {
-            return Err(ModelError::Infeasible(format!(
-                "step {} m is not forward",
-                x[1].value()
-            )));
-        }
-        let s0 = foothold(&self.terrain, x[0])?;
-        let f = foothold(&self.terrain, x[0] + x[1])?;
-        let hip = hip_from_feet(s0, l, f, l).ok_or_else(|| {
-            ModelError::Infeasible(format!(
-                "step {:.3} m is longer than the legs reach",
-                x[1].value()
-            ))
-        })?;
-        q.n = 2;
-        q.base = s0;
-        q.phi[0] = direction_angle([hip[0] - s0[0], hip[1] - s0[1]]);
-        let phi2 = direction_angle([f[0] - hip[0], f[1] - hip[1]]);
-        q.phi[1] = q.phi[0] + wrap(phi2 - q.phi[0]);
+        super::straight_legs(&self.terrain, x, self.leg, q)?;
         q.dphi[0] = x[2];
         q.dphi[1] = x[2];
         Ok(())
