@@ -1,0 +1,3 @@
+//! The planner library.
+pub mod qp;
+pub mod terrain_cost;
