@@ -1,3 +1,25 @@
-//! The planner library.
+//! The planner library (thesis Ch. 4, App. A): terrain-cost polynomials, the shooting problem of
+//! N once-per-step Poincaré maps, and the SLQ solver that picks footholds, motion and feedback
+//! gains at once. No I/O, no threads: a plan is a deterministic function of its inputs.
+
+pub mod problem;
 pub mod qp;
+pub mod slq;
 pub mod terrain_cost;
+
+pub use problem::{Cost, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights};
+pub use slq::{solve, Bounds, IterationLog, Plan, SlqOptions, Status};
+
+/// Everything that can go wrong in the planner. Outcomes of a solve (converged, line search
+/// failed, infeasible seed) are [`Status`], not errors.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    #[error("bad planner input: {0}")]
+    Input(String),
+    #[error(transparent)]
+    Model(#[from] footfall_model::ModelError),
+    #[error(transparent)]
+    Qp(#[from] qp::QpError),
+    #[error("terrain cost: {0}")]
+    TerrainCost(String),
+}

@@ -1,0 +1,515 @@
+//! SLQ between Poincaré maps (thesis 4.2.1 steps 1-7, App. A): one optimizer that places the
+//! footholds, shapes the motion between them and returns the feedback gains that stabilize it.
+//!
+//! ```text
+//! 1-3  rollout(U*)            X*, A_n, B_n, J          (4.7), (4.9)-(4.11), (4.20)
+//! 4    backward_pass          u_ff,n, K_n, S_n, s_n    (4.25)-(4.31)
+//! 5-6  line_search            U ← U* + α u_ff + K (x - x*), the α of least cost
+//! 7    until ‖u_ff‖ < tol
+//! ```
+//!
+//! Bounds on the controls (App. A.1) are handled in the backward pass: where the unconstrained
+//! step u* + u_ff would leave the box, the stage's quadratic model is minimized over the box with
+//! clarabel, and the feedback gains of the controls at a bound are zeroed (the free controls'
+//! gains solve the reduced system), so every returned plan satisfies its bounds. With no bound
+//! active nothing changes: the result is the unconstrained SLQ bit for bit.
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::problem::{Cost, StepEval, StepModel};
+use crate::{qp, PlanError};
+
+/// Box bounds on the controls of every step.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Bounds {
+    pub lower: DVector<f64>,
+    pub upper: DVector<f64>,
+}
+
+impl Bounds {
+    fn clamp(&self, u: &mut DVector<f64>) {
+        for i in 0..u.len() {
+            u[i] = u[i].clamp(self.lower[i], self.upper[i]);
+        }
+    }
+}
+
+/// Solver settings.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SlqOptions {
+    pub max_iterations: usize,
+    /// Converged when max_n ‖u_ff,n‖ falls below this.
+    pub tol_uff: f64,
+    /// Or when a step improves the cost by less than this, relatively.
+    pub tol_cost: f64,
+    /// Regularization μ added to H = L_uu + Bᵀ S B: start, factor, limits.
+    pub mu_init: f64,
+    pub mu_factor: f64,
+    pub mu_min: f64,
+    pub mu_max: f64,
+    /// Line-search step fractions tried, largest first.
+    pub alphas: Vec<f64>,
+    pub bounds: Option<Bounds>,
+}
+
+impl Default for SlqOptions {
+    fn default() -> Self {
+        SlqOptions {
+            max_iterations: 30,
+            tol_uff: 1e-5,
+            tol_cost: 1e-9,
+            mu_init: 1e-6,
+            mu_factor: 10.0,
+            mu_min: 1e-9,
+            mu_max: 1e8,
+            alphas: (0..12).map(|i| 0.5f64.powi(i)).collect(),
+            bounds: None,
+        }
+    }
+}
+
+/// How a solve ended: data, not an error.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "status", content = "reason", rename_all = "snake_case")]
+pub enum Status {
+    Converged,
+    MaxIterations,
+    LineSearchFailed,
+    /// The seed itself cannot be rolled out (a fall, a foothold out of reach).
+    Infeasible(String),
+}
+
+/// One line of the iteration log.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct IterationLog {
+    pub iteration: usize,
+    pub cost: f64,
+    pub uff_norm: f64,
+    pub alpha: f64,
+    pub mu: f64,
+    pub time_s: f64,
+    /// Footholds of the iterate, f(x_1..N).
+    pub footholds: Vec<f64>,
+}
+
+/// An N-step plan: per step u*, x*, K and the predictions, plus how the solve went.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Plan {
+    /// Pre-impact states x*_0..N.
+    pub x: Vec<DVector<f64>>,
+    /// Controls u*_0..N-1.
+    pub u: Vec<DVector<f64>>,
+    /// Feedback gains K_n: execute u_n = u*_n + K_n (x_n - x*_n).
+    pub k_fb: Vec<DMatrix<f64>>,
+    /// Predicted footholds f(x_1..N).
+    pub footholds: Vec<f64>,
+    /// Predicted pre-impact energies of x_1..N, J.
+    pub energy: Vec<f64>,
+    /// Predicted step durations, s.
+    pub step_period: Vec<f64>,
+    pub cost: f64,
+    pub status: Status,
+    pub log: Vec<IterationLog>,
+    pub solve_time_s: f64,
+}
+
+impl Plan {
+    pub fn iterations(&self) -> usize {
+        self.log.len().saturating_sub(1)
+    }
+
+    /// The plan one step later, for a warm start: drop step 0, repeat the last control.
+    pub fn shifted_controls(&self) -> Vec<DVector<f64>> {
+        let mut u: Vec<DVector<f64>> = self.u.iter().skip(1).cloned().collect();
+        if let Some(last) = self.u.last() {
+            u.push(last.clone());
+        }
+        u
+    }
+}
+
+/// A trajectory with its linearization.
+struct Rollout {
+    x: Vec<DVector<f64>>,
+    u: Vec<DVector<f64>>,
+    a: Vec<DMatrix<f64>>,
+    b: Vec<DMatrix<f64>>,
+    t_c: Vec<f64>,
+    energy: Vec<f64>,
+    cost: f64,
+}
+
+/// The result of a backward pass.
+struct Gains {
+    uff: Vec<DVector<f64>>,
+    k: Vec<DMatrix<f64>>,
+    uff_norm: f64,
+}
+
+/// Solve the N-step problem from `x0`, starting from the seed `u_init`.
+pub fn solve<M: StepModel>(
+    model: &mut M,
+    cost: &Cost,
+    x0: &DVector<f64>,
+    u_init: &[DVector<f64>],
+    opts: &SlqOptions,
+) -> Result<Plan, PlanError> {
+    let start = Instant::now();
+    let n = cost.horizon();
+    check_inputs(model, cost, x0, u_init, opts)?;
+    let mut u0: Vec<DVector<f64>> = u_init.to_vec();
+    if let Some(b) = &opts.bounds {
+        u0.iter_mut().for_each(|u| b.clamp(u));
+    }
+    let mut eval = StepEval::new(model.nx(), model.nu());
+    // steps 1-3: the seed's rollout, linearization and cost
+    let mut cur = match rollout(model, cost, x0, &u0, None, 1.0, opts, &mut eval) {
+        Ok(r) => r,
+        Err(PlanError::Model(e)) => {
+            return Ok(infeasible(
+                x0,
+                &u0,
+                n,
+                format!("the seed does not walk: {e}"),
+                start,
+            ));
+        }
+        Err(e) => return Err(e),
+    };
+    let mut log = vec![log_line(0, &cur, cost, 0.0, 0.0, opts.mu_init, start)];
+    let mut mu = opts.mu_init;
+    let mut status = Status::MaxIterations;
+    let mut last_gains: Option<Gains> = None;
+    for it in 1..=opts.max_iterations {
+        // step 4, with the regularization schedule when H is not positive definite
+        let gains = loop {
+            match backward_pass(cost, &cur, mu, opts)? {
+                Some(g) => break Some(g),
+                None if mu < opts.mu_max => mu = (mu * opts.mu_factor).max(opts.mu_min),
+                None => break None,
+            }
+        };
+        let Some(gains) = gains else {
+            status = Status::LineSearchFailed;
+            break;
+        };
+        if gains.uff_norm < opts.tol_uff {
+            last_gains = Some(gains);
+            status = Status::Converged;
+            break;
+        }
+        // steps 5-6
+        match line_search(model, cost, x0, &cur, &gains, opts, &mut eval)? {
+            Some((next, alpha)) => {
+                let improvement = (cur.cost - next.cost) / cur.cost.abs().max(1e-12);
+                cur = next;
+                mu = (mu / opts.mu_factor).max(opts.mu_min);
+                log.push(log_line(it, &cur, cost, gains.uff_norm, alpha, mu, start));
+                last_gains = Some(gains);
+                if improvement < opts.tol_cost {
+                    status = Status::Converged;
+                    break;
+                }
+            }
+            None if mu < opts.mu_max => {
+                mu = (mu * opts.mu_factor).max(opts.mu_min);
+                last_gains = Some(gains);
+            }
+            None => {
+                last_gains = Some(gains);
+                status = Status::LineSearchFailed;
+                break;
+            }
+        }
+    }
+    // the gains that go with the returned trajectory: one more backward pass about it
+    let k_fb = match backward_pass(cost, &cur, mu.max(opts.mu_min), opts)? {
+        Some(g) => g.k,
+        None => last_gains
+            .map(|g| g.k)
+            .unwrap_or_else(|| vec![DMatrix::zeros(model.nu(), model.nx()); n]),
+    };
+    let footholds = (1..=n).map(|i| cost.foothold.dot(&cur.x[i])).collect();
+    Ok(Plan {
+        footholds,
+        energy: cur.energy.clone(),
+        step_period: cur.t_c.clone(),
+        cost: cur.cost,
+        x: cur.x,
+        u: cur.u,
+        k_fb,
+        status,
+        log,
+        solve_time_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+fn check_inputs<M: StepModel>(
+    model: &M,
+    cost: &Cost,
+    x0: &DVector<f64>,
+    u_init: &[DVector<f64>],
+    opts: &SlqOptions,
+) -> Result<(), PlanError> {
+    let (nx, nu, n) = (model.nx(), model.nu(), cost.horizon());
+    let bad = |what: &str| Err(PlanError::Input(what.to_string()));
+    if n == 0 {
+        return bad("the horizon has no steps");
+    }
+    if x0.len() != nx || u_init.len() != n || u_init.iter().any(|u| u.len() != nu) {
+        return bad(&format!("expected x0 of {nx} and {n} controls of {nu}"));
+    }
+    if cost.x_des.len() != n + 1 || cost.weights.q.len() != nx || cost.weights.r.len() != nu {
+        return bad("cost dimensions do not match the model");
+    }
+    if !x0.iter().all(|v| v.is_finite()) {
+        return bad("x0 has a non-finite entry");
+    }
+    for (i, u) in u_init.iter().enumerate() {
+        if !u.iter().all(|v| v.is_finite()) {
+            return bad(&format!(
+                "the seed control of step {i} has a non-finite entry"
+            ));
+        }
+    }
+    let finite = |v: &DVector<f64>| v.iter().all(|x| x.is_finite());
+    if !cost.x_des.iter().chain(&cost.u_des).all(finite)
+        || !finite(&cost.weights.q)
+        || !finite(&cost.weights.r)
+        || !finite(&cost.weights.q_final)
+        || !cost.weights.terrain.is_finite()
+    {
+        return bad("the cost has a non-finite entry");
+    }
+    if let Some(b) = &opts.bounds {
+        if b.lower.len() != nu
+            || b.upper.len() != nu
+            || (0..nu).any(|i| !(b.lower[i] <= b.upper[i]))
+        {
+            return bad("bounds need lower <= upper for every control");
+        }
+    }
+    Ok(())
+}
+
+fn infeasible(
+    x0: &DVector<f64>,
+    u: &[DVector<f64>],
+    n: usize,
+    reason: String,
+    start: Instant,
+) -> Plan {
+    Plan {
+        x: vec![x0.clone()],
+        u: u.to_vec(),
+        k_fb: vec![DMatrix::zeros(u.first().map_or(0, |v| v.len()), x0.len()); n],
+        footholds: vec![],
+        energy: vec![],
+        step_period: vec![],
+        cost: f64::INFINITY,
+        status: Status::Infeasible(reason),
+        log: vec![],
+        solve_time_s: start.elapsed().as_secs_f64(),
+    }
+}
+
+fn log_line(
+    it: usize,
+    r: &Rollout,
+    cost: &Cost,
+    uff: f64,
+    alpha: f64,
+    mu: f64,
+    start: Instant,
+) -> IterationLog {
+    IterationLog {
+        iteration: it,
+        cost: r.cost,
+        uff_norm: uff,
+        alpha,
+        mu,
+        time_s: start.elapsed().as_secs_f64(),
+        footholds: (1..r.x.len()).map(|i| cost.foothold.dot(&r.x[i])).collect(),
+    }
+}
+
+/// Roll out the policy u_n = u_ref,n + α u_ff,n + K_n (x_n - x_ref,n) (just U when `policy` is
+/// None), clamped to the bounds, with Jacobians along the way.
+#[allow(clippy::too_many_arguments)]
+fn rollout<M: StepModel>(
+    model: &mut M,
+    cost: &Cost,
+    x0: &DVector<f64>,
+    u_ref: &[DVector<f64>],
+    policy: Option<(&Rollout, &Gains)>,
+    alpha: f64,
+    opts: &SlqOptions,
+    eval: &mut StepEval,
+) -> Result<Rollout, PlanError> {
+    let n = u_ref.len();
+    let mut r = Rollout {
+        x: Vec::with_capacity(n + 1),
+        u: Vec::with_capacity(n),
+        a: Vec::with_capacity(n),
+        b: Vec::with_capacity(n),
+        t_c: Vec::with_capacity(n),
+        energy: Vec::with_capacity(n),
+        cost: 0.0,
+    };
+    r.x.push(x0.clone());
+    for i in 0..n {
+        let mut u = u_ref[i].clone();
+        if let Some((nominal, g)) = policy {
+            u += &g.uff[i] * alpha + &g.k[i] * (&r.x[i] - &nominal.x[i]);
+        }
+        if let Some(b) = &opts.bounds {
+            b.clamp(&mut u);
+        }
+        model.step(&r.x[i], &u, true, eval)?;
+        r.x.push(eval.x_next.clone());
+        r.a.push(eval.a.clone());
+        r.b.push(eval.b.clone());
+        r.t_c.push(eval.t_c);
+        r.energy.push(eval.energy);
+        r.u.push(u);
+    }
+    r.cost = cost.total(&r.x, &r.u);
+    Ok(r)
+}
+
+/// The backward Riccati recursion (4.25)-(4.31) about a rollout, regularized by μ. `None` when
+/// H is not positive definite at some stage.
+fn backward_pass(
+    cost: &Cost,
+    r: &Rollout,
+    mu: f64,
+    opts: &SlqOptions,
+) -> Result<Option<Gains>, PlanError> {
+    let n = r.u.len();
+    let (mut s_vec, mut s_mat) = cost.terminal_derivatives(&r.x[n]);
+    let mut uff = vec![DVector::zeros(0); n];
+    let mut k = vec![DMatrix::zeros(0, 0); n];
+    let mut uff_norm: f64 = 0.0;
+    for i in (0..n).rev() {
+        let d = cost.stage_derivatives(i, &r.x[i], &r.u[i]);
+        let (a, b) = (&r.a[i], &r.b[i]);
+        let sa = &s_mat * a;
+        let sb = &s_mat * b;
+        // (4.25)-(4.27): g, G, H
+        let qx = &d.lx + a.transpose() * &s_vec;
+        let qu = &d.lu + b.transpose() * &s_vec;
+        let qxx = &d.lxx + a.transpose() * &sa;
+        let quu = &d.luu + b.transpose() * &sb;
+        let qux = &d.lux + b.transpose() * &sa;
+        let mut h = quu.clone();
+        for j in 0..h.nrows() {
+            h[(j, j)] += mu;
+        }
+        let h = 0.5 * (&h + h.transpose());
+        let Some(chol) = h.clone().cholesky() else {
+            return Ok(None);
+        };
+        // (4.28), (4.29)
+        let mut kff = -chol.solve(&qu);
+        let mut kfb = -chol.solve(&qux);
+        if let Some(bounds) = &opts.bounds {
+            constrain_stage(&h, &qu, &qux, &r.u[i], bounds, &mut kff, &mut kfb)?;
+        }
+        // (4.30), (4.31)
+        let kt = kfb.transpose();
+        s_mat = &qxx + &kt * &quu * &kfb + &kt * &qux + qux.transpose() * &kfb;
+        s_mat = 0.5 * (&s_mat + s_mat.transpose());
+        s_vec = &qx + &kt * &quu * &kff + &kt * &qu + qux.transpose() * &kff;
+        uff_norm = uff_norm.max(kff.norm());
+        uff[i] = kff;
+        k[i] = kfb;
+    }
+    Ok(Some(Gains { uff, k, uff_norm }))
+}
+
+/// App. A.1: where u + u_ff leaves the box, minimize the stage model ½ δᵀ H δ + gᵀ δ over
+/// lower - u ≤ δ ≤ upper - u (clarabel); zero the gains of the controls that end at a bound and
+/// solve the free ones' gains on the reduced H.
+fn constrain_stage(
+    h: &DMatrix<f64>,
+    g: &DVector<f64>,
+    gx: &DMatrix<f64>,
+    u: &DVector<f64>,
+    bounds: &Bounds,
+    kff: &mut DVector<f64>,
+    kfb: &mut DMatrix<f64>,
+) -> Result<(), PlanError> {
+    let m = u.len();
+    let lo = &bounds.lower - u;
+    let hi = &bounds.upper - u;
+    let tol = 1e-12;
+    let inside = (0..m).all(|j| kff[j] >= lo[j] - tol && kff[j] <= hi[j] + tol);
+    if inside {
+        return Ok(());
+    }
+    let mut gm = DMatrix::zeros(2 * m, m);
+    let mut hv = DVector::zeros(2 * m);
+    for j in 0..m {
+        gm[(j, j)] = 1.0;
+        hv[j] = hi[j];
+        gm[(m + j, j)] = -1.0;
+        hv[m + j] = -lo[j];
+    }
+    let delta = qp::solve(h, g, &gm, &hv)?;
+    let active: Vec<bool> = (0..m)
+        .map(|j| {
+            delta[j] <= lo[j] + 1e-7 * (1.0 + lo[j].abs())
+                || delta[j] >= hi[j] - 1e-7 * (1.0 + hi[j].abs())
+        })
+        .collect();
+    // the QP's answer, snapped into the box
+    for j in 0..m {
+        kff[j] = delta[j].clamp(lo[j], hi[j]);
+    }
+    let free: Vec<usize> = (0..m).filter(|&j| !active[j]).collect();
+    kfb.fill(0.0);
+    if !free.is_empty() {
+        let hff = DMatrix::from_fn(free.len(), free.len(), |a, b| h[(free[a], free[b])]);
+        let gxf = DMatrix::from_fn(free.len(), gx.ncols(), |a, c| gx[(free[a], c)]);
+        if let Some(ch) = hff.cholesky() {
+            let kf = -ch.solve(&gxf);
+            for (a, &j) in free.iter().enumerate() {
+                kfb.row_mut(j).copy_from(&kf.row(a));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Steps 5-6: try α = 1, ½, … and keep the first that lowers the cost. Never accepts an increase.
+fn line_search<M: StepModel>(
+    model: &mut M,
+    cost: &Cost,
+    x0: &DVector<f64>,
+    cur: &Rollout,
+    gains: &Gains,
+    opts: &SlqOptions,
+    eval: &mut StepEval,
+) -> Result<Option<(Rollout, f64)>, PlanError> {
+    for &alpha in &opts.alphas {
+        match rollout(
+            model,
+            cost,
+            x0,
+            &cur.u,
+            Some((cur, gains)),
+            alpha,
+            opts,
+            eval,
+        ) {
+            Ok(next) if next.cost.is_finite() && next.cost < cur.cost => {
+                return Ok(Some((next, alpha)))
+            }
+            Ok(_) | Err(PlanError::Model(_)) => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(None)
+}
