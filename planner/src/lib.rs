@@ -6,6 +6,7 @@ pub mod problem;
 pub mod qp;
 pub mod slq;
 pub mod terrain_cost;
+pub mod walk;
 
 pub use problem::{Cost, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights};
 pub use slq::{solve, Bounds, IterationLog, Plan, SlqOptions, Status};

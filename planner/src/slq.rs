@@ -40,9 +40,9 @@ impl Bounds {
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SlqOptions {
     pub max_iterations: usize,
-    /// Converged when max_n ‖u_ff,n‖ falls below this.
+    /// Converged when max_n ‖u_ff,n‖ falls below this (step 7).
     pub tol_uff: f64,
-    /// Or when a step improves the cost by less than this, relatively.
+    /// Or when an accepted step improves the cost by less than this, relative to max(1, |J|).
     pub tol_cost: f64,
     /// Regularization μ added to H = L_uu + Bᵀ S B: start, factor, limits.
     pub mu_init: f64,
@@ -58,8 +58,8 @@ impl Default for SlqOptions {
     fn default() -> Self {
         SlqOptions {
             max_iterations: 30,
-            tol_uff: 1e-5,
-            tol_cost: 1e-9,
+            tol_uff: 1e-3,
+            tol_cost: 1e-6,
             mu_init: 1e-6,
             mu_factor: 10.0,
             mu_min: 1e-9,
@@ -203,7 +203,7 @@ pub fn solve<M: StepModel>(
         // steps 5-6
         match line_search(model, cost, x0, &cur, &gains, opts, &mut eval)? {
             Some((next, alpha)) => {
-                let improvement = (cur.cost - next.cost) / cur.cost.abs().max(1e-12);
+                let improvement = (cur.cost - next.cost) / cur.cost.abs().max(1.0);
                 cur = next;
                 mu = (mu / opts.mu_factor).max(opts.mu_min);
                 log.push(log_line(it, &cur, cost, gains.uff_norm, alpha, mu, start));
@@ -449,15 +449,7 @@ fn constrain_stage(
     if inside {
         return Ok(());
     }
-    let mut gm = DMatrix::zeros(2 * m, m);
-    let mut hv = DVector::zeros(2 * m);
-    for j in 0..m {
-        gm[(j, j)] = 1.0;
-        hv[j] = hi[j];
-        gm[(m + j, j)] = -1.0;
-        hv[m + j] = -lo[j];
-    }
-    let delta = qp::solve(h, g, &gm, &hv)?;
+    let delta = box_qp(h, g, &lo, &hi)?;
     let active: Vec<bool> = (0..m)
         .map(|j| {
             delta[j] <= lo[j] + 1e-7 * (1.0 + lo[j].abs())
@@ -481,6 +473,93 @@ fn constrain_stage(
         }
     }
     Ok(())
+}
+
+/// min ½ δᵀ H δ + gᵀ δ over lo ≤ δ ≤ hi with clarabel, on the problem scaled to a unit
+/// diagonal (the controls mix impulses in N s with gains in N m/rad). Should clarabel stop short,
+/// a primal active-set method finishes the (small, strictly convex) problem exactly.
+fn box_qp(
+    h: &DMatrix<f64>,
+    g: &DVector<f64>,
+    lo: &DVector<f64>,
+    hi: &DVector<f64>,
+) -> Result<DVector<f64>, PlanError> {
+    let m = g.len();
+    let d = DVector::from_fn(m, |i, _| 1.0 / h[(i, i)].max(1e-300).sqrt());
+    let hs = DMatrix::from_fn(m, m, |i, j| d[i] * h[(i, j)] * d[j]);
+    let gs = g.component_mul(&d);
+    let mut gm = DMatrix::zeros(2 * m, m);
+    let mut hv = DVector::zeros(2 * m);
+    for j in 0..m {
+        gm[(j, j)] = 1.0;
+        hv[j] = hi[j] / d[j];
+        gm[(m + j, j)] = -1.0;
+        hv[m + j] = -lo[j] / d[j];
+    }
+    match qp::solve(&hs, &gs, &gm, &hv) {
+        Ok(z) => Ok(z.component_mul(&d)),
+        Err(qp::QpError::Failed(_)) => Ok(active_set_box_qp(h, g, lo, hi)),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Exact primal active-set solution of a strictly convex box QP.
+fn active_set_box_qp(
+    h: &DMatrix<f64>,
+    g: &DVector<f64>,
+    lo: &DVector<f64>,
+    hi: &DVector<f64>,
+) -> DVector<f64> {
+    let m = g.len();
+    // -1 at lower, +1 at upper, 0 free
+    let mut at = vec![0i8; m];
+    let mut x = DVector::zeros(m);
+    for _ in 0..4 * m + 8 {
+        for j in 0..m {
+            x[j] = match at[j] {
+                -1 => lo[j],
+                1 => hi[j],
+                _ => x[j],
+            };
+        }
+        let free: Vec<usize> = (0..m).filter(|&j| at[j] == 0).collect();
+        if !free.is_empty() {
+            let hff = DMatrix::from_fn(free.len(), free.len(), |a, b| h[(free[a], free[b])]);
+            let mut rhs = DVector::from_fn(free.len(), |a, _| -g[free[a]]);
+            for (a, &i) in free.iter().enumerate() {
+                for j in 0..m {
+                    if at[j] != 0 {
+                        rhs[a] -= h[(i, j)] * x[j];
+                    }
+                }
+            }
+            if let Some(ch) = hff.cholesky() {
+                let xf = ch.solve(&rhs);
+                for (a, &i) in free.iter().enumerate() {
+                    x[i] = xf[a];
+                }
+            }
+        }
+        let mut changed = false;
+        for j in 0..m {
+            if at[j] == 0 && (x[j] < lo[j] || x[j] > hi[j]) {
+                at[j] = if x[j] < lo[j] { -1 } else { 1 };
+                changed = true;
+            }
+        }
+        if !changed {
+            // release a bound whose multiplier has the wrong sign
+            let grad = h * &x + g;
+            if let Some(j) =
+                (0..m).find(|&j| (at[j] == -1 && grad[j] < 0.0) || (at[j] == 1 && grad[j] > 0.0))
+            {
+                at[j] = 0;
+            } else {
+                break;
+            }
+        }
+    }
+    DVector::from_fn(m, |j, _| x[j].clamp(lo[j], hi[j]))
 }
 
 /// Steps 5-6: try α = 1, ½, … and keep the first that lowers the cost. Never accepts an increase.

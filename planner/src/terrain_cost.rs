@@ -157,8 +157,7 @@ impl CostCloud {
     /// Points with x0 <= x <= x1 (slice of the sorted points; binary search). Empty when
     /// x1 < x0 or a bound is NaN.
     pub fn window(&self, x0: f64, x1: f64) -> &[[f64; 2]] {
-        // Written so that NaN bounds fail the test.
-        if !(x0 <= x1) {
+        if x0.is_nan() || x1.is_nan() || x1 < x0 {
             return &[];
         }
         let p = &self.points;
@@ -335,9 +334,9 @@ impl Default for FitParams {
 /// solved exactly and used when it agrees with clarabel's answer, so exact data is recovered to
 /// rounding error and an active bound holds exactly.
 ///
-/// Errors: [`CostError::TooFewPoints`] when fewer than `min_points` points lie in the window;
-/// [`CostError::Qp`] with [`QpError::Data`] for a non-finite center, a window half-width that is
-/// not positive and finite, or an eps that is negative or not finite.
+/// Errors: [`CostError::TooFewPoints`] when fewer than `min_points` points (or none at all) lie in
+/// the window; [`CostError::Qp`] with [`QpError::Data`] for a non-finite center, a window
+/// half-width that is not positive and finite, or an eps that is negative or not finite.
 pub fn fit_local(
     cloud: &CostCloud,
     center: f64,

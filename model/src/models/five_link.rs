@@ -52,8 +52,8 @@ impl FiveLinkGains {
 /// The 5-link biped on a terrain.
 #[derive(Debug, Clone)]
 pub struct FiveLink {
-    chain: Chain,
-    terrain: Terrain,
+    pub(crate) chain: Chain,
+    pub(crate) terrain: Terrain,
     pub gains: FiveLinkGains,
     /// Viscous friction of the actuated joints, N m s/rad.
     pub friction: f64,

@@ -450,6 +450,23 @@ impl AnyWalker {
     }
 }
 
+impl AnyWalker {
+    /// The same walker (parameters, controller, reference gait) on another terrain.
+    pub fn on(&self, terrain: Terrain) -> AnyWalker {
+        match self {
+            AnyWalker::Nip(w) => AnyWalker::Nip(InvertedPendulum {
+                terrain,
+                ..w.clone()
+            }),
+            AnyWalker::Cgw(w) => AnyWalker::Cgw(w.on(terrain)),
+            AnyWalker::FiveLink(w) => AnyWalker::FiveLink(FiveLink {
+                terrain,
+                ..w.clone()
+            }),
+        }
+    }
+}
+
 impl Walker for AnyWalker {
     fn kind(&self) -> ModelKind {
         delegate!(self, w => w.kind())

@@ -28,8 +28,8 @@ pub struct InvertedPendulum {
     pub mass: f64,
     /// Leg length, m.
     pub leg: f64,
-    chain: Chain,
-    terrain: Terrain,
+    pub(crate) chain: Chain,
+    pub(crate) terrain: Terrain,
 }
 
 const STATE: &[&str] = &["x_stance", "step", "dtheta1"];

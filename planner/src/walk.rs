@@ -1,0 +1,162 @@
+//! A walker's N-step foothold problem (thesis 4.2, 7.1): start from a period-one gait, fit the
+//! local terrain-cost polynomials around the gait's nominal footholds, and set up the cost that
+//! tracks the gait, pushes footholds off costly terrain, and weights the last step heavily so
+//! that the walker regains its gait (4.2.1).
+
+use footfall_model::gait::Gait;
+use footfall_model::poincare::{JacobianMethod, Settings};
+use footfall_model::{AnyWalker, ModelKind, Walker};
+use nalgebra::DVector;
+
+use crate::problem::{Cost, FootholdCost, PoincareModel, Weights};
+use crate::slq::{Bounds, SlqOptions};
+use crate::terrain_cost::{fit_local, CostCloud, FitParams};
+use crate::PlanError;
+
+/// Everything that defines a walker's plan, besides the walker and its gait.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct WalkSettings {
+    pub steps: usize,
+    /// The stance foot at the start, m.
+    pub start_x: f64,
+    pub weights: Weights,
+    pub bounds: Bounds,
+    pub fit: FitParams,
+}
+
+impl WalkSettings {
+    /// Defaults per model: what is tracked, how heavily, and the control bounds.
+    pub fn for_model(kind: ModelKind, steps: usize, start_x: f64) -> WalkSettings {
+        let v = |s: &[f64]| DVector::from_column_slice(s);
+        let (weights, bounds) = match kind {
+            // x = [x_stance, step, θ̇1, θ̇2], u = [u_I1, u_I2, kp1, kp2, kd1, kd2]
+            ModelKind::Cgw => (
+                Weights {
+                    q: v(&[0.0, 0.1, 0.01, 0.01]),
+                    r: v(&[1e-2, 1e-2, 1e-3, 1e-3, 1e-3, 1e-3]),
+                    q_final: v(&[0.0, 1e3, 1e2, 1e2]),
+                    terrain: 10.0,
+                },
+                Bounds {
+                    lower: v(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                    upper: v(&[5.0, 10.0, 100.0, 100.0, 20.0, 20.0]),
+                },
+            ),
+            // x = [x_stance, step, knee_st, knee_sw, torso, θ̇1..5], u = [Kp3, Kp4, Kd3, Kd4, l_step, l_swing]
+            ModelKind::FiveLink => (
+                Weights {
+                    q: v(&[0.0, 1.0, 0.1, 0.1, 0.1, 0.01, 0.01, 0.01, 0.01, 0.01]),
+                    r: v(&[1e-4, 1e-4, 1e-3, 1e-3, 1.0, 1.0]),
+                    q_final: v(&[0.0, 1e3, 10.0, 10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0]),
+                    terrain: 1.0,
+                },
+                Bounds {
+                    lower: v(&[0.0, 0.0, 0.0, 0.0, 0.1, 0.85]),
+                    upper: v(&[200.0, 200.0, 30.0, 30.0, 0.6, 0.99]),
+                },
+            ),
+            // x = [x_stance, step, θ̇1], u = [next_step]
+            ModelKind::Nip => (
+                Weights {
+                    q: v(&[0.0, 1.0, 0.1]),
+                    r: v(&[1.0]),
+                    q_final: v(&[0.0, 1e3, 1e2]),
+                    terrain: 1.0,
+                },
+                Bounds {
+                    lower: v(&[0.05]),
+                    upper: v(&[1.2]),
+                },
+            ),
+        };
+        // The curvature floor of the terrain polynomials doubles as a trust region: a fitted
+        // quadratic is only valid near the footholds it was fitted around, and a floor of
+        // 10 cost/m² keeps its minimum within about a window of them instead of metres away.
+        let fit = FitParams {
+            eps: 10.0,
+            ..FitParams::default()
+        };
+        WalkSettings {
+            steps,
+            start_x,
+            weights,
+            bounds,
+            fit,
+        }
+    }
+}
+
+/// The pieces `slq::solve` takes.
+pub struct WalkProblem {
+    pub model: PoincareModel<AnyWalker>,
+    pub cost: Cost,
+    pub x0: DVector<f64>,
+    /// The seed: the gait's controls at every step.
+    pub seed: Vec<DVector<f64>>,
+    pub options: SlqOptions,
+    /// The nominal footholds the polynomials were fitted around.
+    pub nominal_footholds: Vec<f64>,
+}
+
+/// Set up the plan of `walker` from its `gait`, over the cost cloud of its terrain.
+pub fn walk_problem(
+    walker: AnyWalker,
+    gait: &Gait,
+    cloud: &CostCloud,
+    settings: &WalkSettings,
+    method: JacobianMethod,
+) -> Result<WalkProblem, PlanError> {
+    let n = settings.steps;
+    if n == 0 {
+        return Err(PlanError::Input("a plan needs at least one step".into()));
+    }
+    if !settings.start_x.is_finite() {
+        return Err(PlanError::Input("the start position is not finite".into()));
+    }
+    let nx = walker.nx();
+    let mut x0 = DVector::from_column_slice(&gait.x);
+    x0[0] = settings.start_x;
+    let step = gait.step_length_m;
+    let nominal_footholds: Vec<f64> = (1..=n)
+        .map(|i| settings.start_x + (i + 1) as f64 * step)
+        .collect();
+    let mut terrain = Vec::with_capacity(n);
+    for &f in &nominal_footholds {
+        let p = fit_local(cloud, f, step, &settings.fit)
+            .map_err(|e| PlanError::TerrainCost(e.to_string()))?;
+        terrain.push(Some(FootholdCost {
+            center: p.center,
+            c: p.c,
+        }));
+    }
+    let x_des = (0..=n)
+        .map(|i| {
+            let mut x = DVector::from_column_slice(&gait.x);
+            x[0] = settings.start_x + i as f64 * step;
+            x
+        })
+        .collect();
+    let u = DVector::from_column_slice(&gait.u);
+    let mut foothold = DVector::zeros(nx);
+    foothold[0] = 1.0;
+    foothold[1] = 1.0;
+    let cost = Cost {
+        weights: settings.weights.clone(),
+        x_des,
+        u_des: vec![u.clone(); n],
+        foothold,
+        terrain,
+    };
+    let options = SlqOptions {
+        bounds: Some(settings.bounds.clone()),
+        ..SlqOptions::default()
+    };
+    Ok(WalkProblem {
+        model: PoincareModel::new(walker, Settings::default(), method),
+        cost,
+        x0,
+        seed: vec![u; n],
+        options,
+        nominal_footholds,
+    })
+}
