@@ -10,7 +10,7 @@ use nalgebra::DVector;
 
 use crate::problem::{Cost, FootholdCost, PoincareModel, Weights};
 use crate::slq::{Bounds, SlqOptions};
-use crate::terrain_cost::{fit_local, CostCloud, FitParams};
+use crate::terrain_cost::{fit_local, CostCloud, CostError, FitParams};
 use crate::PlanError;
 
 /// Everything that defines a walker's plan, besides the walker and its gait.

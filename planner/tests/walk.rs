@@ -1,0 +1,142 @@
+//! SLQ on the walkers: the CGW over a high-cost band (Fig 7.2, 7.3) and the 5-link.
+
+use footfall_model::gait::{starting_gait, Gait};
+use footfall_model::poincare::{JacobianMethod, Settings};
+use footfall_model::{AnyWalker, ModelKind, Terrain};
+use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
+use footfall_planner::walk::{walk_problem, WalkProblem, WalkSettings};
+use footfall_planner::{solve, Plan, Status};
+
+const BAND: &str = include_str!("../../deploy/terrains/cgw-cost-band.toml");
+const BOX: &str = include_str!("../../deploy/terrains/box.toml");
+
+fn problem(
+    kind: ModelKind,
+    text: &str,
+    steps: usize,
+    start_x: f64,
+) -> (WalkProblem, Gait, CostCloud) {
+    let terrain = Terrain::from_toml_str(text).unwrap();
+    let (w, gait): (AnyWalker, Gait) =
+        starting_gait(kind, terrain.slope, &Settings::default()).unwrap();
+    let w = w.on(terrain.clone());
+    let cloud = CostCloud::from_terrain_in(
+        &terrain,
+        start_x - 1.0,
+        start_x + 10.0,
+        &DeriveParams::default(),
+    );
+    let s = WalkSettings::for_model(kind, steps, start_x);
+    (
+        walk_problem(w, &gait, &cloud, &s, JacobianMethod::Analytic).unwrap(),
+        gait,
+        cloud,
+    )
+}
+
+fn plan(p: &mut WalkProblem) -> Plan {
+    solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).unwrap()
+}
+
+#[test]
+fn cgw_footholds_leave_the_high_cost_band_and_the_gait_returns() {
+    let (mut p, gait, cloud) = problem(ModelKind::Cgw, BAND, 10, 0.0);
+    let plan = plan(&mut p);
+    assert_eq!(plan.status, Status::Converged, "{:?}", plan.log);
+    assert!(plan.iterations() <= 20, "{} iterations", plan.iterations());
+    // the nominal walk puts foothold 4 on the band's flank; the plan moves it off
+    let before: f64 = p.nominal_footholds.iter().map(|&f| cloud.at(f)).sum();
+    let after: f64 = plan.footholds.iter().map(|&f| cloud.at(f)).sum();
+    assert!(cloud.at(p.nominal_footholds[3]) > 0.5);
+    assert!(
+        after < 0.5 * before,
+        "terrain cost at the footholds {before} -> {after}"
+    );
+    // the last step regains the passive gait
+    let last = plan.x.last().unwrap();
+    for i in 1..4 {
+        assert!(
+            (last[i] - gait.x[i]).abs() < 0.02 * gait.x[i].abs().max(0.1),
+            "x_N[{i}] = {} vs {}",
+            last[i],
+            gait.x[i]
+        );
+    }
+}
+
+#[test]
+fn the_line_search_never_accepts_a_cost_increase() {
+    let (mut p, _, _) = problem(ModelKind::Cgw, BAND, 10, 0.0);
+    let plan = plan(&mut p);
+    for w in plan.log.windows(2) {
+        assert!(
+            w[1].cost < w[0].cost,
+            "cost rose from {} to {}",
+            w[0].cost,
+            w[1].cost
+        );
+    }
+}
+
+#[test]
+fn the_same_inputs_give_bit_identical_plans() {
+    let (mut p1, _, _) = problem(ModelKind::Cgw, BAND, 6, 0.0);
+    let (mut p2, _, _) = problem(ModelKind::Cgw, BAND, 6, 0.0);
+    let (a, b) = (plan(&mut p1), plan(&mut p2));
+    assert_eq!(a.u, b.u);
+    assert_eq!(a.x, b.x);
+    assert_eq!(a.k_fb, b.k_fb);
+    assert_eq!(a.cost.to_bits(), b.cost.to_bits());
+}
+
+#[test]
+fn plans_respect_the_control_bounds() {
+    let (mut p, _, _) = problem(ModelKind::Cgw, BAND, 10, 0.0);
+    let plan = plan(&mut p);
+    let b = p.options.bounds.clone().unwrap();
+    for u in &plan.u {
+        for j in 0..u.len() {
+            assert!(
+                u[j] >= b.lower[j] && u[j] <= b.upper[j],
+                "control {j} = {} outside [{}, {}]",
+                u[j],
+                b.lower[j],
+                b.upper[j]
+            );
+        }
+    }
+    // the plan is not trivially at the seed: it uses the controls
+    assert!(plan.u.iter().any(|u| u.amax() > 0.1));
+}
+
+#[test]
+fn an_unreachable_terrain_is_infeasible_not_a_panic() {
+    // a gap wider than any step right after the start: the seed walks into it
+    let text =
+        "profile = [[-5.0, 0.0], [30.0, 0.0]]\nslope = 0.05235987755982989\ngaps = [[0.9, 3.5]]\n";
+    let terrain = Terrain::from_toml_str(text).unwrap();
+    let (w, gait) = starting_gait(ModelKind::Cgw, terrain.slope, &Settings::default()).unwrap();
+    let cloud = CostCloud::from_terrain_in(&terrain, -1.0, 10.0, &DeriveParams::default());
+    let s = WalkSettings::for_model(ModelKind::Cgw, 5, 0.0);
+    let mut p = walk_problem(w.on(terrain), &gait, &cloud, &s, JacobianMethod::Analytic).unwrap();
+    let plan = plan(&mut p);
+    match &plan.status {
+        Status::Infeasible(reason) => assert!(reason.contains("gap"), "{reason}"),
+        s => panic!("expected Infeasible, got {s:?}"),
+    }
+}
+
+#[test]
+fn five_link_plans_over_flat_ground_and_a_box() {
+    for text in [include_str!("../../deploy/terrains/flat.toml"), BOX] {
+        let (mut p, _, _) = problem(ModelKind::FiveLink, text, 6, 0.0);
+        let plan = plan(&mut p);
+        assert!(
+            matches!(plan.status, Status::Converged | Status::MaxIterations),
+            "{:?}",
+            plan.status
+        );
+        assert!(plan.cost <= plan.log[0].cost);
+        assert_eq!(plan.footholds.len(), 6);
+    }
+}
