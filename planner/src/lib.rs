@@ -2,6 +2,9 @@
 //! N once-per-step Poincaré maps, and the SLQ solver that picks footholds, motion and feedback
 //! gains at once. No I/O, no threads: a plan is a deterministic function of its inputs.
 
+// Index loops read like the equations they implement; keep them.
+#![allow(clippy::needless_range_loop)]
+
 pub mod problem;
 pub mod qp;
 pub mod slq;
@@ -9,7 +12,9 @@ pub mod terrain_cost;
 pub mod walk;
 
 pub use problem::{Cost, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights};
-pub use slq::{solve, Bounds, IterationLog, Plan, SlqOptions, Status};
+pub use slq::{
+    solve, solve_constrained, Bounds, IterationLog, Plan, SectionConstraint, SlqOptions, Status,
+};
 
 /// Everything that can go wrong in the planner. Outcomes of a solve (converged, line search
 /// failed, infeasible seed) are [`Status`], not errors.

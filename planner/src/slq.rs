@@ -21,6 +21,15 @@ use nalgebra::{DMatrix, DVector};
 use crate::problem::{Cost, StepEval, StepModel};
 use crate::{qp, PlanError};
 
+/// A constraint g_n(x) ≤ 0 on the section state x_n, n = 1..N (App. A.1; the energy method puts
+/// the curve of capture here, 8.2). It is enforced to first order on the control that leads to
+/// the state: in stage n-1 of the backward pass, ∂g/∂x B δu ≤ -g(x_n) joins the stage QP, and the
+/// line search accepts no step that makes the worst violation worse.
+pub trait SectionConstraint {
+    /// g_n(x) and ∂g_n/∂x, or None when there is no constraint on x_n.
+    fn eval(&self, n: usize, x: &DVector<f64>) -> Option<(f64, DVector<f64>)>;
+}
+
 /// Box bounds on the controls of every step.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Bounds {
@@ -113,6 +122,8 @@ pub struct Plan {
     pub status: Status,
     pub log: Vec<IterationLog>,
     pub solve_time_s: f64,
+    /// Worst violation max(0, g_n(x_n)) of the section constraints (0 without any).
+    pub constraint_violation: f64,
 }
 
 impl Plan {
@@ -156,6 +167,18 @@ pub fn solve<M: StepModel>(
     u_init: &[DVector<f64>],
     opts: &SlqOptions,
 ) -> Result<Plan, PlanError> {
+    solve_constrained(model, cost, x0, u_init, opts, &[])
+}
+
+/// [`solve`] with constraints on the section states.
+pub fn solve_constrained<M: StepModel>(
+    model: &mut M,
+    cost: &Cost,
+    x0: &DVector<f64>,
+    u_init: &[DVector<f64>],
+    opts: &SlqOptions,
+    constraints: &[&dyn SectionConstraint],
+) -> Result<Plan, PlanError> {
     let start = Instant::now();
     let n = cost.horizon();
     check_inputs(model, cost, x0, u_init, opts)?;
@@ -185,7 +208,7 @@ pub fn solve<M: StepModel>(
     for it in 1..=opts.max_iterations {
         // step 4, with the regularization schedule when H is not positive definite
         let gains = loop {
-            match backward_pass(cost, &cur, mu, opts)? {
+            match backward_pass(cost, &cur, mu, opts, constraints)? {
                 Some(g) => break Some(g),
                 None if mu < opts.mu_max => mu = (mu * opts.mu_factor).max(opts.mu_min),
                 None => break None,
@@ -201,7 +224,7 @@ pub fn solve<M: StepModel>(
             break;
         }
         // steps 5-6
-        match line_search(model, cost, x0, &cur, &gains, opts, &mut eval)? {
+        match line_search(model, cost, x0, &cur, &gains, opts, constraints, &mut eval)? {
             Some((next, alpha)) => {
                 let improvement = (cur.cost - next.cost) / cur.cost.abs().max(1.0);
                 cur = next;
@@ -225,14 +248,16 @@ pub fn solve<M: StepModel>(
         }
     }
     // the gains that go with the returned trajectory: one more backward pass about it
-    let k_fb = match backward_pass(cost, &cur, mu.max(opts.mu_min), opts)? {
+    let k_fb = match backward_pass(cost, &cur, mu.max(opts.mu_min), opts, constraints)? {
         Some(g) => g.k,
         None => last_gains
             .map(|g| g.k)
             .unwrap_or_else(|| vec![DMatrix::zeros(model.nu(), model.nx()); n]),
     };
     let footholds = (1..=n).map(|i| cost.foothold.dot(&cur.x[i])).collect();
+    let constraint_violation = violation(constraints, &cur.x);
     Ok(Plan {
+        constraint_violation,
         footholds,
         energy: cur.energy.clone(),
         step_period: cur.t_c.clone(),
@@ -286,7 +311,8 @@ fn check_inputs<M: StepModel>(
     if let Some(b) = &opts.bounds {
         if b.lower.len() != nu
             || b.upper.len() != nu
-            || (0..nu).any(|i| !(b.lower[i] <= b.upper[i]))
+            || (0..nu)
+                .any(|i| b.lower[i].is_nan() || b.upper[i].is_nan() || b.lower[i] > b.upper[i])
         {
             return bad("bounds need lower <= upper for every control");
         }
@@ -310,6 +336,7 @@ fn infeasible(
         step_period: vec![],
         cost: f64::INFINITY,
         status: Status::Infeasible(reason),
+        constraint_violation: 0.0,
         log: vec![],
         solve_time_s: start.elapsed().as_secs_f64(),
     }
@@ -386,6 +413,7 @@ fn backward_pass(
     r: &Rollout,
     mu: f64,
     opts: &SlqOptions,
+    constraints: &[&dyn SectionConstraint],
 ) -> Result<Option<Gains>, PlanError> {
     let n = r.u.len();
     let (mut s_vec, mut s_mat) = cost.terminal_derivatives(&r.x[n]);
@@ -416,6 +444,24 @@ fn backward_pass(
         let mut kfb = -chol.solve(&qux);
         if let Some(bounds) = &opts.bounds {
             constrain_stage(&h, &qu, &qux, &r.u[i], bounds, &mut kff, &mut kfb)?;
+        }
+        // first-order section constraints on x_{i+1}: ∂g/∂x B δu ≤ -g
+        let rows: Vec<(DVector<f64>, f64)> = constraints
+            .iter()
+            .filter_map(|c| c.eval(i + 1, &r.x[i + 1]))
+            .map(|(g, dg)| (b.transpose() * dg, -g))
+            .collect();
+        if !rows.is_empty() {
+            constrain_section(
+                &h,
+                &qu,
+                &qux,
+                &r.u[i],
+                opts.bounds.as_ref(),
+                &rows,
+                &mut kff,
+                &mut kfb,
+            )?;
         }
         // (4.30), (4.31)
         let kt = kfb.transpose();
@@ -473,6 +519,75 @@ fn constrain_stage(
         }
     }
     Ok(())
+}
+
+/// The stage QP with section-constraint rows cᵀ δ ≤ d (and the box, if any). Nothing changes
+/// when the current step already satisfies them. Otherwise the feedforward is the QP's solution
+/// and the feedback gains satisfy M K = 0 for the active rows M (the KKT system of the stage with
+/// those rows as equalities), so that feedback does not push the state across them.
+#[allow(clippy::too_many_arguments)]
+fn constrain_section(
+    h: &DMatrix<f64>,
+    g: &DVector<f64>,
+    gx: &DMatrix<f64>,
+    u: &DVector<f64>,
+    bounds: Option<&Bounds>,
+    rows: &[(DVector<f64>, f64)],
+    kff: &mut DVector<f64>,
+    kfb: &mut DMatrix<f64>,
+) -> Result<(), PlanError> {
+    let tol = 1e-10;
+    if rows.iter().all(|(c, d)| c.dot(kff) <= d + tol) {
+        return Ok(());
+    }
+    let m = u.len();
+    let mut all: Vec<(DVector<f64>, f64)> = rows.to_vec();
+    if let Some(b) = bounds {
+        for j in 0..m {
+            let mut e = DVector::zeros(m);
+            e[j] = 1.0;
+            all.push((e.clone(), b.upper[j] - u[j]));
+            all.push((-e, u[j] - b.lower[j]));
+        }
+    }
+    let gm = DMatrix::from_fn(all.len(), m, |r, c| all[r].0[c]);
+    let hv = DVector::from_fn(all.len(), |r, _| all[r].1);
+    let delta = qp::solve(h, g, &gm, &hv)?;
+    kff.copy_from(&delta);
+    let active: Vec<usize> = (0..all.len())
+        .filter(|&r| all[r].0.dot(&delta) >= all[r].1 - 1e-7 * (1.0 + all[r].1.abs()))
+        .collect();
+    let Some(hinv) = h.clone().try_inverse() else {
+        return Ok(());
+    };
+    let k0 = -(&hinv * gx);
+    if active.is_empty() {
+        kfb.copy_from(&k0);
+        return Ok(());
+    }
+    let mm = DMatrix::from_fn(active.len(), m, |r, c| all[active[r]].0[c]);
+    let s = &mm * &hinv * mm.transpose();
+    match s.pseudo_inverse(1e-12) {
+        Ok(sinv) => {
+            let k = &k0 - &hinv * mm.transpose() * sinv * (&mm * &k0);
+            kfb.copy_from(&k);
+        }
+        Err(_) => kfb.fill(0.0),
+    }
+    Ok(())
+}
+
+/// Worst violation of the section constraints along a trajectory.
+fn violation(constraints: &[&dyn SectionConstraint], xs: &[DVector<f64>]) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (n, x) in xs.iter().enumerate().skip(1) {
+        for c in constraints {
+            if let Some((g, _)) = c.eval(n, x) {
+                worst = worst.max(g);
+            }
+        }
+    }
+    worst
 }
 
 /// min ½ δᵀ H δ + gᵀ δ over lo ≤ δ ≤ hi with clarabel, on the problem scaled to a unit
@@ -562,7 +677,9 @@ fn active_set_box_qp(
     DVector::from_fn(m, |j, _| x[j].clamp(lo[j], hi[j]))
 }
 
-/// Steps 5-6: try α = 1, ½, … and keep the first that lowers the cost. Never accepts an increase.
+/// Steps 5-6: try α = 1, ½, … and keep the first that lowers the cost without worsening the
+/// worst section-constraint violation. Never accepts a cost increase.
+#[allow(clippy::too_many_arguments)]
 fn line_search<M: StepModel>(
     model: &mut M,
     cost: &Cost,
@@ -570,8 +687,10 @@ fn line_search<M: StepModel>(
     cur: &Rollout,
     gains: &Gains,
     opts: &SlqOptions,
+    constraints: &[&dyn SectionConstraint],
     eval: &mut StepEval,
 ) -> Result<Option<(Rollout, f64)>, PlanError> {
+    let allowed = violation(constraints, &cur.x).max(1e-6);
     for &alpha in &opts.alphas {
         match rollout(
             model,
@@ -583,7 +702,11 @@ fn line_search<M: StepModel>(
             opts,
             eval,
         ) {
-            Ok(next) if next.cost.is_finite() && next.cost < cur.cost => {
+            Ok(next)
+                if next.cost.is_finite()
+                    && next.cost < cur.cost
+                    && violation(constraints, &next.x) <= allowed =>
+            {
                 return Ok(Some((next, alpha)))
             }
             Ok(_) | Err(PlanError::Model(_)) => continue,

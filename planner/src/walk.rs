@@ -122,12 +122,15 @@ pub fn walk_problem(
         .collect();
     let mut terrain = Vec::with_capacity(n);
     for &f in &nominal_footholds {
-        let p = fit_local(cloud, f, step, &settings.fit)
-            .map_err(|e| PlanError::TerrainCost(e.to_string()))?;
-        terrain.push(Some(FootholdCost {
-            center: p.center,
-            c: p.c,
-        }));
+        // beyond the known terrain cost there is nothing to push the foothold with
+        match fit_local(cloud, f, step, &settings.fit) {
+            Ok(p) => terrain.push(Some(FootholdCost {
+                center: p.center,
+                c: p.c,
+            })),
+            Err(CostError::TooFewPoints { .. }) => terrain.push(None),
+            Err(e) => return Err(PlanError::TerrainCost(e.to_string())),
+        }
     }
     let x_des = (0..=n)
         .map(|i| {

@@ -178,3 +178,52 @@ fn nan_inputs_are_rejected() {
     let e = solve(&mut m, &cost, &x0, &u0, &SlqOptions::default()).unwrap_err();
     assert!(e.to_string().contains("step 2"), "{e}");
 }
+
+/// x_n[2] ≤ limit for every step: a state constraint on the section through the hook.
+struct Cap(f64);
+impl footfall_planner::SectionConstraint for Cap {
+    fn eval(&self, _n: usize, x: &DVector<f64>) -> Option<(f64, DVector<f64>)> {
+        Some((x[2] - self.0, DVector::from_vec(vec![0.0, 0.0, 1.0])))
+    }
+}
+
+#[test]
+fn section_constraints_hold_through_the_hook() {
+    let (mut m, cost, x0, u0) = setup(8);
+    let free = solve(&mut m, &cost, &x0, &u0, &SlqOptions::default()).unwrap();
+    let worst = free.x.iter().skip(1).map(|x| x[2]).fold(f64::MIN, f64::max);
+    let limit = worst - 0.05;
+    let cap = Cap(limit);
+    let plan = footfall_planner::solve_constrained(
+        &mut m,
+        &cost,
+        &x0,
+        &u0,
+        &SlqOptions::default(),
+        &[&cap],
+    )
+    .unwrap();
+    for (n, x) in plan.x.iter().enumerate().skip(1) {
+        assert!(x[2] <= limit + 1e-6, "x_{n}[2] = {} > {limit}", x[2]);
+    }
+    assert!(plan.constraint_violation <= 1e-6);
+    assert!(
+        plan.cost > free.cost,
+        "the constraint must cost something: {} vs {}",
+        plan.cost,
+        free.cost
+    );
+    assert_ne!(plan.status, Status::LineSearchFailed);
+    // and a constraint that never binds changes nothing
+    let loose = Cap(worst + 1.0);
+    let same = footfall_planner::solve_constrained(
+        &mut m,
+        &cost,
+        &x0,
+        &u0,
+        &SlqOptions::default(),
+        &[&loose],
+    )
+    .unwrap();
+    assert_eq!(same.u, free.u);
+}
