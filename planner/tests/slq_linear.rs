@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! SLQ on a linear system with quadratic cost: one iteration reaches the optimum, which is
 //! computed here independently as one batch least-squares problem over the whole horizon.
 
