@@ -163,3 +163,27 @@ pub fn walk_problem(
         nominal_footholds,
     })
 }
+
+/// Step-length limits as section constraints (App. A.1) for walkers whose step is a state, not
+/// a control (the CGW): step ≤ max, or step ≥ min, on x_1..N.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StepLength {
+    AtMost(f64),
+    AtLeast(f64),
+}
+
+impl crate::slq::SectionConstraint for StepLength {
+    fn eval(&self, _n: usize, x: &DVector<f64>) -> Option<(f64, DVector<f64>)> {
+        let mut dg = DVector::zeros(x.len());
+        match *self {
+            StepLength::AtMost(max) => {
+                dg[1] = 1.0;
+                Some((x[1] - max, dg))
+            }
+            StepLength::AtLeast(min) => {
+                dg[1] = -1.0;
+                Some((min - x[1], dg))
+            }
+        }
+    }
+}

@@ -140,3 +140,53 @@ fn five_link_plans_over_flat_ground_and_a_box() {
         assert_eq!(plan.footholds.len(), 6);
     }
 }
+
+#[test]
+fn step_length_limits_hold_as_section_constraints() {
+    use footfall_planner::walk::StepLength;
+    let (mut p, _, _) = problem(ModelKind::Cgw, BAND, 10, 0.0);
+    let free = plan(&mut p);
+    let longest = free.x.iter().skip(1).map(|x| x[1]).fold(0.0, f64::max);
+    let limit = longest - 0.05;
+    let cap = StepLength::AtMost(limit);
+    let (mut p, _, _) = problem(ModelKind::Cgw, BAND, 10, 0.0);
+    let plan = footfall_planner::solve_constrained(
+        &mut p.model,
+        &p.cost,
+        &p.x0,
+        &p.seed,
+        &p.options,
+        &[&cap],
+    )
+    .unwrap();
+    for x in plan.x.iter().skip(1) {
+        assert!(x[1] <= limit + 1e-6, "step {} > {limit}", x[1]);
+    }
+    assert!(plan.cost >= free.cost);
+}
+
+#[test]
+fn a_warm_start_from_the_shifted_plan_converges_faster() {
+    let (mut p, _, _) = problem(ModelKind::Cgw, BAND, 10, 0.0);
+    let cold = plan(&mut p);
+    p.cost.shift(None);
+    let x1 = cold.x[1].clone();
+    let seed = cold.shifted_controls();
+    let warm = solve(&mut p.model, &p.cost, &x1, &seed, &p.options).unwrap();
+    assert_eq!(warm.status, Status::Converged);
+    assert!(
+        warm.iterations() < cold.iterations(),
+        "warm {} vs cold {}",
+        warm.iterations(),
+        cold.iterations()
+    );
+    // the replanned footholds agree with the tail of the first plan
+    for (a, b) in warm
+        .footholds
+        .iter()
+        .zip(cold.footholds.iter().skip(1))
+        .take(8)
+    {
+        assert!((a - b).abs() < 0.02, "{a} vs {b}");
+    }
+}
