@@ -69,7 +69,7 @@ impl Default for SlqOptions {
             max_iterations: 30,
             tol_uff: 1e-3,
             tol_cost: 1e-6,
-            mu_init: 1e-6,
+            mu_init: 0.1,
             mu_factor: 10.0,
             mu_min: 1e-9,
             mu_max: 1e8,
