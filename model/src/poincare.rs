@@ -358,6 +358,20 @@ impl<W: Walker> OdeSystem for Flow<'_, '_, W> {
 }
 
 /// Evaluate P(x, u), and A, B if `jac` asks for them. Results are in `data`.
+///
+/// ```
+/// use footfall_model::gait::starting_gait;
+/// use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
+///
+/// // the passive compass gait walker on a 3° slope
+/// let s = Settings::default();
+/// let (walker, gait) = starting_gait(footfall_model::ModelKind::Cgw, 0.0524, &s).unwrap();
+/// let mut data = StepData::new(&walker);
+/// step(&walker, &mut data, &gait.x, &gait.u, Some(JacobianMethod::Analytic), &s).unwrap();
+/// // one step along: the same state, a step length further
+/// assert!((data.x_next[1] - gait.x[1]).abs() < 1e-8);
+/// assert_eq!(data.a.shape(), (4, 4));
+/// ```
 pub fn step<W: Walker>(
     w: &W,
     data: &mut StepData,

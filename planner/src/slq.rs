@@ -160,6 +160,34 @@ struct Gains {
 }
 
 /// Solve the N-step problem from `x0`, starting from the seed `u_init`.
+///
+/// ```
+/// use footfall_planner::{solve, Cost, LinearModel, SlqOptions, Status, Weights};
+/// use nalgebra::{DMatrix, DVector};
+///
+/// // a double integrator pushed to rest at 1 over 5 steps
+/// let mut model = LinearModel {
+///     a: DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 0.0, 1.0]),
+///     b: DMatrix::from_row_slice(2, 1, &[0.0, 1.0]),
+///     c: DVector::zeros(2),
+/// };
+/// let n = 5;
+/// let cost = Cost {
+///     weights: Weights {
+///         q: DVector::from_vec(vec![1.0, 0.1]),
+///         r: DVector::from_vec(vec![0.01]),
+///         q_final: DVector::from_vec(vec![100.0, 100.0]),
+///         terrain: 0.0,
+///     },
+///     x_des: vec![DVector::from_vec(vec![1.0, 0.0]); n + 1],
+///     u_des: vec![DVector::zeros(1); n],
+///     foothold: DVector::zeros(2),
+///     terrain: vec![None; n],
+/// };
+/// let plan = solve(&mut model, &cost, &DVector::zeros(2), &vec![DVector::zeros(1); n], &SlqOptions::default()).unwrap();
+/// assert_eq!(plan.status, Status::Converged);
+/// assert!((plan.x[n][0] - 1.0).abs() < 0.1);
+/// ```
 pub fn solve<M: StepModel>(
     model: &mut M,
     cost: &Cost,
