@@ -1,12 +1,17 @@
-//! The `footfall` command-line tool: gaits, single steps of the Poincaré map and the Jacobian
-//! benchmark of the walking models in `footfall-model`.
+//! The `footfall` command-line tool: gaits, single steps of the Poincaré map, SLQ foothold
+//! plans over terrain files, and the Jacobian and planner benchmarks of the walking models in
+//! `footfall-model` and `footfall-planner`.
 
 mod bench;
 mod common;
 mod gait_cmd;
+mod plan_bench;
+mod plan_cmd;
+mod plot;
 mod step_cmd;
 
 use std::io::IsTerminal as _;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Result;
@@ -20,15 +25,18 @@ use serde::Serialize;
 #[command(
     name = "footfall",
     version,
-    about = "Planar walking models: gaits, the once-per-step Poincaré map and its Jacobians",
+    about = "Planar walking models: gaits, the once-per-step Poincaré map and its Jacobians, SLQ foothold plans",
     long_about = "Planar walking models: gaits, the once-per-step Poincaré map x[n+1] = P(x[n], u[n]) \
-                  and its Jacobians A = ∂P/∂x, B = ∂P/∂u.\n\n\
+                  and its Jacobians A = ∂P/∂x, B = ∂P/∂u, and N-step SLQ plans of footholds, motion and \
+                  feedback gains over a terrain file.\n\n\
                   Models: nip (nonlinear inverted pendulum), cgw (compass gait walker), five-link (5-link biped). \
                   Angles are in radians, lengths in metres, times in seconds; slopes are positive downhill in +x.\n\n\
                   Examples:\n  \
                   footfall gait --model cgw --slope 0.0523599\n  \
                   footfall step --model cgw --json\n  \
-                  footfall bench jacobians --model cgw"
+                  footfall plan --model cgw --terrain deploy/terrains/cgw-cost-band.toml --plot plan.svg\n  \
+                  footfall bench jacobians --model cgw\n  \
+                  footfall bench plan --model cgw"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -64,12 +72,39 @@ enum Command {
                       footfall step --model cgw --json"
     )]
     Step(StepArgs),
+    /// Plan N steps over a terrain file with SLQ: footholds, motion and feedback gains at once.
+    #[command(
+        allow_negative_numbers = true,
+        long_about = "Plan N steps of a walker over a terrain file with SLQ between Poincaré maps (thesis 4.2, 7.1): \
+                      one optimization picks the footholds, shapes the motion between them and returns the feedback \
+                      gains. The walk starts from the model's starting gait on the terrain's slope (see `footfall \
+                      gait`) with the stance foot at --start-x; the terrain cost is the file's `cost` cloud or, \
+                      without one, derived from its profile (corners, faces, height changes and gaps cost more), and \
+                      is fitted by a convex quadratic around each nominal foothold (costs below \
+                      1e-9 count as 0). The cost tracks the gait, pushes the footholds off costly terrain and \
+                      weights the last step heavily so that the gait returns.\n\n\
+                      Prints the status, the iteration log (cost, max ‖u_ff‖, line-search step α, regularization μ, \
+                      time) and per step the planned and nominal foothold, the terrain cost at both, the predicted \
+                      energy and step period and the controls. --plot writes an SVG after the thesis' Fig 7.2 / 7.3: \
+                      (a) the terrain cost with the footholds of every iteration, (b) the cost per iteration, (c) the \
+                      state deviation from the nominal gait per step, scaled by its max, (d) the energy deviation \
+                      from the seed per step. The seed's energies are those of the gait's controls rolled out from \
+                      the start (the solver's iteration 0).\n\n\
+                      Models: cgw and five-link on any terrain; the NIP only on a downhill slope. The exit status is \
+                      0 whenever a plan was computed, whatever its status (converged, max_iterations, \
+                      line_search_failed, infeasible); bad input exits 1.\n\n\
+                      Examples:\n  \
+                      footfall plan --model cgw --terrain deploy/terrains/cgw-cost-band.toml --plot plan.svg\n  \
+                      footfall plan --model five-link --terrain deploy/terrains/box.toml --steps 6 --json"
+    )]
+    Plan(PlanArgs),
     /// Benchmarks.
     #[command(
         subcommand,
-        long_about = "Benchmarks of the model library.\n\n\
-                      Example:\n  \
-                      footfall bench jacobians --model cgw"
+        long_about = "Benchmarks of the model and planner libraries.\n\n\
+                      Examples:\n  \
+                      footfall bench jacobians --model cgw\n  \
+                      footfall bench plan --model cgw"
     )]
     Bench(BenchCommand),
 }
@@ -90,6 +125,23 @@ enum BenchCommand {
                       footfall bench jacobians --model cgw --samples 50 --json"
     )]
     Jacobians(BenchArgs),
+    /// Time a 10-step SLQ plan: cold, warm-started one step later, and with finite differences.
+    #[command(
+        long_about = "Time a 10-step (--steps) SLQ plan, median over --samples solves each: a cold solve from the gait's \
+                      controls with analytic Jacobians, a warm replan one step later (the horizon shifted by one \
+                      step with no terrain term on the new last step, from the plan's x_1, seeded with its shifted \
+                      controls), and the cold solve with forward-difference Jacobians. Reports the iterations, the \
+                      time per iteration, the mean predicted step period and the warm replan as a fraction of one \
+                      step (targets: < 1% for the CGW, < 5% for the 5-link; reported, not enforced). The CGW plans \
+                      over the cost band of Fig 7.2 / 7.3 (deploy/terrains/cgw-cost-band.toml) from x = 0, the \
+                      5-link over deploy/terrains/box.toml from x = 0.1 m (from 0 the seed, its gait's open-loop \
+                      controls, falls on the box at the 7th step); both files are built in. Progress goes to \
+                      stderr.\n\n\
+                      Examples:\n  \
+                      footfall bench plan --model cgw\n  \
+                      footfall bench plan --model five-link --samples 3 --json"
+    )]
+    Plan(BenchPlanArgs),
 }
 
 /// The walking models.
@@ -190,6 +242,55 @@ struct BenchArgs {
     json: bool,
 }
 
+#[derive(Debug, Args)]
+struct PlanArgs {
+    /// Walking model.
+    #[arg(long, value_enum)]
+    model: ModelArg,
+    /// Terrain file, TOML: profile, gaps, slope (rad, positive downhill), cost (see deploy/terrains/).
+    #[arg(long, value_name = "FILE")]
+    terrain: PathBuf,
+    /// Steps in the horizon, 1 to 50.
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    steps: usize,
+    /// Stance-foot position at the start, m (x in the walking direction).
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    start_x: f64,
+    /// How to compute the Jacobians A, B of every step.
+    #[arg(long, value_enum, default_value = "analytic")]
+    method: MethodArg,
+    /// Write the Fig 7.2 / 7.3-style figure (four panels) to this SVG file.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+struct BenchPlanArgs {
+    /// Walking model: cgw (cost band) or five-link (box).
+    #[arg(long, value_enum, default_value = "cgw")]
+    model: ModelArg,
+    /// Timed solves of each kind (cold, warm, finite differences); the median is reported.
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    samples: usize,
+    /// Steps in the horizon, 1 to 50.
+    #[arg(long, value_name = "N", default_value_t = plan_bench::STEPS)]
+    steps: usize,
+    /// Stance-foot position at the start, m [default: 0 for cgw, 0.1 for five-link].
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    start_x: Option<f64>,
+    /// Print one JSON object instead of the table (progress still goes to stderr).
+    #[arg(long)]
+    json: bool,
+}
+
 fn print_json<T: Serialize>(v: &T) -> Result<()> {
     println!("{}", serde_json::to_string_pretty(v)?);
     Ok(())
@@ -264,6 +365,69 @@ fn run(cli: Cli) -> Result<()> {
                 Ok(())
             }
         }
+        Command::Plan(a) => {
+            if let Some(path) = &a.plot {
+                plan_cmd::check_plot_path(path)?;
+            }
+            let req = plan_cmd::PlanRequest {
+                kind: a.model.into(),
+                terrain_path: a.terrain,
+                steps: a.steps,
+                start_x: a.start_x,
+                method: a.method.into(),
+            };
+            let (report, cloud) = plan_cmd::compute(&req)?;
+            if a.json {
+                print_json(&report)?;
+            } else {
+                print!("{}", plan_cmd::render(&report));
+            }
+            if a.json && report.status != "converged" {
+                match &report.status_reason {
+                    Some(why) => eprintln!("warning: the plan is {}: {why}", report.status),
+                    None => eprintln!("warning: the plan did not converge ({})", report.status),
+                }
+            }
+            if let Some(path) = &a.plot {
+                if report.iteration_log.is_empty() {
+                    eprintln!(
+                        "warning: not writing {}: the plan is {} and has no iterations to draw",
+                        path.display(),
+                        report.status
+                    );
+                    return Ok(());
+                }
+                plot::plan_figure(path, &report, &cloud)?;
+                let msg = format!("wrote the plot to {}", path.display());
+                if a.json {
+                    eprintln!("{msg}");
+                } else {
+                    println!("{msg}");
+                }
+            }
+            Ok(())
+        }
+        Command::Bench(BenchCommand::Plan(a)) => {
+            let kind = ModelKind::from(a.model);
+            let req = plan_bench::PlanBenchRequest {
+                kind,
+                samples: a.samples,
+                steps: a.steps,
+                start_x: a
+                    .start_x
+                    .unwrap_or_else(|| plan_bench::default_start_x(kind)),
+            };
+            let pb = progress_bar(plan_bench::total_ticks(a.samples));
+            let report = plan_bench::run(&req, &pb);
+            pb.finish_and_clear();
+            let report = report?;
+            if a.json {
+                print_json(&report)
+            } else {
+                print!("{}", plan_bench::render(&report));
+                Ok(())
+            }
+        }
     }
 }
 
@@ -306,6 +470,35 @@ mod tests {
                 assert_eq!(a.slope, Some(-0.01));
                 assert_eq!(a.state.as_deref(), Some("-1,0.5,-1.2,1"));
                 assert_eq!(a.method, MethodArg::Analytic);
+            }
+            other => panic!("{other:?}"),
+        }
+        let cli = Cli::try_parse_from([
+            "footfall",
+            "plan",
+            "--model",
+            "5-link",
+            "--terrain",
+            "t.toml",
+            "--start-x",
+            "-1.5",
+        ])
+        .unwrap();
+        match cli.command {
+            Command::Plan(a) => {
+                assert_eq!(a.model, ModelArg::FiveLink);
+                assert_eq!(a.start_x, -1.5);
+                assert_eq!(a.steps, 10);
+                assert_eq!(a.method, MethodArg::Analytic);
+                assert!(a.plot.is_none() && !a.json);
+            }
+            other => panic!("{other:?}"),
+        }
+        let cli = Cli::try_parse_from(["footfall", "bench", "plan"]).unwrap();
+        match cli.command {
+            Command::Bench(BenchCommand::Plan(a)) => {
+                assert_eq!(a.model, ModelArg::Cgw);
+                assert_eq!((a.samples, a.steps, a.start_x), (5, 10, None));
             }
             other => panic!("{other:?}"),
         }

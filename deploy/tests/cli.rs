@@ -242,3 +242,239 @@ fn bench_smoke() {
     }
     assert!(v["analytic_error"].as_f64().unwrap() < 1e-5);
 }
+
+/// A terrain file shipped with the crate, by absolute path.
+fn terrain_file(name: &str) -> String {
+    format!("{}/terrains/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh folder under the system temp dir, unique to this test and process.
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    let dir =
+        std::env::temp_dir().join(format!("footfall-cli-{tag}-{}-{nanos}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("create a temp dir");
+    dir
+}
+
+fn numbers(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("not an array: {v}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap_or_else(|| panic!("not a number: {x}")))
+        .collect()
+}
+
+#[test]
+fn plan_cgw_over_the_cost_band_moves_the_footholds_off_it() {
+    let band = terrain_file("cgw-cost-band.toml");
+    let v = json(&footfall(&[
+        "plan",
+        "--model",
+        "cgw",
+        "--terrain",
+        &band,
+        "--steps",
+        "10",
+        "--json",
+    ]));
+    assert_eq!(v["status"], "converged", "{v}");
+    assert!(v.get("status_reason").is_none(), "{v}");
+    let footholds = numbers(&v["footholds_x"]);
+    assert_eq!(footholds.len(), 10);
+    assert_eq!(numbers(&v["nominal_footholds_x"]).len(), 10);
+    let planned: f64 = numbers(&v["footstep_cost"]).iter().sum();
+    let nominal: f64 = numbers(&v["nominal_footstep_cost"]).iter().sum();
+    assert!(
+        planned < nominal,
+        "terrain cost at the footholds {nominal} -> {planned}"
+    );
+    let iterations = v["iterations"].as_u64().unwrap() as usize;
+    assert!(iterations >= 1);
+    let costs = numbers(&v["cost_per_iteration"]);
+    assert_eq!(costs.len(), iterations + 1);
+    assert!(costs.windows(2).all(|w| w[1] < w[0]), "{costs:?}");
+    let per_iteration = v["iteration_footholds"].as_array().unwrap();
+    assert_eq!(per_iteration.len(), iterations + 1);
+    assert!(per_iteration
+        .iter()
+        .all(|f| f.as_array().unwrap().len() == 10));
+    assert_eq!(numbers(&v["energy_j"]).len(), 10);
+    assert_eq!(numbers(&v["energy_deviation_j"]).len(), 10);
+    let controls = v["controls"].as_array().unwrap();
+    assert_eq!(controls.len(), 10);
+    assert!(controls.iter().all(|u| u.as_array().unwrap().len() == 6));
+    assert_eq!(v["control_names"].as_array().unwrap().len(), 6);
+    let period = v["step_period_s"].as_f64().unwrap();
+    assert!((0.3..1.5).contains(&period), "step period {period}");
+    assert!(v["solve_time_s"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn plan_human_output_has_both_tables() {
+    let band = terrain_file("cgw-cost-band.toml");
+    let o = footfall(&["plan", "--model", "cgw", "--terrain", &band, "--steps", "5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for key in [
+        "status: converged",
+        "|u_ff|",
+        "foothold (m)",
+        "u_i1 (N s)",
+        "period (s)",
+    ] {
+        assert!(text.contains(key), "{key} missing in\n{text}");
+    }
+}
+
+#[test]
+fn plan_plot_writes_an_svg() {
+    let dir = temp_dir("plot");
+    let svg = dir.join("plan.svg");
+    let band = terrain_file("cgw-cost-band.toml");
+    let o = footfall(&[
+        "plan",
+        "--model",
+        "cgw",
+        "--terrain",
+        &band,
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("plan.svg"), "{}", stdout(&o));
+    let text = std::fs::read_to_string(&svg).expect("the plot was written");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(!text.is_empty() && text.contains("<svg"), "{text:.200}");
+    for panel in ["(a)", "(b)", "(c)", "(d)"] {
+        assert!(text.contains(panel), "panel {panel} missing");
+    }
+}
+
+#[test]
+fn plan_with_a_missing_terrain_file_names_it() {
+    let missing = format!(
+        "{}/terrains/no-such-terrain.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let o = footfall(&["plan", "--model", "cgw", "--terrain", &missing]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.starts_with("error: ") && err.contains(&missing) && !err.contains("panicked"),
+        "{err}"
+    );
+}
+
+#[test]
+fn plan_with_an_unknown_terrain_key_names_it() {
+    let dir = temp_dir("badkey");
+    let file = dir.join("bad.toml");
+    std::fs::write(
+        &file,
+        "name = \"bad\"\nprofile = [[-2.0, 0.0], [12.0, 0.0]]\nslopes = 0.05\n",
+    )
+    .unwrap();
+    let o = footfall(&[
+        "plan",
+        "--model",
+        "cgw",
+        "--terrain",
+        file.to_str().unwrap(),
+    ]);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.starts_with("error: ") && err.contains("`slopes`") && err.contains("bad.toml"),
+        "{err}"
+    );
+}
+
+#[test]
+fn plan_rejects_bad_steps_and_start() {
+    let flat = terrain_file("flat.toml");
+    for (args, want) in [
+        (vec!["--steps", "0"], "--steps"),
+        (vec!["--steps", "51"], "--steps"),
+        (vec!["--start-x", "nan"], "--start-x"),
+        (vec!["--start-x", "inf"], "--start-x"),
+    ] {
+        let mut all = vec!["plan", "--model", "cgw", "--terrain", &flat];
+        all.extend(args.iter().copied());
+        let o = footfall(&all);
+        assert_eq!(o.status.code(), Some(1), "{all:?}");
+        let err = stderr(&o);
+        assert!(
+            err.starts_with("error: ") && err.contains(want) && !err.contains("panicked"),
+            "{all:?}: {err}"
+        );
+    }
+    let o = footfall(&["plan", "--model", "nip", "--terrain", &flat]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("slope"), "{}", stderr(&o));
+}
+
+#[test]
+fn plan_five_link_over_the_box() {
+    let boxed = terrain_file("box.toml");
+    let v = json(&footfall(&[
+        "plan",
+        "--model",
+        "five-link",
+        "--terrain",
+        &boxed,
+        "--steps",
+        "4",
+        "--json",
+    ]));
+    assert!(
+        matches!(v["status"].as_str(), Some("converged" | "max_iterations")),
+        "{v}"
+    );
+    assert_eq!(numbers(&v["footholds_x"]).len(), 4);
+    assert_eq!(v["control_names"].as_array().unwrap().len(), 6);
+}
+
+#[test]
+fn plan_and_bench_plan_help_have_examples() {
+    for args in [vec!["plan", "--help"], vec!["bench", "plan", "--help"]] {
+        let o = footfall(&args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        assert!(
+            stdout(&o).contains("Example"),
+            "{args:?} help has no example:\n{}",
+            stdout(&o)
+        );
+    }
+}
+
+#[test]
+fn bench_plan_smoke() {
+    let v = json(&footfall(&[
+        "bench",
+        "plan",
+        "--model",
+        "cgw",
+        "--samples",
+        "1",
+        "--json",
+    ]));
+    for key in [
+        "solve_s",
+        "iteration_s",
+        "step_period_s",
+        "fd_solve_s",
+        "warm_solve_s",
+        "warm_fraction_of_step",
+    ] {
+        assert!(
+            v[key].as_f64().is_some_and(|t| t > 0.0 && t.is_finite()),
+            "key {key} in {v}"
+        );
+    }
+    assert!(v["iterations"].as_u64().is_some_and(|n| n >= 1), "{v}");
+    assert!(v["warm_iterations"].as_u64().is_some(), "{v}");
+}

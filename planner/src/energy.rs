@@ -100,6 +100,9 @@ pub enum EnergyError {
     },
     #[error("regression: {0}")]
     Regression(String),
+    /// A walk planned with the curves went wrong on the model (gap crossing).
+    #[error("walk: {0}")]
+    Walk(String),
 }
 
 /// The two curves of Ch. 5.

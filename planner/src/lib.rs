@@ -6,6 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod energy;
+pub mod gap;
 pub mod problem;
 pub mod qp;
 pub mod slq;

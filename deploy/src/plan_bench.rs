@@ -1,0 +1,303 @@
+//! `footfall bench plan`: how long a 10-step SLQ plan takes, cold and warm-started, against the
+//! step period it has to fit in (thesis 7.1: planning must run well within one step).
+//!
+//! The CGW plans over the cost band of Fig 7.2 / 7.3 (`terrains/cgw-cost-band.toml`), the 5-link
+//! over the box (`terrains/box.toml`); both files are compiled in, so this runs from any
+//! directory.
+
+use std::fmt::Write as _;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use footfall_model::poincare::JacobianMethod;
+use footfall_model::{ModelKind, Terrain};
+use footfall_planner::{solve, Plan};
+use indicatif::ProgressBar;
+use serde::Serialize;
+
+use crate::plan_cmd::{setup, status_parts};
+
+pub const CGW_TERRAIN: &str = include_str!("../terrains/cgw-cost-band.toml");
+pub const BOX_TERRAIN: &str = include_str!("../terrains/box.toml");
+
+/// The default horizon of the benchmark.
+pub const STEPS: usize = 10;
+
+/// Where the stance foot starts by default, m. The CGW starts at 0 as in Fig 7.2 / 7.3 (the
+/// band lies across its fourth nominal foothold). The 5-link starts at 0.1 m: from 0 its gait's
+/// open-loop controls (the seed) trip over the box and fall at the 7th step (the hip goes below
+/// the ground), so there would be no plan to time; from 0.1 m the seed walks all 10 steps.
+pub fn default_start_x(kind: ModelKind) -> f64 {
+    match kind {
+        ModelKind::FiveLink => 0.1,
+        _ => 0.0,
+    }
+}
+
+/// The issue's targets for a warm replan, as a fraction of one step period: 1 % for the CGW,
+/// 5 % for the 5-link. Reported, not enforced.
+pub fn warm_target(kind: ModelKind) -> f64 {
+    match kind {
+        ModelKind::FiveLink => 0.05,
+        _ => 0.01,
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct PlanBenchRequest {
+    pub kind: ModelKind,
+    pub samples: usize,
+    pub steps: usize,
+    pub start_x: f64,
+}
+
+/// Everything `footfall bench plan` reports. The JSON keys are the field names; times in s.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanBenchReport {
+    pub model: &'static str,
+    pub terrain: &'static str,
+    pub steps: usize,
+    pub start_x_m: f64,
+    pub samples: usize,
+    /// Median wall time of a cold solve (from the gait's controls), analytic Jacobians.
+    pub solve_s: f64,
+    /// solve_s / iterations (the whole solve when it took none).
+    pub iteration_s: f64,
+    pub iterations: usize,
+    pub status: String,
+    /// Mean predicted step period of the cold plan.
+    pub step_period_s: f64,
+    /// Median of a warm replan one step later: horizon shifted by one step (no terrain term on
+    /// the new last step), from the plan's x_1, seeded with its shifted controls.
+    pub warm_solve_s: f64,
+    pub warm_iterations: usize,
+    pub warm_status: String,
+    /// warm_solve_s / step_period_s, and the target it is compared with.
+    pub warm_fraction_of_step: f64,
+    pub warm_target_fraction: f64,
+    pub warm_within_target: bool,
+    /// solve_s / step_period_s.
+    pub cold_fraction_of_step: f64,
+    /// Median of the same cold solve with forward-difference Jacobians.
+    pub fd_solve_s: f64,
+    pub fd_iterations: usize,
+    pub fd_status: String,
+    pub fd_over_analytic: f64,
+    /// Every timed run, s.
+    pub solve_samples_s: Vec<f64>,
+    pub warm_samples_s: Vec<f64>,
+    pub fd_samples_s: Vec<f64>,
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Total progress ticks of a run with `n` samples.
+pub fn total_ticks(n: usize) -> u64 {
+    (2 + 3 * n) as u64
+}
+
+/// `n` timed solves; the wall times and the last plan.
+fn timed(
+    n: usize,
+    pb: &ProgressBar,
+    mut f: impl FnMut() -> Result<Plan>,
+) -> Result<(Vec<f64>, Plan)> {
+    let mut times = Vec::with_capacity(n);
+    let mut last = None;
+    for _ in 0..n {
+        let start = Instant::now();
+        let plan = f()?;
+        times.push(start.elapsed().as_secs_f64());
+        last = Some(plan);
+        pb.inc(1);
+    }
+    let plan = last.context("no samples")?;
+    Ok((times, plan))
+}
+
+/// Run the benchmark. Progress goes to `pb` (use `ProgressBar::hidden()` for none).
+pub fn run(req: &PlanBenchRequest, pb: &ProgressBar) -> Result<PlanBenchReport> {
+    if req.samples == 0 {
+        bail!("--samples must be at least 1");
+    }
+    let (text, file) = match req.kind {
+        ModelKind::Cgw => (CGW_TERRAIN, "cgw-cost-band.toml"),
+        ModelKind::FiveLink => (BOX_TERRAIN, "box.toml"),
+        ModelKind::Nip => {
+            bail!("bench plan runs the cgw or the five-link (the NIP has no plan benchmark)")
+        }
+    };
+    let terrain = Terrain::from_toml_str(text).with_context(|| format!("the built-in {file}"))?;
+    let n = req.samples;
+
+    pb.set_message("finding the starting gait");
+    let (steps, start_x) = (req.steps, req.start_x);
+    let mut s = setup(
+        req.kind,
+        terrain.clone(),
+        steps,
+        start_x,
+        JacobianMethod::Analytic,
+    )?;
+    let mut fd = setup(req.kind, terrain, steps, start_x, JacobianMethod::Forward)?;
+    pb.inc(2);
+
+    pb.set_message("cold solves (analytic Jacobians)");
+    let p = &mut s.problem;
+    let (solve_samples_s, plan) = timed(n, pb, || {
+        solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).context("cold solve")
+    })?;
+
+    if let (_, Some(why)) = status_parts(&plan.status) {
+        bail!(
+            "the cold {steps}-step plan from x = {start_x} m is infeasible, nothing to time: {why} \
+             (try another --start-x)"
+        );
+    }
+
+    pb.set_message("warm replans one step later");
+    let mut shifted = p.cost.clone();
+    shifted.shift(None);
+    let x0 = plan
+        .x
+        .get(1)
+        .cloned()
+        .context("the cold plan has no steps")?;
+    let seed = plan.shifted_controls();
+    let (warm_samples_s, warm) = timed(n, pb, || {
+        solve(&mut p.model, &shifted, &x0, &seed, &p.options).context("warm solve")
+    })?;
+
+    pb.set_message("cold solves (forward differences)");
+    let q = &mut fd.problem;
+    let (fd_samples_s, fd_plan) = timed(n, pb, || {
+        solve(&mut q.model, &q.cost, &q.x0, &q.seed, &q.options).context("cold solve (FD)")
+    })?;
+    pb.set_message("done");
+
+    let solve_s = median(&solve_samples_s);
+    let warm_solve_s = median(&warm_samples_s);
+    let fd_solve_s = median(&fd_samples_s);
+    let iterations = plan.iterations();
+    let step_period_s = if plan.step_period.is_empty() {
+        f64::NAN
+    } else {
+        plan.step_period.iter().sum::<f64>() / plan.step_period.len() as f64
+    };
+    let warm_fraction_of_step = warm_solve_s / step_period_s;
+    let target = warm_target(req.kind);
+    Ok(PlanBenchReport {
+        model: req.kind.name(),
+        terrain: file,
+        steps,
+        start_x_m: start_x,
+        samples: n,
+        solve_s,
+        iteration_s: solve_s / iterations.max(1) as f64,
+        iterations,
+        status: status_parts(&plan.status).0,
+        step_period_s,
+        warm_solve_s,
+        warm_iterations: warm.iterations(),
+        warm_status: status_parts(&warm.status).0,
+        warm_fraction_of_step,
+        warm_target_fraction: target,
+        warm_within_target: warm_fraction_of_step < target,
+        cold_fraction_of_step: solve_s / step_period_s,
+        fd_solve_s,
+        fd_iterations: fd_plan.iterations(),
+        fd_status: status_parts(&fd_plan.status).0,
+        fd_over_analytic: fd_solve_s / solve_s,
+        solve_samples_s,
+        warm_samples_s,
+        fd_samples_s,
+    })
+}
+
+fn ms(s: f64) -> String {
+    format!("{:.2} ms", s * 1e3)
+}
+
+/// The human-readable table.
+pub fn render(r: &PlanBenchReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "SLQ plan timing: {}, {} steps from x_stance = {} m on terrains/{}, median of {} solves each",
+        r.model,
+        r.steps,
+        r.start_x_m,
+        r.terrain,
+        r.samples
+    );
+    let _ = writeln!(s, "  mean predicted step period {:.4} s", r.step_period_s);
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "  {:<26} {:>11} {:>6} {:>12} {:>9}  status",
+        "solve", "time", "iters", "per iter", "of a step"
+    );
+    let rows = [
+        ("cold, analytic", r.solve_s, r.iterations, &r.status),
+        (
+            "warm (shifted), analytic",
+            r.warm_solve_s,
+            r.warm_iterations,
+            &r.warm_status,
+        ),
+        (
+            "cold, forward differences",
+            r.fd_solve_s,
+            r.fd_iterations,
+            &r.fd_status,
+        ),
+    ];
+    for (name, t, it, status) in rows {
+        let _ = writeln!(
+            s,
+            "  {name:<26} {:>11} {it:>6} {:>12} {:>8.2}%  {status}",
+            ms(t),
+            ms(t / it.max(1) as f64),
+            100.0 * t / r.step_period_s
+        );
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "  warm replan: {:.2}% of a step (target < {:.0}%: {}); forward differences {:.1}x the analytic solve",
+        100.0 * r.warm_fraction_of_step,
+        100.0 * r.warm_target_fraction,
+        if r.warm_within_target { "met" } else { "not met" },
+        r.fd_over_analytic
+    );
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_and_even() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert!(median(&[]).is_nan());
+    }
+
+    #[test]
+    fn the_built_in_terrains_parse() {
+        assert!(Terrain::from_toml_str(CGW_TERRAIN).is_ok());
+        assert!(Terrain::from_toml_str(BOX_TERRAIN).is_ok());
+    }
+}

@@ -1,0 +1,242 @@
+//! Gap crossing by energy management with the NIP (thesis 5.1, 5.2, 7.2, Fig 7.4).
+//!
+//! The walker goes steadily downhill at its nominal energy. Ahead lies a gap it cannot cross at
+//! that energy: from the last foothold before the near lip, the far lip lies beyond the curve of
+//! capture. So it steps short, left of the curve of equal energy, gaining energy every step; once
+//! the gap's curve of capture clears the far lip (with a margin), it crosses, losing the energy
+//! of the long step; then it steps long, right of the curve of equal energy, to shed the surplus
+//! until it is back at its nominal energy.
+//!
+//! The footholds are chosen from the exact curves ([`crate::energy`]) and every step is then
+//! taken on the real model (the Poincaré map of the NIP on the terrain with the gap), so a fall
+//! is a fall of the simulated walker, not of the decision rule.
+
+use footfall_model::models::InvertedPendulum;
+use footfall_model::poincare::{step, Settings, StepData};
+use footfall_model::terrain::Ground;
+use footfall_model::{FullState, ModelError, Terrain, Walker};
+
+use crate::energy::{curve_of_capture, curve_of_equal_energy, post_impact_energy, EnergyError};
+
+/// The decision rule's settings.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct GapSettings {
+    /// Pre-impact local energy of the steady gait, J.
+    pub nominal_energy: f64,
+    /// Accumulating steps are this fraction of the equal-energy step.
+    pub short_fraction: f64,
+    /// Land at least this far beyond the far lip and before the near lip, m.
+    pub lip_margin: f64,
+    /// The crossing step must be this much shorter than the curve of capture, m.
+    pub capture_margin: f64,
+    /// Give up after this many steps.
+    pub max_steps: usize,
+}
+
+impl Default for GapSettings {
+    fn default() -> Self {
+        GapSettings {
+            nominal_energy: 10.5,
+            short_fraction: 0.5,
+            lip_margin: 0.03,
+            capture_margin: 0.02,
+            max_steps: 20,
+        }
+    }
+}
+
+/// One step of the walk.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct GapStep {
+    pub step: usize,
+    /// Pre-impact local energy of this touchdown, J.
+    pub energy_j: f64,
+    /// Where the foot touched down, m.
+    pub foothold_x: f64,
+    /// The curve of capture from this foothold at this energy (the longest safe next step), m.
+    pub capture_dx: f64,
+    /// Accumulating, crossing, shedding or nominal.
+    pub phase: Phase,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    Nominal,
+    Accumulate,
+    Cross,
+    Shed,
+}
+
+/// The walk over the gap.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct GapCrossing {
+    pub steps: Vec<GapStep>,
+    pub crossed: bool,
+    pub fell: bool,
+    /// Why it fell or stopped, if it did.
+    pub reason: Option<String>,
+    /// The step that lands beyond the gap.
+    pub crossing_step: Option<usize>,
+    /// Post-impact local energy of the crossing touchdown, J.
+    pub energy_after_j: Option<f64>,
+    /// Pre-impact minus post-impact energy of the crossing, J.
+    pub energy_lost_crossing_j: Option<f64>,
+    /// The gap [x0, x1].
+    pub gap: [f64; 2],
+}
+
+fn local_energy(w: &InvertedPendulum, x: &[f64]) -> Result<f64, ModelError> {
+    let mut q = FullState::<f64>::zeros(2);
+    w.unproject(x, &mut q)?;
+    Ok(w.local_energy(&q))
+}
+
+/// The step from the stance foot `xs` to `xs + dx` rises by Δz on this terrain.
+fn rise(t: &Terrain, xs: f64, dx: f64) -> f64 {
+    t.height(xs + dx) - t.height(xs)
+}
+
+/// The steady step that gives the nominal pre-impact energy on this terrain (bisection on the
+/// equal-energy relation of the map: E⁺(E_nom, Δx) = E_nom).
+pub fn nominal_step(w: &InvertedPendulum, energy: f64) -> Result<f64, EnergyError> {
+    let slope_dz = |dx: f64| rise(w.terrain(), 0.0, dx);
+    // E⁺ - E⁻ falls with Δx; find its zero
+    let f = |dx: f64| post_impact_energy(w, energy, dx, slope_dz(dx)).map(|e| e - energy);
+    let (mut a, mut b) = (0.05 * w.leg, 1.2 * w.leg);
+    let (fa, fb) = (f(a)?, f(b)?);
+    if fa.signum() == fb.signum() {
+        return Err(EnergyError::Walk(format!(
+            "no steady step at {energy} J on this slope"
+        )));
+    }
+    for _ in 0..80 {
+        let m = 0.5 * (a + b);
+        if f(m)?.signum() == fa.signum() {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    Ok(0.5 * (a + b))
+}
+
+/// Walk the NIP across the first gap of its terrain, starting steady at the nominal energy with
+/// the stance foot at `start_x`.
+pub fn cross_gap(
+    w: &InvertedPendulum,
+    start_x: f64,
+    s: &GapSettings,
+) -> Result<GapCrossing, EnergyError> {
+    let t = w.terrain().clone();
+    let gap = *t
+        .gaps
+        .first()
+        .ok_or_else(|| EnergyError::Walk("the terrain has no gap".into()))?;
+    let nominal = nominal_step(w, s.nominal_energy)?;
+    // the steady pre-impact state: touching down `nominal` ahead of `start_x` at E_nom
+    let mut x = vec![start_x, nominal, 0.0];
+    let q =
+        crate::energy::pre_impact_state(w, s.nominal_energy, nominal, rise(&t, start_x, nominal))?;
+    x[2] = q.dphi[0];
+    let mut data = StepData::new(w);
+    let settings = Settings::default();
+    let mut out = GapCrossing {
+        steps: vec![],
+        crossed: false,
+        fell: false,
+        reason: None,
+        crossing_step: None,
+        energy_after_j: None,
+        energy_lost_crossing_j: None,
+        gap,
+    };
+    let mut phase = Phase::Nominal;
+    for n in 1..=s.max_steps {
+        let e_minus = local_energy(w, &x).map_err(|e| EnergyError::Walk(e.to_string()))?;
+        let foothold = x[0] + x[1];
+        let dz_here = rise(&t, x[0], x[1]);
+        let e_plus = post_impact_energy(w, e_minus, x[1], dz_here)?;
+        // the longest safe next step from the new stance foot at its energy
+        let capture = curve_of_capture(w, e_plus, rise(&t, foothold, 0.5 * w.leg)).unwrap_or(0.0);
+        out.steps.push(GapStep {
+            step: n,
+            energy_j: e_minus,
+            foothold_x: foothold,
+            capture_dx: capture,
+            phase,
+        });
+        if phase == Phase::Cross {
+            out.crossed = true;
+            out.crossing_step = Some(n);
+            out.energy_after_j = Some(e_plus);
+            out.energy_lost_crossing_j = Some(e_minus - e_plus);
+        }
+        // choose the next step from the new stance foot
+        let (next, next_phase) = if !out.crossed {
+            let need = gap[1] + s.lip_margin - foothold;
+            let dz_cross = rise(&t, foothold, need);
+            let cp = curve_of_capture(w, e_plus, dz_cross).unwrap_or(0.0);
+            if need <= cp - s.capture_margin {
+                (need, Phase::Cross)
+            } else {
+                let eq = curve_of_equal_energy(w, e_plus, rise(&t, foothold, nominal))
+                    .unwrap_or(nominal);
+                let short = s.short_fraction * eq;
+                if foothold + short > gap[0] - s.lip_margin {
+                    out.reason = Some(format!(
+                        "at {e_plus:.2} J the far lip needs a {need:.3} m step but the curve of capture allows {cp:.3} m, \
+                         and there is no room before the gap for another short step"
+                    ));
+                    break;
+                }
+                (short, Phase::Accumulate)
+            }
+        } else if e_plus > s.nominal_energy + 0.05 {
+            // right of the curve of equal energy: shed energy
+            let eq =
+                curve_of_equal_energy(w, e_plus, rise(&t, foothold, nominal)).unwrap_or(nominal);
+            (
+                (eq + 0.5 * (eq - nominal).abs())
+                    .max(nominal)
+                    .min(0.95 * capture.max(nominal)),
+                Phase::Shed,
+            )
+        } else {
+            (nominal, Phase::Nominal)
+        };
+        if let Ground::Gap { .. } = t.ground(foothold + next) {
+            out.reason = Some(format!(
+                "the next foothold {:.3} m would lie in the gap",
+                foothold + next
+            ));
+            out.fell = true;
+            break;
+        }
+        match step(w, &mut data, &x, &[next], None, &settings) {
+            Ok(_) => {
+                x.copy_from_slice(&data.x_next);
+                phase = next_phase;
+            }
+            Err(ModelError::Fell(f)) => {
+                out.fell = true;
+                out.reason = Some(f.to_string());
+                break;
+            }
+            Err(e) => return Err(EnergyError::Walk(e.to_string())),
+        }
+        if out.crossed && phase == Phase::Nominal && n > out.crossing_step.unwrap_or(0) + 2 {
+            // back to nominal: record the next touchdown and stop
+            let e = local_energy(w, &x).map_err(|e| EnergyError::Walk(e.to_string()))?;
+            out.steps.push(GapStep {
+                step: n + 1,
+                energy_j: e,
+                foothold_x: x[0] + x[1],
+                capture_dx: f64::NAN,
+                phase,
+            });
+            break;
+        }
+    }
+    Ok(out)
+}
