@@ -19,9 +19,6 @@ use serde::Serialize;
 
 use crate::common::{describe_slope, fmt_num, unit_of};
 
-/// Terrain costs below this are set to 0 before the local fits (see [`flush_tiny_costs`]).
-pub const COST_FLOOR: f64 = 1e-9;
-
 /// Longest horizon `footfall plan` accepts.
 pub const MAX_STEPS: usize = 50;
 
@@ -69,22 +66,6 @@ pub fn check_plot_path(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Set cloud costs below [`COST_FLOOR`] to exactly 0.
-///
-/// Work-around for `terrain_cost::fit_local`: it scales the costs of a window by their largest
-/// magnitude σ and bounds the scaled curvature by ε h² / σ, so a window whose costs are all tiny
-/// but not all zero (the far tails exp(-d / edge_width) of a derived edge cost, ~1e-12 two metres
-/// from the box of `terrains/box.toml`) gives a bound near 1e10 and clarabel reports the QP
-/// infeasible (seen for 0 < σ ≤ 1e-11 with ε = 10, h = 0.07 m). Costs this small change no
-/// fit by anything that matters; an all-zero window fits like flat ground.
-pub fn flush_tiny_costs(cloud: &mut CostCloud) {
-    for p in &mut cloud.points {
-        if p[1] < COST_FLOOR {
-            p[1] = 0.0;
-        }
-    }
-}
-
 /// A walker's plan, set up and ready to solve.
 pub struct PlanSetup {
     pub kind: ModelKind,
@@ -126,13 +107,12 @@ pub fn setup(
     let walker = walker.on(terrain.clone());
     // the horizon and a margin on either side (a metre per step covers every model's step)
     let reach = (steps + 2) as f64 * gait.step_length_m.abs().max(1.0) + 2.0;
-    let mut cloud = CostCloud::from_terrain_in(
+    let cloud = CostCloud::from_terrain_in(
         &terrain,
         start_x - 1.0,
         start_x + reach,
         &DeriveParams::default(),
     );
-    flush_tiny_costs(&mut cloud);
     let ws = WalkSettings::for_model(kind, steps, start_x);
     let problem = walk_problem(walker, &gait, &cloud, &ws, method).with_context(|| {
         let span = match (cloud.points.first(), cloud.points.last()) {
@@ -547,11 +527,9 @@ mod tests {
             JacobianMethod::Analytic,
         )
         .unwrap();
-        assert!(s
-            .cloud
-            .points
-            .iter()
-            .all(|p| p[1] == 0.0 || p[1] >= COST_FLOOR));
+        // the setup (whose fits used to fail here) succeeded, on a cloud that has such tails
+        assert!(s.cloud.points.iter().any(|p| p[1] > 0.0 && p[1] < 1e-9));
+        assert_eq!(s.problem.cost.terrain.len(), 10);
     }
 
     #[test]

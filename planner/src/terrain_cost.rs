@@ -372,9 +372,12 @@ pub fn fit_local(
     }
 
     // Scaled problem: y_i = cost_i / sigma ≈ b0 + b1 s_i + b2 s_i², s_i = (x_i - center) / h.
+    // Floored at the curvature bound's own scale ε h², so that a window of tiny costs (the far
+    // tail of an edge cost) does not turn the bound into a huge scaled number the QP cannot meet.
     let sigma = pts.iter().fold(0.0_f64, |m, p| m.max(p[1].abs()));
-    let sigma = if sigma > 0.0 && sigma.is_finite() {
-        sigma
+    let floor = (params.eps * h * h).max(f64::MIN_POSITIVE);
+    let sigma = if sigma.is_finite() {
+        sigma.max(floor)
     } else {
         1.0
     };

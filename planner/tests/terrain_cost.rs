@@ -332,3 +332,27 @@ fn window_returns_exactly_the_points_in_range() {
     assert!(cloud.window(f64::NAN, 2.0).is_empty());
     assert!(cloud.window(0.0, f64::NAN).is_empty());
 }
+
+#[test]
+fn a_window_of_tiny_costs_still_fits() {
+    // the far tail of an edge cost: every cost in the window is ~1e-12
+    let pts: Vec<[f64; 2]> = (0..200)
+        .map(|i| [i as f64 * 0.01, 1e-12 * (1.0 + (i as f64 * 0.01))])
+        .collect();
+    let cloud = CostCloud::from_points(pts).unwrap();
+    let p = fit_local(
+        &cloud,
+        1.0,
+        0.5,
+        &FitParams {
+            eps: 10.0,
+            ..FitParams::default()
+        },
+    )
+    .unwrap();
+    // it used to be "QP infeasible": the bound must be active and the slope nil
+    assert!(
+        (p.c[2] - 10.0).abs() < 1e-9 && p.c[1].abs() < 1e-6 && p.c[0].is_finite(),
+        "{p:?}"
+    );
+}
