@@ -154,6 +154,8 @@ struct Rollout {
 
 /// The result of a backward pass.
 struct Gains {
+    /// Predicted cost change of the full step, Σ u_ffᵀ g + ½ u_ffᵀ H u_ff (negative).
+    expected: f64,
     uff: Vec<DVector<f64>>,
     k: Vec<DMatrix<f64>>,
     uff_norm: f64,
@@ -216,7 +218,7 @@ pub fn solve_constrained<M: StepModel>(
     }
     let mut eval = StepEval::new(model.nx(), model.nu());
     // steps 1-3: the seed's rollout, linearization and cost
-    let mut cur = match rollout(model, cost, x0, &u0, None, 1.0, opts, &mut eval) {
+    let mut cur = match rollout(model, cost, x0, &u0, None, 1.0, opts, true, &mut eval) {
         Ok(r) => r,
         Err(PlanError::Model(e)) => {
             return Ok(infeasible(
@@ -246,7 +248,9 @@ pub fn solve_constrained<M: StepModel>(
             status = Status::LineSearchFailed;
             break;
         };
-        if gains.uff_norm < opts.tol_uff {
+        // step 7, and its cheaper twin: the backward pass already predicts too small a gain
+        let predicted = -gains.expected / cur.cost.abs().max(1.0);
+        if gains.uff_norm < opts.tol_uff || predicted < 0.1 * opts.tol_cost {
             last_gains = Some(gains);
             status = Status::Converged;
             break;
@@ -401,6 +405,7 @@ fn rollout<M: StepModel>(
     policy: Option<(&Rollout, &Gains)>,
     alpha: f64,
     opts: &SlqOptions,
+    jacobians: bool,
     eval: &mut StepEval,
 ) -> Result<Rollout, PlanError> {
     let n = u_ref.len();
@@ -422,10 +427,12 @@ fn rollout<M: StepModel>(
         if let Some(b) = &opts.bounds {
             b.clamp(&mut u);
         }
-        model.step(&r.x[i], &u, true, eval)?;
+        model.step(&r.x[i], &u, jacobians, eval)?;
         r.x.push(eval.x_next.clone());
-        r.a.push(eval.a.clone());
-        r.b.push(eval.b.clone());
+        if jacobians {
+            r.a.push(eval.a.clone());
+            r.b.push(eval.b.clone());
+        }
         r.t_c.push(eval.t_c);
         r.energy.push(eval.energy);
         r.u.push(u);
@@ -448,6 +455,7 @@ fn backward_pass(
     let mut uff = vec![DVector::zeros(0); n];
     let mut k = vec![DMatrix::zeros(0, 0); n];
     let mut uff_norm: f64 = 0.0;
+    let mut expected = 0.0;
     for i in (0..n).rev() {
         let d = cost.stage_derivatives(i, &r.x[i], &r.u[i]);
         let (a, b) = (&r.a[i], &r.b[i]);
@@ -497,10 +505,16 @@ fn backward_pass(
         s_mat = 0.5 * (&s_mat + s_mat.transpose());
         s_vec = &qx + &kt * &quu * &kff + &kt * &qu + qux.transpose() * &kff;
         uff_norm = uff_norm.max(kff.norm());
+        expected += kff.dot(&qu) + 0.5 * kff.dot(&(&quu * &kff));
         uff[i] = kff;
         k[i] = kfb;
     }
-    Ok(Some(Gains { uff, k, uff_norm }))
+    Ok(Some(Gains {
+        uff,
+        k,
+        uff_norm,
+        expected,
+    }))
 }
 
 /// App. A.1: where u + u_ff leaves the box, minimize the stage model ½ δᵀ H δ + gᵀ δ over
@@ -705,6 +719,22 @@ fn active_set_box_qp(
     DVector::from_fn(m, |j, _| x[j].clamp(lo[j], hi[j]))
 }
 
+/// A and B along a rollout's own states and controls (the same inputs give the same states).
+fn linearize<M: StepModel>(
+    model: &mut M,
+    r: &mut Rollout,
+    eval: &mut StepEval,
+) -> Result<(), PlanError> {
+    r.a.clear();
+    r.b.clear();
+    for i in 0..r.u.len() {
+        model.step(&r.x[i], &r.u[i], true, eval)?;
+        r.a.push(eval.a.clone());
+        r.b.push(eval.b.clone());
+    }
+    Ok(())
+}
+
 /// Steps 5-6: try α = 1, ½, … and keep the first that lowers the cost without worsening the
 /// worst section-constraint violation. Never accepts a cost increase.
 #[allow(clippy::too_many_arguments)]
@@ -719,7 +749,10 @@ fn line_search<M: StepModel>(
     eval: &mut StepEval,
 ) -> Result<Option<(Rollout, f64)>, PlanError> {
     let allowed = violation(constraints, &cur.x).max(1e-6);
-    for &alpha in &opts.alphas {
+    // The full step is usually taken: linearize along it right away. Shorter trials roll out
+    // without Jacobians and the accepted one is linearized afterwards.
+    for (trial, &alpha) in opts.alphas.iter().enumerate() {
+        let jac = trial == 0;
         match rollout(
             model,
             cost,
@@ -728,14 +761,18 @@ fn line_search<M: StepModel>(
             Some((cur, gains)),
             alpha,
             opts,
+            jac,
             eval,
         ) {
-            Ok(next)
+            Ok(mut next)
                 if next.cost.is_finite()
                     && next.cost < cur.cost
                     && violation(constraints, &next.x) <= allowed =>
             {
-                return Ok(Some((next, alpha)))
+                if !jac {
+                    linearize(model, &mut next, eval)?;
+                }
+                return Ok(Some((next, alpha)));
             }
             Ok(_) | Err(PlanError::Model(_)) => continue,
             Err(e) => return Err(e),
