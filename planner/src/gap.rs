@@ -40,7 +40,7 @@ impl Default for GapSettings {
             short_fraction: 0.5,
             lip_margin: 0.03,
             capture_margin: 0.02,
-            max_steps: 20,
+            max_steps: 40,
         }
     }
 }
@@ -182,8 +182,10 @@ pub fn cross_gap(
             } else {
                 let eq = curve_of_equal_energy(w, e_plus, rise(&t, foothold, nominal))
                     .unwrap_or(nominal);
-                let short = s.short_fraction * eq;
-                if foothold + short > gap[0] - s.lip_margin {
+                // a short step, or the step onto the near lip if that is closer
+                let room = gap[0] - s.lip_margin - foothold;
+                let short = (s.short_fraction * eq).min(room);
+                if short < 0.05 * w.leg {
                     out.reason = Some(format!(
                         "at {e_plus:.2} J the far lip needs a {need:.3} m step but the curve of capture allows {cp:.3} m, \
                          and there is no room before the gap for another short step"
@@ -237,6 +239,9 @@ pub fn cross_gap(
             });
             break;
         }
+    }
+    if !out.crossed && out.reason.is_none() {
+        out.reason = Some(format!("no crossing within {} steps", s.max_steps));
     }
     Ok(out)
 }

@@ -1,0 +1,82 @@
+//! Gap crossing by energy management with the NIP (Fig 7.4), on the real model.
+
+use footfall_model::models::InvertedPendulum;
+use footfall_model::Terrain;
+use footfall_planner::energy::curve_of_capture;
+use footfall_planner::gap::{cross_gap, nominal_step, GapSettings, Phase};
+
+fn walker(gap: [f64; 2]) -> InvertedPendulum {
+    let text = format!(
+        "profile = [[-5.0, 0.0], [30.0, 0.0]]\nslope = {}\ngaps = [[{}, {}]]\n",
+        3f64.to_radians(),
+        gap[0],
+        gap[1]
+    );
+    InvertedPendulum::thesis(Terrain::from_toml_str(&text).unwrap()).unwrap()
+}
+
+#[test]
+fn the_walker_accumulates_energy_crosses_and_returns_to_nominal() {
+    let w = walker([6.0, 6.8]);
+    let s = GapSettings::default();
+    let r = cross_gap(&w, 0.0, &s).unwrap();
+    assert!(r.crossed && !r.fell, "{:?}", r.reason);
+    let n = r.crossing_step.unwrap();
+    // the crossing lands beyond the far lip, after short steps that gained energy
+    let landing = r.steps[n - 1];
+    assert!(landing.foothold_x > 6.8);
+    let accumulated: Vec<_> = r
+        .steps
+        .iter()
+        .filter(|s| s.phase == Phase::Accumulate)
+        .collect();
+    assert!(accumulated.len() >= 2);
+    for w2 in accumulated.windows(2) {
+        assert!(
+            w2[1].energy_j > w2[0].energy_j,
+            "energy must grow while accumulating"
+        );
+    }
+    // at the nominal energy the far lip is out of reach from the last foothold before the gap
+    let before = r.steps[n - 2];
+    let need = 6.8 + s.lip_margin - before.foothold_x;
+    let dz = -need * 3f64.to_radians().tan();
+    let reach_nominal = curve_of_capture(&w, s.nominal_energy, dz).unwrap();
+    assert!(
+        need > reach_nominal,
+        "the gap is crossable at nominal energy: {need} <= {reach_nominal}"
+    );
+    // the crossing loses energy and the walk ends near the nominal energy
+    assert!(r.energy_lost_crossing_j.unwrap() > 0.0);
+    let last = r.steps.last().unwrap();
+    assert!(
+        (last.energy_j - s.nominal_energy).abs() < 0.5,
+        "ends at {} J",
+        last.energy_j
+    );
+}
+
+#[test]
+fn a_gap_too_wide_is_reported_not_walked_into() {
+    let w = walker([6.0, 7.6]);
+    let r = cross_gap(&w, 0.0, &GapSettings::default()).unwrap();
+    assert!(!r.crossed, "{:#?}", r);
+    assert!(!r.fell, "the rule must stop before the gap, not fall in");
+    assert!(
+        r.reason
+            .as_deref()
+            .unwrap_or("")
+            .contains("curve of capture"),
+        "{:?}",
+        r.reason
+    );
+}
+
+#[test]
+fn the_nominal_step_is_steady() {
+    let w = InvertedPendulum::thesis(Terrain::sloped(3f64.to_radians())).unwrap();
+    let step = nominal_step(&w, 10.5).unwrap();
+    let dz = -step * 3f64.to_radians().tan();
+    let e = footfall_planner::energy::post_impact_energy(&w, 10.5, step, dz).unwrap();
+    assert!((e - 10.5).abs() < 1e-9);
+}
