@@ -5,6 +5,7 @@
 // Index loops read like the equations they implement; keep them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod capture;
 pub mod energy;
 pub mod gap;
 pub mod problem;
