@@ -3,7 +3,7 @@
 use footfall_model::gait::starting_gait;
 use footfall_model::models::InvertedPendulum;
 use footfall_model::poincare::{JacobianMethod, Settings};
-use footfall_model::{AnyWalker, FullState, ModelKind, Terrain, Walker};
+use footfall_model::{AnyWalker, FullState, ModelKind, Terrain};
 use footfall_planner::capture::CaptureConstraint;
 use footfall_planner::energy::{curve_of_capture, pre_impact_state};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
