@@ -1,10 +1,14 @@
 //! The `footfall` command-line tool: gaits, single steps of the Poincaré map, SLQ foothold
 //! plans over terrain files, and the Jacobian and planner benchmarks of the walking models in
-//! `footfall-model` and `footfall-planner`.
+//! `footfall-model` and `footfall-planner`; the NIP's energy curves and its gap crossing by
+//! energy management.
 
 mod bench;
 mod common;
+mod curves_cmd;
+mod energy_plot;
 mod gait_cmd;
+mod gap_cmd;
 mod plan_bench;
 mod plan_cmd;
 mod plot;
@@ -28,13 +32,16 @@ use serde::Serialize;
     about = "Planar walking models: gaits, the once-per-step Poincaré map and its Jacobians, SLQ foothold plans",
     long_about = "Planar walking models: gaits, the once-per-step Poincaré map x[n+1] = P(x[n], u[n]) \
                   and its Jacobians A = ∂P/∂x, B = ∂P/∂u, and N-step SLQ plans of footholds, motion and \
-                  feedback gains over a terrain file.\n\n\
+                  feedback gains over a terrain file; the energy method's curves of capture and equal energy \
+                  and the NIP's gap crossing by energy management.\n\n\
                   Models: nip (nonlinear inverted pendulum), cgw (compass gait walker), five-link (5-link biped). \
                   Angles are in radians, lengths in metres, times in seconds; slopes are positive downhill in +x.\n\n\
                   Examples:\n  \
                   footfall gait --model cgw --slope 0.0523599\n  \
                   footfall step --model cgw --json\n  \
                   footfall plan --model cgw --terrain deploy/terrains/cgw-cost-band.toml --plot plan.svg\n  \
+                  footfall curves --model nip --plot curves.svg\n  \
+                  footfall gap --plot gap.svg\n  \
                   footfall bench jacobians --model cgw\n  \
                   footfall bench plan --model cgw"
 )]
@@ -98,6 +105,58 @@ enum Command {
                       footfall plan --model five-link --terrain deploy/terrains/box.toml --steps 6 --json"
     )]
     Plan(PlanArgs),
+    /// The NIP's curves of capture and equal energy, their App. C regressions and the thesis tables' error.
+    #[command(
+        long_about = "The energy method's curves for the NIP (thesis Ch. 5, App. C; mgl = 10 J, l = 1 m): the curve \
+                      of capture (the step Δx after which the walker comes to rest upright, E⁺ = mgl) and the curve \
+                      of equal energy (E⁺ = E⁻), both exact on the model's impact map, sampled on a 41 × 41 grid of \
+                      (pre-impact energy E, step height Δz) over the domains of Tables C.1 and C.2 (μ ± 1.5σ of each \
+                      table's inputs).\n\n\
+                      Fits App. C's polynomial Δx = Σ c[n][m] E*^m Δz*^n (E* = (E - μ_E)/σ_E, Δz* = (Δz - μ_Δz)/σ_Δz, \
+                      total degree ≤ order) to each by least squares and prints the coefficients in the App. C \
+                      layout (row n = power of Δz*, entry m = power of E*), μ, σ and the max fit error over the \
+                      samples. The curve of capture is fitted at --order (default 6, Table C.1's), the curve of \
+                      equal energy at --order-equal (default --order minus 2, i.e. 4, Table C.2's).\n\n\
+                      Then measures the thesis' Tables C.1 and C.2 against the exact curves (max |table - exact| \
+                      over their own μ ± 1.5σ), as printed and read transposed (rows as powers of E*): only \
+                      transposed do they match. Also prints the five steps of Fig 5.4 from E⁻ = 12 J, 0.1 m down \
+                      (on level ground every impact loses energy, so no step keeps it): (a) beyond the curve of \
+                      capture, (b) on it, (c) between the curves, (d) on the curve of equal energy, (e) shorter.\n\n\
+                      --plot writes an SVG: (a) the curve of capture Δx over E for several Δz, exact solid and \
+                      regression dashed, (b) the curve of equal energy likewise, (c) the phase portrait of Fig 5.6 \
+                      (energy contours, the separatrix E = mgl, the five steps of Fig 5.4 through their impacts). \
+                      Progress goes to stderr.\n\n\
+                      Only --model nip is implemented: the CGW and 5-link curves (Table C.3, Fig 6.4, 6.5) are not \
+                      in the library yet and exit 1.\n\n\
+                      Example:\n  \
+                      footfall curves --model nip\n  \
+                      footfall curves --model nip --order 5 --json\n  \
+                      footfall curves --model nip --plot curves.svg"
+    )]
+    Curves(CurvesArgs),
+    /// Walk the NIP over a gap by energy management (thesis Fig 7.4).
+    #[command(
+        allow_negative_numbers = true,
+        long_about = "Gap crossing by energy management (thesis 5.1, 5.2, 7.2, Fig 7.4): the NIP (mgl = 10 J, l = 1 m) \
+                      walks steadily down a slope at --energy, pre-impact local energy, from x = 0. Ahead lies a \
+                      gap too wide for that energy: from the last foothold before it the far lip is beyond the \
+                      curve of capture. So it steps short (left of the curve of equal energy) to gain energy \
+                      until the curve of capture clears the far lip, crosses with one long step, losing energy, \
+                      and sheds the surplus with long steps back to the nominal energy. The footholds come from \
+                      the exact curves; every step is taken on the model, so a fall is the walker's.\n\n\
+                      Prints per step the phase (nominal, accumulate, cross, shed), the pre-impact energy, the \
+                      foothold and the curve-of-capture reach from it, and a summary beside the thesis' numbers \
+                      (7 steps of accumulation, crossing at step 9, ~4.5 J lost crossing, 10.05 J after). --plot \
+                      writes an SVG: (a) the energy per step by phase, (b) the footholds and reaches per step \
+                      over the gap and the terrain.\n\n\
+                      Not crossing is a result, not an error: the exit status is 0 and the reason is printed. \
+                      Bad input (a --gap with x0 ≥ x1, an --energy not above mgl) exits 1.\n\n\
+                      Example:\n  \
+                      footfall gap\n  \
+                      footfall gap --gap 4,4.8 --json\n  \
+                      footfall gap --plot gap.svg"
+    )]
+    Gap(GapArgs),
     /// Benchmarks.
     #[command(
         subcommand,
@@ -273,6 +332,52 @@ struct PlanArgs {
 }
 
 #[derive(Debug, Args)]
+struct CurvesArgs {
+    /// Walking model (only nip is implemented; cgw and five-link exit 1).
+    #[arg(long, value_enum)]
+    model: ModelArg,
+    /// Regression order (max total degree in E*, Δz*) of the curve of capture, 1 to 10.
+    #[arg(long, value_name = "O", default_value_t = curves_cmd::DEFAULT_ORDER)]
+    order: usize,
+    /// Regression order of the curve of equal energy, 1 to 10 [default: --order minus 2, at least 1].
+    #[arg(long, value_name = "O")]
+    order_equal: Option<usize>,
+    /// Grid points per input (E and Δz) for the samples and the table errors.
+    #[arg(long, value_name = "N", default_value_t = curves_cmd::DEFAULT_GRID, hide = true)]
+    grid: usize,
+    /// Write the figure (curves, regressions, phase portrait) to this SVG file.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+    /// Print one JSON object instead of text (progress still goes to stderr).
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+struct GapArgs {
+    /// Terrain slope, rad, positive downhill in +x [default: 0.05236 (3°)].
+    #[arg(
+        long,
+        value_name = "RAD",
+        default_value_t = common::NIP_DEFAULT_SLOPE,
+        hide_default_value = true
+    )]
+    slope: f64,
+    /// The gap's near and far lip, m, comma-separated (x0 < x1; the walk starts at x = 0) [default: 3.0,3.75].
+    #[arg(long, value_name = "X0,X1", allow_hyphen_values = true)]
+    gap: Option<String>,
+    /// Nominal pre-impact local energy of the steady gait, J (above mgl = 10 J).
+    #[arg(long, value_name = "J", default_value_t = gap_cmd::DEFAULT_ENERGY)]
+    energy: f64,
+    /// Write the figure (energy per step, footholds over the gap) to this SVG file.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
 struct BenchPlanArgs {
     /// Walking model: cgw (cost band) or five-link (box).
     #[arg(long, value_enum, default_value = "cgw")]
@@ -306,6 +411,16 @@ fn progress_bar(total: u64) -> ProgressBar {
             .unwrap_or_else(|_| ProgressStyle::default_bar());
     pb.set_style(style);
     pb
+}
+
+/// Say where the plot went: on stdout with text output, on stderr with --json.
+fn wrote_plot(path: &std::path::Path, json: bool) {
+    let msg = format!("wrote the plot to {}", path.display());
+    if json {
+        eprintln!("{msg}");
+    } else {
+        println!("{msg}");
+    }
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -407,6 +522,61 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Curves(a) => {
+            if a.model != ModelArg::Nip {
+                anyhow::bail!(
+                    "footfall curves --model {}: not implemented yet: the CGW and 5-link curves (Table C.3, \
+                     Fig 6.4, 6.5) are not in the library; only --model nip (Tables C.1, C.2, Fig 5.4 - 5.6) is",
+                    ModelKind::from(a.model).name()
+                );
+            }
+            if let Some(path) = &a.plot {
+                plan_cmd::check_plot_path(path)?;
+            }
+            let req = curves_cmd::CurvesRequest {
+                order: a.order,
+                order_equal: a.order_equal.unwrap_or(a.order.saturating_sub(2).max(1)),
+                grid: a.grid,
+            };
+            curves_cmd::check_request(&req)?;
+            let pb = progress_bar(curves_cmd::total_ticks(req.grid));
+            let report = curves_cmd::compute(&req, &pb);
+            pb.finish_and_clear();
+            let report = report?;
+            if a.json {
+                print_json(&report)?;
+            } else {
+                print!("{}", curves_cmd::render(&report));
+            }
+            if let Some(path) = &a.plot {
+                energy_plot::curves_figure(path, &report)?;
+                wrote_plot(path, a.json);
+            }
+            Ok(())
+        }
+        Command::Gap(a) => {
+            let gap = match &a.gap {
+                Some(text) => gap_cmd::parse_gap(text)?,
+                None => gap_cmd::DEFAULT_GAP,
+            };
+            if let Some(path) = &a.plot {
+                plan_cmd::check_plot_path(path)?;
+            }
+            let report = gap_cmd::compute(a.slope, gap, a.energy)?;
+            if a.json {
+                print_json(&report)?;
+                if !report.crossed {
+                    eprintln!("warning: {}", gap_cmd::outcome(&report));
+                }
+            } else {
+                print!("{}", gap_cmd::render(&report));
+            }
+            if let Some(path) = &a.plot {
+                energy_plot::gap_figure(path, &report)?;
+                wrote_plot(path, a.json);
+            }
+            Ok(())
+        }
         Command::Bench(BenchCommand::Plan(a)) => {
             let kind = ModelKind::from(a.model);
             let req = plan_bench::PlanBenchRequest {
@@ -499,6 +669,31 @@ mod tests {
             Command::Bench(BenchCommand::Plan(a)) => {
                 assert_eq!(a.model, ModelArg::Cgw);
                 assert_eq!((a.samples, a.steps, a.start_x), (5, 10, None));
+            }
+            other => panic!("{other:?}"),
+        }
+        let cli = Cli::try_parse_from(["footfall", "curves", "--model", "nip"]).unwrap();
+        match cli.command {
+            Command::Curves(a) => {
+                assert_eq!((a.order, a.order_equal, a.grid), (6, None, 41));
+                assert!(a.plot.is_none() && !a.json);
+            }
+            other => panic!("{other:?}"),
+        }
+        let cli =
+            Cli::try_parse_from(["footfall", "gap", "--gap", "-1,0", "--slope", "-0.01"]).unwrap();
+        match cli.command {
+            Command::Gap(a) => {
+                assert_eq!(a.gap.as_deref(), Some("-1,0"));
+                assert_eq!((a.slope, a.energy), (-0.01, 10.5));
+            }
+            other => panic!("{other:?}"),
+        }
+        let cli = Cli::try_parse_from(["footfall", "gap"]).unwrap();
+        match cli.command {
+            Command::Gap(a) => {
+                assert!(a.gap.is_none());
+                assert_eq!(a.slope, common::NIP_DEFAULT_SLOPE);
             }
             other => panic!("{other:?}"),
         }

@@ -17,10 +17,10 @@ use plotters::prelude::*;
 
 use crate::plan_cmd::PlanReport;
 
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 /// A range around finite values with a margin; (-1, 1) when there are none.
-fn range(values: impl IntoIterator<Item = f64>, include_zero: bool) -> (f64, f64) {
+pub(crate) fn range(values: impl IntoIterator<Item = f64>, include_zero: bool) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.into_iter().filter(|v| v.is_finite()) {
         lo = lo.min(v);
@@ -52,10 +52,10 @@ fn iteration_colour(k: usize, last: usize) -> HSLColor {
     HSLColor(0.66 * (1.0 - t), 0.85, 0.45)
 }
 
-type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+pub(crate) type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 
 /// Tick labels for a count (steps, iterations): integers only.
-fn integer_label(v: &f64) -> String {
+pub(crate) fn integer_label(v: &f64) -> String {
     if (v - v.round()).abs() < 1e-9 {
         format!("{:.0}", v.round() + 0.0) // no "-0"
     } else {

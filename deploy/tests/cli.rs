@@ -478,3 +478,241 @@ fn bench_plan_smoke() {
     assert!(v["iterations"].as_u64().is_some_and(|n| n >= 1), "{v}");
     assert!(v["warm_iterations"].as_u64().is_some(), "{v}");
 }
+
+#[test]
+fn gap_json_crosses_the_default_gap() {
+    let v = json(&footfall(&["gap", "--json"]));
+    for key in [
+        "steps",
+        "crossed",
+        "fell",
+        "crossing_step",
+        "energy_after_j",
+        "energy_lost_crossing_j",
+        "reason",
+        "gap",
+        "nominal_step_m",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key} in {v}");
+    }
+    assert_eq!(v["crossed"], true, "{v}");
+    assert_eq!(v["fell"], false, "{v}");
+    let n = v["crossing_step"].as_u64().unwrap();
+    assert!(n > 2, "crossing step {n}");
+    let after = v["energy_after_j"].as_f64().unwrap();
+    assert!(
+        (after - 10.5).abs() < 1.0,
+        "energy after the crossing {after}"
+    );
+    assert_eq!(numbers(&v["gap"]), vec![3.0, 3.75]);
+    let steps = v["steps"].as_array().unwrap();
+    assert!(steps.len() as u64 > n);
+    for s in steps {
+        for key in ["step", "energy_j", "foothold_x", "phase"] {
+            assert!(s.get(key).is_some(), "missing key {key} in {s}");
+        }
+    }
+    // the crossing touchdown lands beyond the far lip, the one before it short of the near lip
+    let at = |k: u64| steps[(k - 1) as usize]["foothold_x"].as_f64().unwrap();
+    assert!(
+        at(n) > 3.75 && at(n - 1) < 3.0,
+        "{} -> {}",
+        at(n - 1),
+        at(n)
+    );
+    assert_eq!(steps[(n - 1) as usize]["phase"], "cross");
+    let nominal = v["nominal_step_m"].as_f64().unwrap();
+    assert!((0.3..0.8).contains(&nominal), "nominal step {nominal}");
+}
+
+#[test]
+fn gap_human_output_has_the_steps_and_the_thesis_numbers() {
+    let o = footfall(&["gap"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for key in [
+        "accumulate",
+        "cross",
+        "capture reach",
+        "crossed the gap at step",
+        "thesis: 7 steps of accumulation, crossing at step 9",
+    ] {
+        assert!(text.contains(key), "{key} missing in\n{text}");
+    }
+}
+
+#[test]
+fn gap_too_wide_is_a_result_not_an_error() {
+    let o = footfall(&["gap", "--gap", "3,4.6"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(
+        text.contains("did not cross") && text.contains("curve of capture"),
+        "{text}"
+    );
+    let v = json(&footfall(&["gap", "--gap", "3,4.6", "--json"]));
+    assert_eq!(v["crossed"], false);
+    assert!(v["reason"].as_str().is_some_and(|r| !r.is_empty()), "{v}");
+    assert!(v["crossing_step"].is_null());
+}
+
+#[test]
+fn gap_rejects_bad_gaps_and_energies() {
+    for (args, want) in [
+        (vec!["--gap", "3,2"], "--gap"),
+        (vec!["--gap", "3,abc"], "abc"),
+        (vec!["--gap", "3"], "2 values"),
+        (vec!["--gap", "0.3,0.6"], "first touchdown"),
+        (vec!["--energy", "9"], "mgl"),
+        (vec!["--slope", "0"], "steady step"),
+    ] {
+        let mut all = vec!["gap"];
+        all.extend(args.iter().copied());
+        let o = footfall(&all);
+        assert_eq!(o.status.code(), Some(1), "{all:?}");
+        let err = stderr(&o);
+        assert!(
+            err.starts_with("error: ") && err.contains(want) && !err.contains("panicked"),
+            "{all:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn curves_nip_json_fits_and_finds_the_tables_transposed() {
+    let v = json(&footfall(&["curves", "--model", "nip", "--json"]));
+    for key in [
+        "coefficients",
+        "mu",
+        "sigma",
+        "max_fit_error_m",
+        "table_c1_max_error_m",
+        "table_c2_max_error_m",
+        "table_c1_transposed_max_error_m",
+        "table_c2_transposed_max_error_m",
+        "equal_energy",
+        "parameters",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key} in {v}");
+    }
+    // order 6: 7 rows, row n has 7 - n entries (App. C layout)
+    let c = v["coefficients"].as_array().unwrap();
+    assert_eq!(c.len(), 7);
+    for (n, row) in c.iter().enumerate() {
+        assert_eq!(numbers(row).len(), 7 - n, "row {n}");
+    }
+    assert_eq!(numbers(&v["mu"]).len(), 2);
+    assert!(numbers(&v["sigma"]).iter().all(|s| *s > 0.0));
+    let fit = v["max_fit_error_m"].as_f64().unwrap();
+    assert!(fit < 0.5, "max fit error {fit}");
+    let eq = &v["equal_energy"];
+    for key in ["coefficients", "mu", "sigma", "max_fit_error_m"] {
+        assert!(eq.get(key).is_some(), "missing equal_energy.{key} in {eq}");
+    }
+    assert_eq!(eq["coefficients"].as_array().unwrap().len(), 5);
+    assert!(eq["max_fit_error_m"].as_f64().unwrap() < 0.5, "{eq}");
+    assert_eq!(v["parameters"]["mgl_j"].as_f64(), Some(10.0));
+    assert_eq!(v["parameters"]["leg_m"].as_f64(), Some(1.0));
+    let err = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"));
+    assert!(
+        err("table_c1_transposed_max_error_m") < err("table_c1_max_error_m"),
+        "{v}"
+    );
+    assert!(
+        err("table_c2_transposed_max_error_m") < err("table_c2_max_error_m"),
+        "{v}"
+    );
+}
+
+#[test]
+fn curves_human_output_explains_the_transposition() {
+    let o = footfall(&["curves", "--model", "nip", "--grid", "15"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for key in [
+        "curve of capture",
+        "curve of equal energy",
+        "E*^0",
+        "Δz*^6",
+        "as printed",
+        "transposed",
+        "swapped",
+        "Fig 5.4",
+    ] {
+        assert!(text.contains(key), "{key} missing in\n{text}");
+    }
+}
+
+#[test]
+fn curves_for_the_cgw_and_five_link_are_not_implemented() {
+    for model in ["cgw", "five-link"] {
+        let o = footfall(&["curves", "--model", model]);
+        assert_eq!(o.status.code(), Some(1), "{model}");
+        let err = stderr(&o);
+        assert!(
+            err.starts_with("error: ")
+                && err.contains("not implemented")
+                && err.contains("Table C.3")
+                && !err.contains("panicked"),
+            "{model}: {err}"
+        );
+        assert!(stdout(&o).is_empty(), "{model}: {}", stdout(&o));
+    }
+}
+
+#[test]
+fn curves_rejects_bad_orders() {
+    for args in [vec!["--order", "0"], vec!["--order-equal", "11"]] {
+        let mut all = vec!["curves", "--model", "nip"];
+        all.extend(args.iter().copied());
+        let o = footfall(&all);
+        assert_eq!(o.status.code(), Some(1), "{all:?}");
+        assert!(stderr(&o).contains(args[0]), "{all:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn curves_and_gap_plots_write_svgs() {
+    let dir = temp_dir("energy-plots");
+    let curves = dir.join("curves.svg");
+    let gap = dir.join("gap.svg");
+    let o = footfall(&[
+        "curves",
+        "--model",
+        "nip",
+        "--grid",
+        "15",
+        "--plot",
+        curves.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("curves.svg"), "{}", stdout(&o));
+    let o = footfall(&["gap", "--json", "--plot", gap.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // with --json the note goes to stderr and stdout stays one JSON object
+    let _ = json(&o);
+    let curves_svg = std::fs::read_to_string(&curves).expect("the curves plot was written");
+    let gap_svg = std::fs::read_to_string(&gap).expect("the gap plot was written");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(curves_svg.contains("<svg"), "{curves_svg:.200}");
+    assert!(gap_svg.contains("<svg"), "{gap_svg:.200}");
+    for panel in ["(a)", "(b)", "(c)"] {
+        assert!(curves_svg.contains(panel), "curves panel {panel} missing");
+    }
+    for panel in ["(a)", "(b)"] {
+        assert!(gap_svg.contains(panel), "gap panel {panel} missing");
+    }
+}
+
+#[test]
+fn curves_and_gap_help_have_examples() {
+    for args in [vec!["curves", "--help"], vec!["gap", "--help"]] {
+        let o = footfall(&args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        assert!(
+            stdout(&o).contains("Example"),
+            "{args:?} help has no example:\n{}",
+            stdout(&o)
+        );
+    }
+}

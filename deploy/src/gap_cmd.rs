@@ -1,0 +1,368 @@
+//! `footfall gap`: the NIP crossing a gap by energy management (thesis 5.1, 5.2, 7.2, Fig 7.4),
+//! with the planner's [`cross_gap`] on the real model: short steps to gain energy, one long step
+//! over the gap, long steps to shed the surplus.
+
+use std::fmt::Write as _;
+
+use anyhow::{anyhow, bail, Context, Result};
+use footfall_model::models::InvertedPendulum;
+use footfall_model::Terrain;
+use footfall_planner::gap::{cross_gap, nominal_step, GapCrossing, GapSettings, Phase};
+use serde::Serialize;
+
+use crate::common::{check_slope, describe_slope, fmt_num, parse_values};
+
+/// The default gap of Fig 7.4, m.
+pub const DEFAULT_GAP: [f64; 2] = [3.0, 3.75];
+/// The default nominal pre-impact energy, J.
+pub const DEFAULT_ENERGY: f64 = 10.5;
+/// The terrain's profile runs from x = -5 to x = 30 m; the walk starts with the stance foot at 0.
+pub const PROFILE: [[f64; 2]; 2] = [[-5.0, 0.0], [30.0, 0.0]];
+pub const START_X: f64 = 0.0;
+
+/// The thesis' Fig 7.4 numbers.
+#[derive(Debug, Clone, Serialize)]
+pub struct ThesisNumbers {
+    pub accumulate_steps: usize,
+    pub crossing_step: usize,
+    pub energy_lost_crossing_j: f64,
+    pub energy_after_j: f64,
+}
+
+pub const THESIS: ThesisNumbers = ThesisNumbers {
+    accumulate_steps: 7,
+    crossing_step: 9,
+    energy_lost_crossing_j: 4.5,
+    energy_after_j: 10.05,
+};
+
+/// One touchdown.
+#[derive(Debug, Clone, Serialize)]
+pub struct StepLine {
+    pub step: usize,
+    /// The phase the step was taken in: nominal, accumulate, cross, shed.
+    pub phase: Phase,
+    /// Pre-impact local energy of this touchdown, J.
+    pub energy_j: f64,
+    /// Where the foot touched down, m.
+    pub foothold_x: f64,
+    /// The step that led here, m.
+    pub step_m: f64,
+    /// The curve of capture from this foothold at its post-impact energy (the longest safe next
+    /// step), m; null where the planner did not compute it (the last touchdown).
+    pub capture_dx: Option<f64>,
+}
+
+/// Everything `footfall gap` reports. The JSON keys are the field names.
+#[derive(Debug, Clone, Serialize)]
+pub struct GapReport {
+    pub slope_rad: f64,
+    pub gap: [f64; 2],
+    pub nominal_energy_j: f64,
+    pub nominal_step_m: f64,
+    pub start_x_m: f64,
+    pub mgl_j: f64,
+    pub leg_m: f64,
+    pub steps: Vec<StepLine>,
+    pub crossed: bool,
+    pub fell: bool,
+    pub reason: Option<String>,
+    pub crossing_step: Option<usize>,
+    pub energy_after_j: Option<f64>,
+    pub energy_lost_crossing_j: Option<f64>,
+    pub accumulate_steps: usize,
+    pub shed_steps: usize,
+    pub settings: GapSettings,
+    pub thesis: ThesisNumbers,
+}
+
+/// Parse `--gap X0,X1`: two finite numbers, X0 < X1, ahead of the start and on the profile.
+pub fn parse_gap(text: &str) -> Result<[f64; 2]> {
+    let v = parse_values("--gap", text)?;
+    let [x0, x1] = v[..] else {
+        bail!(
+            "--gap needs 2 values (x0,x1 in m), got {} in `{text}`",
+            v.len()
+        );
+    };
+    check_gap([x0, x1])?;
+    Ok([x0, x1])
+}
+
+/// A gap the walk can meet: x0 < x1, ahead of the stance foot at the start, before the end of
+/// the terrain profile.
+pub fn check_gap([x0, x1]: [f64; 2]) -> Result<()> {
+    if x0 >= x1 {
+        bail!("--gap {x0},{x1}: the near lip x0 must be less than the far lip x1 (m)");
+    }
+    let end = PROFILE[1][0];
+    if x0 <= START_X || x1 >= end {
+        bail!(
+            "--gap {x0},{x1}: the gap must lie ahead of the walker's start (x = {START_X} m) and before \
+             the end of the terrain (x = {end} m)"
+        );
+    }
+    Ok(())
+}
+
+/// The terrain of Fig 7.4: flat profile plus the slope, with one gap.
+pub fn terrain(slope: f64, gap: [f64; 2]) -> Result<Terrain> {
+    let text = format!(
+        "name = \"gap\"\nprofile = [[{:?}, {:?}], [{:?}, {:?}]]\nslope = {slope:?}\ngaps = [[{:?}, {:?}]]\n",
+        PROFILE[0][0], PROFILE[0][1], PROFILE[1][0], PROFILE[1][1], gap[0], gap[1]
+    );
+    Terrain::from_toml_str(&text).map_err(|e| anyhow!("building the gap terrain: {e}"))
+}
+
+/// Walk the thesis NIP over the gap.
+pub fn compute(slope: f64, gap: [f64; 2], energy: f64) -> Result<GapReport> {
+    check_slope(slope)?;
+    check_gap(gap)?;
+    let t = terrain(slope, gap)?;
+    let nip = InvertedPendulum::thesis(t).context("building the thesis NIP")?;
+    if !energy.is_finite() || energy <= nip.mgl() {
+        bail!(
+            "--energy must be a number of joules above mgl = {} J (below it the NIP cannot vault over \
+             its stance foot), got {energy}",
+            nip.mgl()
+        );
+    }
+    let nominal = nominal_step(&nip, energy).with_context(|| {
+        format!(
+            "finding the steady step at {energy} J on {}",
+            describe_slope(slope)
+        )
+    })?;
+    let settings = GapSettings {
+        nominal_energy: energy,
+        ..Default::default()
+    };
+    // the walk starts touching down a steady step ahead of the start: that foothold must be solid
+    let first = START_X + nominal;
+    if gap[0] <= first + settings.lip_margin {
+        bail!(
+            "--gap {},{}: the walker's first touchdown is at x = {first:.3} m (a steady {nominal:.3} m step \
+             from x = {START_X} m at {energy} J); the near lip must lie beyond {:.3} m",
+            fmt_num(gap[0]),
+            fmt_num(gap[1]),
+            first + settings.lip_margin
+        );
+    }
+    let r = cross_gap(&nip, START_X, &settings).with_context(|| {
+        format!(
+            "walking over the gap [{}, {}] m at {energy} J",
+            fmt_num(gap[0]),
+            fmt_num(gap[1])
+        )
+    })?;
+    Ok(report(&nip, slope, energy, nominal, settings, r))
+}
+
+fn report(
+    nip: &InvertedPendulum,
+    slope: f64,
+    energy: f64,
+    nominal: f64,
+    settings: GapSettings,
+    r: GapCrossing,
+) -> GapReport {
+    let mut prev = START_X;
+    let steps: Vec<StepLine> = r
+        .steps
+        .iter()
+        .map(|s| {
+            let line = StepLine {
+                step: s.step,
+                phase: s.phase,
+                energy_j: s.energy_j,
+                foothold_x: s.foothold_x,
+                step_m: s.foothold_x - prev,
+                capture_dx: s.capture_dx.is_finite().then_some(s.capture_dx),
+            };
+            prev = s.foothold_x;
+            line
+        })
+        .collect();
+    let count = |p: Phase| steps.iter().filter(|s| s.phase == p).count();
+    GapReport {
+        slope_rad: slope,
+        gap: r.gap,
+        nominal_energy_j: energy,
+        nominal_step_m: nominal,
+        start_x_m: START_X,
+        mgl_j: nip.mgl(),
+        leg_m: nip.leg,
+        accumulate_steps: count(Phase::Accumulate),
+        shed_steps: count(Phase::Shed),
+        steps,
+        crossed: r.crossed,
+        fell: r.fell,
+        reason: r.reason,
+        crossing_step: r.crossing_step,
+        energy_after_j: r.energy_after_j,
+        energy_lost_crossing_j: r.energy_lost_crossing_j,
+        settings,
+        thesis: THESIS,
+    }
+}
+
+pub fn phase_name(p: Phase) -> &'static str {
+    match p {
+        Phase::Nominal => "nominal",
+        Phase::Accumulate => "accumulate",
+        Phase::Cross => "cross",
+        Phase::Shed => "shed",
+    }
+}
+
+/// One sentence on the outcome.
+pub fn outcome(r: &GapReport) -> String {
+    match (r.crossed, r.fell, &r.reason) {
+        (true, false, _) => format!(
+            "crossed the gap at step {}",
+            r.crossing_step
+                .map_or_else(|| "?".into(), |n| n.to_string())
+        ),
+        (_, true, Some(why)) => format!("fell: {why}"),
+        (_, true, None) => "fell".to_string(),
+        (false, false, Some(why)) => format!("did not cross: {why}"),
+        (false, false, None) => format!(
+            "did not cross: the walk stopped after {} steps (the rule's limit is {})",
+            r.steps.len(),
+            r.settings.max_steps
+        ),
+    }
+}
+
+fn opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or_else(|| "-".to_string(), |v| format!("{v:.2} {unit}"))
+}
+
+/// The human-readable report.
+pub fn render(r: &GapReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "NIP gap crossing by energy management (thesis Fig 7.4): mgl = {} J, l = {} m",
+        fmt_num(r.mgl_j),
+        fmt_num(r.leg_m)
+    );
+    let _ = writeln!(
+        s,
+        "terrain: {}, gap [{}, {}] m; nominal E⁻ = {} J, steady step {:.4} m, stance foot at x = {} m",
+        describe_slope(r.slope_rad),
+        fmt_num(r.gap[0]),
+        fmt_num(r.gap[1]),
+        fmt_num(r.nominal_energy_j),
+        r.nominal_step_m,
+        fmt_num(r.start_x_m)
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "step  phase       E⁻ (J)  foothold (m)  step (m)  capture reach Δx (m)  farthest safe x (m)"
+    );
+    for l in &r.steps {
+        let (reach, far) = match l.capture_dx {
+            Some(c) => (format!("{c:.4}"), format!("{:.4}", l.foothold_x + c)),
+            None => ("-".into(), "-".into()),
+        };
+        let _ = writeln!(
+            s,
+            "{:>4}  {:10}  {:>6.3}  {:>12.4}  {:>8.4}  {:>20}  {:>19}",
+            l.step,
+            phase_name(l.phase),
+            l.energy_j,
+            l.foothold_x,
+            l.step_m,
+            reach,
+            far
+        );
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "result: {}", outcome(r));
+    let _ = writeln!(s, "                          footfall   thesis");
+    let t = &r.thesis;
+    let _ = writeln!(
+        s,
+        "  accumulating steps      {:>8}   {:>6}",
+        r.accumulate_steps, t.accumulate_steps
+    );
+    let _ = writeln!(
+        s,
+        "  crossing step           {:>8}   {:>6}",
+        r.crossing_step
+            .map_or_else(|| "-".into(), |n| n.to_string()),
+        t.crossing_step
+    );
+    let _ = writeln!(
+        s,
+        "  energy lost crossing    {:>8}   {:>6}",
+        opt(r.energy_lost_crossing_j, "J"),
+        format!("~{} J", t.energy_lost_crossing_j)
+    );
+    let _ = writeln!(
+        s,
+        "  energy after crossing   {:>8}   {:>6}",
+        opt(r.energy_after_j, "J"),
+        format!("{} J", t.energy_after_j)
+    );
+    let _ = writeln!(
+        s,
+        "(thesis: 7 steps of accumulation, crossing at step 9, ~4.5 J lost crossing, 10.05 J after)"
+    );
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_parse_and_bad_ones_are_named() {
+        assert_eq!(parse_gap("3,3.75").unwrap(), [3.0, 3.75]);
+        assert_eq!(parse_gap(" 4 , 4.5 ").unwrap(), [4.0, 4.5]);
+        for (bad, want) in [
+            ("3,2", "less than"),
+            ("3,3", "less than"),
+            ("a,4", "not a number"),
+            ("3", "2 values"),
+            ("1,2,3", "2 values"),
+            ("-1,0.5", "ahead"),
+            ("3,31", "end of the terrain"),
+            ("3,inf", "not finite"),
+        ] {
+            let e = format!("{:#}", parse_gap(bad).unwrap_err());
+            assert!(e.contains("--gap") && e.contains(want), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn the_default_gap_is_crossed() {
+        let r = compute(
+            crate::common::NIP_DEFAULT_SLOPE,
+            DEFAULT_GAP,
+            DEFAULT_ENERGY,
+        )
+        .unwrap();
+        assert!(r.crossed && !r.fell, "{:?}", r.reason);
+        assert!(r.accumulate_steps >= 2);
+        assert!(r.steps.last().unwrap().capture_dx.is_none());
+        let text = render(&r);
+        for key in ["crossed the gap", "thesis", "accumulate", "capture reach"] {
+            assert!(text.contains(key), "{key} missing in\n{text}");
+        }
+        let v = serde_json::to_value(&r).unwrap();
+        assert_eq!(v["steps"][0]["phase"], "nominal");
+    }
+
+    #[test]
+    fn low_energy_and_flat_ground_are_errors() {
+        let e = compute(0.05, DEFAULT_GAP, 9.0).unwrap_err();
+        assert!(format!("{e:#}").contains("mgl"), "{e:#}");
+        let e = compute(0.0, DEFAULT_GAP, DEFAULT_ENERGY).unwrap_err();
+        assert!(format!("{e:#}").contains("steady step"), "{e:#}");
+        let e = compute(0.05, [0.3, 0.6], DEFAULT_ENERGY).unwrap_err();
+        assert!(format!("{e:#}").contains("first touchdown"), "{e:#}");
+    }
+}
