@@ -1,7 +1,8 @@
 //! Time of a 10-step SLQ plan of the CGW over the cost band of Fig 7.2 / 7.3
 //! (deploy/terrains/cgw-cost-band.toml): a cold solve from the gait's controls, and a warm
 //! replan one step later (horizon shifted by one step, seeded with the shifted plan).
-//! `footfall bench plan` measures the same and adds the 5-link and finite differences.
+//! The cold solve also with forward-difference Jacobians, for the ratio. `footfall bench plan`
+//! measures the same and adds the 5-link.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -17,7 +18,7 @@ use footfall_planner::{solve, Plan};
 const BAND: &str = include_str!("../../deploy/terrains/cgw-cost-band.toml");
 const STEPS: usize = 10;
 
-fn problem() -> WalkProblem {
+fn problem(method: JacobianMethod) -> WalkProblem {
     let terrain = Terrain::from_toml_str(BAND).expect("the cost-band terrain");
     let (w, gait) = starting_gait(ModelKind::Cgw, terrain.slope, &Settings::default())
         .expect("the CGW's passive 3° gait");
@@ -29,8 +30,7 @@ fn problem() -> WalkProblem {
         &DeriveParams::default(),
     );
     let s = WalkSettings::for_model(ModelKind::Cgw, STEPS, start_x);
-    walk_problem(w.on(terrain), &gait, &cloud, &s, JacobianMethod::Analytic)
-        .expect("the walk problem")
+    walk_problem(w.on(terrain), &gait, &cloud, &s, method).expect("the walk problem")
 }
 
 fn cold(p: &mut WalkProblem) -> Plan {
@@ -45,8 +45,12 @@ fn cold(p: &mut WalkProblem) -> Plan {
 }
 
 fn plans(c: &mut Criterion) {
-    let mut p = problem();
+    let mut p = problem(JacobianMethod::Analytic);
     c.bench_function("cgw_plan_cold", |b| b.iter(|| cold(&mut p)));
+    let mut fd = problem(JacobianMethod::Forward);
+    c.bench_function("cgw_plan_cold_forward_differences", |b| {
+        b.iter(|| cold(&mut fd))
+    });
 
     // one step later: drop the first step, seed with the rest of the plan
     let plan = cold(&mut p);
