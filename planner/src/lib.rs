@@ -7,6 +7,7 @@
 
 pub mod capture;
 pub mod energy;
+pub mod energy_cgw;
 pub mod gap;
 pub mod problem;
 pub mod qp;

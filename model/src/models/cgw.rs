@@ -14,6 +14,13 @@
 //! τ = -(kp1 θ̄1 + kp2 θ̄2 + kd1 θ̄̇1 + kd2 θ̄̇2), with θ̄ = θ - θ_ref(t) the deviation from the
 //! nominal gait installed by [`CompassGait::with_reference`]. Zero gains and impulses give the
 //! passive walker.
+//!
+//! Policy U (thesis 6.1.1, (6.1), (6.2)), installed by [`CompassGait::with_policy_u`], replaces
+//! that PD: the hip torque is the computed torque that makes the inter-leg angle θ2 = φ2 - φ1
+//! follow θ̈2 = θ̈2_d = -K_p2 (θ2 - θ2_d) - K_d2 θ̇2 *exactly* under the full 2-link dynamics
+//! (inertial coupling, Coriolis/centrifugal and gravity terms), with θ2_d the inter-leg angle of
+//! a step of `step_target` on level ground. The gains in u (kp1 .. kd2) are then unused; the toe
+//! impulses u_I1, u_I2 still act.
 
 use std::sync::Arc;
 
@@ -69,6 +76,32 @@ pub struct CompassGait {
     chain: Chain,
     terrain: Terrain,
     reference: Option<Arc<Reference>>,
+    policy_u: Option<PolicyU>,
+}
+
+/// Policy U of thesis (6.1), (6.2): PD on the inter-leg angle realized by computed torque.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PolicyU {
+    /// K_p2, 1/s².
+    pub kp2: f64,
+    /// K_d2, 1/s.
+    pub kd2: f64,
+    /// The target step length x_step^d on level ground, m (0 < x_step^d < 2 l).
+    pub step_target: f64,
+}
+
+impl PolicyU {
+    /// θ2_d: the inter-leg angle θ2 = φ2 - φ1 of two straight legs of length `leg` straddling a
+    /// level step of `step_target` with the swing foot ahead, π + 2 asin(x_step^d / 2l) (the
+    /// continuous branch the swing phase moves on, from π - 2α⁺ after impact).
+    pub fn theta2_target(&self, leg: f64) -> f64 {
+        std::f64::consts::PI + 2.0 * (self.step_target / (2.0 * leg)).clamp(-1.0, 1.0).asin()
+    }
+
+    /// θ̈2_d (6.1) at an inter-leg angle and rate.
+    pub fn desired_acceleration<T: Num>(&self, leg: f64, theta2: T, dtheta2: T) -> T {
+        -(wrap(theta2 - c::<T>(self.theta2_target(leg))) * self.kp2) - dtheta2 * self.kd2
+    }
 }
 
 const STATE: &[&str] = &["x_stance", "step", "dtheta1", "dtheta2"];
@@ -82,6 +115,7 @@ impl CompassGait {
             chain,
             terrain,
             reference: None,
+            policy_u: None,
         })
     }
 
@@ -94,6 +128,57 @@ impl CompassGait {
     pub fn with_reference(mut self, reference: Reference) -> Self {
         self.reference = Some(Arc::new(reference));
         self
+    }
+
+    /// Swing the leg by policy U (6.1), (6.2) instead of the reference PD; the gains in u are
+    /// then unused (the impulses still act).
+    pub fn with_policy_u(mut self, policy: PolicyU) -> Self {
+        self.policy_u = Some(policy);
+        self
+    }
+
+    pub fn policy_u(&self) -> Option<&PolicyU> {
+        self.policy_u.as_ref()
+    }
+
+    /// The hip torque τ of policy U at a state (absolute angles and rates): the solution of
+    /// M_abs φ̈ + h = [-τ, τ] with φ̈2 - φ̈1 = θ̈2_d, where M_abs,bc = μ_bc cos(φb - φc) and
+    /// h_b = -g ν_b sin φb + Σ_c μ_bc sin(φb - φc) φ̇c² (plus joint friction, if any) are the
+    /// chain's own absolute-coordinate dynamics. Zero without policy U.
+    pub fn policy_u_torque<T: Num>(&self, phi: &[T], dphi: &[T]) -> T {
+        let Some(p) = &self.policy_u else {
+            return c(0.0);
+        };
+        let links = self.chain.links();
+        // μ_bc and ν_b of the chain (as in Chain::new)
+        let wgt = |a: usize, b: usize| -> f64 {
+            if b < a {
+                links[b].a
+            } else if b == a {
+                links[a].lc
+            } else {
+                0.0
+            }
+        };
+        let mu = |b: usize, cc: usize| -> f64 {
+            let v: f64 = (0..2).map(|a| links[a].mass * wgt(a, b) * wgt(a, cc)).sum();
+            v + if b == cc { links[b].inertia } else { 0.0 }
+        };
+        let nu = |b: usize| -> f64 { (0..2).map(|a| links[a].mass * wgt(a, b)).sum() };
+        let g = self.chain.gravity();
+        let (s12, c12) = ((phi[0] - phi[1]).sin(), (phi[0] - phi[1]).cos());
+        let m11 = c::<T>(mu(0, 0));
+        let m22 = c::<T>(mu(1, 1));
+        let m12 = c12 * mu(0, 1);
+        // joint friction torque -f θ̇2 acts like the motor's: Q += [-τ_f, τ_f]
+        let tau_f = -(dphi[1] - dphi[0]) * links[1].friction;
+        let h1 = -(phi[0].sin() * (g * nu(0))) + s12 * mu(0, 1) * dphi[1] * dphi[1] + tau_f;
+        let h2 = -(phi[1].sin() * (g * nu(1))) - s12 * mu(0, 1) * dphi[0] * dphi[0] - tau_f;
+        let leg = self.params.leg_length();
+        let a = p.desired_acceleration(leg, phi[1] - phi[0], dphi[1] - dphi[0]);
+        // sum of both rows eliminates τ: (M11 + M12) φ̈1 + (M12 + M22)(φ̈1 + a) + h1 + h2 = 0
+        let dd1 = -((m12 + m22) * a + h1 + h2) / (m11 + m12 * 2.0 + m22);
+        m12 * dd1 + m22 * (dd1 + a) + h2
     }
 
     pub fn reference(&self) -> Option<&Reference> {
@@ -179,6 +264,12 @@ impl Walker for CompassGait {
     }
 
     fn control_force<T: Num>(&self, t: f64, phi: &[T], dphi: &[T], u: &[T], out: &mut [T]) {
+        if self.policy_u.is_some() {
+            let tau = self.policy_u_torque(phi, dphi);
+            out[0] = -tau;
+            out[1] = tau;
+            return;
+        }
         // Without a nominal gait there is nothing to act about: the walker is passive.
         let Some(r) = &self.reference else {
             out[0] = c(0.0);
@@ -208,6 +299,10 @@ impl Walker for CompassGait {
         dq_ddphi: &mut [f64],
         dq_du: &mut [f64],
     ) -> bool {
+        // policy U: its Jacobians come from dual numbers
+        if self.policy_u.is_some() {
+            return false;
+        }
         dq_dphi
             .iter_mut()
             .chain(dq_ddphi.iter_mut())

@@ -1,0 +1,263 @@
+//! The compass gait walker's curve of capture under policy U (thesis 6.1.1, (6.1)-(6.3),
+//! Fig 6.4, Table C.3).
+//!
+//! A CGW swinging its leg by policy U ([`PolicyU`], computed torque on the inter-leg angle)
+//! touches down Δx ahead and Δz higher (Δz > 0 up) with energy E_[n-1]; the model's own impact
+//! map ([`Walker::impact`], zero toe impulses) starts the next swing, again under policy U. Short
+//! steps let it vault over the new stance foot (walks on), long ones make it fall back; the
+//! curve of capture Δx(E_[n-1], Δz) (6.3) is the boundary between the two.
+//!
+//! # Definitions (the thesis leaves them open)
+//!
+//! - **E_[n-1]** is the *kinetic* energy 𝒯⁻ just before the touchdown, of a walker that is rigid
+//!   then (θ̇2⁻ = 0, the thesis' phase b: "the system becomes rigid and rotates about the stance
+//!   foot") and moving forward (θ̇1⁻ < 0). The potential 𝒰⁻ is fixed by the geometry (Δx, Δz) and
+//!   so is not an input; [`pre_impact_potential`] gives it, measured from the stance foot, for
+//!   converting to the mechanical energy 𝒯⁻ + 𝒰⁻. With the thesis' walker (Fig 7.1, 20 kg,
+//!   l = 1 m) 𝒰⁻ is about 90-150 J on the curve (91.8 J at Δz = -0.3 m, 134 J at Δz = 0,
+//!   E_[n-1] = 60.8 J), so a mechanical-energy reading of Table C.3's domain
+//!   (μ_E ± σ_E = 60.8 ± 34.9 J, i.e. 25.9-95.7 J) is essentially unreachable: the table cannot
+//!   mean 𝒯⁻ + 𝒰⁻ with 𝒰 measured from the stance foot. The kinetic reading reaches all of it.
+//! - **The terrain** of a step is level at z = 0 up to Δx/2 and at z = Δz after
+//!   ([`step_terrain`]).
+//! - **Walks on / falls back** ([`capture_outcome`]): the first of two events after the impact,
+//!   checked at every accepted integrator point: the stance leg reaches the vertical (φ1 ≤ 0:
+//!   walks on) or the stance leg stops (φ̇1 ≥ 0 with φ1 > 0: falls back). A swing that ends
+//!   without either (a touchdown first) walks on; one that ends in a fall without either falls
+//!   back. (Under the default gains a fast walker's swing foot can scuff at mid-stance and then
+//!   never touch down; the decision is made before that and does not depend on it.)
+//!
+//! # Table C.3 (numbers from `compare_table` in `planner/tests/energy_cgw.rs`, ignored)
+//!
+//! Policy U with K_p2 = 100 s⁻², K_d2 = 20 s⁻¹, x_step^d = 0.5 m, on a 9 × 9 grid over the
+//! table's μ ± 1σ (all 81 points have a root): the exact curve spans Δx = 0.672-1.005 m and is
+//! 0.9158 m at the table's mean point, where the table (either way) gives 0.3510 m. Max / rms
+//! |table - exact|: as printed 0.869 / 0.580 m, transposed 0.652 / 0.564 m; neither reading is
+//! this curve. Gradients at μ, (∂/∂E m/J, ∂/∂Δz): exact (+0.0019, -0.449), printed
+//! (-0.0035, +0.141), transposed (+0.0006, -0.781): only the transposed table has the physical
+//! signs (further with energy, shorter upwards), as for C.1 and C.2. The target step barely
+//! matters (0.9114 / 0.9158 / 0.9199 m at μ for x_step^d = 0.3 / 0.5 / 0.7 m): the fate is
+//! decided early in the swing. Our own order-5 [`crate::energy::Regression::fit`] on those 81
+//! samples: max 0.0011 m, rms 0.00026 m (normalization μ_E 60.80 J, σ_E 22.51 J, μ_Δz -0.1511 m,
+//! σ_Δz 0.1011 m; c00 0.9155, c(E*) 0.0424, c(Δz*) -0.0452). Unknown: the thesis' gains, target
+//! step, energy datum and capture criterion; with ours Table C.3 is not reproduced.
+
+use footfall_model::integrate::Tolerances;
+pub use footfall_model::models::cgw::PolicyU;
+use footfall_model::models::{CompassGait, FullState, Walker};
+use footfall_model::poincare::trajectory;
+use footfall_model::{ModelError, Terrain};
+
+use crate::energy::{Curve, EnergyError};
+
+/// The fate of a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Outcome {
+    /// The stance leg passes the vertical: the walker vaults over its new foot.
+    WalksOn,
+    /// The stance leg stops short of the vertical: the walker falls back.
+    FallsBack,
+}
+
+/// A level-ground policy U with the given target step (gains K_p2 = 100 s⁻², K_d2 = 20 s⁻¹:
+/// critically damped at 10 rad/s).
+pub fn default_policy(step_target: f64) -> PolicyU {
+    PolicyU {
+        kp2: 100.0,
+        kd2: 20.0,
+        step_target,
+    }
+}
+
+/// Ground at z = 0 up to Δx/2 and at z = Δz beyond (a vertical face in between).
+pub fn step_terrain(dx: f64, dz: f64) -> Terrain {
+    let mut t = Terrain::flat();
+    t.name = "step".into();
+    let mid = 0.5 * dx;
+    t.profile = if dz == 0.0 {
+        vec![[-1e6, 0.0], [1e6, 0.0]]
+    } else {
+        vec![[-1e6, 0.0], [mid, 0.0], [mid, dz], [1e6, dz]]
+    };
+    t
+}
+
+fn check(e_prev: f64, dx: f64, dz: f64) -> Result<(), EnergyError> {
+    for (v, what) in [(e_prev, "E_[n-1]"), (dx, "Δx"), (dz, "Δz")] {
+        if !v.is_finite() {
+            return Err(EnergyError::NonFinite { what });
+        }
+    }
+    if dx <= 0.0 {
+        return Err(EnergyError::NotForward { dx });
+    }
+    if e_prev < 0.0 {
+        return Err(EnergyError::Unreachable {
+            e_minus: e_prev,
+            potential: 0.0,
+        });
+    }
+    Ok(())
+}
+
+fn geometry(
+    w: &CompassGait,
+    dx: f64,
+    dz: f64,
+) -> Result<(CompassGait, FullState<f64>), EnergyError> {
+    let walker = w.on(step_terrain(dx, dz));
+    let mut q = FullState::<f64>::zeros(2);
+    walker
+        .unproject(&[0.0, dx, 0.0, 0.0], &mut q)
+        .map_err(|_| EnergyError::OutOfReach { dx, dz })?;
+    Ok((walker, q))
+}
+
+/// 𝒰⁻: the potential energy of the pre-impact configuration of a step (Δx, Δz), measured from
+/// the stance foot, J.
+pub fn pre_impact_potential(w: &CompassGait, dx: f64, dz: f64) -> Result<f64, EnergyError> {
+    check(0.0, dx, dz)?;
+    let (walker, q) = geometry(w, dx, dz)?;
+    Ok(walker.chain().potential_energy([0.0; 2], &q.phi[..2]))
+}
+
+/// The pre-impact section state x = [0, Δx, θ̇1⁻, 0] of a rigid walker with kinetic energy
+/// E_[n-1] moving forward, and the walker on its step terrain.
+pub fn pre_impact_section(
+    w: &CompassGait,
+    e_prev: f64,
+    dx: f64,
+    dz: f64,
+) -> Result<(CompassGait, [f64; 4]), EnergyError> {
+    check(e_prev, dx, dz)?;
+    let (walker, q) = geometry(w, dx, dz)?;
+    // 𝒯 = ½ I ω² for φ̇ = [ω, ω]
+    let half_i = walker
+        .chain()
+        .kinetic_energy([0.0; 2], &q.phi[..2], &[1.0, 1.0]);
+    let omega = -(e_prev / half_i).sqrt();
+    Ok((walker, [0.0, dx, omega, 0.0]))
+}
+
+/// Integrator settings for the capture decision (4 s is ample for either event).
+pub fn capture_tolerances() -> Tolerances {
+    Tolerances {
+        t_max: 4.0,
+        ..Tolerances::default()
+    }
+}
+
+/// Does a walker at E_[n-1] stepping (Δx, Δz) walk on or fall back under its policy U? The
+/// walker should have a policy U installed ([`CompassGait::with_policy_u`]); without one its
+/// leg swings passively (zero gains).
+pub fn capture_outcome(
+    w: &CompassGait,
+    e_prev: f64,
+    dx: f64,
+    dz: f64,
+) -> Result<Outcome, EnergyError> {
+    let (walker, x) = pre_impact_section(w, e_prev, dx, dz)?;
+    let u = [0.0; 6];
+    let mut first: Option<Outcome> = None;
+    let mut rec = |_t: f64, q: &FullState<f64>, _dd: &[f64]| {
+        if first.is_none() {
+            if q.phi[0] <= 0.0 {
+                first = Some(Outcome::WalksOn);
+            } else if q.dphi[0] >= 0.0 {
+                first = Some(Outcome::FallsBack);
+            }
+        }
+    };
+    let r = trajectory(&walker, &x, &u, &capture_tolerances(), &mut rec);
+    if let Some(o) = first {
+        return Ok(o);
+    }
+    match r {
+        Ok(_) => Ok(Outcome::WalksOn),
+        Err(ModelError::Fell(_)) => Ok(Outcome::FallsBack),
+        Err(e) => Err(EnergyError::Walk(e.to_string())),
+    }
+}
+
+/// The longest reachable step with the hip above both feet, scanned over.
+fn dx_max(w: &CompassGait, dz: f64) -> f64 {
+    let l = w.params.leg_length();
+    (4.0 * l * l - dz * dz).max(0.0).sqrt() * 0.999
+}
+
+/// The curve of capture (6.3): the Δx between walking on (shorter) and falling back (longer),
+/// found as the first walk-on → fall-back change on a 48-point scan of 0.02 m ≤ Δx < √(4l² - Δz²)
+/// and bisected to 1e-9 m.
+pub fn cgw_curve_of_capture(w: &CompassGait, e_prev: f64, dz: f64) -> Result<f64, EnergyError> {
+    check(e_prev, 1.0, dz)?;
+    let hi_max = dx_max(w, dz);
+    let lo_min = 0.02;
+    let n = 48;
+    let fate = |dx: f64| -> Option<Outcome> { capture_outcome(w, e_prev, dx, dz).ok() };
+    let mut prev: Option<(f64, Outcome)> = None;
+    let mut bracket = None;
+    for i in 0..n {
+        let dx = lo_min + (hi_max - lo_min) * i as f64 / (n - 1) as f64;
+        let Some(o) = fate(dx) else {
+            continue;
+        };
+        if let Some((pdx, Outcome::WalksOn)) = prev {
+            if o == Outcome::FallsBack {
+                bracket = Some((pdx, dx));
+                break;
+            }
+        }
+        prev = Some((dx, o));
+    }
+    let Some((mut lo, mut hi)) = bracket else {
+        return Err(EnergyError::NoRoot {
+            curve: Curve::Capture,
+            e_minus: e_prev,
+            dz,
+            dx_max: hi_max,
+        });
+    };
+    while hi - lo > 1e-9 {
+        let mid = 0.5 * (lo + hi);
+        match fate(mid) {
+            Some(Outcome::WalksOn) => lo = mid,
+            Some(Outcome::FallsBack) => hi = mid,
+            None => {
+                return Err(EnergyError::Walk(format!(
+                    "no decision at Δx = {mid} m inside the bracket"
+                )))
+            }
+        }
+    }
+    Ok(0.5 * (lo + hi))
+}
+
+/// Sample the curve of capture on an `n_e` × `n_dz` grid of (E_[n-1], Δz) (endpoints
+/// included), skipping points without a root. Returns (E_[n-1], Δz, Δx), ready for
+/// [`crate::energy::Regression::fit`].
+pub fn sample_cgw_curve(
+    w: &CompassGait,
+    e_range: (f64, f64),
+    dz_range: (f64, f64),
+    n_e: usize,
+    n_dz: usize,
+) -> Vec<[f64; 3]> {
+    let at = |r: (f64, f64), n: usize, i: usize| {
+        if n <= 1 {
+            0.5 * (r.0 + r.1)
+        } else {
+            r.0 + (r.1 - r.0) * i as f64 / (n - 1) as f64
+        }
+    };
+    let mut out = Vec::with_capacity(n_e * n_dz);
+    for i in 0..n_e {
+        let e = at(e_range, n_e, i);
+        for j in 0..n_dz {
+            let dz = at(dz_range, n_dz, j);
+            if let Ok(dx) = cgw_curve_of_capture(w, e, dz) {
+                out.push([e, dz, dx]);
+            }
+        }
+    }
+    out
+}

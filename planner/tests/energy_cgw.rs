@@ -1,0 +1,265 @@
+//! The compass gait walker's curve of capture under policy U (thesis 6.1.1, Table C.3).
+
+use footfall_model::models::cgw::PolicyU;
+use footfall_model::models::{CompassGait, FullState, Walker};
+use footfall_model::poincare::{max_rel_error, step, JacobianMethod, Settings, StepData};
+use footfall_model::Terrain;
+use footfall_planner::energy::{Regression, ThesisTable};
+use footfall_planner::energy_cgw::*;
+
+fn walker(target: f64) -> CompassGait {
+    CompassGait::thesis(Terrain::flat())
+        .unwrap()
+        .with_policy_u(default_policy(target))
+}
+
+#[test]
+fn policy_u_tracks_the_desired_inter_leg_acceleration_exactly() {
+    let w = walker(0.5);
+    let p = *w.policy_u().unwrap();
+    let leg = w.params.leg_length();
+    let ch = w.chain();
+    let mut data = ch.create_data();
+    let states = [
+        ([0.3, 2.6], [-1.2, 0.4]),
+        ([-0.1, 3.3], [-0.8, 2.5]),
+        ([0.05, 3.0], [0.3, -1.0]),
+        ([0.4, 2.4], [-2.0, -3.0]),
+    ];
+    for (phi, dphi) in states {
+        let mut q = [0.0; 2];
+        w.control_force(0.1, &phi, &dphi, &[0.0; 6], &mut q);
+        assert_eq!(q[0], -q[1], "a hip torque acts as [-τ, τ]");
+        let mut dd = [0.0; 2];
+        ch.forward_dynamics(&mut data, &phi, &dphi, &q, &mut dd);
+        let want = p.desired_acceleration(leg, phi[1] - phi[0], dphi[1] - dphi[0]);
+        assert!(
+            (dd[1] - dd[0] - want).abs() < 1e-10 * want.abs().max(1.0),
+            "θ̈2 = {} vs θ̈2_d = {want} at φ = {phi:?}, φ̇ = {dphi:?}",
+            dd[1] - dd[0]
+        );
+        // and the torque is not trivially zero
+        assert!(q[1].abs() > 1e-3);
+    }
+    // at the target with no relative motion θ̈2_d vanishes: the legs move as one rigid body
+    let th2 = p.theta2_target(leg);
+    assert!(p.desired_acceleration(leg, th2, 0.0).abs() < 1e-12);
+    // θ2_d is the inter-leg angle of a level step of the target length
+    let alpha = (0.5f64 / 2.0 / leg).asin();
+    assert!((th2 - (std::f64::consts::PI + 2.0 * alpha)).abs() < 1e-12);
+    // without policy U the walker is passive
+    let passive = CompassGait::thesis(Terrain::flat()).unwrap();
+    let mut q = [1.0; 2];
+    passive.control_force(0.1, &[0.3, 2.6], &[-1.2, 0.4], &[0.0; 6], &mut q);
+    assert_eq!(q, [0.0, 0.0]);
+}
+
+#[test]
+fn steps_either_side_of_the_curve_of_capture_walk_on_and_fall_back() {
+    let w = walker(0.5);
+    for (e, dz) in [(30.0, -0.1), (60.8, -0.15), (10.0, 0.0)] {
+        let dx = cgw_curve_of_capture(&w, e, dz).unwrap();
+        assert!(dx > 0.2 && dx < 1.9, "Δx = {dx}");
+        assert_eq!(
+            capture_outcome(&w, e, dx - 1e-3, dz).unwrap(),
+            Outcome::WalksOn
+        );
+        assert_eq!(
+            capture_outcome(&w, e, dx + 1e-3, dz).unwrap(),
+            Outcome::FallsBack
+        );
+        assert_eq!(
+            capture_outcome(&w, e, 0.5 * dx, dz).unwrap(),
+            Outcome::WalksOn
+        );
+    }
+    // a walker with no energy left falls back from any step up
+    assert!(cgw_curve_of_capture(&w, 5.0, 0.1).is_err());
+}
+
+#[test]
+fn the_curve_of_capture_moves_out_with_energy_and_in_with_height() {
+    let w = walker(0.5);
+    let dx: Vec<f64> = [10.0, 30.0, 60.0, 100.0]
+        .iter()
+        .map(|&e| cgw_curve_of_capture(&w, e, -0.15).unwrap())
+        .collect();
+    assert!(dx.windows(2).all(|p| p[1] > p[0]), "{dx:?}");
+    let up = cgw_curve_of_capture(&w, 60.0, 0.0).unwrap();
+    assert!(
+        up < dx[2],
+        "higher steps must be shorter: {up} vs {}",
+        dx[2]
+    );
+}
+
+#[test]
+fn analytic_jacobians_match_central_differences_with_policy_u() {
+    // stiff enough to carry the foot ahead before mid-stance (no scuff)
+    let w = CompassGait::thesis(Terrain::flat())
+        .unwrap()
+        .with_policy_u(PolicyU {
+            kp2: 900.0,
+            kd2: 60.0,
+            step_target: 0.5,
+        });
+    let s = Settings {
+        tol: Settings::default().tol.with_rtol(1e-12),
+        fd_step: 1e-5,
+    };
+    let mut d = StepData::new(&w);
+    // short steps with energy to spare: the walker vaults and its leg swings to the target
+    for (e, dx, u) in [
+        (10.0, 0.3, [0.0; 6]),
+        (12.0, 0.35, [0.2, 0.3, 0.0, 0.0, 0.0, 0.0]),
+    ] {
+        let (_, x) = pre_impact_section(&w, e, dx, 0.0).unwrap();
+        step(&w, &mut d, &x, &u, Some(JacobianMethod::Analytic), &s).unwrap();
+        assert!(d.x_next[1] > 0.3, "touchdown step {}", d.x_next[1]);
+        let (a, b) = (d.a.clone(), d.b.clone());
+        step(&w, &mut d, &x, &u, Some(JacobianMethod::Central), &s).unwrap();
+        let (ea, eb) = (max_rel_error(&a, &d.a), max_rel_error(&b, &d.b));
+        assert!(
+            ea <= 1e-6,
+            "A error {ea:.2e}\nanalytic {a}\ncentral {}",
+            d.a
+        );
+        assert!(
+            eb <= 1e-6,
+            "B error {eb:.2e}\nanalytic {b}\ncentral {}",
+            d.b
+        );
+        assert!(a.amax() > 1e-3 && b.amax() > 1e-6);
+        // the gains in u are unused under policy U
+        for j in 2..6 {
+            assert!(b.column(j).amax() == 0.0);
+        }
+    }
+}
+
+#[test]
+fn energy_definition_and_pre_impact_state() {
+    let w = walker(0.5);
+    let (walker, x) = pre_impact_section(&w, 40.0, 0.6, -0.1).unwrap();
+    let mut q = FullState::<f64>::zeros(2);
+    walker.unproject(&x, &mut q).unwrap();
+    let t = walker
+        .chain()
+        .kinetic_energy([0.0; 2], &q.phi[..2], &q.dphi[..2]);
+    assert!((t - 40.0).abs() < 1e-9);
+    assert!(x[2] < 0.0 && x[3] == 0.0);
+    // 𝒯 + 𝒰 with 𝒰 from the stance foot
+    let u = pre_impact_potential(&w, 0.6, -0.1).unwrap();
+    assert!((walker.energy(&q) - (40.0 + u)).abs() < 1e-9);
+    // the swing foot is on the step
+    let foot = walker.chain().end_effector(q.base, &q.phi[..2]);
+    assert!((foot[0] - 0.6).abs() < 1e-12 && (foot[1] + 0.1).abs() < 1e-12);
+    assert!(pre_impact_section(&w, 40.0, 2.5, 0.0).is_err());
+    assert!(pre_impact_section(&w, f64::NAN, 0.5, 0.0).is_err());
+}
+
+/// Table C.3 is not this walker's curve under this reading of E_[n-1], printed or transposed;
+/// our own order-5 fit is. Numbers in the module notes of `energy_cgw`.
+#[test]
+fn table_c3_against_the_computed_curve() {
+    let w = walker(0.5);
+    let t = Regression::thesis_table(ThesisTable::C3CgwCapture);
+    let tt = t.transposed();
+    let (er, zr) = t.domain(1.0);
+    let s = sample_cgw_curve(&w, er, zr, 5, 5);
+    assert_eq!(s.len(), 25, "every point of μ ± σ has a root");
+    let rms = |r: &Regression| {
+        (s.iter()
+            .map(|p| (r.eval(p[0], p[1]) - p[2]).powi(2))
+            .sum::<f64>()
+            / s.len() as f64)
+            .sqrt()
+    };
+    let fit = Regression::fit(&s, 3).unwrap();
+    assert!(rms(&fit) < 5e-3, "own fit rms {}", rms(&fit));
+    assert!(rms(&t) > 0.3 && rms(&tt) > 0.3, "{} {}", rms(&t), rms(&tt));
+    // the curve rises with energy and falls with height; only the transposed table agrees in sign
+    let (e0, z0) = (t.mu_e, t.mu_dz);
+    let de = |r: &dyn Fn(f64, f64) -> f64| r(e0 + 1.0, z0) - r(e0 - 1.0, z0);
+    let dz = |r: &dyn Fn(f64, f64) -> f64| r(e0, z0 + 0.01) - r(e0, z0 - 0.01);
+    let exact = |e: f64, z: f64| cgw_curve_of_capture(&w, e, z).unwrap();
+    assert!(de(&exact) > 0.0 && dz(&exact) < 0.0);
+    assert!(de(&|e, z| tt.eval(e, z)) > 0.0 && dz(&|e, z| tt.eval(e, z)) < 0.0);
+    assert!(de(&|e, z| t.eval(e, z)) < 0.0 && dz(&|e, z| t.eval(e, z)) > 0.0);
+}
+
+#[test]
+#[ignore]
+/// Prints the curve at a few points (run with --ignored --nocapture).
+fn explore() {
+    let w = walker(0.5);
+    for e in [5.0, 10.0, 26.0, 60.8, 96.0] {
+        for dz in [-0.3, -0.15, 0.0, 0.1] {
+            let t = std::time::Instant::now();
+            let r = cgw_curve_of_capture(&w, e, dz);
+            println!(
+                "E {e} dz {dz}: {r:?}  U- {:?} ({:?})",
+                r.as_ref().ok().map(|dx| pre_impact_potential(&w, *dx, dz)),
+                t.elapsed()
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore]
+/// The numbers of the `energy_cgw` module notes (run with --ignored --nocapture).
+fn compare_table() {
+    use footfall_planner::energy::{Regression, ThesisTable};
+    let t = Regression::thesis_table(ThesisTable::C3CgwCapture);
+    let tt = t.transposed();
+    for target in [0.3, 0.5, 0.7] {
+        let w = walker(target);
+        let (er, zr) = t.domain(1.0);
+        let s = sample_cgw_curve(&w, er, zr, 9, 9);
+        let stat = |r: &Regression| {
+            let errs: Vec<f64> = s
+                .iter()
+                .map(|p| (r.eval(p[0], p[1]) - p[2]).abs())
+                .collect();
+            let max = errs.iter().cloned().fold(0.0, f64::max);
+            let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
+            (max, rms)
+        };
+        let fit = Regression::fit(&s, 5).unwrap();
+        let mu = footfall_planner::energy_cgw::cgw_curve_of_capture(&w, t.mu_e, t.mu_dz).unwrap();
+        let g = |f: &dyn Fn(f64, f64) -> f64| {
+            (
+                (f(t.mu_e + 1.0, t.mu_dz) - f(t.mu_e - 1.0, t.mu_dz)) / 2.0,
+                (f(t.mu_e, t.mu_dz + 0.01) - f(t.mu_e, t.mu_dz - 0.01)) / 0.02,
+            )
+        };
+        println!(
+            "target {target}: {} samples; at mu exact {mu:.4} printed {:.4} transposed {:.4}",
+            s.len(),
+            t.eval(t.mu_e, t.mu_dz),
+            tt.eval(t.mu_e, t.mu_dz)
+        );
+        println!(
+            "  printed {:?} transposed {:?} own fit {:?}",
+            stat(&t),
+            stat(&tt),
+            stat(&fit)
+        );
+        println!(
+            "  grad exact {:?} printed {:?} transposed {:?}",
+            g(&|e, z| cgw_curve_of_capture(&w, e, z).unwrap()),
+            g(&|e, z| t.eval(e, z)),
+            g(&|e, z| tt.eval(e, z))
+        );
+        println!(
+            "  range dx {:.3}..{:.3}",
+            s.iter().map(|p| p[2]).fold(9.0, f64::min),
+            s.iter().map(|p| p[2]).fold(0.0, f64::max)
+        );
+        println!(
+            "  fit mu {:.2} {:.2} {:.4} {:.4} c00 {:.4} c01(E) {:.4} c10(dz) {:.4}",
+            fit.mu_e, fit.sigma_e, fit.mu_dz, fit.sigma_dz, fit.c[0][0], fit.c[0][1], fit.c[1][0]
+        );
+    }
+}
