@@ -525,8 +525,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Curves(a) => {
             if a.model != ModelArg::Nip {
                 anyhow::bail!(
-                    "footfall curves --model {}: not implemented yet: the CGW and 5-link curves (Table C.3, \
-                     Fig 6.4, 6.5) are not in the library; only --model nip (Tables C.1, C.2, Fig 5.4 - 5.6) is",
+                    "footfall curves --model {}: not implemented yet: the 5-link's capture boundary (Fig 6.5) is \
+                     not in the library, and the CGW's curve of capture under policy U (Fig 6.4, Table C.3) is \
+                     (footfall_planner::energy_cgw) but this subcommand does not show it yet; \
+                     --model nip (Tables C.1, C.2, Fig 5.4 - 5.6) works",
                     ModelKind::from(a.model).name()
                 );
             }
