@@ -11,7 +11,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use footfall_model::poincare::JacobianMethod;
 use footfall_model::{ModelKind, Terrain};
-use footfall_planner::{solve, Plan};
+use footfall_planner::{solve, solve_warm, Plan};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
@@ -68,7 +68,8 @@ pub struct PlanBenchReport {
     /// Mean predicted step period of the cold plan.
     pub step_period_s: f64,
     /// Median of a warm replan one step later: horizon shifted by one step (no terrain term on
-    /// the new last step), from the plan's x_1, seeded with its shifted controls.
+    /// the new last step), from the plan's x_1, seeded with its shifted controls, reusing its
+    /// linearization of the unchanged steps (`solve_warm`).
     pub warm_solve_s: f64,
     pub warm_iterations: usize,
     pub warm_status: String,
@@ -169,14 +170,13 @@ pub fn run(req: &PlanBenchRequest, pb: &ProgressBar) -> Result<PlanBenchReport> 
     pb.set_message("warm replans one step later");
     let mut shifted = p.cost.clone();
     shifted.shift(None);
-    let x0 = plan
-        .x
-        .get(1)
-        .cloned()
-        .context("the cold plan has no steps")?;
-    let seed = plan.shifted_controls();
+    if plan.x.len() < 2 {
+        anyhow::bail!("the cold plan has no steps");
+    }
+    // solve_warm starts from x_1 with the shifted controls and reuses the cold plan's
+    // linearization of the N-1 steps the shift leaves unchanged
     let (warm_samples_s, warm) = timed(n, pb, || {
-        solve(&mut p.model, &shifted, &x0, &seed, &p.options).context("warm solve")
+        solve_warm(&mut p.model, &shifted, &plan, &p.options, &[]).context("warm solve")
     })?;
 
     pb.set_message("cold solves (forward differences)");

@@ -1,6 +1,7 @@
 //! Time of a 10-step SLQ plan of the CGW over the cost band of Fig 7.2 / 7.3
 //! (deploy/terrains/cgw-cost-band.toml): a cold solve from the gait's controls, and a warm
-//! replan one step later (horizon shifted by one step, seeded with the shifted plan).
+//! replan one step later (horizon shifted by one step, seeded with the shifted plan, reusing its
+//! linearization: `solve_warm`).
 //! The cold solve also with forward-difference Jacobians, for the ratio. `footfall bench plan`
 //! measures the same and adds the 5-link.
 
@@ -13,7 +14,7 @@ use footfall_model::poincare::{JacobianMethod, Settings};
 use footfall_model::{ModelKind, Terrain};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
 use footfall_planner::walk::{walk_problem, WalkProblem, WalkSettings};
-use footfall_planner::{solve, Plan};
+use footfall_planner::{solve, solve_warm, Plan};
 
 const BAND: &str = include_str!("../../deploy/terrains/cgw-cost-band.toml");
 const STEPS: usize = 10;
@@ -56,16 +57,14 @@ fn plans(c: &mut Criterion) {
     let plan = cold(&mut p);
     let mut shifted = p.cost.clone();
     shifted.shift(None);
-    let x0 = plan.x[1].clone();
-    let seed = plan.shifted_controls();
     c.bench_function("cgw_plan_warm", |b| {
         b.iter(|| {
-            solve(
+            solve_warm(
                 &mut p.model,
                 black_box(&shifted),
-                black_box(&x0),
-                black_box(&seed),
+                black_box(&plan),
                 &p.options,
+                &[],
             )
             .expect("a warm plan")
         })

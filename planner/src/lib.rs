@@ -17,7 +17,8 @@ pub mod walk;
 
 pub use problem::{Cost, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights};
 pub use slq::{
-    solve, solve_constrained, Bounds, IterationLog, Plan, SectionConstraint, SlqOptions, Status,
+    solve, solve_constrained, solve_warm, Bounds, IterationLog, Plan, SectionConstraint,
+    SlqOptions, Status,
 };
 
 /// Everything that can go wrong in the planner. Outcomes of a solve (converged, line search

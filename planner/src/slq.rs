@@ -124,6 +124,9 @@ pub struct Plan {
     pub solve_time_s: f64,
     /// Worst violation max(0, g_n(x_n)) of the section constraints (0 without any).
     pub constraint_violation: f64,
+    /// The linearization A_n, B_n along x*, u* (what a warm start reuses).
+    pub a: Vec<DMatrix<f64>>,
+    pub b: Vec<DMatrix<f64>>,
 }
 
 impl Plan {
@@ -209,6 +212,47 @@ pub fn solve_constrained<M: StepModel>(
     opts: &SlqOptions,
     constraints: &[&dyn SectionConstraint],
 ) -> Result<Plan, PlanError> {
+    solve_from(model, cost, x0, u_init, opts, constraints, None)
+}
+
+/// The receding-horizon replan one step after `previous` (6.2): start from its x_1, seed with its
+/// controls shifted by one step, and reuse its linearization for the N-1 steps the shift leaves
+/// unchanged (the same inputs give the same states and Jacobians), so the seed's rollout costs
+/// one linearized step instead of N. `cost` must already be shifted ([`Cost::shift`]).
+pub fn solve_warm<M: StepModel>(
+    model: &mut M,
+    cost: &Cost,
+    previous: &Plan,
+    opts: &SlqOptions,
+    constraints: &[&dyn SectionConstraint],
+) -> Result<Plan, PlanError> {
+    if previous.x.len() < 2 || previous.a.len() != previous.u.len() {
+        return Err(PlanError::Input(
+            "the previous plan has no linearized trajectory to shift".into(),
+        ));
+    }
+    let seed = previous.shifted_controls();
+    solve_from(
+        model,
+        cost,
+        &previous.x[1],
+        &seed,
+        opts,
+        constraints,
+        Some(previous),
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn solve_from<M: StepModel>(
+    model: &mut M,
+    cost: &Cost,
+    x0: &DVector<f64>,
+    u_init: &[DVector<f64>],
+    opts: &SlqOptions,
+    constraints: &[&dyn SectionConstraint],
+    previous: Option<&Plan>,
+) -> Result<Plan, PlanError> {
     let start = Instant::now();
     let n = cost.horizon();
     check_inputs(model, cost, x0, u_init, opts)?;
@@ -218,7 +262,11 @@ pub fn solve_constrained<M: StepModel>(
     }
     let mut eval = StepEval::new(model.nx(), model.nu());
     // steps 1-3: the seed's rollout, linearization and cost
-    let mut cur = match rollout(model, cost, x0, &u0, None, 1.0, opts, true, &mut eval) {
+    let first = match previous {
+        Some(p) => shifted_rollout(model, cost, x0, &u0, p, &mut eval),
+        None => rollout(model, cost, x0, &u0, None, 1.0, opts, true, &mut eval),
+    };
+    let mut cur = match first {
         Ok(r) => r,
         Err(PlanError::Model(e)) => {
             return Ok(infeasible(
@@ -290,6 +338,8 @@ pub fn solve_constrained<M: StepModel>(
     let constraint_violation = violation(constraints, &cur.x);
     Ok(Plan {
         constraint_violation,
+        a: std::mem::take(&mut cur.a),
+        b: std::mem::take(&mut cur.b),
         footholds,
         energy: cur.energy.clone(),
         step_period: cur.t_c.clone(),
@@ -369,6 +419,8 @@ fn infeasible(
         cost: f64::INFINITY,
         status: Status::Infeasible(reason),
         constraint_violation: 0.0,
+        a: vec![],
+        b: vec![],
         log: vec![],
         solve_time_s: start.elapsed().as_secs_f64(),
     }
@@ -436,6 +488,48 @@ fn rollout<M: StepModel>(
         r.t_c.push(eval.t_c);
         r.energy.push(eval.energy);
         r.u.push(u);
+    }
+    r.cost = cost.total(&r.x, &r.u);
+    Ok(r)
+}
+
+/// The seed's rollout for a warm start: steps whose state and control are bit-identical to
+/// step n+1 of the previous plan take that step's result and linearization; the rest are stepped.
+fn shifted_rollout<M: StepModel>(
+    model: &mut M,
+    cost: &Cost,
+    x0: &DVector<f64>,
+    u: &[DVector<f64>],
+    previous: &Plan,
+    eval: &mut StepEval,
+) -> Result<Rollout, PlanError> {
+    let n = u.len();
+    let mut r = Rollout {
+        x: vec![x0.clone()],
+        u: u.to_vec(),
+        a: Vec::with_capacity(n),
+        b: Vec::with_capacity(n),
+        t_c: Vec::with_capacity(n),
+        energy: Vec::with_capacity(n),
+        cost: 0.0,
+    };
+    for i in 0..n {
+        let j = i + 1;
+        let same = j < previous.u.len() && r.x[i] == previous.x[j] && u[i] == previous.u[j];
+        if same {
+            r.x.push(previous.x[j + 1].clone());
+            r.a.push(previous.a[j].clone());
+            r.b.push(previous.b[j].clone());
+            r.t_c.push(previous.step_period[j]);
+            r.energy.push(previous.energy[j]);
+        } else {
+            model.step(&r.x[i], &u[i], true, eval)?;
+            r.x.push(eval.x_next.clone());
+            r.a.push(eval.a.clone());
+            r.b.push(eval.b.clone());
+            r.t_c.push(eval.t_c);
+            r.energy.push(eval.energy);
+        }
     }
     r.cost = cost.total(&r.x, &r.u);
     Ok(r)

@@ -190,3 +190,25 @@ fn a_warm_start_from_the_shifted_plan_converges_faster() {
         assert!((a - b).abs() < 0.02, "{a} vs {b}");
     }
 }
+
+#[test]
+fn solve_warm_reuses_the_shifted_linearization_exactly() {
+    let (mut p, _, _) = problem(ModelKind::Cgw, BAND, 10, 0.0);
+    let cold = plan(&mut p);
+    assert_eq!(cold.a.len(), 10);
+    p.cost.shift(None);
+    let plain = solve(
+        &mut p.model,
+        &p.cost,
+        &cold.x[1],
+        &cold.shifted_controls(),
+        &p.options,
+    )
+    .unwrap();
+    let warm = footfall_planner::solve_warm(&mut p.model, &p.cost, &cold, &p.options, &[]).unwrap();
+    // reusing A, B of the unchanged steps changes nothing but the time
+    assert_eq!(plain.u, warm.u);
+    assert_eq!(plain.x, warm.x);
+    assert_eq!(plain.k_fb, warm.k_fb);
+    assert_eq!(plain.log.len(), warm.log.len());
+}
