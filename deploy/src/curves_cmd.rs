@@ -12,12 +12,14 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
+use footfall_model::models::CompassGait;
 use footfall_model::models::InvertedPendulum;
 use footfall_model::{Terrain, GRAVITY};
 use footfall_planner::energy::{
     curve_of_capture, curve_of_equal_energy, post_impact_state, pre_impact_state, sample_curve,
     table_error, Curve, Regression, ThesisTable,
 };
+use footfall_planner::energy_cgw::{cgw_curve_of_capture, default_policy};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
@@ -550,6 +552,274 @@ pub fn render(r: &CurvesReport) -> String {
     s
 }
 
+// ---- the CGW: the curve of capture under policy U (thesis 6.1.1, Fig 6.4, Table C.3) ----
+
+/// Default regression order of the CGW curve of capture (Table C.3's).
+pub const CGW_DEFAULT_ORDER: usize = 5;
+/// Default grid points per input for the CGW (9 × 9, as the planner's Table C.3 notes; every
+/// point is a bisection of whole steps, so the grid is much smaller than the NIP's).
+pub const CGW_DEFAULT_GRID: usize = 9;
+/// The CGW domain is Table C.3's μ ± this many σ (the planner's tests and notes).
+pub const CGW_DOMAIN_SIGMAS: f64 = 1.0;
+/// Target step x_step^d of policy U, m (the planner's notes).
+pub const CGW_STEP_TARGET: f64 = 0.5;
+/// What E_[n-1] is (see `footfall_planner::energy_cgw`).
+pub const CGW_ENERGY_DEFINITION: &str = "pre-impact kinetic energy, J";
+
+/// Policy U's gains and target step.
+#[derive(Debug, Clone, Serialize)]
+pub struct PolicyReport {
+    /// K_p2, 1/s².
+    pub kp2: f64,
+    /// K_d2, 1/s.
+    pub kd2: f64,
+    /// x_step^d, m.
+    pub step_target: f64,
+}
+
+/// Everything `footfall curves --model cgw` reports. The top-level fit is the curve of capture.
+#[derive(Debug, Clone, Serialize)]
+pub struct CgwCurvesReport {
+    pub model: &'static str,
+    pub energy_definition: &'static str,
+    pub policy: PolicyReport,
+    /// Leg length l, m, and total mass, kg, of the thesis' walker.
+    pub leg_m: f64,
+    pub mass_kg: f64,
+    pub grid: usize,
+    #[serde(flatten)]
+    pub capture: FitReport,
+    /// Max |Table C.3 - exact| over the samples, as printed (rows = powers of Δz*) and
+    /// transposed (rows = powers of E*), and the rms.
+    pub table_c3_max_error_m: f64,
+    pub table_c3_transposed_max_error_m: f64,
+    pub table_c3_rms_error_m: f64,
+    pub table_c3_transposed_rms_error_m: f64,
+    /// The exact curve and Table C.3 (printed, transposed) at the table's mean point, m.
+    pub at_table_mean: [f64; 3],
+    pub table_finding: String,
+    pub elapsed_s: f64,
+}
+
+/// The thesis' CGW with policy U ([`default_policy`]: K_p2 = 100, K_d2 = 20, x_step^d = 0.5 m).
+pub fn thesis_cgw() -> Result<CompassGait> {
+    Ok(CompassGait::thesis(Terrain::flat())
+        .context("building the thesis CGW")?
+        .with_policy_u(default_policy(CGW_STEP_TARGET)))
+}
+
+/// Progress ticks of [`compute_cgw`] on a `grid`: one per grid point.
+pub fn cgw_total_ticks(grid: usize) -> u64 {
+    (grid * grid) as u64
+}
+
+/// Reject CGW orders and grids (the fit needs (O + 1)(O + 2)/2 samples).
+pub fn check_cgw_request(order: usize, grid: usize) -> Result<()> {
+    if order == 0 || order > MAX_ORDER {
+        bail!("--order must be between 1 and {MAX_ORDER}, got {order}");
+    }
+    let (lo, hi) = GRID_RANGE;
+    if grid < lo || grid > hi {
+        bail!("--grid must be between {lo} and {hi}, got {grid}");
+    }
+    let terms = (order + 1) * (order + 2) / 2;
+    if grid * grid < terms {
+        bail!(
+            "an order {order} fit needs at least {terms} samples: --grid {grid} gives {}",
+            grid * grid
+        );
+    }
+    Ok(())
+}
+
+/// [`cgw_curve_of_capture`] on the grid (the order of [`sample_cgw_curve`]), on two threads,
+/// ticking `pb` per point. Points without a root are skipped.
+fn sample_cgw(
+    w: &CompassGait,
+    e_range: (f64, f64),
+    dz_range: (f64, f64),
+    n: usize,
+    pb: &ProgressBar,
+) -> Vec<[f64; 3]> {
+    let at = |r: (f64, f64), i: usize| r.0 + (r.1 - r.0) * i as f64 / (n - 1).max(1) as f64;
+    let points: Vec<(f64, f64)> = (0..n)
+        .flat_map(|i| (0..n).map(move |j| (i, j)))
+        .map(|(i, j)| (at(e_range, i), at(dz_range, j)))
+        .collect();
+    let threads = std::thread::available_parallelism()
+        .map(|t| t.get())
+        .unwrap_or(1)
+        .clamp(1, 2);
+    let chunk = points.len().div_ceil(threads).max(1);
+    let results: Vec<Option<[f64; 3]>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = points
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || {
+                    part.iter()
+                        .map(|&(e, dz)| {
+                            let r = cgw_curve_of_capture(w, e, dz).ok().map(|dx| [e, dz, dx]);
+                            pb.inc(1);
+                            r
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    results.into_iter().flatten().collect()
+}
+
+/// Sample the CGW's curve of capture over Table C.3's μ ± 1σ, fit it and measure Table C.3
+/// against it. Progress goes to `pb`.
+pub fn compute_cgw(order: usize, grid: usize, pb: &ProgressBar) -> Result<CgwCurvesReport> {
+    check_cgw_request(order, grid)?;
+    let t0 = Instant::now();
+    let w = thesis_cgw()?;
+    let policy = *w.policy_u().context("the CGW has no policy U")?;
+    let table = Regression::thesis_table(ThesisTable::C3CgwCapture);
+    let transposed = table.transposed();
+    let (e_range, dz_range) = table.domain(CGW_DOMAIN_SIGMAS);
+    pb.set_message("sampling the CGW curve of capture under policy U");
+    let samples = sample_cgw(&w, e_range, dz_range, grid, pb);
+    let regression = Regression::fit(&samples, order).with_context(|| {
+        format!(
+            "fitting the CGW curve of capture (order {order}) to {} samples of a {grid} × {grid} grid (a larger --grid may help)",
+            samples.len()
+        )
+    })?;
+    let errors = |r: &Regression| -> (f64, f64) {
+        let e: Vec<f64> = samples
+            .iter()
+            .map(|s| (r.eval(s[0], s[1]) - s[2]).abs())
+            .collect();
+        let max = e.iter().copied().fold(0.0, f64::max);
+        let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt();
+        (max, rms)
+    };
+    let (max_fit_error_m, rms_fit_error_m) = errors(&regression);
+    let (p_max, p_rms) = errors(&table);
+    let (t_max, t_rms) = errors(&transposed);
+    pb.set_message("the exact curve at Table C.3's mean point");
+    let at_mu = cgw_curve_of_capture(&w, table.mu_e, table.mu_dz).with_context(|| {
+        format!(
+            "the CGW curve of capture at E = {} J, Δz = {} m",
+            table.mu_e, table.mu_dz
+        )
+    })?;
+    let at_table_mean = [
+        at_mu,
+        table.eval(table.mu_e, table.mu_dz),
+        transposed.eval(table.mu_e, table.mu_dz),
+    ];
+    let table_finding = format!(
+        "Table C.3 is not reproduced: as printed it is up to {p_max:.3} m (rms {p_rms:.3} m) from the exact \
+         curve and transposed up to {t_max:.3} m (rms {t_rms:.3} m), while our own order-{order} fit is within \
+         {max_fit_error_m:.4} m; at the table's mean point the exact step is {:.3} m and the table gives {:.3} m \
+         ({:.3} m transposed). The thesis does not give its policy-U gains, target step, energy datum or capture \
+         criterion; with ours (E_[n-1] = {CGW_ENERGY_DEFINITION}; a mechanical-energy reading of the table's \
+         domain is unreachable) the table is not this walker's curve either way, though, as for C.1 and C.2, \
+         only the transposed table has the physical signs (further with energy, shorter upwards; the \
+         planner's notes).",
+        at_table_mean[0], at_table_mean[1], at_table_mean[2]
+    );
+    let capture = FitReport {
+        curve: Curve::Capture,
+        table: "C.3",
+        order,
+        coefficients: regression.c.clone(),
+        mu: [regression.mu_e, regression.mu_dz],
+        sigma: [regression.sigma_e, regression.sigma_dz],
+        max_fit_error_m,
+        rms_fit_error_m,
+        domain_e_j: [e_range.0, e_range.1],
+        domain_dz_m: [dz_range.0, dz_range.1],
+        samples: samples.len(),
+        regression,
+    };
+    Ok(CgwCurvesReport {
+        model: "cgw",
+        energy_definition: CGW_ENERGY_DEFINITION,
+        policy: PolicyReport {
+            kp2: policy.kp2,
+            kd2: policy.kd2,
+            step_target: policy.step_target,
+        },
+        leg_m: w.params.leg_length(),
+        mass_kg: 2.0 * w.params.m_leg + w.params.m_hip,
+        grid,
+        capture,
+        table_c3_max_error_m: p_max,
+        table_c3_transposed_max_error_m: t_max,
+        table_c3_rms_error_m: p_rms,
+        table_c3_transposed_rms_error_m: t_rms,
+        at_table_mean,
+        table_finding,
+        elapsed_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// The exact CGW curve of capture and its regression at each Δz of `dzs`, on `n` energies over
+/// the fit's domain (runs split where there is no root).
+pub fn cgw_curve_lines(w: &CompassGait, f: &FitReport, dzs: &[f64], n: usize) -> Vec<CurveLine> {
+    let [e0, e1] = f.domain_e_j;
+    dzs.iter()
+        .map(|&dz| {
+            let mut exact: Vec<Vec<(f64, f64)>> = vec![];
+            let mut fit: Vec<Vec<(f64, f64)>> = vec![];
+            let mut open = false;
+            for i in 0..n {
+                let e = e0 + (e1 - e0) * i as f64 / (n - 1).max(1) as f64;
+                match cgw_curve_of_capture(w, e, dz) {
+                    Ok(dx) => {
+                        if !open {
+                            exact.push(vec![]);
+                            fit.push(vec![]);
+                            open = true;
+                        }
+                        if let (Some(a), Some(b)) = (exact.last_mut(), fit.last_mut()) {
+                            a.push((e, dx));
+                            b.push((e, f.regression.eval(e, dz)));
+                        }
+                    }
+                    Err(_) => open = false,
+                }
+            }
+            CurveLine { dz, exact, fit }
+        })
+        .collect()
+}
+
+/// The human-readable CGW report.
+pub fn render_cgw(r: &CgwCurvesReport) -> String {
+    let mut s = String::new();
+    let p = &r.policy;
+    let _ = writeln!(
+        s,
+        "CGW curve of capture under policy U (thesis 6.1.1, Fig 6.4, Table C.3): l = {} m, m = {} kg; \
+         K_p2 = {} 1/s², K_d2 = {} 1/s, x_step^d = {} m; E_[n-1] = {}; {} × {} grid, {:.2} s",
+        r.leg_m, r.mass_kg, p.kp2, p.kd2, p.step_target, r.energy_definition, r.grid, r.grid, r.elapsed_s
+    );
+    let _ = writeln!(s);
+    fit_section(&mut s, &r.capture, r.grid);
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "Table C.3 against the exact curve (over the samples): as printed max {:.4} m (rms {:.4} m), \
+         transposed max {:.4} m (rms {:.4} m)",
+        r.table_c3_max_error_m,
+        r.table_c3_rms_error_m,
+        r.table_c3_transposed_max_error_m,
+        r.table_c3_transposed_rms_error_m
+    );
+    let _ = writeln!(s, "  {}", r.table_finding);
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -629,6 +899,21 @@ mod tests {
         // (a) falls back past θ = 0.6, (b) stays near upright for the horizon
         assert!(cases[0].path.last().unwrap().0 > THETA_STOP);
         assert!(cases[1].path.last().unwrap().0.abs() < 0.1);
+    }
+
+    #[test]
+    fn cgw_small_grid_fits_and_measures_table_c3() {
+        let r = compute_cgw(3, 5, &ProgressBar::hidden()).unwrap();
+        assert_eq!(r.capture.samples, 25);
+        assert_eq!(r.capture.coefficients.len(), 4);
+        assert!(
+            r.capture.max_fit_error_m < 0.05,
+            "{}",
+            r.capture.max_fit_error_m
+        );
+        assert!(r.table_c3_max_error_m > 0.3 && r.table_c3_transposed_max_error_m > 0.3);
+        assert!(render_cgw(&r).contains("Table C.3 is not reproduced"));
+        assert!(check_cgw_request(5, 4).is_err() && check_cgw_request(0, 9).is_err());
     }
 
     #[test]

@@ -15,7 +15,10 @@ use anyhow::{Context, Result};
 use footfall_planner::gap::Phase;
 use plotters::prelude::*;
 
-use crate::curves_cmd::{curve_lines, energy_contour, thesis_nip, CurvesReport, FitReport};
+use crate::curves_cmd::{
+    cgw_curve_lines, curve_lines, energy_contour, thesis_cgw, thesis_nip, CgwCurvesReport,
+    CurvesReport, FitReport,
+};
 use crate::gap_cmd::{phase_name, GapReport};
 use crate::plot::{integer_label, range, Area, FONT};
 
@@ -73,6 +76,37 @@ fn draw_curves(root: &Area, r: &CurvesReport) -> Result<()> {
         SeriesLabelPosition::UpperRight,
     )?;
     phase_panel(&bottom, r)?;
+    Ok(())
+}
+
+/// Energies per CGW curve (each point is a bisection of whole steps).
+const CGW_CURVE_POINTS: usize = 13;
+
+/// Write the CGW curve-of-capture figure to `path`: Δx over E_[n-1] at the low end, middle and
+/// high end of the sampled Δz, exact (solid) and the regression (dashed).
+pub fn cgw_curves_figure(path: &Path, r: &CgwCurvesReport) -> Result<()> {
+    let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
+    let draw = |root: &Area| -> Result<()> {
+        root.fill(&WHITE)?;
+        let title = format!(
+            "footfall curves: CGW under policy U (K_p2 = {}, K_d2 = {}, x_step^d = {} m), order {} regression",
+            r.policy.kp2, r.policy.kd2, r.policy.step_target, r.capture.order
+        );
+        let root = root.titled(&title, (FONT, 20))?;
+        let [z0, z1] = r.capture.domain_dz_m;
+        let dzs = [z0, 0.5 * (z0 + z1), z1];
+        let w = thesis_cgw()?;
+        curve_panel(
+            &root,
+            &r.capture,
+            &cgw_curve_lines(&w, &r.capture, &dzs, CGW_CURVE_POINTS),
+            "curve of capture (walks on / falls back; E = pre-impact kinetic energy): solid exact, dashed regression",
+            SeriesLabelPosition::LowerRight,
+        )
+    };
+    draw(&root).with_context(|| format!("drawing the plot {}", path.display()))?;
+    root.present()
+        .with_context(|| format!("writing the plot {}", path.display()))?;
     Ok(())
 }
 

@@ -105,7 +105,7 @@ enum Command {
                       footfall plan --model five-link --terrain deploy/terrains/box.toml --steps 6 --json"
     )]
     Plan(PlanArgs),
-    /// The NIP's curves of capture and equal energy, their App. C regressions and the thesis tables' error.
+    /// Curves of capture (NIP, CGW under policy U), their App. C regressions and the thesis tables' error.
     #[command(
         long_about = "The energy method's curves for the NIP (thesis Ch. 5, App. C; mgl = 10 J, l = 1 m): the curve \
                       of capture (the step Δx after which the walker comes to rest upright, E⁺ = mgl) and the curve \
@@ -126,10 +126,16 @@ enum Command {
                       regression dashed, (b) the curve of equal energy likewise, (c) the phase portrait of Fig 5.6 \
                       (energy contours, the separatrix E = mgl, the five steps of Fig 5.4 through their impacts). \
                       Progress goes to stderr.\n\n\
-                      Only --model nip is implemented: the CGW and 5-link curves (Table C.3, Fig 6.4, 6.5) are not \
-                      in the library yet and exit 1.\n\n\
+                      --model cgw: the compass gait walker's curve of capture under policy U (thesis 6.1.1, Fig 6.4, \
+                      Table C.3; K_p2 = 100 1/s², K_d2 = 20 1/s, x_step^d = 0.5 m; E_[n-1] = the pre-impact kinetic \
+                      energy), the step Δx between walking on and falling back, sampled on a 9 × 9 grid over Table \
+                      C.3's μ ± 1σ, fitted at --order (default 5, Table C.3's) and compared with Table C.3 as printed \
+                      and transposed (neither reproduces it). --plot draws Δx over E for a few Δz, exact and fit.\n\n\
+                      --model five-link is not implemented (the 5-link's capture boundary, Fig 6.5, is not in the \
+                      library) and exits 1.\n\n\
                       Example:\n  \
                       footfall curves --model nip\n  \
+                      footfall curves --model cgw --json\n  \
                       footfall curves --model nip --order 5 --json\n  \
                       footfall curves --model nip --plot curves.svg"
     )]
@@ -333,18 +339,20 @@ struct PlanArgs {
 
 #[derive(Debug, Args)]
 struct CurvesArgs {
-    /// Walking model (only nip is implemented; cgw and five-link exit 1).
+    /// Walking model: nip or cgw (five-link is not implemented and exits 1).
     #[arg(long, value_enum)]
     model: ModelArg,
-    /// Regression order (max total degree in E*, Δz*) of the curve of capture, 1 to 10.
-    #[arg(long, value_name = "O", default_value_t = curves_cmd::DEFAULT_ORDER)]
-    order: usize,
+    /// Regression order (max total degree in E*, Δz*) of the curve of capture, 1 to 10
+    /// [default: 6 for nip (Table C.1's), 5 for cgw (Table C.3's)].
+    #[arg(long, value_name = "O")]
+    order: Option<usize>,
     /// Regression order of the curve of equal energy, 1 to 10 [default: --order minus 2, at least 1].
     #[arg(long, value_name = "O")]
     order_equal: Option<usize>,
-    /// Grid points per input (E and Δz) for the samples and the table errors.
-    #[arg(long, value_name = "N", default_value_t = curves_cmd::DEFAULT_GRID, hide = true)]
-    grid: usize,
+    /// Grid points per input (E and Δz) for the samples and the table errors [default: 41 for
+    /// nip, 9 for cgw].
+    #[arg(long, value_name = "N", hide = true)]
+    grid: Option<usize>,
     /// Write the figure (curves, regressions, phase portrait) to this SVG file.
     #[arg(long, value_name = "FILE.svg")]
     plot: Option<PathBuf>,
@@ -523,22 +531,46 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Curves(a) => {
-            if a.model != ModelArg::Nip {
+            if a.model == ModelArg::FiveLink {
                 anyhow::bail!(
-                    "footfall curves --model {}: not implemented yet: the 5-link's capture boundary (Fig 6.5) is \
-                     not in the library, and the CGW's curve of capture under policy U (Fig 6.4, Table C.3) is \
-                     (footfall_planner::energy_cgw) but this subcommand does not show it yet; \
-                     --model nip (Tables C.1, C.2, Fig 5.4 - 5.6) works",
-                    ModelKind::from(a.model).name()
+                    "footfall curves --model five-link: not implemented: the 5-link's capture boundary (Fig 6.5) \
+                     is not in the library; --model nip (Tables C.1, C.2, Fig 5.4 - 5.6) and --model cgw (the \
+                     curve of capture under policy U, Fig 6.4, Table C.3) work"
                 );
             }
             if let Some(path) = &a.plot {
                 plan_cmd::check_plot_path(path)?;
             }
+            if a.model == ModelArg::Cgw {
+                if a.order_equal.is_some() {
+                    anyhow::bail!("--order-equal is for --model nip only (the CGW has no curve of equal energy here)");
+                }
+                let order = a.order.unwrap_or(curves_cmd::CGW_DEFAULT_ORDER);
+                let grid = a.grid.unwrap_or(curves_cmd::CGW_DEFAULT_GRID);
+                curves_cmd::check_cgw_request(order, grid)?;
+                let pb = progress_bar(curves_cmd::cgw_total_ticks(grid));
+                let report = curves_cmd::compute_cgw(order, grid, &pb);
+                pb.finish_and_clear();
+                let report = report?;
+                if a.json {
+                    print_json(&report)?;
+                } else {
+                    print!("{}", curves_cmd::render_cgw(&report));
+                }
+                if let Some(path) = &a.plot {
+                    energy_plot::cgw_curves_figure(path, &report)?;
+                    wrote_plot(path, a.json);
+                }
+                return Ok(());
+            }
+            let order = a.order.unwrap_or(curves_cmd::DEFAULT_ORDER);
+            if let Some(path) = &a.plot {
+                plan_cmd::check_plot_path(path)?;
+            }
             let req = curves_cmd::CurvesRequest {
-                order: a.order,
-                order_equal: a.order_equal.unwrap_or(a.order.saturating_sub(2).max(1)),
-                grid: a.grid,
+                order,
+                order_equal: a.order_equal.unwrap_or(order.saturating_sub(2).max(1)),
+                grid: a.grid.unwrap_or(curves_cmd::DEFAULT_GRID),
             };
             curves_cmd::check_request(&req)?;
             let pb = progress_bar(curves_cmd::total_ticks(req.grid));
@@ -677,7 +709,7 @@ mod tests {
         let cli = Cli::try_parse_from(["footfall", "curves", "--model", "nip"]).unwrap();
         match cli.command {
             Command::Curves(a) => {
-                assert_eq!((a.order, a.order_equal, a.grid), (6, None, 41));
+                assert_eq!((a.order, a.order_equal, a.grid), (None, None, None));
                 assert!(a.plot.is_none() && !a.json);
             }
             other => panic!("{other:?}"),

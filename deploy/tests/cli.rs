@@ -644,20 +644,51 @@ fn curves_human_output_explains_the_transposition() {
 }
 
 #[test]
-fn curves_for_the_cgw_and_five_link_are_not_implemented() {
-    for model in ["cgw", "five-link"] {
-        let o = footfall(&["curves", "--model", model]);
-        assert_eq!(o.status.code(), Some(1), "{model}");
-        let err = stderr(&o);
-        assert!(
-            err.starts_with("error: ")
-                && err.contains("not implemented")
-                && err.contains("Table C.3")
-                && !err.contains("panicked"),
-            "{model}: {err}"
-        );
-        assert!(stdout(&o).is_empty(), "{model}: {}", stdout(&o));
+fn curves_for_the_five_link_is_not_implemented() {
+    let o = footfall(&["curves", "--model", "five-link"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.starts_with("error: ")
+            && err.contains("not implemented")
+            && err.contains("5-link")
+            && !err.contains("panicked"),
+        "{err}"
+    );
+    assert!(stdout(&o).is_empty(), "{}", stdout(&o));
+}
+
+#[test]
+fn curves_cgw_json_fits_the_curve_of_capture_under_policy_u() {
+    let v = json(&footfall(&[
+        "curves", "--model", "cgw", "--grid", "5", "--order", "3", "--json",
+    ]));
+    assert_eq!(v["model"], "cgw");
+    for key in [
+        "coefficients",
+        "mu",
+        "sigma",
+        "max_fit_error_m",
+        "table_c3_max_error_m",
+        "table_c3_transposed_max_error_m",
+        "policy",
+        "energy_definition",
+        "table_finding",
+    ] {
+        assert!(!v[key].is_null(), "{key} missing in {v}");
     }
+    assert_eq!(v["coefficients"].as_array().unwrap().len(), 4);
+    let fit = v["max_fit_error_m"].as_f64().unwrap();
+    assert!(fit < 0.05, "max fit error {fit}");
+    for key in ["kp2", "kd2", "step_target"] {
+        assert!(v["policy"][key].as_f64().is_some(), "policy.{key} in {v}");
+    }
+    assert_eq!(v["energy_definition"], "pre-impact kinetic energy, J");
+    assert!(v["table_c3_max_error_m"].as_f64().unwrap() > 0.3);
+    assert!(v["table_finding"]
+        .as_str()
+        .unwrap()
+        .contains("Table C.3 is not reproduced"));
 }
 
 #[test]
