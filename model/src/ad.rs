@@ -6,7 +6,7 @@
 //! at a time. The continuous dynamics, evaluated at every integrator stage, have hand-written
 //! derivatives instead (see [`crate::chain`]).
 
-use num_dual::{Dual64, DualNum};
+use num_dual::{Dual64, DualNum, DualSVec64};
 
 /// A scalar the generic maps can be evaluated on: `f64`, or a dual number for derivatives.
 pub trait Num: DualNum<f64> + Copy {
@@ -22,6 +22,20 @@ impl Num for f64 {
 }
 
 impl Num for Dual64 {
+    #[inline]
+    fn value(self) -> f64 {
+        self.re
+    }
+}
+
+/// The number of directions carried at once by [`DualMany`].
+pub const MANY: usize = 16;
+
+/// A dual number carrying [`MANY`] derivative directions at once: one evaluation gives a whole
+/// Jacobian row block (the 5-link's controller: 2·5 + 6 = 16 directions).
+pub type DualMany = DualSVec64<MANY>;
+
+impl Num for DualMany {
     #[inline]
     fn value(self) -> f64 {
         self.re

@@ -230,6 +230,35 @@ impl<W: Walker> Flow<'_, '_, W> {
         ) {
             return;
         }
+        if 2 * k + nu <= crate::ad::MANY {
+            // all directions in one evaluation
+            use crate::ad::DualMany;
+            use nalgebra_dual::{Const, U1};
+            let mut pd = [DualMany::from(0.0); MAX_LINKS];
+            let mut vd = [DualMany::from(0.0); MAX_LINKS];
+            let mut ud = [DualMany::from(0.0); crate::ad::MAX_AD];
+            let mut out = [DualMany::from(0.0); MAX_LINKS];
+            for i in 0..k {
+                pd[i] = DualMany::from(phi[i]).derivative(i);
+                vd[i] = DualMany::from(dphi[i]).derivative(k + i);
+            }
+            for j in 0..nu {
+                ud[j] = DualMany::from(self.u[j]).derivative(2 * k + j);
+            }
+            self.w
+                .control_force(t, &pd[..k], &vd[..k], &ud[..nu], &mut out[..k]);
+            for b in 0..k {
+                let d = out[b].eps.unwrap_generic(Const::<{ crate::ad::MANY }>, U1);
+                for i in 0..k {
+                    s.dq_dphi[b * k + i] = d[i];
+                    s.dq_ddphi[b * k + i] = d[k + i];
+                }
+                for j in 0..nu {
+                    s.dq_du[b * nu + j] = d[2 * k + j];
+                }
+            }
+            return;
+        }
         let mut pd = [Dual64::from(0.0); MAX_LINKS];
         let mut vd = [Dual64::from(0.0); MAX_LINKS];
         let mut ud = [Dual64::from(0.0); crate::ad::MAX_AD];
