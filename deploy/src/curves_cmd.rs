@@ -386,8 +386,13 @@ pub struct CurveLine {
 }
 
 /// The exact curve and its regression `f` at each Δz of `dzs`, on `n` energies over the fit's
-/// domain.
-pub fn curve_lines(nip: &InvertedPendulum, f: &FitReport, dzs: &[f64], n: usize) -> Vec<CurveLine> {
+/// domain (runs split where the exact curve has no root).
+fn lines_of<E>(
+    f: &FitReport,
+    dzs: &[f64],
+    n: usize,
+    exact_dx: impl Fn(f64, f64) -> Result<f64, E>,
+) -> Vec<CurveLine> {
     let [e0, e1] = f.domain_e_j;
     dzs.iter()
         .map(|&dz| {
@@ -396,7 +401,7 @@ pub fn curve_lines(nip: &InvertedPendulum, f: &FitReport, dzs: &[f64], n: usize)
             let mut open = false;
             for i in 0..n {
                 let e = e0 + (e1 - e0) * i as f64 / (n - 1).max(1) as f64;
-                match footfall_planner::energy::curve(nip, f.curve, e, dz) {
+                match exact_dx(e, dz) {
                     Ok(dx) => {
                         if !open {
                             exact.push(vec![]);
@@ -414,6 +419,13 @@ pub fn curve_lines(nip: &InvertedPendulum, f: &FitReport, dzs: &[f64], n: usize)
             CurveLine { dz, exact, fit }
         })
         .collect()
+}
+
+/// The NIP's exact curve and its regression at each Δz of `dzs`.
+pub fn curve_lines(nip: &InvertedPendulum, f: &FitReport, dzs: &[f64], n: usize) -> Vec<CurveLine> {
+    lines_of(f, dzs, n, |e, dz| {
+        footfall_planner::energy::curve(nip, f.curve, e, dz)
+    })
 }
 
 /// The level set E = ½ml²θ̇² + mgl cos θ over |θ| ≤ `theta_max` as polylines (θ, θ̇): for
@@ -763,35 +775,9 @@ pub fn compute_cgw(order: usize, grid: usize, pb: &ProgressBar) -> Result<CgwCur
     })
 }
 
-/// The exact CGW curve of capture and its regression at each Δz of `dzs`, on `n` energies over
-/// the fit's domain (runs split where there is no root).
+/// The exact CGW curve of capture and its regression at each Δz of `dzs`.
 pub fn cgw_curve_lines(w: &CompassGait, f: &FitReport, dzs: &[f64], n: usize) -> Vec<CurveLine> {
-    let [e0, e1] = f.domain_e_j;
-    dzs.iter()
-        .map(|&dz| {
-            let mut exact: Vec<Vec<(f64, f64)>> = vec![];
-            let mut fit: Vec<Vec<(f64, f64)>> = vec![];
-            let mut open = false;
-            for i in 0..n {
-                let e = e0 + (e1 - e0) * i as f64 / (n - 1).max(1) as f64;
-                match cgw_curve_of_capture(w, e, dz) {
-                    Ok(dx) => {
-                        if !open {
-                            exact.push(vec![]);
-                            fit.push(vec![]);
-                            open = true;
-                        }
-                        if let (Some(a), Some(b)) = (exact.last_mut(), fit.last_mut()) {
-                            a.push((e, dx));
-                            b.push((e, f.regression.eval(e, dz)));
-                        }
-                    }
-                    Err(_) => open = false,
-                }
-            }
-            CurveLine { dz, exact, fit }
-        })
-        .collect()
+    lines_of(f, dzs, n, |e, dz| cgw_curve_of_capture(w, e, dz))
 }
 
 /// The human-readable CGW report.
