@@ -11,7 +11,7 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use footfall_planner::gap::Phase;
 use plotters::prelude::*;
 
@@ -20,7 +20,7 @@ use crate::curves_cmd::{
     CurvesReport, FitReport,
 };
 use crate::gap_cmd::{phase_name, GapReport};
-use crate::plot::{integer_label, range, Area, FONT};
+use crate::plot::{integer_label, range, write_svg, Area, FONT};
 
 /// Δz of the capture and equal-energy curves drawn, m (inside Tables C.1's and C.2's domains).
 const CAPTURE_DZ: [f64; 5] = [-0.3, -0.15, 0.0, 0.15, 0.3];
@@ -44,11 +44,7 @@ fn line_colour(k: usize) -> RGBColor {
 
 /// Write the curves figure to `path`.
 pub fn curves_figure(path: &Path, r: &CurvesReport) -> Result<()> {
-    let root = SVGBackend::new(path, (1500, 1150)).into_drawing_area();
-    draw_curves(&root, r).with_context(|| format!("drawing the plot {}", path.display()))?;
-    root.present()
-        .with_context(|| format!("writing the plot {}", path.display()))?;
-    Ok(())
+    write_svg(path, (1500, 1150), |root| draw_curves(root, r))
 }
 
 fn draw_curves(root: &Area, r: &CurvesReport) -> Result<()> {
@@ -85,7 +81,6 @@ const CGW_CURVE_POINTS: usize = 13;
 /// Write the CGW curve-of-capture figure to `path`: Δx over E_[n-1] at the low end, middle and
 /// high end of the sampled Δz, exact (solid) and the regression (dashed).
 pub fn cgw_curves_figure(path: &Path, r: &CgwCurvesReport) -> Result<()> {
-    let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
     let draw = |root: &Area| -> Result<()> {
         root.fill(&WHITE)?;
         let title = format!(
@@ -104,10 +99,7 @@ pub fn cgw_curves_figure(path: &Path, r: &CgwCurvesReport) -> Result<()> {
             SeriesLabelPosition::LowerRight,
         )
     };
-    draw(&root).with_context(|| format!("drawing the plot {}", path.display()))?;
-    root.present()
-        .with_context(|| format!("writing the plot {}", path.display()))?;
-    Ok(())
+    write_svg(path, (1000, 700), draw)
 }
 
 fn curve_panel(
@@ -289,11 +281,7 @@ const PHASES: [Phase; 4] = [Phase::Nominal, Phase::Accumulate, Phase::Cross, Pha
 
 /// Write the gap figure to `path`.
 pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
-    let root = SVGBackend::new(path, (1400, 1000)).into_drawing_area();
-    draw_gap(&root, r).with_context(|| format!("drawing the plot {}", path.display()))?;
-    root.present()
-        .with_context(|| format!("writing the plot {}", path.display()))?;
-    Ok(())
+    write_svg(path, (1400, 1000), |root| draw_gap(root, r))
 }
 
 fn draw_gap(root: &Area, r: &GapReport) -> Result<()> {

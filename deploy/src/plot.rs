@@ -78,13 +78,22 @@ fn legend_corner(pts: &[(f64, f64)], x0: f64, x1: f64) -> SeriesLabelPosition {
     }
 }
 
-/// Write the figure of a plan to `path`.
-pub fn plan_figure(path: &Path, r: &PlanReport, cloud: &CostCloud) -> Result<()> {
-    let root = SVGBackend::new(path, (1400, 1000)).into_drawing_area();
-    draw(&root, r, cloud).with_context(|| format!("drawing the plot {}", path.display()))?;
+/// Draw an SVG of `size` pixels with `draw` and write it to `path`, naming the file on failure.
+pub(crate) fn write_svg(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&Area) -> Result<()>,
+) -> Result<()> {
+    let root = SVGBackend::new(path, size).into_drawing_area();
+    draw(&root).with_context(|| format!("drawing the plot {}", path.display()))?;
     root.present()
         .with_context(|| format!("writing the plot {}", path.display()))?;
     Ok(())
+}
+
+/// Write the figure of a plan to `path`.
+pub fn plan_figure(path: &Path, r: &PlanReport, cloud: &CostCloud) -> Result<()> {
+    write_svg(path, (1400, 1000), |root| draw(root, r, cloud))
 }
 
 fn draw(root: &Area, r: &PlanReport, cloud: &CostCloud) -> Result<()> {
