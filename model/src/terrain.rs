@@ -123,6 +123,25 @@ impl Terrain {
         })
     }
 
+    /// A terrain built in code (from a perceived elevation map, say), validated like a file.
+    pub fn new(
+        name: &str,
+        profile: Vec<[f64; 2]>,
+        gaps: Vec<[f64; 2]>,
+        slope: f64,
+    ) -> Result<Terrain, TerrainError> {
+        validate_profile(&profile)?;
+        validate_gaps(&gaps)?;
+        validate_slope(slope)?;
+        Ok(Terrain {
+            name: name.into(),
+            profile,
+            gaps,
+            slope,
+            cost: None,
+        })
+    }
+
     /// Infinite flat ground at z = 0 (profile `[[-1e6, 0], [1e6, 0]]`), name "flat".
     pub fn flat() -> Terrain {
         Terrain {

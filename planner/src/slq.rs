@@ -61,6 +61,11 @@ pub struct SlqOptions {
     /// Line-search step fractions tried, largest first.
     pub alphas: Vec<f64>,
     pub bounds: Option<Bounds>,
+    /// Stop iterating at this instant and return the best iterate so far
+    /// ([`Status::Deadline`]); `None` iterates until convergence or `max_iterations`, which is
+    /// what makes a plan independent of the machine's speed.
+    #[serde(skip)]
+    pub deadline: Option<Instant>,
 }
 
 impl Default for SlqOptions {
@@ -75,6 +80,7 @@ impl Default for SlqOptions {
             mu_max: 1e8,
             alphas: (0..12).map(|i| 0.5f64.powi(i)).collect(),
             bounds: None,
+            deadline: None,
         }
     }
 }
@@ -86,6 +92,8 @@ pub enum Status {
     Converged,
     MaxIterations,
     LineSearchFailed,
+    /// The deadline came first: the plan is the best iterate found by then.
+    Deadline,
     /// The seed itself cannot be rolled out (a fall, a foothold out of reach).
     Infeasible(String),
 }
@@ -284,6 +292,10 @@ fn solve_from<M: StepModel>(
     let mut status = Status::MaxIterations;
     let mut last_gains: Option<Gains> = None;
     for it in 1..=opts.max_iterations {
+        if opts.deadline.is_some_and(|d| Instant::now() >= d) {
+            status = Status::Deadline;
+            break;
+        }
         // step 4, with the regularization schedule when H is not positive definite
         let gains = loop {
             match backward_pass(cost, &cur, mu, opts, constraints)? {

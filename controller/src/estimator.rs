@@ -1,0 +1,413 @@
+//! The extended Kalman filter on the swing-phase state s = [φ, φ̇] of the dynamic links (thesis
+//! 1.1, 7.3.1: the robot's state estimate from joint encoders and the IMU).
+//!
+//! - Prediction: the model's forward dynamics under the generalized force the robot holds
+//!   between ticks (zero-order hold), integrated by RK4; the covariance goes through the
+//!   transition Jacobian F = I + A h + (A h)²/2 with A = ∂f/∂s from
+//!   [`Chain::acceleration_jacobian`] (the held force does not depend on the state within a tick),
+//!   plus white angular-acceleration noise.
+//! - Update: the encoders measure the joint angles θ_i = φ_i - φ_{i-1} (i ≥ 1; the ankle is a free
+//!   pin, so θ_0 is used only if configured), the IMU the absolute angle and rate of link 0. The
+//!   measurement is linear in s; angle innovations are wrapped to (-π, π].
+//! - Impact: the estimate goes through the model's impact map and relabelling, its covariance
+//!   through the map's Jacobian (dual numbers), plus a little rate noise for the impact model.
+//!
+//! Matrices are small (2k ≤ 10) row-major arrays allocated once; a tick allocates nothing.
+
+use footfall_model::ad::{jacobian, wrap, MAX_AD};
+use footfall_model::chain::{cholesky_in_place, cholesky_solve, ChainData};
+use footfall_model::models::{FullState, Walker};
+use footfall_model::{AnyWalker, MAX_LINKS};
+use num_dual::Dual64;
+
+use crate::{ControllerConfig, Measurement};
+
+/// Which entries of a [`Measurement`] the filter uses, in the order of its measurement vector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Row {
+    /// encoders[i]: θ_i = φ_i - φ_{i-1} (θ_0 = φ_0).
+    Encoder(usize),
+    ImuAngle,
+    ImuRate,
+}
+
+/// The filter's state, covariance and scratch. Create once with [`Estimator::new`].
+#[derive(Debug, Clone)]
+pub struct Estimator {
+    /// Number of dynamic links k; the state has 2k entries.
+    k: usize,
+    /// The estimate as a full state (base = the stance foot).
+    q: FullState<f64>,
+    /// Covariance of [φ, φ̇], row-major 2k × 2k.
+    p: Vec<f64>,
+    rows: Vec<Row>,
+    /// Measurement noise variances, one per row.
+    r: Vec<f64>,
+    accel_var: f64,
+    impact_rate_var: f64,
+    max_substep: f64,
+    // scratch
+    chain: ChainData,
+    zeros_kk: Vec<f64>,
+    j_phi: Vec<f64>,
+    j_dphi: Vec<f64>,
+    ddphi: Vec<f64>,
+    a: Vec<f64>,
+    f: Vec<f64>,
+    tmp: Vec<f64>,
+    pht: Vec<f64>,
+    s: Vec<f64>,
+    gain: Vec<f64>,
+    innov: Vec<f64>,
+    stage: [Vec<f64>; 5],
+}
+
+impl Estimator {
+    /// A filter for `walker` starting at `q` with the configured initial uncertainty.
+    pub fn new(walker: &AnyWalker, cfg: &ControllerConfig, q: &FullState<f64>) -> Estimator {
+        let chain = walker.chain();
+        let k = chain.dynamic_dof();
+        let n = 2 * k;
+        let mut rows = Vec::with_capacity(k + 2);
+        let mut r = Vec::with_capacity(k + 2);
+        let first = if cfg.ankle_encoder { 0 } else { 1 };
+        for i in first..k {
+            rows.push(Row::Encoder(i));
+            r.push(cfg.encoder_std.powi(2));
+        }
+        rows.push(Row::ImuAngle);
+        r.push(cfg.imu_angle_std.powi(2));
+        rows.push(Row::ImuRate);
+        r.push(cfg.imu_rate_std.powi(2));
+        let m = rows.len();
+        let mut est = Estimator {
+            k,
+            q: *q,
+            p: vec![0.0; n * n],
+            rows,
+            r,
+            accel_var: cfg.accel_noise.powi(2),
+            impact_rate_var: cfg.impact_rate_std.powi(2),
+            max_substep: cfg.max_substep,
+            chain: chain.create_data(),
+            zeros_kk: vec![0.0; k * k],
+            j_phi: vec![0.0; k * k],
+            j_dphi: vec![0.0; k * k],
+            ddphi: vec![0.0; k],
+            a: vec![0.0; n * n],
+            f: vec![0.0; n * n],
+            tmp: vec![0.0; n * n],
+            pht: vec![0.0; n * m],
+            s: vec![0.0; m * m],
+            gain: vec![0.0; n * m],
+            innov: vec![0.0; m],
+            stage: std::array::from_fn(|_| vec![0.0; n]),
+        };
+        est.reset(q, cfg.initial_angle_std, cfg.initial_rate_std);
+        est
+    }
+
+    /// Restart at `q` with a diagonal covariance.
+    pub fn reset(&mut self, q: &FullState<f64>, angle_std: f64, rate_std: f64) {
+        self.q = *q;
+        let n = 2 * self.k;
+        self.p.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..n {
+            let sd = if i < self.k { angle_std } else { rate_std };
+            self.p[i * n + i] = sd * sd;
+        }
+    }
+
+    /// Number of dynamic links k.
+    pub fn dynamic_links(&self) -> usize {
+        self.k
+    }
+
+    /// The estimate (base = the stance foot).
+    pub fn state(&self) -> &FullState<f64> {
+        &self.q
+    }
+
+    /// Covariance of [φ, φ̇] (row-major 2k × 2k).
+    pub fn covariance(&self) -> &[f64] {
+        &self.p
+    }
+
+    /// The continuous-time Jacobian A = ∂f/∂s (row-major 2k × 2k) of f(s) = [φ̇, φ̈(φ, φ̇, Q)] at
+    /// the current estimate, for a held generalized force `force`.
+    pub fn dynamics_jacobian(&mut self, walker: &AnyWalker, force: &[f64]) -> &[f64] {
+        let (phi, dphi) = (self.q.phi, self.q.dphi);
+        self.fill_a(walker, &phi[..self.k], &dphi[..self.k], force);
+        &self.a
+    }
+
+    /// A at (φ, φ̇), into `self.a` (and φ̈ into `self.ddphi`).
+    fn fill_a(&mut self, walker: &AnyWalker, phi: &[f64], dphi: &[f64], force: &[f64]) {
+        let k = self.k;
+        let n = 2 * k;
+        let chain = walker.chain();
+        chain.forward_dynamics(&mut self.chain, phi, dphi, &force[..k], &mut self.ddphi);
+        chain.acceleration_jacobian(
+            &self.chain,
+            dphi,
+            &self.ddphi,
+            &self.zeros_kk,
+            &self.zeros_kk,
+            &mut self.j_phi,
+            &mut self.j_dphi,
+        );
+        self.a.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..k {
+            self.a[i * n + k + i] = 1.0;
+            for j in 0..k {
+                self.a[(k + i) * n + j] = self.j_phi[i * k + j];
+                self.a[(k + i) * n + k + j] = self.j_dphi[i * k + j];
+            }
+        }
+    }
+
+    /// The discrete transition Jacobian F = I + A h + (A h)²/2 of one RK4 step of length `h`
+    /// from the current estimate (row-major 2k × 2k), without moving the estimate.
+    pub fn transition_jacobian(&mut self, walker: &AnyWalker, force: &[f64], h: f64) -> &[f64] {
+        let (phi, dphi) = (self.q.phi, self.q.dphi);
+        self.fill_a(walker, &phi[..self.k], &dphi[..self.k], force);
+        self.fill_f(h);
+        &self.f
+    }
+
+    fn fill_f(&mut self, h: f64) {
+        let n = 2 * self.k;
+        for v in self.a.iter_mut() {
+            *v *= h;
+        }
+        matmul(&self.a, &self.a, &mut self.f, n, n, n);
+        for i in 0..n * n {
+            self.f[i] = self.a[i] + 0.5 * self.f[i];
+        }
+        for i in 0..n {
+            self.f[i * n + i] += 1.0;
+        }
+    }
+
+    /// One RK4 step of the swing dynamics under a held force: s ← s + h Φ(s).
+    pub fn rk4_step(&mut self, walker: &AnyWalker, force: &[f64], h: f64) {
+        let k = self.k;
+        let n = 2 * k;
+        let chain = walker.chain();
+        let [s0, k1, k2, k3, y] = &mut self.stage;
+        s0[..k].copy_from_slice(&self.q.phi[..k]);
+        s0[k..].copy_from_slice(&self.q.dphi[..k]);
+        let eval = |y: &[f64], out: &mut [f64], data: &mut ChainData| {
+            out[..k].copy_from_slice(&y[k..]);
+            chain.forward_dynamics(data, &y[..k], &y[k..], &force[..k], &mut out[k..]);
+        };
+        eval(s0, k1, &mut self.chain);
+        for i in 0..n {
+            y[i] = s0[i] + 0.5 * h * k1[i];
+        }
+        eval(y, k2, &mut self.chain);
+        for i in 0..n {
+            y[i] = s0[i] + 0.5 * h * k2[i];
+        }
+        eval(y, k3, &mut self.chain);
+        for i in 0..n {
+            y[i] = s0[i] + h * k3[i];
+            // accumulate k1 + 2 k2 + 2 k3 in k1
+            k1[i] += 2.0 * (k2[i] + k3[i]);
+        }
+        eval(y, k2, &mut self.chain);
+        for i in 0..n {
+            s0[i] += h / 6.0 * (k1[i] + k2[i]);
+        }
+        self.q.phi[..k].copy_from_slice(&s0[..k]);
+        self.q.dphi[..k].copy_from_slice(&s0[k..]);
+    }
+
+    /// Propagate the estimate and covariance over `dt` under the held force.
+    pub fn predict(&mut self, walker: &AnyWalker, force: &[f64], dt: f64) {
+        if dt <= 0.0 || !dt.is_finite() {
+            return;
+        }
+        // bound the work after a long gap (a paused robot): at most 200 substeps
+        let steps = ((dt / self.max_substep).ceil() as usize).clamp(1, 200);
+        let h = dt / steps as f64;
+        let n = 2 * self.k;
+        let k = self.k;
+        for _ in 0..steps {
+            let (phi, dphi) = (self.q.phi, self.q.dphi);
+            self.fill_a(walker, &phi[..k], &dphi[..k], force);
+            self.fill_f(h);
+            self.rk4_step(walker, force, h);
+            // P ← F P Fᵀ + Q_d
+            matmul(&self.f, &self.p, &mut self.tmp, n, n, n);
+            matmul_bt(&self.tmp, &self.f, &mut self.p, n, n, n);
+            let qa = self.accel_var;
+            for i in 0..k {
+                self.p[i * n + i] += qa * h * h * h / 3.0;
+                self.p[i * n + k + i] += qa * h * h / 2.0;
+                self.p[(k + i) * n + i] += qa * h * h / 2.0;
+                self.p[(k + i) * n + k + i] += qa * h;
+            }
+        }
+        symmetrize(&mut self.p, n);
+    }
+
+    /// Measurement update with the encoders and the IMU. A measurement with missing or
+    /// non-finite entries is not used; returns whether the update happened.
+    pub fn update(&mut self, m: &Measurement) -> bool {
+        let k = self.k;
+        let n = 2 * k;
+        let nm = self.rows.len();
+        if m.encoders.len() < k {
+            return false;
+        }
+        // innovations y = z - H s (angles wrapped)
+        for (r, row) in self.rows.iter().enumerate() {
+            let (z, pred) = match *row {
+                Row::Encoder(0) => (m.encoders[0], self.q.phi[0]),
+                Row::Encoder(i) => (m.encoders[i], self.q.phi[i] - self.q.phi[i - 1]),
+                Row::ImuAngle => (m.imu_angle, self.q.phi[0]),
+                Row::ImuRate => (m.imu_rate, self.q.dphi[0]),
+            };
+            if !z.is_finite() {
+                return false;
+            }
+            self.innov[r] = match row {
+                Row::ImuRate => z - pred,
+                _ => wrap(z - pred),
+            };
+        }
+        // P Hᵀ (n × m): column r of P Hᵀ is P h_rᵀ with h_r sparse
+        for (r, row) in self.rows.iter().enumerate() {
+            for i in 0..n {
+                self.pht[i * nm + r] = match *row {
+                    Row::Encoder(0) | Row::ImuAngle => self.p[i * n],
+                    Row::Encoder(j) => self.p[i * n + j] - self.p[i * n + j - 1],
+                    Row::ImuRate => self.p[i * n + k],
+                };
+            }
+        }
+        // S = H P Hᵀ + R
+        for (r, row) in self.rows.iter().enumerate() {
+            for c in 0..nm {
+                let v = match *row {
+                    Row::Encoder(0) | Row::ImuAngle => self.pht[c],
+                    Row::Encoder(j) => self.pht[j * nm + c] - self.pht[(j - 1) * nm + c],
+                    Row::ImuRate => self.pht[k * nm + c],
+                };
+                self.s[r * nm + c] = v;
+            }
+            self.s[r * nm + r] += self.r[r];
+        }
+        symmetrize(&mut self.s, nm);
+        cholesky_in_place(&mut self.s, nm);
+        // K = P Hᵀ S⁻¹, row by row: S Kᵢᵀ = (P Hᵀ)ᵢᵀ
+        for i in 0..n {
+            let row = &mut self.gain[i * nm..(i + 1) * nm];
+            row.copy_from_slice(&self.pht[i * nm..(i + 1) * nm]);
+            cholesky_solve(&self.s, nm, row);
+        }
+        // s ← s + K y
+        for i in 0..n {
+            let mut d = 0.0;
+            for r in 0..nm {
+                d += self.gain[i * nm + r] * self.innov[r];
+            }
+            if i < k {
+                self.q.phi[i] += d;
+            } else {
+                self.q.dphi[i - k] += d;
+            }
+        }
+        // P ← P - K (P Hᵀ)ᵀ
+        for i in 0..n {
+            for j in 0..n {
+                let mut v = 0.0;
+                for r in 0..nm {
+                    v += self.gain[i * nm + r] * self.pht[j * nm + r];
+                }
+                self.p[i * n + j] -= v;
+            }
+        }
+        symmetrize(&mut self.p, n);
+        true
+    }
+
+    /// Map the estimate through the impact map M(q⁻, u) and the relabelling (the new stance foot
+    /// becomes the base, at the terrain's height), its covariance through ∂M/∂[φ, φ̇].
+    pub fn impact(&mut self, walker: &AnyWalker, u: &[f64]) {
+        let k = self.k;
+        let n = 2 * k;
+        let q = self.q;
+        let mut s = [0.0; 2 * MAX_LINKS];
+        s[..k].copy_from_slice(&q.phi[..k]);
+        s[k..n].copy_from_slice(&q.dphi[..k]);
+        let mut ud = [Dual64::from(0.0); MAX_AD];
+        for (d, v) in ud.iter_mut().zip(u) {
+            *d = Dual64::from(*v);
+        }
+        let nu = u.len();
+        let mut value = [0.0; 2 * MAX_LINKS];
+        jacobian(
+            &s[..n],
+            n,
+            |v, o| {
+                let mut qd = q.cast::<Dual64>();
+                qd.phi[..k].copy_from_slice(&v[..k]);
+                qd.dphi[..k].copy_from_slice(&v[k..]);
+                let mut out = FullState::<Dual64>::zeros(q.n);
+                walker.impact(&qd, &ud[..nu], &mut out);
+                o[..k].copy_from_slice(&out.phi[..k]);
+                o[k..].copy_from_slice(&out.dphi[..k]);
+            },
+            &mut value,
+            &mut self.f,
+        );
+        let mut out = FullState::zeros(q.n);
+        walker.impact(&q, u, &mut out);
+        out.base[1] = walker.terrain().height(out.base[0]);
+        self.q = out;
+        matmul(&self.f, &self.p, &mut self.tmp, n, n, n);
+        matmul_bt(&self.tmp, &self.f, &mut self.p, n, n, n);
+        for i in k..n {
+            self.p[i * n + i] += self.impact_rate_var;
+        }
+        symmetrize(&mut self.p, n);
+    }
+}
+
+/// c = a b (row-major; a is r × m, b is m × cols).
+fn matmul(a: &[f64], b: &[f64], c: &mut [f64], r: usize, m: usize, cols: usize) {
+    for i in 0..r {
+        for j in 0..cols {
+            let mut v = 0.0;
+            for l in 0..m {
+                v += a[i * m + l] * b[l * cols + j];
+            }
+            c[i * cols + j] = v;
+        }
+    }
+}
+
+/// c = a bᵀ (row-major; a is r × m, b is cols × m).
+fn matmul_bt(a: &[f64], b: &[f64], c: &mut [f64], r: usize, m: usize, cols: usize) {
+    for i in 0..r {
+        for j in 0..cols {
+            let mut v = 0.0;
+            for l in 0..m {
+                v += a[i * m + l] * b[j * m + l];
+            }
+            c[i * cols + j] = v;
+        }
+    }
+}
+
+fn symmetrize(p: &mut [f64], n: usize) {
+    for i in 0..n {
+        for j in i + 1..n {
+            let v = 0.5 * (p[i * n + j] + p[j * n + i]);
+            p[i * n + j] = v;
+            p[j * n + i] = v;
+        }
+    }
+}

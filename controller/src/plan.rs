@@ -1,0 +1,98 @@
+//! Executing the planner's steps: the once-per-step feedback law u_n = u*_n + K_n (x_n - x*_n)
+//! of the SLQ solution (thesis 4.2.1, (4.20): the controls and gains of the backward pass),
+//! clipped to the control bounds, and the checks a plan from the network must pass first.
+
+use crate::{ControllerError, Plan};
+
+/// Check a plan's sizes and numbers against a model with `nx` section coordinates and `nu`
+/// controls: every step has x (n_x), u (n_u) and K (n_u × n_x) of finite numbers, the bounds
+/// have n_u entries, are not NaN and satisfy u_min ≤ u_max, and there is at least one step.
+pub fn validate_plan(plan: &Plan, nx: usize, nu: usize) -> Result<(), ControllerError> {
+    if plan.steps.is_empty() {
+        return Err(ControllerError::EmptyPlan);
+    }
+    let dim = |what: &'static str, step: Option<usize>, got: usize, expected: usize| {
+        if got == expected {
+            Ok(())
+        } else {
+            Err(ControllerError::Dimension {
+                what,
+                step,
+                got,
+                expected,
+            })
+        }
+    };
+    dim("u_min", None, plan.u_min.len(), nu)?;
+    dim("u_max", None, plan.u_max.len(), nu)?;
+    for j in 0..nu {
+        let (lo, hi) = (plan.u_min[j], plan.u_max[j]);
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return Err(ControllerError::BadBounds {
+                index: j,
+                min: lo,
+                max: hi,
+            });
+        }
+    }
+    for (i, s) in plan.steps.iter().enumerate() {
+        dim("x", Some(i), s.x.len(), nx)?;
+        dim("u", Some(i), s.u.len(), nu)?;
+        dim("k", Some(i), s.k.len(), nu * nx)?;
+        for (what, v) in [("x", &s.x), ("u", &s.u), ("k", &s.k)] {
+            if let Some(index) = v.iter().position(|e| !e.is_finite()) {
+                return Err(ControllerError::NonFinite {
+                    what,
+                    step: i,
+                    index,
+                    value: v[index],
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The controls of plan step `n` at the measured section state `x`:
+/// u = clip(u*_n + K_n (x - x*_n), u_min, u_max), into `u`. Returns `false` (and leaves `u`
+/// alone) when the plan has no step `n` (it starts later, or its steps ran out). The plan must
+/// have passed [`validate_plan`].
+///
+/// ```
+/// use footfall_controller::{execute_step, Plan, StepPlan};
+/// let plan = Plan {
+///     first_step: 3,
+///     steps: vec![StepPlan { x: vec![1.0], u: vec![0.5], k: vec![2.0] }],
+///     u_min: vec![0.0],
+///     u_max: vec![1.0],
+/// };
+/// let mut u = [0.0];
+/// assert!(execute_step(&plan, 3, &[1.1], &mut u));
+/// assert!((u[0] - 0.7).abs() < 1e-12); // 0.5 + 2 (1.1 - 1)
+/// assert!(!execute_step(&plan, 4, &[1.1], &mut u)); // no step 4
+/// ```
+pub fn execute_step(plan: &Plan, n: u64, x: &[f64], u: &mut [f64]) -> bool {
+    let Some(step) = step_of(plan, n) else {
+        return false;
+    };
+    let nx = step.x.len();
+    for (j, uj) in u.iter_mut().enumerate().take(step.u.len()) {
+        let mut v = step.u[j];
+        for i in 0..nx {
+            v += step.k[j * nx + i] * (x[i] - step.x[i]);
+        }
+        *uj = v.clamp(plan.u_min[j], plan.u_max[j]);
+    }
+    true
+}
+
+/// Step `n` of the plan, if it has one: `steps[n - first_step]`.
+pub fn step_of(plan: &Plan, n: u64) -> Option<&crate::StepPlan> {
+    let i = n.checked_sub(plan.first_step)?;
+    plan.steps.get(usize::try_from(i).ok()?)
+}
+
+/// The last touchdown index a plan covers.
+pub fn last_step(plan: &Plan) -> u64 {
+    plan.first_step + plan.steps.len() as u64 - 1
+}

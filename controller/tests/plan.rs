@@ -1,0 +1,277 @@
+//! Plan execution at touchdown: u = u* + K (x - x*) clipped, step lookup, stale plans, the
+//! safe stop when the steps run out or the planner is gone, and plans refused with a reason.
+
+mod common;
+
+use footfall_controller::{
+    execute_step, Controller, ControllerConfig, ControllerError, Mode, Plan, StepPlan, StepSource,
+};
+use footfall_model::models::{FullState, Walker};
+use footfall_model::{AnyWalker, ModelKind};
+
+fn cgw() -> (AnyWalker, footfall_model::gait::Gait, Controller) {
+    let (w, g) = common::gait(ModelKind::Cgw);
+    let q = common::q_plus(&w, &g);
+    let c = Controller::new(w.clone(), ControllerConfig::default(), &q, g.u.clone());
+    (w, g, c)
+}
+
+/// A plan of `len` steps from `first`, each nominal u* = gait u + `offset`, x* = the gait's x, and
+/// gain K with K[0][3] = `k03`.
+fn plan(g: &footfall_model::gait::Gait, first: u64, len: usize, offset: f64, k03: f64) -> Plan {
+    let (nx, nu) = (g.x.len(), g.u.len());
+    let mut k = vec![0.0; nu * nx];
+    k[3] = k03;
+    Plan {
+        first_step: first,
+        steps: (0..len)
+            .map(|i| StepPlan {
+                x: g.x.clone(),
+                u: g.u.iter().map(|v| v + offset + 0.01 * i as f64).collect(),
+                k: k.clone(),
+            })
+            .collect(),
+        u_min: vec![-1.0; nu],
+        u_max: vec![5.0; nu],
+    }
+}
+
+/// Touch down with a measurement that agrees with the controller's own estimate, moved to the
+/// gait's pre-impact state so x_n is known.
+fn touch(c: &mut Controller, w: &AnyWalker, x: &[f64], t: f64) -> footfall_controller::Touchdown {
+    let mut q = FullState::zeros(2);
+    w.unproject(x, &mut q).unwrap();
+    let m = common::exact_measurement(&q, t, [true, true]);
+    // pull the estimate onto the measured state first (a few exact updates)
+    c.tick(&m, &mut [0.0; 2]);
+    c.touchdown(&m)
+}
+
+#[test]
+fn execute_step_is_u_star_plus_k_dx_clipped() {
+    let p = Plan {
+        first_step: 5,
+        steps: vec![
+            StepPlan {
+                x: vec![1.0, 2.0],
+                u: vec![0.5, 0.0],
+                k: vec![1.0, -2.0, 0.0, 10.0],
+            },
+            StepPlan {
+                x: vec![0.0, 0.0],
+                u: vec![0.1, 0.2],
+                k: vec![0.0; 4],
+            },
+        ],
+        u_min: vec![0.0, -1.0],
+        u_max: vec![1.0, 1.0],
+    };
+    let mut u = [9.0, 9.0];
+    assert!(execute_step(&p, 5, &[1.1, 2.05], &mut u));
+    // u0 = 0.5 + 0.1 - 0.1 = 0.5; u1 = 0 + 10 * 0.05 = 0.5
+    assert!(
+        (u[0] - 0.5).abs() < 1e-12 && (u[1] - 0.5).abs() < 1e-12,
+        "{u:?}"
+    );
+    // clipped on both sides
+    assert!(execute_step(&p, 5, &[3.0, 2.5], &mut u));
+    assert_eq!(u, [1.0, 1.0]);
+    assert!(execute_step(&p, 5, &[-3.0, 1.5], &mut u));
+    assert_eq!(u, [0.0, -1.0]);
+    // steps[n - first_step]
+    assert!(execute_step(&p, 6, &[7.0, 7.0], &mut u));
+    assert_eq!(u, [0.1, 0.2]);
+    // before and after the plan: nothing, u untouched
+    assert!(!execute_step(&p, 4, &[0.0, 0.0], &mut u));
+    assert!(!execute_step(&p, 7, &[0.0, 0.0], &mut u));
+    assert_eq!(u, [0.1, 0.2]);
+}
+
+#[test]
+fn nominal_then_plan_then_continued_then_capture_and_stop() {
+    let (w, g, mut c) = cgw();
+    // no plan ever: the gait's controls
+    let td = touch(&mut c, &w, &g.x, 0.5);
+    assert_eq!((td.step, td.source), (1, StepSource::Nominal));
+    assert_eq!(td.u, g.u);
+    assert_eq!(td.force.len(), 2);
+    // a plan for steps 2..=3 with feedback on dθ2
+    c.set_plan(plan(&g, 2, 2, 0.2, 3.0)).unwrap();
+    let mut x = g.x.clone();
+    x[3] += 0.05;
+    let td = touch(&mut c, &w, &x, 1.0);
+    assert_eq!((td.step, td.source), (2, StepSource::Plan));
+    let expected0 = (g.u[0] + 0.2 + 3.0 * (td.x[3] - g.x[3])).clamp(-1.0, 5.0);
+    assert!(
+        (td.u[0] - expected0).abs() < 1e-9,
+        "{} vs {expected0}",
+        td.u[0]
+    );
+    assert!((td.u[1] - (g.u[1] + 0.2)).abs() < 1e-12);
+    assert_eq!(c.controls(), &td.u[..]);
+    // no fresh plan: the next step of the last one
+    let td = touch(&mut c, &w, &g.x, 1.5);
+    assert_eq!((td.step, td.source), (3, StepSource::ContinuedPlan));
+    assert!((td.u[1] - (g.u[1] + 0.21)).abs() < 1e-12);
+    assert_eq!(c.mode(), Mode::Walking);
+    // the steps ran out: the capture step, then the safe stop
+    let td = touch(&mut c, &w, &g.x, 2.0);
+    assert_eq!((td.step, td.source), (4, StepSource::CaptureStep));
+    assert!(td.u[0] > 0.0 && td.u[1] == 0.0, "{:?}", td.u);
+    assert_eq!(c.mode(), Mode::SafeStop);
+    // both feet down long enough without a touchdown: standing
+    let q = *c.estimate();
+    let mut force = [0.0; 2];
+    for i in 0..100 {
+        let m = common::exact_measurement(&q, 2.0 + 0.001 * (i + 1) as f64, [true, true]);
+        c.tick(&m, &mut force);
+    }
+    assert_eq!(c.mode(), Mode::Stopped);
+    assert!(force.iter().all(|f| f.is_finite()));
+}
+
+#[test]
+fn a_stale_plan_still_covers_later_steps() {
+    let (w, g, mut c) = cgw();
+    c.set_plan(plan(&g, 1, 4, 0.1, 0.0)).unwrap();
+    for n in 1..=3u64 {
+        let td = touch(&mut c, &w, &g.x, 0.5 * n as f64);
+        let want = if n == 1 {
+            StepSource::Plan
+        } else {
+            StepSource::ContinuedPlan
+        };
+        assert_eq!((td.step, td.source), (n, want));
+        let i = (n - 1) as f64;
+        assert!(
+            (td.u[1] - (g.u[1] + 0.1 + 0.01 * i)).abs() < 1e-12,
+            "step {n}"
+        );
+    }
+    // a newer plan takes over at its first step
+    c.set_plan(plan(&g, 4, 3, 0.3, 0.0)).unwrap();
+    let td = touch(&mut c, &w, &g.x, 2.0);
+    assert_eq!((td.step, td.source), (4, StepSource::Plan));
+    assert!((td.u[1] - (g.u[1] + 0.3)).abs() < 1e-12);
+}
+
+#[test]
+fn planner_gone_finishes_its_steps_then_stops_and_back_walks_on() {
+    let (w, g, mut c) = cgw();
+    c.set_plan(plan(&g, 1, 3, 0.1, 0.0)).unwrap();
+    c.set_planner_alive(false);
+    assert_eq!(touch(&mut c, &w, &g.x, 0.5).source, StepSource::Plan);
+    // back before the steps are used up: walks on with a new plan
+    c.set_planner_alive(true);
+    c.set_plan(plan(&g, 2, 1, 0.1, 0.0)).unwrap();
+    assert_eq!(touch(&mut c, &w, &g.x, 1.0).source, StepSource::Plan);
+    c.set_planner_alive(false);
+    assert_eq!(touch(&mut c, &w, &g.x, 1.5).source, StepSource::CaptureStep);
+    assert_eq!(c.mode(), Mode::SafeStop);
+
+    // gone with no plan ever: no nominal walking, the capture step at once
+    let (w, g, mut c) = cgw();
+    c.set_planner_alive(false);
+    assert_eq!(touch(&mut c, &w, &g.x, 0.5).source, StepSource::CaptureStep);
+}
+
+#[test]
+fn bad_plans_are_refused_with_a_reason_and_the_old_plan_kept() {
+    let (w, g, mut c) = cgw();
+    let good = plan(&g, 1, 2, 0.0, 0.0);
+    c.set_plan(good.clone()).unwrap();
+
+    let mut p = good.clone();
+    p.steps[1].x.pop();
+    let e = c.set_plan(p).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ControllerError::Dimension {
+                what: "x",
+                step: Some(1),
+                got: 3,
+                expected: 4
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(e.to_string(), "plan x of step 1 has length 3, expected 4");
+
+    let mut p = good.clone();
+    p.steps[0].k[5] = f64::NAN;
+    let e = c.set_plan(p).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ControllerError::NonFinite {
+                what: "k",
+                step: 0,
+                index: 5,
+                ..
+            }
+        ),
+        "{e}"
+    );
+
+    let mut p = good.clone();
+    p.steps[0].u[2] = f64::INFINITY;
+    assert!(matches!(
+        c.set_plan(p),
+        Err(ControllerError::NonFinite { what: "u", .. })
+    ));
+
+    let mut p = good.clone();
+    p.u_max.push(1.0);
+    assert!(matches!(
+        c.set_plan(p),
+        Err(ControllerError::Dimension { what: "u_max", .. })
+    ));
+
+    let mut p = good.clone();
+    p.u_min[1] = 6.0;
+    assert!(matches!(
+        c.set_plan(p),
+        Err(ControllerError::BadBounds { index: 1, .. })
+    ));
+
+    let mut p = good.clone();
+    p.steps.clear();
+    assert_eq!(c.set_plan(p), Err(ControllerError::EmptyPlan));
+
+    let mut p = good.clone();
+    p.steps[0].k.push(0.0);
+    assert!(matches!(
+        c.set_plan(p),
+        Err(ControllerError::Dimension { what: "k", .. })
+    ));
+
+    // the good plan is still the one executed
+    assert_eq!(c.plan(), Some(&good));
+    assert_eq!(touch(&mut c, &w, &g.x, 0.5).source, StepSource::Plan);
+    assert_eq!(
+        touch(&mut c, &w, &g.x, 1.0).source,
+        StepSource::ContinuedPlan
+    );
+
+    // out of date (ends before the next touchdown 3) and out of order
+    let e = c.set_plan(plan(&g, 1, 2, 0.0, 0.0)).unwrap_err();
+    assert_eq!(e, ControllerError::Expired { last: 2, next: 3 });
+    c.set_plan(plan(&g, 3, 2, 0.0, 0.0)).unwrap();
+    let e = c.set_plan(plan(&g, 2, 5, 0.0, 0.0)).unwrap_err();
+    assert_eq!(e, ControllerError::OutOfOrder { got: 2, current: 3 });
+}
+
+#[test]
+fn bad_measurements_are_counted_not_used() {
+    let (_, _, mut c) = cgw();
+    let before = *c.estimate();
+    let mut m = common::exact_measurement(&before, 0.001, [true, false]);
+    m.imu_rate = f64::NAN;
+    let mut force = [0.0; 2];
+    c.tick(&m, &mut force);
+    m.encoders.truncate(1);
+    c.tick(&m, &mut force);
+    assert_eq!(c.rejected_measurements(), 2);
+    assert!(c.estimate().dphi[0].is_finite() && force.iter().all(|f| f.is_finite()));
+}

@@ -1,0 +1,108 @@
+//! Node configuration: JSON5 files, with the zenoh session settings every node shares.
+
+use std::path::{Path, PathBuf};
+
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+
+/// Why a configuration could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {reason}")]
+    Parse { path: PathBuf, reason: String },
+    #[error("zenoh configuration: {0}")]
+    Zenoh(String),
+}
+
+/// The zenoh session of a node. The defaults are the all-in-sim setup: peer mode, multicast
+/// scouting off, no router; each node listens on its own endpoint and connects to the others.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NetConfig {
+    /// The robot name: keys are `footfall/<robot>/...`.
+    pub robot: String,
+    /// `peer` or `client`.
+    pub mode: String,
+    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447`.
+    pub listen: Vec<String>,
+    /// Endpoints to connect to.
+    pub connect: Vec<String>,
+    /// Multicast scouting (off by default: loopback setups need none).
+    pub multicast: bool,
+    /// A full zenoh configuration file (JSON5) to start from, e.g. with TLS and access control
+    /// for laptop + robot; `listen`/`connect`/`mode` above override its fields when non-empty.
+    pub zenoh_config: Option<PathBuf>,
+}
+
+impl Default for NetConfig {
+    fn default() -> Self {
+        NetConfig {
+            robot: "sim".into(),
+            mode: "peer".into(),
+            listen: Vec::new(),
+            connect: Vec::new(),
+            multicast: false,
+            zenoh_config: None,
+        }
+    }
+}
+
+impl NetConfig {
+    /// Loopback peer on `port`, connecting to the peers on `peers`.
+    pub fn loopback(robot: &str, port: u16, peers: &[u16]) -> NetConfig {
+        NetConfig {
+            robot: robot.into(),
+            listen: vec![format!("tcp/127.0.0.1:{port}")],
+            connect: peers
+                .iter()
+                .map(|p| format!("tcp/127.0.0.1:{p}"))
+                .collect(),
+            ..NetConfig::default()
+        }
+    }
+
+    /// The zenoh configuration this describes.
+    pub fn zenoh(&self) -> Result<zenoh::Config, ConfigError> {
+        let mut c = match &self.zenoh_config {
+            Some(p) => zenoh::Config::from_file(p)
+                .map_err(|e| ConfigError::Zenoh(format!("{}: {e}", p.display())))?,
+            None => zenoh::Config::default(),
+        };
+        let z = |e: zenoh::Error| ConfigError::Zenoh(e.to_string());
+        let json = |v: &[String]| serde_json_list(v);
+        c.insert_json5("mode", &format!("\"{}\"", self.mode))
+            .map_err(z)?;
+        c.insert_json5("scouting/multicast/enabled", &self.multicast.to_string())
+            .map_err(z)?;
+        if !self.listen.is_empty() {
+            c.insert_json5("listen/endpoints", &json(&self.listen))
+                .map_err(z)?;
+        }
+        if !self.connect.is_empty() {
+            c.insert_json5("connect/endpoints", &json(&self.connect))
+                .map_err(z)?;
+        }
+        Ok(c)
+    }
+}
+
+fn serde_json_list(v: &[String]) -> String {
+    let items: Vec<String> = v.iter().map(|s| format!("{s:?}")).collect();
+    format!("[{}]", items.join(","))
+}
+
+/// Load a JSON5 configuration file; unknown keys are errors when `T` denies them.
+pub fn load<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        path: path.to_owned(),
+        source,
+    })?;
+    json5::from_str(&text).map_err(|e| ConfigError::Parse {
+        path: path.to_owned(),
+        reason: e.to_string(),
+    })
+}

@@ -1,0 +1,469 @@
+//! The elevation map from scans taken while walking along the box and gap courses: heights,
+//! extent, faces and gaps of the walkable terrain, the cost cloud, variance, change detection,
+//! the message round trip and its validation, determinism.
+
+use footfall_model::terrain::{Ground, Terrain};
+use footfall_perception::{
+    cast, Camera, ElevationMap, MapConfig, PerceptionError, PoseStd, Scan, SensorPose, FLAG_GAP,
+    FLAG_GROUND, FLAG_UNKNOWN,
+};
+use footfall_planner::terrain_cost::DeriveParams;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+const BOX: &str = include_str!("../../deploy/terrains/box.toml");
+const GAP: &str = include_str!("../../deploy/terrains/gap-course.toml");
+const FLAT: &str = include_str!("../../deploy/terrains/flat.toml");
+
+fn exact_cam() -> Camera {
+    Camera {
+        noise_std_m: 0.0,
+        ..Camera::default()
+    }
+}
+
+fn pose(x: f64) -> SensorPose {
+    // A little pitch wobble, as a walking body has.
+    SensorPose {
+        x,
+        z: 1.0 + 0.01 * (7.0 * x).sin(),
+        pitch_rad: 0.03 * (5.0 * x).sin(),
+    }
+}
+
+/// Walk from x = -0.5 to `x_end` in 5 cm steps, one scan per step; the extent after each scan.
+fn walk(
+    terrain: &Terrain,
+    cam: &Camera,
+    cfg: MapConfig,
+    x_end: f64,
+    seed: u64,
+) -> (ElevationMap, Vec<(f64, f64)>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut map = ElevationMap::new(cfg);
+    let mut extents = Vec::new();
+    let mut k = 0;
+    loop {
+        let x = -0.5 + 0.05 * k as f64;
+        if x > x_end + 1e-9 {
+            break;
+        }
+        let p = pose(x);
+        let scan = cast(terrain, &p, cam, &mut rng);
+        map.integrate(&scan, &p, cam);
+        extents.push(map.extent().expect("something seen"));
+        k += 1;
+    }
+    (map, extents)
+}
+
+/// Cells within `margin` of one of `edges` are skipped.
+fn check_heights(map: &ElevationMap, truth: &Terrain, edges: &[f64], tol: f64) -> usize {
+    let (x0, dx, h, _) = map.cells();
+    let flags = map.flags();
+    let mut checked = 0;
+    for (i, &hi) in h.iter().enumerate() {
+        let x = x0 + i as f64 * dx;
+        if flags[i] != FLAG_GROUND || edges.iter().any(|e| (x - e).abs() < 1.5 * dx) {
+            continue;
+        }
+        let want = truth.height(x);
+        assert!(
+            (hi - want).abs() <= tol,
+            "cell at x = {x}: height {hi}, truth {want}"
+        );
+        checked += 1;
+    }
+    checked
+}
+
+/// Vertical faces of a profile: (x, z below, z above).
+fn faces(t: &Terrain) -> Vec<(f64, f64, f64)> {
+    t.profile
+        .windows(2)
+        .filter(|w| w[0][0] == w[1][0] && (w[0][1] - w[1][1]).abs() > 0.005)
+        .map(|w| (w[0][0], w[0][1], w[1][1]))
+        .collect()
+}
+
+#[test]
+fn box_walk_maps_heights_extent_and_faces() {
+    let truth = Terrain::from_toml_str(BOX).unwrap();
+    let (map, extents) = walk(&truth, &exact_cam(), MapConfig::default(), 2.0, 1);
+    let dx = map.cells().1;
+    assert_eq!(dx, 0.02);
+
+    // Heights within 2 mm wherever seen (away from the faces themselves).
+    let checked = check_heights(&map, &truth, &[1.6, 1.9], 0.002);
+    assert!(checked > 150, "only {checked} cells checked");
+
+    // The extent grows as the walker walks: never shrinks, and its far end moves with it.
+    for w in extents.windows(2) {
+        assert!(w[1].0 <= w[0].0 && w[1].1 >= w[0].1, "{w:?}");
+    }
+    let (first, last) = (extents[0], *extents.last().unwrap());
+    assert!(first.1 < 3.0 && last.1 > 4.4, "{first:?} -> {last:?}");
+    assert!(last.0 < 0.1, "{last:?}");
+
+    // The walkable terrain: a face up at 1.6 and one down at 1.9, each within a cell.
+    let t = map.to_terrain(&Terrain::flat());
+    let f = faces(&t);
+    assert_eq!(f.len(), 2, "faces {f:?}");
+    assert!(
+        (f[0].0 - 1.6).abs() <= 1.01 * dx && f[0].2 > f[0].1,
+        "{f:?}"
+    );
+    assert!(
+        (f[1].0 - 1.9).abs() <= 1.01 * dx && f[1].2 < f[1].1,
+        "{f:?}"
+    );
+    for x in [-1.0, 0.5, 1.0, 1.5, 1.66, 1.75, 1.84, 2.0, 3.0, 4.0, 8.0] {
+        let want = truth.height(x);
+        assert!((t.height(x) - want).abs() < 0.002, "x = {x}");
+    }
+    assert!(t.gaps.is_empty() && map.gaps().is_empty());
+    // Flat ground simplifies to a handful of points, not one per cell.
+    assert!(t.profile.len() < 20, "{} profile points", t.profile.len());
+}
+
+#[test]
+fn gap_walk_detects_the_gap() {
+    let truth = Terrain::from_toml_str(GAP).unwrap();
+    let (g0, g1) = (2.5, 2.75);
+    let (map, _) = walk(&truth, &exact_cam(), MapConfig::default(), 2.0, 1);
+    let dx = map.cells().1;
+    let gaps = map.gaps();
+    assert_eq!(gaps.len(), 1, "{gaps:?}");
+    assert!(
+        (gaps[0][0] - g0).abs() <= 1.01 * dx && (gaps[0][1] - g1).abs() <= 1.01 * dx,
+        "{gaps:?}"
+    );
+    // No ground is reported inside the gap, and ground everywhere else matches.
+    let (x0, _, _, _) = map.cells();
+    for (i, &f) in map.flags().iter().enumerate() {
+        let x = x0 + i as f64 * dx;
+        if x > g0 + dx && x < g1 - dx {
+            assert_eq!(f, FLAG_GAP, "x = {x}");
+        }
+    }
+    assert!(check_heights(&map, &truth, &[g0, g1], 0.002) > 150);
+
+    let t = map.to_terrain(&Terrain::flat());
+    assert_eq!(t.gaps, gaps);
+    assert!(matches!(t.ground(2.6), Ground::Gap { .. }));
+    assert!(matches!(t.ground(2.45), Ground::Solid { .. }));
+    assert!(matches!(t.ground(2.8), Ground::Solid { .. }));
+    // The gap costs the most.
+    let cost = map.cost_cloud(&DeriveParams::default());
+    assert!(cost.at(2.62) >= 5.0 && cost.at(1.0) < 0.05);
+
+    // With range noise too.
+    let (noisy, _) = walk(&truth, &Camera::default(), MapConfig::default(), 2.0, 2);
+    let gaps = noisy.gaps();
+    assert_eq!(gaps.len(), 1, "{gaps:?}");
+    assert!(
+        (gaps[0][0] - g0).abs() <= 1.01 * dx && (gaps[0][1] - g1).abs() <= 1.01 * dx,
+        "{gaps:?}"
+    );
+    assert!(check_heights(&noisy, &truth, &[g0, g1], 0.006) > 150);
+
+    // Without a gap the same walk finds none.
+    let flat = Terrain::from_toml_str(FLAT).unwrap();
+    let (plain, _) = walk(&flat, &exact_cam(), MapConfig::default(), 2.0, 1);
+    assert!(plain.gaps().is_empty());
+}
+
+#[test]
+fn cost_is_higher_at_the_box_edges() {
+    let truth = Terrain::from_toml_str(BOX).unwrap();
+    let (map, _) = walk(&truth, &exact_cam(), MapConfig::default(), 2.0, 1);
+    let cloud = map.cost_cloud(&DeriveParams::default());
+    let (e0, e1) = map.extent().unwrap();
+    assert!(cloud.points.first().unwrap()[0] >= e0 && cloud.points.last().unwrap()[0] <= e1);
+    let flat = cloud.at(1.0).max(cloud.at(3.0));
+    assert!(flat < 0.05, "flat ground cost {flat}");
+    for edge in [1.6, 1.9] {
+        let c = cloud.at(edge);
+        assert!(
+            c > flat + 0.8,
+            "cost {c} at the edge {edge}, {flat} on flat ground"
+        );
+    }
+    // Near the truth's own derived cost.
+    let want = footfall_planner::terrain_cost::CostCloud::from_terrain_in(
+        &truth,
+        1.0,
+        2.5,
+        &DeriveParams::default(),
+    );
+    for p in &want.points {
+        assert!((cloud.at(p[0]) - p[1]).abs() < 0.5, "x = {}", p[0]);
+    }
+}
+
+/// The published map, bit for bit (cells and flags).
+fn bits(m: &ElevationMap) -> Vec<u64> {
+    let (x0, dx, h, v) = m.cells();
+    [x0, dx]
+        .iter()
+        .chain(h)
+        .chain(v)
+        .map(|x| x.to_bits())
+        .chain(m.flags().iter().map(|&f| f as u64))
+        .collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn ground_stats(map: &ElevationMap, truth: &Terrain) -> (f64, f64) {
+    let (x0, dx, h, var) = map.cells();
+    let mut vars = Vec::new();
+    let mut err = Vec::new();
+    for i in 0..h.len() {
+        if map.flags()[i] == FLAG_GROUND {
+            vars.push(var[i]);
+            err.push((h[i] - truth.height(x0 + i as f64 * dx)).abs());
+        }
+    }
+    (median(vars), err.iter().sum::<f64>() / err.len() as f64)
+}
+
+#[test]
+fn noisy_scans_reduce_variance() {
+    let truth = Terrain::from_toml_str(FLAT).unwrap();
+    let cam = Camera::default();
+    assert!(cam.noise_std_m > 0.0);
+    let p = pose(0.0);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut map = ElevationMap::new(MapConfig::default());
+    let mut stats = Vec::new();
+    for k in 1..=40 {
+        let scan = cast(&truth, &p, &cam, &mut rng);
+        map.integrate(&scan, &p, &cam);
+        if [2, 10, 40].contains(&k) {
+            stats.push(ground_stats(&map, &truth));
+        }
+    }
+    assert!(
+        stats[0].0 > stats[1].0 && stats[1].0 > stats[2].0,
+        "median variances {stats:?}"
+    );
+    assert!(stats[2].0 > 0.0);
+    assert!(stats[2].1 < stats[0].1, "mean errors {stats:?}");
+    assert!(stats[2].1 < 0.0015, "mean error {}", stats[2].1);
+
+    // Pose uncertainty inflates the variance of the same scans.
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let cfg = MapConfig {
+        pose_std: PoseStd {
+            x_m: 0.01,
+            z_m: 0.01,
+            pitch_rad: 0.01,
+        },
+        ..MapConfig::default()
+    };
+    let mut uncertain = ElevationMap::new(cfg);
+    for _ in 0..40 {
+        let scan = cast(&truth, &p, &cam, &mut rng);
+        uncertain.integrate(&scan, &p, &cam);
+    }
+    let inflated = ground_stats(&uncertain, &truth).0;
+    assert!(inflated > 4.0 * stats[2].0, "{inflated} vs {}", stats[2].0);
+}
+
+#[test]
+fn integrate_reports_noticeable_changes_only() {
+    let truth = Terrain::from_toml_str(BOX).unwrap();
+    let cam = exact_cam();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let mut map = ElevationMap::new(MapConfig::default());
+    let p = pose(0.0);
+    let scan = cast(&truth, &p, &cam, &mut rng);
+    assert!(map.integrate(&scan, &p, &cam), "first scan");
+    assert!(!map.integrate(&scan, &p, &cam), "the same scan again");
+    let q = pose(0.5);
+    let scan = cast(&truth, &q, &cam, &mut rng);
+    assert!(map.integrate(&scan, &q, &cam), "new ground ahead");
+
+    // Garbage is skipped without a panic and changes nothing.
+    let before = bits(&map);
+    let garbage = Scan {
+        angles: vec![0.0, f64::NAN, 0.1, 0.2],
+        ranges: vec![f64::NAN, 1.0, -1.0, 1e9],
+    };
+    assert!(!map.integrate(&garbage, &q, &cam));
+    let bad_pose = SensorPose { x: f64::NAN, ..q };
+    assert!(!map.integrate(&scan, &bad_pose, &cam));
+    assert_eq!(bits(&map), before);
+}
+
+#[test]
+fn from_cells_round_trips_the_map() {
+    let truth = Terrain::from_toml_str(GAP).unwrap();
+    let (map, _) = walk(&truth, &Camera::default(), MapConfig::default(), 2.0, 5);
+    let (x0, dx, h, v) = map.cells();
+    let back = ElevationMap::from_cells(
+        MapConfig::default(),
+        x0,
+        dx,
+        h,
+        v,
+        map.flags(),
+        map.extent(),
+    )
+    .unwrap();
+    let (y0, dy, h2, v2) = back.cells();
+    assert_eq!((x0, dx), (y0, dy));
+    let same = |a: &[f64], b: &[f64]| {
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+    };
+    assert!(same(h, h2) && same(v, v2));
+    assert_eq!(map.flags(), back.flags());
+    assert_eq!(map.extent(), back.extent());
+    assert_eq!(
+        map.to_terrain(&Terrain::flat()),
+        back.to_terrain(&Terrain::flat())
+    );
+    assert_eq!(map.gaps().len(), 1);
+}
+
+#[test]
+fn from_cells_rejects_bad_input() {
+    let cfg = MapConfig::default();
+    let h = [0.0, 0.01, 0.0];
+    let v = [1e-6, 1e-6, 1e-6];
+    let f = [FLAG_GROUND, FLAG_GROUND, FLAG_UNKNOWN];
+    let ok = ElevationMap::from_cells(cfg, 0.01, 0.02, &h, &v, &f, Some((0.0, 0.06)));
+    assert!(ok.is_ok());
+    let err = |r: Result<ElevationMap, PerceptionError>| r.unwrap_err();
+
+    for dx in [0.0, -0.02, f64::NAN, f64::INFINITY] {
+        let e = err(ElevationMap::from_cells(cfg, 0.0, dx, &h, &v, &f, None));
+        assert!(matches!(e, PerceptionError::CellSize(_)), "{e}");
+        assert!(e.to_string().contains("cell size dx"), "{e}");
+    }
+    let e = err(ElevationMap::from_cells(
+        cfg,
+        f64::NAN,
+        0.02,
+        &h,
+        &v,
+        &f,
+        None,
+    ));
+    assert!(matches!(e, PerceptionError::Origin(_)), "{e}");
+    let e = err(ElevationMap::from_cells(
+        cfg,
+        0.0,
+        0.02,
+        &h,
+        &v[..2],
+        &f,
+        None,
+    ));
+    assert!(
+        matches!(
+            e,
+            PerceptionError::Length {
+                field: "variances",
+                got: 2,
+                expected: 3
+            }
+        ),
+        "{e}"
+    );
+    let e = err(ElevationMap::from_cells(
+        cfg,
+        0.0,
+        0.02,
+        &h,
+        &v,
+        &f[..1],
+        None,
+    ));
+    assert!(
+        matches!(e, PerceptionError::Length { field: "flags", .. }),
+        "{e}"
+    );
+    let small = MapConfig {
+        max_cells: 2,
+        ..cfg
+    };
+    let e = err(ElevationMap::from_cells(small, 0.0, 0.02, &h, &v, &f, None));
+    assert!(
+        matches!(e, PerceptionError::TooManyCells { got: 3, max: 2 }),
+        "{e}"
+    );
+
+    let bad_h = [0.0, f64::NAN, 0.0];
+    let e = err(ElevationMap::from_cells(
+        cfg, 0.0, 0.02, &bad_h, &v, &f, None,
+    ));
+    assert!(
+        matches!(e, PerceptionError::BadCell { index: 1, .. }),
+        "{e}"
+    );
+    assert!(
+        e.to_string().contains("ground height must be finite"),
+        "{e}"
+    );
+    let bad_v = [1e-6, -1.0, 1e-6];
+    let e = err(ElevationMap::from_cells(
+        cfg, 0.0, 0.02, &h, &bad_v, &f, None,
+    ));
+    assert!(e.to_string().contains("cell 1: ground variance"), "{e}");
+    let bad_f = [FLAG_GROUND, 7, FLAG_GAP];
+    let e = err(ElevationMap::from_cells(
+        cfg, 0.0, 0.02, &h, &v, &bad_f, None,
+    ));
+    assert!(e.to_string().contains("unknown flag 7"), "{e}");
+    // Unknown cells may carry anything (the message's NaN or negative variance).
+    let loose_v = [1e-6, 1e-6, -1.0];
+    let loose_h = [0.0, 0.01, f64::NAN];
+    assert!(ElevationMap::from_cells(cfg, 0.0, 0.02, &loose_h, &loose_v, &f, None).is_ok());
+
+    for extent in [(0.06, 0.0), (f64::NAN, 0.0), (-1.0, 0.06), (0.0, 5.0)] {
+        let e = err(ElevationMap::from_cells(
+            cfg,
+            0.01,
+            0.02,
+            &h,
+            &v,
+            &f,
+            Some(extent),
+        ));
+        assert!(
+            matches!(e, PerceptionError::BadExtent { .. }),
+            "{extent:?}: {e}"
+        );
+    }
+}
+
+#[test]
+fn same_seed_gives_the_same_map() {
+    let truth = Terrain::from_toml_str(BOX).unwrap();
+    let cam = Camera::default();
+    let (a, _) = walk(&truth, &cam, MapConfig::default(), 1.0, 11);
+    let (b, _) = walk(&truth, &cam, MapConfig::default(), 1.0, 11);
+    let (c, _) = walk(&truth, &cam, MapConfig::default(), 1.0, 12);
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(a.flags(), b.flags());
+    assert_eq!(
+        a.to_terrain(&Terrain::flat()),
+        b.to_terrain(&Terrain::flat())
+    );
+    assert_ne!(bits(&a), bits(&c));
+    // Noisy, the box still shows: its edges within a cell, and no other faces.
+    for m in [&a, &c] {
+        let f = faces(&m.to_terrain(&Terrain::flat()));
+        assert_eq!(f.len(), 2, "{f:?}");
+        assert!((f[0].0 - 1.6).abs() <= 0.0201 && f[0].2 > f[0].1, "{f:?}");
+        assert!((f[1].0 - 1.9).abs() <= 0.0201 && f[1].2 < f[1].1, "{f:?}");
+    }
+}
