@@ -12,14 +12,20 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
+use footfall_model::gait::starting_gait;
 use footfall_model::models::CompassGait;
 use footfall_model::models::InvertedPendulum;
+use footfall_model::poincare::Settings;
+use footfall_model::{AnyWalker, ModelKind, Walker};
 use footfall_model::{Terrain, GRAVITY};
 use footfall_planner::energy::{
     curve_of_capture, curve_of_equal_energy, post_impact_state, pre_impact_state, sample_curve,
     table_error, Curve, Regression, ThesisTable,
 };
 use footfall_planner::energy_cgw::{cgw_curve_of_capture, default_policy};
+use footfall_planner::energy_five_link::{
+    five_link_curve_of_capture, gait_kinetic_energy, grid_at, FiveLinkCapture,
+};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
@@ -806,6 +812,322 @@ pub fn render_cgw(r: &CgwCurvesReport) -> String {
     s
 }
 
+// ---- the 5-link: the capture boundary with the swing-leg length at touchdown (Fig 6.5) ----
+
+/// Default regression order of the 5-link boundary.
+pub const FIVE_LINK_DEFAULT_ORDER: usize = 3;
+/// Default grid points per input (every point is a scan and bisection of whole 5-link steps,
+/// about 0.2 s each).
+pub const FIVE_LINK_DEFAULT_GRID: usize = 7;
+/// The sampled energies are these multiples of the starting gait's pre-impact kinetic energy.
+pub const FIVE_LINK_ENERGY_FACTORS: (f64, f64) = (0.5, 2.0);
+/// The sampled swing-leg lengths at touchdown, fractions of the full leg (the planner's bounds on
+/// l_swing).
+pub const FIVE_LINK_L_SWING: (f64, f64) = (0.85, 0.99);
+
+/// Everything `footfall curves --model five-link` reports. The top-level fit is the boundary;
+/// its second input is the swing-leg length fraction (`mu[1]`, `sigma[1]`), not Δz.
+#[derive(Debug, Clone, Serialize)]
+pub struct FiveLinkCurvesReport {
+    pub model: &'static str,
+    pub energy_definition: &'static str,
+    /// What the regression's second input is.
+    pub second_input: &'static str,
+    /// Full leg length, m, and total mass, kg (Table 7.2).
+    pub leg_m: f64,
+    pub mass_kg: f64,
+    /// Controls [Kp3, Kp4, Kd3, Kd4, l_step, l_swing] of the swing after the impact.
+    pub controls: [f64; 6],
+    /// Pre-impact kinetic energy of the starting gait, J.
+    pub gait_kinetic_energy_j: f64,
+    pub grid: usize,
+    #[serde(flatten)]
+    pub capture: FitReport,
+    /// The sampled leg lengths (fractions).
+    pub domain_l_swing: [f64; 2],
+    /// Δx_cp at the gait's energy with the swing leg at the shortest and the longest sampled
+    /// length, m (Fig 6.5 (a) vs (b)).
+    pub bent_vs_straight_m: [f64; 2],
+    pub finding: String,
+    /// The samples (E, l_swing, Δx), for the plot.
+    pub samples: Vec<[f64; 3]>,
+    pub elapsed_s: f64,
+}
+
+/// Progress ticks of [`compute_five_link`] on a `grid`: one per grid point, two for Fig 6.5.
+pub fn five_link_total_ticks(grid: usize) -> u64 {
+    (grid * grid + 2) as u64
+}
+
+/// The boundary on the grid, on two threads, ticking `pb` per point. Points without a root are
+/// skipped.
+fn sample_five_link(
+    c: &FiveLinkCapture,
+    e_range: (f64, f64),
+    l_range: (f64, f64),
+    n: usize,
+    pb: &ProgressBar,
+) -> Vec<[f64; 3]> {
+    let points: Vec<(f64, f64)> = (0..n)
+        .flat_map(|i| (0..n).map(move |j| (i, j)))
+        .map(|(i, j)| (grid_at(e_range, n, i), grid_at(l_range, n, j)))
+        .collect();
+    let threads = std::thread::available_parallelism()
+        .map(|t| t.get())
+        .unwrap_or(1)
+        .clamp(1, 2);
+    let chunk = points.len().div_ceil(threads).max(1);
+    let results: Vec<Option<[f64; 3]>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = points
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || {
+                    part.iter()
+                        .map(|&(e, l)| {
+                            let r = five_link_curve_of_capture(c, e, l)
+                                .ok()
+                                .map(|dx| [e, l, dx]);
+                            pb.inc(1);
+                            r
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    results.into_iter().flatten().collect()
+}
+
+/// Sample the 5-link's capture boundary over E_[n-1] (0.5 to 2 times the starting gait's
+/// pre-impact kinetic energy) and l_swing (0.85 .. 0.99), fit it at `order` and compare a bent
+/// with a straight swing leg at the gait's energy (Fig 6.5). Progress goes to `pb`.
+pub fn compute_five_link(
+    order: usize,
+    grid: usize,
+    pb: &ProgressBar,
+) -> Result<FiveLinkCurvesReport> {
+    check_cgw_request(order, grid)?;
+    let t0 = Instant::now();
+    pb.set_message("the 5-link's starting gait");
+    let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default())
+        .context("finding the 5-link's starting gait")?;
+    let AnyWalker::FiveLink(fl) = walker else {
+        bail!("the starting gait is not the 5-link's");
+    };
+    let e_gait = gait_kinetic_energy(&fl, &gait.x)
+        .context("the kinetic energy of the 5-link's starting gait")?;
+    let c = FiveLinkCapture::thesis().context("building the 5-link")?;
+    let e_range = (
+        FIVE_LINK_ENERGY_FACTORS.0 * e_gait,
+        FIVE_LINK_ENERGY_FACTORS.1 * e_gait,
+    );
+    let l_range = FIVE_LINK_L_SWING;
+    pb.set_message("sampling the 5-link capture boundary");
+    let samples = sample_five_link(&c, e_range, l_range, grid, pb);
+    let regression = Regression::fit(&samples, order).with_context(|| {
+        format!(
+            "fitting the 5-link capture boundary (order {order}) to {} samples of a {grid} × {grid} grid (a larger --grid may help)",
+            samples.len()
+        )
+    })?;
+    let e: Vec<f64> = samples
+        .iter()
+        .map(|s| (regression.eval(s[0], s[1]) - s[2]).abs())
+        .collect();
+    let max_fit_error_m = e.iter().copied().fold(0.0, f64::max);
+    let rms_fit_error_m = (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt();
+    pb.set_message("Fig 6.5: bent and straight swing leg at the gait's energy");
+    let at = |l: f64| {
+        let r = five_link_curve_of_capture(&c, e_gait, l)
+            .with_context(|| format!("the 5-link boundary at E = {e_gait:.3} J, l_swing = {l}"));
+        pb.inc(1);
+        r
+    };
+    let bent = at(l_range.0)?;
+    let straight = at(l_range.1)?;
+    let finding = format!(
+        "At the gait's pre-impact kinetic energy ({e_gait:.3} J) the longest step that still vaults over the new \
+         foot is {bent:.4} m with the swing leg at {:.2} of its length at touchdown and {straight:.4} m at {:.2}: \
+         bending the swing leg {} the capture point {:.1} mm {} (Fig 6.5 (b) says forward).",
+        l_range.0,
+        l_range.1,
+        if bent > straight { "moves" } else { "does not move" },
+        (bent - straight).abs() * 1000.0,
+        if bent > straight { "forward" } else { "back" }
+    );
+    let capture = FitReport {
+        curve: Curve::Capture,
+        table: "Fig 6.5",
+        order,
+        coefficients: regression.c.clone(),
+        mu: [regression.mu_e, regression.mu_dz],
+        sigma: [regression.sigma_e, regression.sigma_dz],
+        max_fit_error_m,
+        rms_fit_error_m,
+        domain_e_j: [e_range.0, e_range.1],
+        domain_dz_m: [l_range.0, l_range.1],
+        samples: samples.len(),
+        regression,
+    };
+    Ok(FiveLinkCurvesReport {
+        model: "five-link",
+        energy_definition: CGW_ENERGY_DEFINITION,
+        second_input: "swing-leg length at touchdown, fraction of the full leg",
+        leg_m: fl.leg_length(),
+        mass_kg: fl.chain().total_mass(),
+        controls: c.u,
+        gait_kinetic_energy_j: e_gait,
+        grid,
+        capture,
+        domain_l_swing: [l_range.0, l_range.1],
+        bent_vs_straight_m: [bent, straight],
+        finding,
+        samples,
+        elapsed_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// The human-readable 5-link report.
+pub fn render_five_link(r: &FiveLinkCurvesReport) -> String {
+    let mut s = String::new();
+    let f = &r.capture;
+    let _ = writeln!(
+        s,
+        "5-link capture boundary with the swing-leg length at touchdown (thesis 6.1.2, Fig 6.5): leg {:.3} m, \
+         m = {:.3} kg; controls after impact {:?}; E_[n-1] = {}; {} × {} grid, {:.2} s",
+        r.leg_m, r.mass_kg, r.controls, r.energy_definition, r.grid, r.grid, r.elapsed_s
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "curve of capture over E {:.3} .. {:.3} J, l_swing {:.2} .. {:.2} ({} of {} grid points have a root)",
+        f.domain_e_j[0],
+        f.domain_e_j[1],
+        r.domain_l_swing[0],
+        r.domain_l_swing[1],
+        f.samples,
+        r.grid * r.grid
+    );
+    let _ = writeln!(
+        s,
+        "  order {} regression: μ_E = {:.4} J, σ_E = {:.4} J, μ_l = {:.4}, σ_l = {:.4}",
+        f.order, f.mu[0], f.sigma[0], f.mu[1], f.sigma[1]
+    );
+    let _ = writeln!(
+        s,
+        "  max fit error {:.4} m, rms {:.4} m over the samples",
+        f.max_fit_error_m, f.rms_fit_error_m
+    );
+    let _ = writeln!(
+        s,
+        "  coefficients c[n][m] of Δx = Σ c[n][m] E*^m l*^n (App. C layout: row n = power of l*):"
+    );
+    let order = f.coefficients.len().saturating_sub(1);
+    let _ = write!(s, "    {:7}", "");
+    for m in 0..=order {
+        let _ = write!(s, " {:>9}", format!("E*^{m}"));
+    }
+    let _ = writeln!(s);
+    for (n, row) in f.coefficients.iter().enumerate() {
+        let _ = write!(s, "    {:7}", format!("l*^{n}"));
+        for c in row {
+            let _ = write!(s, " {c:>9.4}");
+        }
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "  {}", r.finding);
+    s
+}
+
+/// Write the 5-link figure: Δx_cp over E_[n-1], one colour per sampled swing-leg length, the
+/// samples (dots) and the regression (dashed).
+pub fn five_link_curves_figure(path: &std::path::Path, r: &FiveLinkCurvesReport) -> Result<()> {
+    use crate::plot::{range, write_svg, FONT};
+    use plotters::prelude::*;
+    let draw = |root: &crate::plot::Area| -> Result<()> {
+        root.fill(&WHITE)?;
+        let f = &r.capture;
+        let title = format!(
+            "footfall curves: 5-link capture boundary vs swing-leg length at touchdown (Fig 6.5), order {} regression",
+            f.order
+        );
+        let root = root.titled(&title, (FONT, 20))?;
+        let [e0, e1] = f.domain_e_j;
+        let mut ls: Vec<f64> = r.samples.iter().map(|s| s[1]).collect();
+        ls.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        ls.sort_by(f64::total_cmp);
+        ls.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        let n = 41;
+        let fit_line = |l: f64| -> Vec<(f64, f64)> {
+            (0..n)
+                .map(|i| {
+                    let e = e0 + (e1 - e0) * i as f64 / (n - 1) as f64;
+                    (e, f.regression.eval(e, l))
+                })
+                .collect()
+        };
+        let ys = r.samples.iter().map(|s| s[2]).chain(
+            ls.iter()
+                .flat_map(|&l| fit_line(l).into_iter().map(|p| p.1)),
+        );
+        let (y0, y1) = range(ys, false);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "curve of capture (walks on / falls back; E = pre-impact kinetic energy): dots simulated, dashed regression",
+                (FONT, 17),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(e0..e1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc("pre-impact kinetic energy E_[n-1] (J)")
+            .y_desc("step Δx (m)")
+            .light_line_style(WHITE)
+            .draw()?;
+        for (k, &l) in ls.iter().enumerate() {
+            let t = if ls.len() > 1 {
+                k as f64 / (ls.len() - 1) as f64
+            } else {
+                0.0
+            };
+            let colour = HSLColor(0.66 * (1.0 - t), 0.85, 0.45);
+            chart
+                .draw_series(DashedLineSeries::new(
+                    fit_line(l),
+                    6,
+                    4,
+                    colour.stroke_width(2),
+                ))?
+                .label(format!("l_swing = {l:.3}"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            chart.draw_series(
+                r.samples
+                    .iter()
+                    .filter(|s| (s[1] - l).abs() < 1e-12)
+                    .map(|s| Circle::new((s[0], s[2]), 4, colour.filled())),
+            )?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT, 13))
+            .draw()?;
+        Ok(())
+    };
+    write_svg(path, (1000, 700), draw)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -900,6 +1222,23 @@ mod tests {
         assert!(r.table_c3_max_error_m > 0.3 && r.table_c3_transposed_max_error_m > 0.3);
         assert!(render_cgw(&r).contains("Table C.3 is not reproduced"));
         assert!(check_cgw_request(5, 4).is_err() && check_cgw_request(0, 9).is_err());
+    }
+
+    #[test]
+    fn five_link_small_grid_fits_and_renders() {
+        let r = compute_five_link(2, 3, &ProgressBar::hidden()).unwrap();
+        assert_eq!(r.capture.samples, 9);
+        assert_eq!(r.capture.coefficients.len(), 3);
+        assert!(
+            r.capture.max_fit_error_m < 0.01,
+            "{}",
+            r.capture.max_fit_error_m
+        );
+        assert!(r.bent_vs_straight_m[0] > r.bent_vs_straight_m[1]);
+        let text = render_five_link(&r);
+        for key in ["Fig 6.5", "l*^2", "E*^0", "moves the capture point"] {
+            assert!(text.contains(key), "{key} missing in\n{text}");
+        }
     }
 
     #[test]

@@ -12,6 +12,8 @@ mod gap_cmd;
 mod plan_bench;
 mod plan_cmd;
 mod plot;
+mod sim_cmd;
+mod stack_bench;
 mod step_cmd;
 
 use std::io::IsTerminal as _;
@@ -105,7 +107,7 @@ enum Command {
                       footfall plan --model five-link --terrain deploy/terrains/box.toml --steps 6 --json"
     )]
     Plan(PlanArgs),
-    /// Curves of capture (NIP, CGW under policy U), their App. C regressions and the thesis tables' error.
+    /// Curves of capture (NIP, CGW under policy U, 5-link over the swing-leg length), their App. C regressions and the thesis tables' error.
     #[command(
         long_about = "The energy method's curves for the NIP (thesis Ch. 5, App. C; mgl = 10 J, l = 1 m): the curve \
                       of capture (the step Δx after which the walker comes to rest upright, E⁺ = mgl) and the curve \
@@ -131,11 +133,16 @@ enum Command {
                       energy), the step Δx between walking on and falling back, sampled on a 9 × 9 grid over Table \
                       C.3's μ ± 1σ, fitted at --order (default 5, Table C.3's) and compared with Table C.3 as printed \
                       and transposed (neither reproduces it). --plot draws Δx over E for a few Δz, exact and fit.\n\n\
-                      --model five-link is not implemented (the 5-link's capture boundary, Fig 6.5, is not in the \
-                      library) and exits 1.\n\n\
+                      --model five-link: the 5-link's capture boundary with the swing-leg length at touchdown as \
+                      an input (thesis 6.1.2, Fig 6.5; planner::energy_five_link): the rigid walker at pre-impact \
+                      kinetic energy E touching down with its swing leg at l_swing of its length, simulated under the \
+                      5-link controller, sampled on a 7 × 7 grid of E (0.5 to 2 times the gait's) and l_swing \
+                      (0.85 .. 0.99), fitted at --order (default 3) with l_swing as the second input. --plot draws Δx \
+                      over E per l_swing, simulated and fit.\n\n\
                       Example:\n  \
                       footfall curves --model nip\n  \
                       footfall curves --model cgw --json\n  \
+                      footfall curves --model five-link --json\n  \
                       footfall curves --model nip --order 5 --json\n  \
                       footfall curves --model nip --plot curves.svg"
     )]
@@ -163,13 +170,34 @@ enum Command {
                       footfall gap --plot gap.svg"
     )]
     Gap(GapArgs),
+    /// Run the whole stack in simulation: the simulated robot, perception and the planner as
+    /// separate processes on zenoh (loopback, peer mode), with a line per step and a summary.
+    #[command(
+        long_about = "Run the whole stack on this machine: footfall-sim (physics, sensors, the controller), \
+                      footfall-perception (elevation map and terrain cost from the range camera) and \
+                      footfall-planner (SLQ once per step within a deadline) as separate processes talking \
+                      over zenoh in peer mode on 127.0.0.1 (multicast off, no router, a free port each). \
+                      Prints a line per step (step, foothold, energy, plan time) and a summary.\n\n\
+                      The default course (deploy/terrains/course.toml) starts flat and has a gap and a box \
+                      beyond the camera's first view. Lockstep (the default) runs as fast as possible and \
+                      waits for each plan, so a seed always gives the same walk; --realtime runs on the wall \
+                      clock with the planner's deadline.\n\n\
+                      The node binaries sit next to `footfall`: build them all with `cargo build --release`.\n\n\
+                      Examples:\n  \
+                      footfall sim\n  \
+                      footfall sim --model cgw --terrain deploy/terrains/course.toml --steps 30 --json\n  \
+                      footfall sim --realtime\n  \
+                      footfall sim --kill-planner-at 6            # the robot finishes its steps and stops safely"
+    )]
+    Sim(SimArgs),
     /// Benchmarks.
     #[command(
         subcommand,
         long_about = "Benchmarks of the model and planner libraries.\n\n\
                       Examples:\n  \
                       footfall bench jacobians --model cgw\n  \
-                      footfall bench plan --model cgw"
+                      footfall bench plan --model cgw\n  \
+                      footfall bench stack"
     )]
     Bench(BenchCommand),
 }
@@ -207,6 +235,74 @@ enum BenchCommand {
                       footfall bench plan --model five-link --samples 3 --json"
     )]
     Plan(BenchPlanArgs),
+    /// The networked stack: plan delivery latency, the sim's real-time factor, replan time.
+    #[command(
+        long_about = "Benchmark the networked stack: one-way delivery latency of a 5-step plan from one zenoh \
+                      session to another over TCP on 127.0.0.1 (p50, p99), the simulated robot's real-time \
+                      factor (physics, sensors and the controller at 1 kHz, no network) for the CGW and the \
+                      5-link, and the planner's replan time as a fraction of the step period from a lockstep \
+                      `footfall sim` run on the default course.\n\n\
+                      Examples:\n  \
+                      footfall bench stack\n  \
+                      footfall bench stack --json"
+    )]
+    Stack(BenchStackArgs),
+}
+
+#[derive(Debug, Args)]
+struct BenchStackArgs {
+    /// Plan messages timed for the latency.
+    #[arg(long, default_value_t = 500)]
+    messages: usize,
+    /// Simulated seconds per model for the real-time factor.
+    #[arg(long, default_value_t = 10.0)]
+    sim_seconds: f64,
+    /// Skip the `footfall sim` run (replan fraction).
+    #[arg(long)]
+    no_walk: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+struct SimArgs {
+    /// Walking model (cgw or five-link).
+    #[arg(long, value_enum, default_value = "cgw")]
+    model: ModelArg,
+    /// The true terrain the simulated robot walks on (TOML).
+    #[arg(long, default_value = "deploy/terrains/course.toml")]
+    terrain: PathBuf,
+    /// Stop after this many steps.
+    #[arg(long, default_value_t = 40)]
+    steps: u64,
+    /// Run on the wall clock (the planner gets a deadline) instead of lockstep.
+    #[arg(long)]
+    realtime: bool,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Planner horizon, steps.
+    #[arg(long, default_value_t = 5)]
+    horizon: usize,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Where the node configs and logs go (default: a new directory under the system temp dir).
+    #[arg(long)]
+    run_dir: Option<PathBuf>,
+    /// An extra zenoh endpoint every node connects to (e.g. a recorder or monitor listening there).
+    #[arg(long)]
+    peer: Option<String>,
+    /// Fault injection: SIGKILL the planner when touchdown N is reported.
+    #[arg(long, value_name = "N")]
+    kill_planner_at: Option<u64>,
+    /// Fault injection: start the planner again at touchdown M.
+    #[arg(long, value_name = "M")]
+    restart_planner_at: Option<u64>,
+    /// A push at the hip: TIME,IMPULSE (s, N s); repeatable.
+    #[arg(long, value_name = "T,P")]
+    push: Vec<String>,
 }
 
 /// The walking models.
@@ -339,7 +435,7 @@ struct PlanArgs {
 
 #[derive(Debug, Args)]
 struct CurvesArgs {
-    /// Walking model: nip or cgw (five-link is not implemented and exits 1).
+    /// Walking model: nip, cgw or five-link (the 5-link's boundary over E and the swing-leg length, Fig 6.5).
     #[arg(long, value_enum)]
     model: ModelArg,
     /// Regression order (max total degree in E*, Δz*) of the curve of capture, 1 to 10
@@ -350,7 +446,7 @@ struct CurvesArgs {
     #[arg(long, value_name = "O")]
     order_equal: Option<usize>,
     /// Grid points per input (E and Δz) for the samples and the table errors [default: 41 for
-    /// nip, 9 for cgw].
+    /// nip, 9 for cgw, 7 for five-link (E and l_swing)].
     #[arg(long, value_name = "N", hide = true)]
     grid: Option<usize>,
     /// Write the figure (curves, regressions, phase portrait) to this SVG file.
@@ -532,11 +628,29 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Curves(a) => {
             if a.model == ModelArg::FiveLink {
-                anyhow::bail!(
-                    "footfall curves --model five-link: not implemented: the 5-link's capture boundary (Fig 6.5) \
-                     is not in the library; --model nip (Tables C.1, C.2, Fig 5.4 - 5.6) and --model cgw (the \
-                     curve of capture under policy U, Fig 6.4, Table C.3) work"
-                );
+                if a.order_equal.is_some() {
+                    anyhow::bail!("--order-equal is for --model nip only (the 5-link has no curve of equal energy here)");
+                }
+                if let Some(path) = &a.plot {
+                    plan_cmd::check_plot_path(path)?;
+                }
+                let order = a.order.unwrap_or(curves_cmd::FIVE_LINK_DEFAULT_ORDER);
+                let grid = a.grid.unwrap_or(curves_cmd::FIVE_LINK_DEFAULT_GRID);
+                curves_cmd::check_cgw_request(order, grid)?;
+                let pb = progress_bar(curves_cmd::five_link_total_ticks(grid));
+                let report = curves_cmd::compute_five_link(order, grid, &pb);
+                pb.finish_and_clear();
+                let report = report?;
+                if a.json {
+                    print_json(&report)?;
+                } else {
+                    print!("{}", curves_cmd::render_five_link(&report));
+                }
+                if let Some(path) = &a.plot {
+                    curves_cmd::five_link_curves_figure(path, &report)?;
+                    wrote_plot(path, a.json);
+                }
+                return Ok(());
             }
             if let Some(path) = &a.plot {
                 plan_cmd::check_plot_path(path)?;
@@ -610,6 +724,64 @@ fn run(cli: Cli) -> Result<()> {
                 wrote_plot(path, a.json);
             }
             Ok(())
+        }
+        Command::Sim(a) => {
+            let kind = ModelKind::from(a.model);
+            if kind == ModelKind::Nip {
+                anyhow::bail!("--model nip: the NIP has no controller to simulate; use cgw or five-link");
+            }
+            let mut extra = Vec::new();
+            if !a.push.is_empty() {
+                let mut pushes = Vec::new();
+                for p in &a.push {
+                    let v = common::parse_values("--push", p)?;
+                    if v.len() != 2 {
+                        anyhow::bail!("--push {p}: expected TIME,IMPULSE (two numbers)");
+                    }
+                    pushes.push(format!("[{}, {}]", v[0], v[1]));
+                }
+                extra.push(("pushes".to_string(), format!("[{}]", pushes.join(", "))));
+            }
+            let run_dir = a.run_dir.clone().unwrap_or_else(|| {
+                std::env::temp_dir().join(format!(
+                    "footfall-sim-{}-{}",
+                    std::process::id(),
+                    std::time::SystemTime::now()
+                        .duration_since(std::time::UNIX_EPOCH)
+                        .map(|d| d.as_secs())
+                        .unwrap_or(0)
+                ))
+            });
+            let req = sim_cmd::SimRequest {
+                model: kind.name().to_string(),
+                terrain: a.terrain.clone(),
+                steps: a.steps,
+                realtime: a.realtime,
+                seed: a.seed,
+                horizon: a.horizon,
+                run_dir,
+                quiet: a.json,
+                sim_extra: extra,
+                peer: a.peer.clone(),
+                kill_planner_at: a.kill_planner_at,
+                restart_planner_at: a.restart_planner_at,
+            };
+            let report = sim_cmd::run(&req)?;
+            if a.json {
+                print_json(&report)
+            } else {
+                sim_cmd::print_report(&report);
+                Ok(())
+            }
+        }
+        Command::Bench(BenchCommand::Stack(a)) => {
+            let report = stack_bench::run(a.messages, a.sim_seconds, !a.no_walk)?;
+            if a.json {
+                print_json(&report)
+            } else {
+                print!("{}", stack_bench::render(&report));
+                Ok(())
+            }
         }
         Command::Bench(BenchCommand::Plan(a)) => {
             let kind = ModelKind::from(a.model);

@@ -644,21 +644,6 @@ fn curves_human_output_explains_the_transposition() {
 }
 
 #[test]
-fn curves_for_the_five_link_is_not_implemented() {
-    let o = footfall(&["curves", "--model", "five-link"]);
-    assert_eq!(o.status.code(), Some(1));
-    let err = stderr(&o);
-    assert!(
-        err.starts_with("error: ")
-            && err.contains("not implemented")
-            && err.contains("5-link")
-            && !err.contains("panicked"),
-        "{err}"
-    );
-    assert!(stdout(&o).is_empty(), "{}", stdout(&o));
-}
-
-#[test]
 fn curves_cgw_json_fits_the_curve_of_capture_under_policy_u() {
     let v = json(&footfall(&[
         "curves", "--model", "cgw", "--grid", "5", "--order", "3", "--json",
@@ -746,4 +731,31 @@ fn curves_and_gap_help_have_examples() {
             stdout(&o)
         );
     }
+}
+
+#[test]
+fn curves_five_link_json_fits_the_boundary_over_energy_and_leg_length() {
+    let o = footfall(&[
+        "curves", "--model", "five-link", "--grid", "3", "--order", "2", "--json",
+    ]);
+    let v = json(&o);
+    assert_eq!(v["model"], "five-link");
+    for key in [
+        "coefficients",
+        "mu",
+        "sigma",
+        "max_fit_error_m",
+        "bent_vs_straight_m",
+        "finding",
+        "gait_kinetic_energy_j",
+    ] {
+        assert!(!v[key].is_null(), "{key} missing in {v}");
+    }
+    assert_eq!(v["coefficients"].as_array().unwrap().len(), 3);
+    assert!(v["max_fit_error_m"].as_f64().unwrap() < 0.01);
+    // the second input is the swing-leg length fraction, sampled over 0.85 .. 0.99
+    let mu_l = v["mu"][1].as_f64().unwrap();
+    assert!((mu_l - 0.92).abs() < 1e-9, "{mu_l}");
+    let bs = &v["bent_vs_straight_m"];
+    assert!(bs[0].as_f64().unwrap() > bs[1].as_f64().unwrap(), "{bs}");
 }

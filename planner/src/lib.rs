@@ -8,9 +8,12 @@
 pub mod capture;
 pub mod energy;
 pub mod energy_cgw;
+pub mod energy_five_link;
 pub mod gap;
+pub mod mpc;
 pub mod problem;
 pub mod qp;
+pub mod seed;
 pub mod slq;
 pub mod terrain_cost;
 pub mod walk;

@@ -19,6 +19,7 @@ use footfall_model::terrain::Terrain;
 use footfall_model::{AnyWalker, Walker};
 use nalgebra::DVector;
 
+use crate::seed::{seed_horizon, SeedSettings};
 use crate::slq::{self, Plan, Status};
 use crate::terrain_cost::CostCloud;
 use crate::walk::{walk_problem, WalkSettings};
@@ -31,6 +32,9 @@ pub struct MpcSettings {
     pub steps: usize,
     pub method: JacobianMethod,
     pub max_iterations: usize,
+    /// Gaps are planned as this much wider on each side, m: footholds keep clear of the lips by
+    /// more than the robot's execution error.
+    pub gap_margin_m: f64,
 }
 
 impl Default for MpcSettings {
@@ -39,6 +43,7 @@ impl Default for MpcSettings {
             steps: 5,
             method: JacobianMethod::Analytic,
             max_iterations: 20,
+            gap_margin_m: 0.05,
         }
     }
 }
@@ -113,12 +118,13 @@ impl Mpc {
         cloud: &CostCloud,
         deadline: Option<Instant>,
     ) -> Result<Replan, PlanError> {
-        let walker = self.walker.on(terrain);
+        let physical = self.walker.on(terrain.clone());
+        let walker = self.walker.on(widen_gaps(terrain, self.settings.gap_margin_m));
         let nu = walker.nu();
         let mut warnings = Vec::new();
-        // 1. the next touchdown
+        // 1. the next touchdown, on the terrain as it is
         step(
-            &walker,
+            &physical,
             &mut self.data,
             x_n,
             u_n,
@@ -126,19 +132,46 @@ impl Mpc {
             &Settings::default(),
         )?;
         let x1 = DVector::from_column_slice(&self.data.x_next);
-        // 2. the stitched seed
+        // 2. the stitched seed: the previous plan's remaining controls, then the energy method
+        //    (6.2) for the steps beyond it, over the terrain as perceived now
         let n_steps = self.settings.steps;
         let first = n + 1;
-        let mut seed: Vec<DVector<f64>> = Vec::with_capacity(n_steps);
+        let mut prefix: Vec<Vec<f64>> = Vec::new();
         if let Some((f, prev)) = &self.last {
-            if *f <= first {
+            if *f <= first && !matches!(prev.status, Status::Infeasible(_)) {
                 let skip = (first - f) as usize;
-                seed.extend(prev.u.iter().skip(skip).take(n_steps).cloned());
+                prefix.extend(
+                    prev.u
+                        .iter()
+                        .skip(skip)
+                        .take(n_steps.saturating_sub(1))
+                        .map(|u| u.as_slice().to_vec()),
+                );
             }
         }
-        let stitched = seed.len();
         let nominal = DVector::from_column_slice(&self.gait.u);
-        seed.resize(n_steps, nominal.clone());
+        let ss = SeedSettings::for_gait(&walker, &self.gait);
+        let x1s = x1.as_slice().to_vec();
+        let (seed, stitched) = match seed_horizon(&walker, &x1s, &prefix, n_steps, &ss) {
+            Ok(s) => (s.controls(), prefix.len()),
+            Err(e) => {
+                let fresh = if prefix.is_empty() {
+                    Err(e)
+                } else {
+                    warnings.push(format!(
+                        "the previous plan does not walk on the terrain seen now ({e}); reseeded"
+                    ));
+                    seed_horizon(&walker, &x1s, &[], n_steps, &ss)
+                };
+                match fresh {
+                    Ok(s) => (s.controls(), 0),
+                    Err(e) => {
+                        warnings.push(format!("no energy-method seed ({e}); seeded with the gait"));
+                        (vec![nominal.clone(); n_steps], 0)
+                    }
+                }
+            }
+        };
         // 3. SLQ from x_{n+1}
         let mut ws = WalkSettings::for_model(walker.kind(), n_steps, x1[0]);
         ws.steps = n_steps;
@@ -147,29 +180,36 @@ impl Mpc {
         problem.options.max_iterations = self.settings.max_iterations;
         problem.options.deadline = deadline;
         debug_assert!(seed.iter().all(|u| u.len() == nu));
-        let mut plan = slq::solve(
+        let plan = slq::solve(
             &mut problem.model,
             &problem.cost,
             &problem.x0,
             &seed,
             &problem.options,
         )?;
-        if matches!(plan.status, Status::Infeasible(_)) && stitched > 0 {
-            warnings.push(format!(
-                "the stitched seed does not walk ({}); reseeded with the gait",
-                status_text(&plan.status)
-            ));
-            let gait_seed = vec![nominal; n_steps];
-            plan = slq::solve(
-                &mut problem.model,
-                &problem.cost,
-                &problem.x0,
-                &gait_seed,
-                &problem.options,
-            )?;
-        }
         if let Status::Infeasible(why) = &plan.status {
+            // keep the last plan that walked: the robot goes on with its remaining steps, and
+            // the next touchdown gets another try
+            if let Some((f, prev)) = &self.last {
+                if *f + prev.u.len() as u64 > first {
+                    warnings.push(format!(
+                        "no feasible plan ({why}); the robot keeps the plan made for touchdown {f}"
+                    ));
+                    return Ok(Replan {
+                        first_step: *f,
+                        plan: prev.clone(),
+                        stitched_steps: 0,
+                        warnings,
+                    });
+                }
+            }
             warnings.push(format!("no feasible plan: {why}"));
+            return Ok(Replan {
+                first_step: first,
+                plan,
+                stitched_steps: stitched,
+                warnings,
+            });
         }
         self.last = Some((first, plan.clone()));
         Ok(Replan {
@@ -179,6 +219,23 @@ impl Mpc {
             warnings,
         })
     }
+}
+
+/// The terrain with every gap widened by `margin` on each side (merged where they meet).
+pub fn widen_gaps(mut t: Terrain, margin: f64) -> Terrain {
+    if margin <= 0.0 || t.gaps.is_empty() {
+        return t;
+    }
+    let mut out: Vec<[f64; 2]> = Vec::with_capacity(t.gaps.len());
+    for g in &t.gaps {
+        let w = [g[0] - margin, g[1] + margin];
+        match out.last_mut() {
+            Some(last) if w[0] <= last[1] => last[1] = last[1].max(w[1]),
+            _ => out.push(w),
+        }
+    }
+    t.gaps = out;
+    t
 }
 
 /// A short name of a solve's outcome, for messages.

@@ -17,6 +17,7 @@
 mod integrator;
 mod sensors;
 mod world;
+pub mod node;
 
 pub use sensors::{
     camera_pose, measure, measure_into, SensorNoise, CONTACT_EPS_M, FIVE_LINK_CAMERA_HEIGHT_M,

@@ -1,0 +1,190 @@
+//! The networked stack end to end: `footfall sim` runs footfall-sim, footfall-perception and
+//! footfall-planner as separate processes on real zenoh sessions on 127.0.0.1 (multicast off, free
+//! ports). These tests need the node binaries, which `cargo test --workspace` builds next to
+//! `footfall`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use footfall_msgs::config::NetConfig;
+use footfall_msgs::net::{free_port, Node};
+use footfall_msgs::{encode, Impact, PlanMsg, Scan, TerrainCost, TerrainMap, Topic, TOPICS};
+use serde_json::Value;
+
+fn footfall() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_footfall"));
+    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
+    c
+}
+
+fn run_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("footfall-stack-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn sim(args: &[&str], dir: &Path) -> Value {
+    let out = footfall()
+        .arg("sim")
+        .args(args)
+        .args(["--json", "--run-dir"])
+        .arg(dir)
+        .output()
+        .unwrap();
+    let logs: String = ["sim.log", "planner.log", "perception.log"]
+        .iter()
+        .map(|f| {
+            format!(
+                "--- {f}\n{}\n",
+                std::fs::read_to_string(dir.join(f)).unwrap_or_default()
+            )
+        })
+        .collect();
+    assert!(
+        out.status.success(),
+        "footfall sim {args:?} failed:\n{}\n{logs}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}):\n{}\n{logs}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
+}
+
+fn footholds(v: &Value) -> Vec<f64> {
+    v["footholds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn the_walker_crosses_a_course_seen_only_online_and_the_plan_adapts() {
+    let course = sim(&["--terrain", "deploy/terrains/course.toml"], &run_dir("course"));
+    assert_eq!(course["falls"], 0, "{course:#}");
+    assert_eq!(course["reached_end"], true, "{course:#}");
+    let f = footholds(&course);
+    assert!(
+        f.iter().all(|x| !(6.35..=6.45).contains(x)),
+        "a foothold in the gap: {f:?}"
+    );
+    // the same walk on flat ground: the footholds near the gap differ, so the plan changed when
+    // the gap came into view
+    let flat = sim(&["--terrain", "deploy/terrains/flat.toml", "--steps", &f.len().to_string()], &run_dir("flat"));
+    let g = footholds(&flat);
+    let near = |v: &[f64]| -> f64 {
+        v.iter()
+            .copied()
+            .filter(|x| (5.5..7.0).contains(x))
+            .fold(f64::NAN, f64::min)
+    };
+    let shift = f
+        .iter()
+        .zip(&g)
+        .filter(|(a, _)| (5.5..7.0).contains(*a))
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(shift > 0.01, "footholds near the gap did not change: course {:?} vs flat {:?} (first near {})", f, g, near(&f));
+    assert!(course["plans"].as_u64().unwrap() > 5);
+}
+
+#[test]
+fn lockstep_runs_are_deterministic() {
+    let a = sim(&["--steps", "8", "--seed", "7"], &run_dir("det-a"));
+    let b = sim(&["--steps", "8", "--seed", "7"], &run_dir("det-b"));
+    assert_eq!(footholds(&a), footholds(&b));
+    assert_eq!(a["steps"], b["steps"]);
+    let c = sim(&["--steps", "8", "--seed", "8"], &run_dir("det-c"));
+    assert_ne!(footholds(&a), footholds(&c), "another seed, other sensor noise");
+}
+
+#[test]
+fn a_killed_planner_means_a_safe_stop_and_a_restarted_one_walks_on() {
+    let stop = sim(
+        &["--terrain", "deploy/terrains/flat.toml", "--steps", "30", "--kill-planner-at", "4"],
+        &run_dir("kill"),
+    );
+    assert_eq!(stop["falls"], 0, "{stop:#}");
+    assert_eq!(stop["ending"], "stood", "{stop:#}");
+    let sources: Vec<&str> = stop["step_sources"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).collect();
+    assert_eq!(sources.last(), Some(&"capture_step"), "{sources:?}");
+    assert!(sources.contains(&"continued_plan"), "it walked on the plan it had: {sources:?}");
+
+    let on = sim(
+        &[
+            "--terrain", "deploy/terrains/flat.toml", "--steps", "16",
+            "--kill-planner-at", "4", "--restart-planner-at", "6",
+        ],
+        &run_dir("restart"),
+    );
+    assert_eq!(on["falls"], 0, "{on:#}");
+    assert_eq!(on["ending"], "steps_done", "{on:#}");
+    let sources: Vec<&str> = on["step_sources"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).collect();
+    assert_eq!(sources.last(), Some(&"plan"), "new plans after the restart: {sources:?}");
+}
+
+#[test]
+fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
+    let port = free_port().unwrap();
+    let injector = Node::open("injector", &NetConfig::loopback("sim", port, &[])).unwrap();
+    let dir = run_dir("garbage");
+    let d2 = dir.clone();
+    let walk = std::thread::spawn(move || {
+        sim(
+            &["--terrain", "deploy/terrains/flat.toml", "--steps", "12", "--peer", &format!("tcp/127.0.0.1:{port}")],
+            &d2,
+        )
+    });
+    let mut planner = injector.watch("planner").unwrap();
+    let mut perception = injector.watch("perception").unwrap();
+    let mut simw = injector.watch("sim").unwrap();
+    assert!(planner.wait_alive(Duration::from_secs(30)));
+    assert!(perception.wait_alive(Duration::from_secs(30)));
+    assert!(simw.wait_alive(Duration::from_secs(30)));
+    let huge = TerrainCost {
+        x: vec![0.0; footfall_msgs::MAX_ARRAY + 1],
+        cost: vec![0.0; footfall_msgs::MAX_ARRAY + 1],
+        ..Default::default()
+    };
+    let nan_plan = PlanMsg { nx: 4, nu: 6, u_min: vec![f64::NAN; 6], u_max: vec![1.0; 6], ..Default::default() };
+    let nan_scan = Scan { sensor_x: f64::NAN, ..Default::default() };
+    let nan_impact = Impact { x: vec![f64::NAN; 4], model: "cgw".into(), ..Default::default() };
+    let bad_map = TerrainMap { dx: -1.0, ..Default::default() };
+    for round in 0..5 {
+        for (t, _, _) in TOPICS {
+            let key = t.key("sim");
+            injector.put_raw(&key, b"\x00\x01\x00\x00garbage".to_vec()).unwrap();
+            injector.put_raw(&key, vec![0xff; 3]).unwrap();
+            let good = encode(&nan_plan);
+            injector.put_raw(&key, good[..good.len() / 2].to_vec()).unwrap();
+            injector.put_raw(&key, encode(&huge)).unwrap();
+        }
+        injector.put_raw(&Topic::Plan.key("sim"), encode(&nan_plan)).unwrap();
+        injector.put_raw(&Topic::Scan.key("sim"), encode(&nan_scan)).unwrap();
+        injector.put_raw(&Topic::Impact.key("sim"), encode(&nan_impact)).unwrap();
+        injector.put_raw(&Topic::Map.key("sim"), encode(&bad_map)).unwrap();
+        std::thread::sleep(Duration::from_millis(100 + 50 * round));
+        assert!(planner.alive() && perception.alive(), "a node died in round {round}");
+    }
+    let r = walk.join().unwrap();
+    assert_eq!(r["falls"], 0, "{r:#}");
+    assert_eq!(r["ending"], "steps_done", "{r:#}");
+    let log = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    let counted = |text: &str, field: &str| -> u64 {
+        text.lines()
+            .filter_map(|l| l.split(&format!("{field}=")).nth(1))
+            .filter_map(|rest| rest.split_whitespace().next()?.parse().ok())
+            .max()
+            .unwrap_or(0)
+    };
+    let planner_log = log("planner.log");
+    assert!(counted(&planner_log, "invalid_impacts") >= 5, "{planner_log}");
+    assert!(counted(&planner_log, "invalid_maps") >= 5, "{planner_log}");
+    assert!(counted(&log("perception.log"), "invalid_scans") >= 5);
+    assert!(r["plans_invalid"].as_u64().unwrap() >= 5, "{r:#}");
+}

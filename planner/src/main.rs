@@ -1,0 +1,351 @@
+//! The planner node: once per step, from the latest impact and terrain map, plan the next N
+//! steps (footholds, motion, gains) and publish `plan` and `planner/status`.
+//!
+//! ```text
+//! footfall-planner --config planner.json5
+//! ```
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use clap::Parser;
+use footfall_model::gait::starting_gait;
+use footfall_model::poincare::{JacobianMethod, Settings};
+use footfall_model::terrain::Terrain;
+use footfall_model::{ModelKind, Walker};
+use footfall_msgs::config::{self, NetConfig};
+use footfall_msgs::net::Node;
+use footfall_msgs::{Impact, PlanMsg, PlannerStatus, TerrainCost, TerrainMap, Topic};
+use footfall_planner::mpc::{status_text, Mpc, MpcSettings, Replan};
+use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
+use footfall_planner::Status;
+use serde::{Deserialize, Serialize};
+
+/// The planner node of footfall: SLQ over Poincaré maps, once per step, over the terrain
+/// perception has mapped so far.
+///
+/// It subscribes to `robot/impact`, `terrain/map` and `terrain/cost` and publishes `plan` and
+/// `planner/status` under `footfall/<robot>/`. Settings come from a JSON5 file (all optional);
+/// flags override it.
+#[derive(Parser, Debug)]
+#[command(name = "footfall-planner", version)]
+struct Args {
+    /// JSON5 configuration file (see deploy/config/planner.json5).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Model to plan for: cgw or five-link.
+    #[arg(long)]
+    model: Option<String>,
+    /// lockstep (wait for the map a touchdown needs; no deadline) or realtime.
+    #[arg(long)]
+    clock: Option<String>,
+    /// Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7448.
+    #[arg(long)]
+    listen: Vec<String>,
+    /// Zenoh endpoints to connect to.
+    #[arg(long)]
+    connect: Vec<String>,
+    /// Robot name (keys are footfall/<robot>/...).
+    #[arg(long)]
+    robot: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct PlannerConfig {
+    model: String,
+    /// Slope of the nominal gait, rad.
+    slope: f64,
+    /// Horizon N, steps.
+    steps: usize,
+    max_iterations: usize,
+    /// Gaps are planned this much wider on each side, m.
+    gap_margin_m: f64,
+    /// Realtime: the solve's deadline as a fraction of the nominal step period.
+    deadline_fraction: f64,
+    clock: String,
+    /// Lockstep: how long to wait for the map a touchdown needs, s.
+    map_wait_s: f64,
+    net: NetConfig,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        PlannerConfig {
+            model: "cgw".into(),
+            slope: 0.0,
+            steps: 5,
+            max_iterations: 20,
+            gap_margin_m: 0.05,
+            deadline_fraction: 0.5,
+            clock: "lockstep".into(),
+            map_wait_s: 10.0,
+            net: NetConfig::default(),
+        }
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,zenoh=warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+    let args = Args::parse();
+    let mut cfg: PlannerConfig = match &args.config {
+        Some(p) => config::load(p)?,
+        None => PlannerConfig::default(),
+    };
+    if let Some(m) = args.model {
+        cfg.model = m;
+    }
+    if let Some(c) = args.clock {
+        cfg.clock = c;
+    }
+    if let Some(r) = args.robot {
+        cfg.net.robot = r;
+    }
+    if !args.listen.is_empty() {
+        cfg.net.listen = args.listen;
+    }
+    if !args.connect.is_empty() {
+        cfg.net.connect = args.connect;
+    }
+    let lockstep = match cfg.clock.as_str() {
+        "lockstep" => true,
+        "realtime" => false,
+        other => bail!("clock `{other}`: expected lockstep or realtime"),
+    };
+    let kind: ModelKind = cfg.model.parse().map_err(|e: String| anyhow::anyhow!(e))?;
+    if kind == ModelKind::Nip {
+        bail!("the planner node plans for cgw or five-link");
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
+            .context("installing the Ctrl-C handler")?;
+    }
+    let (walker, gait) = starting_gait(kind, cfg.slope, &Settings::default())
+        .map_err(|e| anyhow::anyhow!("no nominal gait: {e}"))?;
+    let period = gait.period_s;
+    let bounds = footfall_planner::walk::WalkSettings::for_model(kind, 1, 0.0).bounds;
+    let mut mpc = Mpc::new(
+        walker,
+        gait,
+        MpcSettings {
+            steps: cfg.steps,
+            method: JacobianMethod::Analytic,
+            max_iterations: cfg.max_iterations,
+            gap_margin_m: cfg.gap_margin_m,
+        },
+    );
+    let node = Node::open("planner", &cfg.net)?;
+    let sub_impact = node.subscriber::<Impact>(Topic::Impact)?;
+    let sub_map = node.subscriber::<TerrainMap>(Topic::Map)?;
+    let sub_cost = node.subscriber::<TerrainCost>(Topic::Cost)?;
+    let mut pub_plan = node.publisher::<PlanMsg>(Topic::Plan)?;
+    let mut pub_status = node.publisher::<PlannerStatus>(Topic::PlannerStatus)?;
+    let mut map: Option<TerrainMap> = None;
+    let mut cost: Option<TerrainCost> = None;
+    tracing::info!(model = kind.name(), lockstep, steps = cfg.steps, "planner up");
+    while !stop.load(Ordering::Relaxed) {
+        let Some(first) = sub_impact.recv_timeout(Duration::from_millis(100)) else {
+            drain(&sub_map, &sub_cost, &mut map, &mut cost);
+            continue;
+        };
+        // the newest impact only: an older one is already history
+        let impact = sub_impact.latest().unwrap_or(first);
+        if impact.model != kind.name() {
+            tracing::warn!(model = %impact.model, "impact from another model ignored");
+            continue;
+        }
+        drain(&sub_map, &sub_cost, &mut map, &mut cost);
+        let mut warnings = Vec::new();
+        if lockstep {
+            let end = Instant::now() + Duration::from_secs_f64(cfg.map_wait_s);
+            while !map_covers(&map, &cost, impact.last_scan_seq) && Instant::now() < end {
+                if let Some(m) = sub_map.recv_timeout(Duration::from_millis(20)) {
+                    map = Some(m);
+                }
+                drain(&sub_map, &sub_cost, &mut map, &mut cost);
+            }
+            if !map_covers(&map, &cost, impact.last_scan_seq) {
+                warnings.push(format!(
+                    "no map with scan {} after {:.1} s",
+                    impact.last_scan_seq, cfg.map_wait_s
+                ));
+            }
+        }
+        let (terrain, cloud) = perceived(&map, &cost, cfg.slope, &mut warnings);
+        let started = Instant::now();
+        let deadline = (!lockstep).then(|| started + Duration::from_secs_f64(cfg.deadline_fraction * period));
+        let result = mpc.replan(impact.step, &impact.x, &impact.u, terrain, &cloud, deadline);
+        let solve = started.elapsed().as_secs_f64();
+        let deadline_s = cfg.deadline_fraction * period;
+        let mut status = PlannerStatus {
+            step: impact.step,
+            solve_time_s: solve,
+            deadline_s: if lockstep { 0.0 } else { deadline_s },
+            deadline_missed: !lockstep && solve > deadline_s,
+            ..Default::default()
+        };
+        match result {
+            Ok(r) => {
+                warnings.extend(r.warnings.iter().cloned());
+                let mut msg = plan_msg(&r, mpc.walker(), impact.step, &bounds, solve);
+                status.iterations = msg.iterations;
+                status.cost = if msg.cost.is_finite() { msg.cost } else { 0.0 };
+                status.status = msg.status.clone();
+                if msg.cost.is_infinite() {
+                    msg.cost = 0.0;
+                }
+                pub_plan.publish(&mut msg, impact.header.stamp_ns)?;
+                tracing::info!(
+                    step = impact.step,
+                    first = r.first_step,
+                    iterations = msg.iterations,
+                    solve_ms = solve * 1e3,
+                    status = %msg.status,
+                    "plan"
+                );
+            }
+            Err(e) => {
+                status.status = "failed".into();
+                warnings.push(format!("no plan: {e}"));
+                tracing::warn!(step = impact.step, reason = %e, "planning failed");
+            }
+        }
+        for w in &warnings {
+            tracing::warn!(step = impact.step, "{w}");
+        }
+        status.warnings = warnings;
+        pub_status.publish(&mut status, impact.header.stamp_ns)?;
+    }
+    tracing::info!(
+        impacts = sub_impact.received(),
+        invalid_impacts = sub_impact.invalid(),
+        invalid_maps = sub_map.invalid(),
+        invalid_costs = sub_cost.invalid(),
+        "planner stopping"
+    );
+    node.close()?;
+    Ok(())
+}
+
+fn drain(
+    sub_map: &footfall_msgs::net::Subscriber<TerrainMap>,
+    sub_cost: &footfall_msgs::net::Subscriber<TerrainCost>,
+    map: &mut Option<TerrainMap>,
+    cost: &mut Option<TerrainCost>,
+) {
+    if let Some(m) = sub_map.latest() {
+        *map = Some(m);
+    }
+    if let Some(c) = sub_cost.latest() {
+        *cost = Some(c);
+    }
+}
+
+fn map_covers(map: &Option<TerrainMap>, cost: &Option<TerrainCost>, scan: u64) -> bool {
+    map.as_ref().is_some_and(|m| m.last_scan_seq >= scan)
+        && cost.as_ref().is_some_and(|c| c.last_scan_seq >= scan)
+}
+
+/// The terrain and cost as perceived: the mapped profile, or flat ground before any map.
+fn perceived(
+    map: &Option<TerrainMap>,
+    cost: &Option<TerrainCost>,
+    slope: f64,
+    warnings: &mut Vec<String>,
+) -> (Terrain, CostCloud) {
+    let prior = if slope == 0.0 { Terrain::flat() } else { Terrain::sloped(slope) };
+    let terrain = match map {
+        Some(m) if m.profile_x.len() >= 2 => {
+            let profile = m.profile_x.iter().zip(&m.profile_z).map(|(x, z)| [*x, *z]).collect();
+            let gaps = m.gaps.chunks(2).map(|g| [g[0], g[1]]).collect();
+            match Terrain::new("perceived", profile, gaps, 0.0) {
+                Ok(t) => t,
+                Err(e) => {
+                    warnings.push(format!("unusable map ({e}); planning on the prior"));
+                    prior
+                }
+            }
+        }
+        _ => prior,
+    };
+    let cloud = match cost {
+        Some(c) if !c.x.is_empty() => {
+            match CostCloud::from_points(c.x.iter().zip(&c.cost).map(|(x, v)| [*x, *v]).collect()) {
+                Ok(cl) => cl,
+                Err(e) => {
+                    warnings.push(format!("unusable terrain cost ({e}); derived from the map"));
+                    CostCloud::from_terrain(&terrain, &DeriveParams::default())
+                }
+            }
+        }
+        _ => CostCloud::from_terrain(&terrain, &DeriveParams::default()),
+    };
+    (terrain, cloud)
+}
+
+fn plan_msg(
+    r: &Replan,
+    walker: &footfall_model::AnyWalker,
+    based_on: u64,
+    bounds: &footfall_planner::Bounds,
+    solve: f64,
+) -> PlanMsg {
+    let p = &r.plan;
+    let n = p.u.len();
+    let nx = walker.nx();
+    let nu = walker.nu();
+    let x0 = p.x[0].clone();
+    let mut msg = PlanMsg {
+        first_step: r.first_step,
+        based_on_impact: based_on,
+        nx: nx as u32,
+        nu: nu as u32,
+        u_min: bounds.lower.iter().copied().collect(),
+        u_max: bounds.upper.iter().copied().collect(),
+        iterations: p.iterations() as u32,
+        cost: p.cost,
+        solve_time_s: solve,
+        status: match &p.status {
+            // an infeasible plan still goes out: it is the seed, with no feedback
+            Status::Infeasible(_) => "seed".into(),
+            s => status_text(s),
+        },
+        step_period_s: p.step_period.first().copied().unwrap_or(0.0),
+        ..Default::default()
+    };
+    for i in 0..n {
+        let x = p.x.get(i).unwrap_or(&x0);
+        msg.x.extend(x.iter());
+        msg.u.extend(p.u[i].iter());
+        match p.k_fb.get(i) {
+            // row-major nu × nx
+            Some(k) if p.x.len() > i => {
+                for a in 0..nu {
+                    for b in 0..nx {
+                        msg.k.push(k[(a, b)]);
+                    }
+                }
+            }
+            _ => msg.k.extend(std::iter::repeat(0.0).take(nu * nx)),
+        }
+        msg.footholds.push(x[0] + x[1]);
+        let mut q = footfall_model::FullState::<f64>::zeros(walker.chain().dof());
+        msg.energy.push(match walker.unproject(x.as_slice(), &mut q) {
+            Ok(()) => walker.energy(&q),
+            Err(_) => 0.0,
+        });
+    }
+    msg
+}

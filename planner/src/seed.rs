@@ -1,0 +1,608 @@
+//! Seeding newly perceived terrain by energy management (thesis 6.2, Fig 6.1, 6.6).
+//!
+//! SLQ is local: it needs a seed U* = [u*_0 … u*_N-1] that walks (4.2.1 step 1). Once per step
+//! the planner keeps the N-1 steps it already optimized (Fig 6.6 (5)) and needs one or more new
+//! steps over the terrain just perceived (Fig 6.6 (2)). [`seed_horizon`] stitches the two: it
+//! executes the previous plan's remaining controls from the measured section state through the
+//! Poincaré map P (4.7), then chooses the controls of every new step by the energy method
+//! (Ch. 5, 6.1) and rolls each one out through P, so the returned seed is dynamically feasible by
+//! construction.
+//!
+//! # The choice of a new step
+//!
+//! For the walkers with massive legs the foothold is not a control: it is where the swing leg,
+//! driven by the step's controls, meets the ground. So the energy method is applied to the
+//! *outcomes* of a small family of candidate controls around the nominal ones
+//! ([`candidates`]: the CGW's toe impulses u_I1 / u_I2 (4.1) and hip-PD stiffness, the 5-link's
+//! step length, swing-leg length at touchdown and torso gain (7.1), (7.2), the NIP's step), each
+//! rolled out once through P:
+//!
+//! - **Left of the curve of capture.** The step must not fall, and at its touchdown the walker
+//!   must vault over the new stance foot. The latter is checked on the reduced-order model of
+//!   Fig 6.2 / 6.3 (b)-(c): after the model's own impact map M the walker, taken as rigid,
+//!   rotates about the new foot with kinetic energy 𝒯⁺ and its centre of mass at r_c from the
+//!   foot; it passes the vertical iff 𝒯⁺ > M g (|r_c| - z_c) ([`capture_margin`]). For the NIP
+//!   this is exactly the curve of capture E⁺ = mgl of (5.7). On top of that, every candidate must
+//!   survive [`SeedSettings::lookahead`] further steps under the nominal controls (the massive
+//!   swing leg exchanges energy with the body, which the rigid model ignores, phases (a), (d)).
+//! - **Where the foot may land.** Not in a gap or within [`SeedSettings::lip_margin`] of its
+//!   lips, not within [`SeedSettings::edge_margin`] of a vertical face or slope break (a box's
+//!   corners).
+//! - **Relative to the curve of equal energy.** Each step either accumulates (E_[n+1] > E_[n]:
+//!   left of the curve of equal energy, a short or pushed step), keeps, or sheds energy (a long or
+//!   braked step) (5.9), (5.10). The seeder picks the candidate whose pre-impact energy comes
+//!   closest to a target: the nominal energy, raised ahead of what needs energy
+//!   ([`energy_target`]): a rise of h needs M g h more (the local energy drops by that much on
+//!   stepping up), and a gap or a rise gets [`SeedSettings::accumulate_j`] on top, for the long or
+//!   high step. After the obstacle the target falls back to nominal and the walker sheds the
+//!   surplus.
+//!
+//! Candidates are tried best first; when none of a step's candidates survives, the seeder backs
+//! up one new step and takes that step's next candidate (a depth-first search over the new
+//! steps), within [`SeedSettings::max_rollouts`] evaluations of P. The prefix is never changed.
+//!
+//! Energies are *local*: 𝒯 + 𝒰 with the potential measured from the stance foot's height
+//! (as the NIP's in Ch. 5), so that walking on a slope or on top of a box at constant speed keeps
+//! a constant energy.
+
+use footfall_model::gait::Gait;
+use footfall_model::models::ModelKind;
+use footfall_model::poincare::{step, Settings, StepData};
+use footfall_model::terrain::Ground;
+use footfall_model::{Fall, FullState, ModelError, Terrain, Walker};
+
+/// What the seeder needs to know besides the walker and the terrain.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SeedSettings {
+    /// The nominal controls new steps vary around and the lookahead walks with. `None`: the last
+    /// control of the prefix, or the walker's passive controls without a prefix.
+    pub nominal_u: Option<Vec<f64>>,
+    /// The nominal local pre-impact energy, J. `None`: that of the state after the prefix.
+    pub nominal_energy: Option<f64>,
+    /// Steps under the nominal controls each candidate must survive (0: the step alone).
+    pub lookahead: usize,
+    /// Minimum reduced-order capture margin 𝒯⁺ - M g (|r_c| - z_c) at every new touchdown, J.
+    pub capture_margin_j: f64,
+    /// Keep footholds this far from gap lips, m.
+    pub lip_margin: f64,
+    /// Keep footholds this far from vertical faces and slope breaks, m.
+    pub edge_margin: f64,
+    /// How far ahead of a foothold obstacles raise the energy target, m.
+    pub obstacle_range_m: f64,
+    /// Extra energy wanted ahead of a gap or a rise (on top of M g h), J.
+    pub accumulate_j: f64,
+    /// Weight of the controls' deviation from nominal against 1 J of energy error.
+    pub control_weight: f64,
+    /// Largest number of evaluations of P for the new steps (candidates and lookahead).
+    pub max_rollouts: usize,
+    /// Integrator settings of P.
+    pub poincare: Settings,
+}
+
+impl Default for SeedSettings {
+    fn default() -> Self {
+        SeedSettings {
+            nominal_u: None,
+            nominal_energy: None,
+            lookahead: 2,
+            capture_margin_j: 0.0,
+            lip_margin: 0.03,
+            edge_margin: 0.03,
+            obstacle_range_m: 1.2,
+            accumulate_j: 1.0,
+            control_weight: 0.2,
+            max_rollouts: 2000,
+            poincare: Settings::default(),
+        }
+    }
+}
+
+impl SeedSettings {
+    /// Settings about a period-one gait: its controls are nominal and its energy is taken at its
+    /// pre-impact state on `terrain` (where the plan walks).
+    pub fn for_gait<W: Walker>(w: &W, gait: &Gait) -> SeedSettings {
+        SeedSettings {
+            nominal_u: Some(gait.u.clone()),
+            nominal_energy: local_energy(w, &gait.x).ok(),
+            ..SeedSettings::default()
+        }
+    }
+}
+
+/// How a new step manages energy relative to the curve of equal energy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SeedPhase {
+    /// A step of the previous plan, executed as it was.
+    Prefix,
+    /// E_[n+1] > E_[n]: left of the curve of equal energy.
+    Accumulate,
+    /// |E_[n+1] - E_[n]| within 0.1 % of the nominal energy.
+    Keep,
+    /// E_[n+1] < E_[n]: right of the curve of equal energy.
+    Shed,
+}
+
+/// A seed for SLQ: controls u*_0..N-1 and the states they roll out to.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Seed {
+    /// Controls u*_0..N-1; the first `prefix.len()` are the prefix.
+    pub u: Vec<Vec<f64>>,
+    /// Pre-impact section states x_0..N (x_0 as given).
+    pub x: Vec<Vec<f64>>,
+    /// Footholds x_stance + step of x_1..N, m.
+    pub footholds: Vec<f64>,
+    /// Local pre-impact energies of x_1..N, J.
+    pub energy: Vec<f64>,
+    /// What each step does with the energy.
+    pub phase: Vec<SeedPhase>,
+    /// Reduced-order capture margin at each touchdown x_1..N under the next step's controls
+    /// (the nominal ones after the last), J: positive = left of the curve of capture.
+    pub capture_margin_j: Vec<f64>,
+    /// The energy target each new step aimed at (NaN for prefix steps), J.
+    pub energy_target: Vec<f64>,
+    /// Evaluations of P spent on the new steps.
+    pub rollouts: usize,
+}
+
+impl Seed {
+    /// The controls as SLQ's seed U* ([`crate::slq::solve`]'s `u_init`).
+    pub fn controls(&self) -> Vec<nalgebra::DVector<f64>> {
+        self.u
+            .iter()
+            .map(|u| nalgebra::DVector::from_column_slice(u))
+            .collect()
+    }
+}
+
+/// Why no seed could be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SeedError {
+    #[error("bad seed input: {0}")]
+    Input(String),
+    #[error("the previous plan's control {step} does not walk from its state: {reason}")]
+    PrefixFalls { step: usize, reason: String },
+    #[error("no feasible step {step}: {reason}")]
+    NoFeasibleStep { step: usize, reason: String },
+    #[error("no seed within {rollouts} evaluations of P (stuck at step {step}: {reason})")]
+    Budget {
+        rollouts: usize,
+        step: usize,
+        reason: String,
+    },
+}
+
+/// Local energy 𝒯 + 𝒰 - M g z_stance of a section state, J.
+pub fn local_energy<W: Walker>(w: &W, x: &[f64]) -> Result<f64, ModelError> {
+    let mut q = FullState::<f64>::zeros(w.chain().dof());
+    w.unproject(x, &mut q)?;
+    Ok(local_energy_of(w, &q))
+}
+
+fn local_energy_of<W: Walker>(w: &W, q: &FullState<f64>) -> f64 {
+    let ch = w.chain();
+    w.energy(q) - ch.total_mass() * ch.gravity() * q.base[1]
+}
+
+/// The reduced-order capture margin of a pre-impact section state x under the controls u of the
+/// step it starts (Fig 6.2, 6.3 (b)-(c)): after the impact map M(D⁻¹(x), u), the walker taken
+/// rigid rotates about its new stance foot; with kinetic energy 𝒯⁺ and centre of mass r_c from
+/// the foot it passes over the foot iff 𝒯⁺ > M g (|r_c| - z_c). Returns 𝒯⁺ - M g (|r_c| - z_c),
+/// J; for the NIP it is E⁺ - mgl, the curve of capture (5.7).
+pub fn capture_margin<W: Walker>(w: &W, x: &[f64], u: &[f64]) -> Result<f64, ModelError> {
+    let n = w.chain().dof();
+    let mut q = FullState::<f64>::zeros(n);
+    w.unproject(x, &mut q)?;
+    let mut plus = FullState::<f64>::zeros(n);
+    w.impact(&q, u, &mut plus);
+    let ch = w.chain();
+    let m = ch.total_mass();
+    let (mut cx, mut cz) = (0.0, 0.0);
+    for (a, l) in ch.links().iter().enumerate() {
+        let p = ch.com(plus.base, &plus.phi[..n], a);
+        cx += l.mass * (p[0] - plus.base[0]);
+        cz += l.mass * (p[1] - plus.base[1]);
+    }
+    let (cx, cz) = (cx / m, cz / m);
+    let t = ch.kinetic_energy([0.0; 2], &plus.phi[..n], &plus.dphi[..n]);
+    Ok(t - m * ch.gravity() * ((cx * cx + cz * cz).sqrt() - cz))
+}
+
+/// The pre-impact energy to aim at for a touchdown at `foothold` (see the module docs): the
+/// nominal energy, plus M g h for the highest rise h within `obstacle_range_m` ahead, plus
+/// `accumulate_j` when a gap or a rise of more than 5 mm lies in that range.
+pub fn energy_target<W: Walker>(w: &W, foothold: f64, nominal: f64, s: &SeedSettings) -> f64 {
+    let t = w.terrain();
+    let (a, b) = (foothold, foothold + s.obstacle_range_m);
+    let gap_ahead = t.gaps.iter().any(|g| g[1] > a && g[0] < b);
+    let rise = max_rise(t, a, b);
+    let ch = w.chain();
+    let mut target = nominal + ch.total_mass() * ch.gravity() * rise.max(0.0);
+    if gap_ahead || rise > 0.005 {
+        target += s.accumulate_j;
+    }
+    target
+}
+
+/// The highest point of the profile over (a, b] above the profile at a, m (the slope term
+/// excluded: walking down a slope is not an obstacle).
+fn max_rise(t: &Terrain, a: f64, b: f64) -> f64 {
+    let profile = |x: f64| t.height(x) + x * t.slope.tan();
+    let base = profile(a);
+    t.profile
+        .iter()
+        .filter(|p| p[0] > a && p[0] <= b)
+        .map(|p| p[1])
+        .chain(std::iter::once(profile(b)))
+        .fold(0.0f64, |m, z| m.max(z - base))
+}
+
+/// Why a foothold is not acceptable, if it is not.
+fn foothold_problem(t: &Terrain, f: f64, s: &SeedSettings) -> Option<String> {
+    if let Ground::Gap { x0, x1, .. } = t.ground(f) {
+        return Some(format!("foothold {f:.3} m in the gap [{x0}, {x1}]"));
+    }
+    for g in &t.gaps {
+        if f > g[0] - s.lip_margin && f < g[1] + s.lip_margin {
+            return Some(format!(
+                "foothold {f:.3} m within {} m of the gap [{}, {}]",
+                s.lip_margin, g[0], g[1]
+            ));
+        }
+    }
+    for k in t.kinks() {
+        if (f - k).abs() < s.edge_margin {
+            return Some(format!(
+                "foothold {f:.3} m within {} m of the edge at {k} m",
+                s.edge_margin
+            ));
+        }
+    }
+    None
+}
+
+/// The candidate controls of a new step around the nominal ones, most nominal first: an
+/// "energy knob" per model plus a second axis (see the module docs).
+///
+/// - CGW, u = [u_I1, u_I2, kp1, kp2, kd1, kd2]: knob η ∈ [-1, 0.5]; η < 0 brakes with the
+///   front-toe impulse u_I1 = -1.5 η N s (sheds), η > 0 scales the rear-toe push
+///   u_I2 (1 + 0.4 η) (adds; an absolute 2 η N s when the nominal push is zero), times hip-PD
+///   stiffness kp1 = kp2 ∈ {nominal, 30, 100}, kd = kp / 10.
+/// - 5-link, u = [Kp3, Kp4, Kd3, Kd4, l_step, l_swing]: l_step nominal ± 0.03 / 0.06 / 0.1 m,
+///   times l_swing ∈ {nominal, nominal - 0.02}, times Kp3 ∈ {nominal, 1.5 nominal}.
+/// - NIP, u = [next_step]: the step scaled by 0.5 .. 1.4.
+pub fn candidates(kind: ModelKind, u_nom: &[f64]) -> Vec<Vec<f64>> {
+    let mut out = Vec::new();
+    match kind {
+        ModelKind::Cgw if u_nom.len() == 6 => {
+            let knobs = [0.0, -0.15, 0.1, -0.35, 0.25, -0.6, 0.5, -1.0];
+            let stiff = [None, Some(30.0), Some(100.0)];
+            for k in stiff {
+                for &eta in &knobs {
+                    let mut u = u_nom.to_vec();
+                    if eta < 0.0 {
+                        u[0] = u_nom[0] - 1.5 * eta;
+                    } else if u_nom[1] > 0.0 {
+                        u[1] = u_nom[1] * (1.0 + 0.4 * eta);
+                    } else {
+                        u[1] = 2.0 * eta;
+                    }
+                    if let Some(kp) = k {
+                        u[2] = kp;
+                        u[3] = kp;
+                        u[4] = 0.1 * kp;
+                        u[5] = 0.1 * kp;
+                    }
+                    out.push(u);
+                }
+            }
+        }
+        ModelKind::FiveLink if u_nom.len() == 6 => {
+            let steps = [0.0, -0.03, 0.03, -0.06, 0.06, -0.1, 0.1];
+            for kp3 in [1.0, 1.5] {
+                for dl in [0.0, -0.02] {
+                    for &ds in &steps {
+                        let mut u = u_nom.to_vec();
+                        u[0] = u_nom[0] * kp3;
+                        u[4] = (u_nom[4] + ds).max(0.1);
+                        u[5] = u_nom[5] + dl;
+                        out.push(u);
+                    }
+                }
+            }
+        }
+        ModelKind::Nip if u_nom.len() == 1 => {
+            for f in [1.0, 0.85, 1.15, 0.7, 1.3, 0.5, 1.4] {
+                out.push(vec![u_nom[0] * f]);
+            }
+        }
+        _ => out.push(u_nom.to_vec()),
+    }
+    out
+}
+
+/// Normalized distance of a candidate from the nominal controls (per-entry scale max(1, |u_nom|)).
+fn control_distance(u: &[f64], u_nom: &[f64]) -> f64 {
+    u.iter()
+        .zip(u_nom)
+        .map(|(a, b)| ((a - b) / b.abs().max(1.0)).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// One evaluated candidate of a new step.
+#[derive(Debug, Clone)]
+struct Candidate {
+    u: Vec<f64>,
+    x_next: Vec<f64>,
+    energy: f64,
+    target: f64,
+    score: f64,
+}
+
+/// The candidates of one new step, evaluated and sorted, and the next one to try.
+struct Node {
+    cands: Vec<Candidate>,
+    next: usize,
+    /// Why the last candidates were rejected (for the error).
+    why: String,
+}
+
+struct Search<'a, W: Walker> {
+    w: &'a W,
+    s: &'a SeedSettings,
+    u_nom: Vec<f64>,
+    e_nom: f64,
+    data: StepData,
+    rollouts: usize,
+}
+
+impl<W: Walker> Search<'_, W> {
+    fn roll(&mut self, x: &[f64], u: &[f64]) -> Result<Vec<f64>, ModelError> {
+        self.rollouts += 1;
+        step(self.w, &mut self.data, x, u, None, &self.s.poincare)?;
+        Ok(self.data.x_next.clone())
+    }
+
+    /// Evaluate every candidate of the step from x (one rollout each); keep the ones that land
+    /// on acceptable ground left of the curve of capture, best first.
+    fn expand(&mut self, x: &[f64]) -> Node {
+        let mut cands = Vec::new();
+        let mut why = String::from("no candidate controls");
+        for u in candidates(self.w.kind(), &self.u_nom) {
+            let x_next = match self.roll(x, &u) {
+                Ok(v) => v,
+                Err(e) => {
+                    why = format!("every candidate failed; the last: {e}");
+                    continue;
+                }
+            };
+            let f = x_next[0] + x_next[1];
+            if let Some(p) = foothold_problem(self.w.terrain(), f, self.s) {
+                why = p;
+                continue;
+            }
+            let (Ok(energy), Ok(margin)) = (
+                local_energy(self.w, &x_next),
+                capture_margin(self.w, &x_next, &self.u_nom),
+            ) else {
+                why = format!("the touchdown at {f:.3} m cannot be rebuilt");
+                continue;
+            };
+            if margin < self.s.capture_margin_j {
+                why = format!(
+                    "touchdown at {f:.3} m beyond the curve of capture (margin {margin:.3} J)"
+                );
+                continue;
+            }
+            let target = energy_target(self.w, f, self.e_nom, self.s);
+            let score =
+                (energy - target).abs() + self.s.control_weight * control_distance(&u, &self.u_nom);
+            cands.push(Candidate {
+                u,
+                x_next,
+                energy,
+                target,
+                score,
+            });
+        }
+        cands.sort_by(|a, b| a.score.total_cmp(&b.score));
+        Node {
+            cands,
+            next: 0,
+            why,
+        }
+    }
+
+    /// The candidate survives `lookahead` nominal steps (a foot lost in a gap ends the lookahead
+    /// without rejecting: the search places the feet over gaps itself).
+    fn survives(&mut self, x: &[f64]) -> Result<(), String> {
+        let mut x = x.to_vec();
+        let u = self.u_nom.clone();
+        for k in 0..self.s.lookahead {
+            match self.roll(&x, &u) {
+                Ok(v) => x = v,
+                Err(ModelError::Fell(Fall::FootInGap { .. })) => return Ok(()),
+                Err(e) => return Err(format!("{k} nominal steps later: {e}")),
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Stitch a seed (6.2, Fig 6.1, 6.6): execute `prefix` (the previous plan's remaining controls,
+/// may be empty) from `x0`, then choose controls for the remaining steps up to `n_steps` total by
+/// the energy method over `w.terrain()` (module docs). Every returned step rolls out through P
+/// without a fall; the first `prefix.len()` controls are the prefix, unchanged.
+///
+/// ```
+/// use footfall_model::gait::starting_gait;
+/// use footfall_model::poincare::Settings;
+/// use footfall_model::ModelKind;
+/// use footfall_planner::seed::{seed_horizon, SeedSettings};
+///
+/// let (w, gait) = starting_gait(ModelKind::Cgw, 0.0, &Settings::default()).unwrap();
+/// let s = SeedSettings::for_gait(&w, &gait);
+/// let seed = seed_horizon(&w, &gait.x, &[], 4, &s).unwrap();
+/// assert_eq!((seed.u.len(), seed.x.len(), seed.footholds.len()), (4, 5, 4));
+/// ```
+pub fn seed_horizon<W: Walker>(
+    w: &W,
+    x0: &[f64],
+    prefix: &[Vec<f64>],
+    n_steps: usize,
+    s: &SeedSettings,
+) -> Result<Seed, SeedError> {
+    if n_steps == 0 {
+        return Err(SeedError::Input("a seed needs at least one step".into()));
+    }
+    if prefix.len() > n_steps {
+        return Err(SeedError::Input(format!(
+            "the prefix has {} steps, more than the {n_steps} asked for",
+            prefix.len()
+        )));
+    }
+    if x0.len() != w.nx() || x0.iter().any(|v| !v.is_finite()) {
+        return Err(SeedError::Input(format!(
+            "x0 must be {} finite section coordinates",
+            w.nx()
+        )));
+    }
+    for (k, u) in prefix.iter().enumerate() {
+        if u.len() != w.nu() || u.iter().any(|v| !v.is_finite()) {
+            return Err(SeedError::Input(format!(
+                "prefix control {k} must be {} finite values",
+                w.nu()
+            )));
+        }
+    }
+    let u_nom = match (&s.nominal_u, prefix.last()) {
+        (Some(u), _) => u.clone(),
+        (None, Some(u)) => u.clone(),
+        (None, None) => w.passive_control(),
+    };
+    if u_nom.len() != w.nu() || u_nom.iter().any(|v| !v.is_finite()) {
+        return Err(SeedError::Input(format!(
+            "the nominal controls must be {} finite values",
+            w.nu()
+        )));
+    }
+    let mut data = StepData::new(w);
+    let mut seed = Seed {
+        u: Vec::with_capacity(n_steps),
+        x: vec![x0.to_vec()],
+        footholds: Vec::with_capacity(n_steps),
+        energy: Vec::with_capacity(n_steps),
+        phase: Vec::with_capacity(n_steps),
+        capture_margin_j: Vec::with_capacity(n_steps),
+        energy_target: Vec::with_capacity(n_steps),
+        rollouts: 0,
+    };
+    // (1) of Fig 6.6: the previously optimized steps, as they were
+    let mut x = x0.to_vec();
+    for (k, u) in prefix.iter().enumerate() {
+        step(w, &mut data, &x, u, None, &s.poincare).map_err(|e| SeedError::PrefixFalls {
+            step: k,
+            reason: e.to_string(),
+        })?;
+        x.copy_from_slice(&data.x_next);
+        let e = local_energy_of(w, &data.q_end);
+        seed.u.push(u.clone());
+        seed.x.push(x.clone());
+        seed.footholds.push(x[0] + x[1]);
+        seed.energy.push(e);
+        seed.phase.push(SeedPhase::Prefix);
+        seed.energy_target.push(f64::NAN);
+    }
+    let e_nom = match s.nominal_energy {
+        Some(e) if e.is_finite() => e,
+        Some(e) => return Err(SeedError::Input(format!("nominal energy {e} J"))),
+        None => local_energy(w, &x).map_err(|e| SeedError::Input(e.to_string()))?,
+    };
+    // (2): the new steps, depth first over their candidates
+    let mut search = Search {
+        w,
+        s,
+        u_nom,
+        e_nom,
+        data,
+        rollouts: 0,
+    };
+    let first_new = prefix.len();
+    let n_new = n_steps - first_new;
+    let mut nodes: Vec<Node> = Vec::with_capacity(n_new);
+    let mut chosen: Vec<Candidate> = Vec::with_capacity(n_new);
+    let mut states = vec![x];
+    while chosen.len() < n_new {
+        let k = chosen.len();
+        if nodes.len() == k {
+            let Some(from) = states.last().cloned() else {
+                break;
+            };
+            let node = search.expand(&from);
+            nodes.push(node);
+        }
+        if search.rollouts > s.max_rollouts {
+            return Err(SeedError::Budget {
+                rollouts: search.rollouts,
+                step: first_new + k,
+                reason: nodes[k].why.clone(),
+            });
+        }
+        let node = &mut nodes[k];
+        if node.next < node.cands.len() {
+            let cand = node.cands[node.next].clone();
+            node.next += 1;
+            match search.survives(&cand.x_next) {
+                Ok(()) => {
+                    states.push(cand.x_next.clone());
+                    chosen.push(cand);
+                }
+                Err(why) => nodes[k].why = why,
+            }
+            continue;
+        }
+        // step k has nothing left: back up to step k-1's next candidate
+        if k == 0 {
+            return Err(SeedError::NoFeasibleStep {
+                step: first_new,
+                reason: nodes[0].why.clone(),
+            });
+        }
+        let why = nodes.pop().map(|n| n.why).unwrap_or_default();
+        chosen.pop();
+        states.pop();
+        nodes[k - 1].why = format!("step {} had no feasible successor ({why})", first_new + k);
+    }
+    let mut prev_e = seed
+        .energy
+        .last()
+        .copied()
+        .or_else(|| local_energy(w, x0).ok())
+        .unwrap_or(e_nom);
+    let keep = 1e-3 * e_nom.abs().max(1.0);
+    for c in chosen {
+        let phase = if c.energy > prev_e + keep {
+            SeedPhase::Accumulate
+        } else if c.energy < prev_e - keep {
+            SeedPhase::Shed
+        } else {
+            SeedPhase::Keep
+        };
+        prev_e = c.energy;
+        seed.footholds.push(c.x_next[0] + c.x_next[1]);
+        seed.energy.push(c.energy);
+        seed.phase.push(phase);
+        seed.energy_target.push(c.target);
+        seed.u.push(c.u);
+        seed.x.push(c.x_next);
+    }
+    // the margin of every touchdown under the control that follows it
+    for k in 0..n_steps {
+        let u_next = seed.u.get(k + 1).unwrap_or(&search.u_nom);
+        let m = capture_margin(w, &seed.x[k + 1], u_next).unwrap_or(f64::NAN);
+        seed.capture_margin_j.push(m);
+    }
+    seed.rollouts = search.rollouts;
+    Ok(seed)
+}

@@ -1,0 +1,253 @@
+//! The seeder (thesis 6.2, Fig 6.1, 6.6): seeds over a box and a gap roll out through P without a
+//! fall, stitching keeps the previous plan's steps, and SLQ started from a seed does not raise
+//! its cost.
+
+use footfall_model::gait::{starting_gait, Gait};
+use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
+use footfall_model::{AnyWalker, ModelKind, Terrain, Walker};
+use footfall_planner::seed::{seed_horizon, Seed, SeedError, SeedPhase, SeedSettings};
+use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
+use footfall_planner::walk::{walk_problem, WalkSettings};
+use footfall_planner::{solve, Status};
+use nalgebra::DVector;
+
+const BOX: &str = include_str!("../../deploy/terrains/box.toml");
+
+/// A 5 cm box, 30 cm long, on flat ground.
+const BOX_5CM: &str =
+    "profile = [[-2.0, 0.0], [1.6, 0.0], [1.6, 0.05], [1.9, 0.05], [1.9, 0.0], [12.0, 0.0]]\n";
+/// A 15 cm gap on flat ground.
+const GAP: &str = "profile = [[-2.0, 0.0], [12.0, 0.0]]\ngaps = [[1.5, 1.65]]\n";
+
+fn walker(kind: ModelKind, text: &str) -> (AnyWalker, Gait) {
+    let terrain = Terrain::from_toml_str(text).unwrap();
+    let (w, gait) = starting_gait(kind, terrain.slope, &Settings::default()).unwrap();
+    (w.on(terrain), gait)
+}
+
+/// Roll the seed's controls out again from its x_0 and check they give its states.
+fn check_rolls_out(w: &AnyWalker, seed: &Seed) {
+    let mut d = StepData::new(w);
+    let mut x = seed.x[0].clone();
+    for (k, u) in seed.u.iter().enumerate() {
+        step(w, &mut d, &x, u, None, &Settings::default())
+            .unwrap_or_else(|e| panic!("step {k} of the seed does not walk: {e}"));
+        x.copy_from_slice(&d.x_next);
+        for (a, b) in x.iter().zip(&seed.x[k + 1]) {
+            assert!(
+                (a - b).abs() < 1e-12,
+                "step {k}: {x:?} vs {:?}",
+                seed.x[k + 1]
+            );
+        }
+    }
+}
+
+fn show(label: &str, seed: &Seed) {
+    println!("{label}: {} rollouts", seed.rollouts);
+    for k in 0..seed.u.len() {
+        println!(
+            "  {k}: f {:.3} E {:.2} (target {:.2}) margin {:.2} {:?} u {:?}",
+            seed.footholds[k],
+            seed.energy[k],
+            seed.energy_target[k],
+            seed.capture_margin_j[k],
+            seed.phase[k],
+            seed.u[k]
+                .iter()
+                .map(|v| (v * 1000.0).round() / 1000.0)
+                .collect::<Vec<_>>()
+        );
+    }
+}
+
+fn away_from_edges(seed: &Seed, t: &Terrain, margin: f64) {
+    for &f in &seed.footholds {
+        for k in t.kinks() {
+            assert!((f - k).abs() >= margin, "foothold {f} near the edge {k}");
+        }
+        for g in &t.gaps {
+            assert!(
+                f <= g[0] - margin || f >= g[1] + margin,
+                "foothold {f} at the gap {g:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn cgw_seed_over_boxes_gets_past_them_clear_of_the_edges() {
+    for text in [BOX, BOX_5CM] {
+        let (w, gait) = walker(ModelKind::Cgw, text);
+        let s = SeedSettings::for_gait(&w, &gait);
+        let t0 = std::time::Instant::now();
+        let seed = seed_horizon(&w, &gait.x, &[], 10, &s).unwrap();
+        println!("{:?}", t0.elapsed());
+        show("cgw box", &seed);
+        check_rolls_out(&w, &seed);
+        away_from_edges(&seed, w.terrain(), s.edge_margin);
+        // it gets past the box, and the nominal walk would not have: its third foothold is the
+        // box's face at 1.6 m
+        assert!(
+            *seed.footholds.last().unwrap() > 2.2,
+            "{:?}",
+            seed.footholds
+        );
+        assert!((3.0 * gait.x[1] - 1.6).abs() < s.edge_margin);
+        // ahead of the box the target is raised by M g h
+        let h = w.terrain().height(1.7);
+        let raised = seed.energy_target[0] - s.nominal_energy.unwrap();
+        assert!(raised > 0.9 * 20.0 * 9.81 * h, "{raised}");
+        assert!(seed.capture_margin_j.iter().all(|&m| m > 0.0));
+    }
+}
+
+#[test]
+fn cgw_seed_over_a_gap_keeps_its_feet_out_of_it() {
+    let (w, gait) = walker(ModelKind::Cgw, GAP);
+    let s = SeedSettings::for_gait(&w, &gait);
+    let seed = seed_horizon(&w, &gait.x, &[], 10, &s).unwrap();
+    show("cgw gap", &seed);
+    check_rolls_out(&w, &seed);
+    away_from_edges(&seed, w.terrain(), s.lip_margin);
+    assert!(*seed.footholds.last().unwrap() > 2.5);
+}
+
+#[test]
+fn five_link_seeds_over_the_box_and_a_gap_are_feasible() {
+    for text in [BOX, GAP] {
+        let (w, gait) = walker(ModelKind::FiveLink, text);
+        let s = SeedSettings::for_gait(&w, &gait);
+        let t0 = std::time::Instant::now();
+        let seed = seed_horizon(&w, &gait.x, &[], 8, &s).unwrap();
+        println!("{:?}", t0.elapsed());
+        show("five-link", &seed);
+        check_rolls_out(&w, &seed);
+        away_from_edges(&seed, w.terrain(), s.edge_margin.min(s.lip_margin));
+        assert!(
+            *seed.footholds.last().unwrap() > 1.9,
+            "{:?}",
+            seed.footholds
+        );
+    }
+}
+
+#[test]
+fn stitching_after_n_minus_1_steps_keeps_the_prefix() {
+    let (w, gait) = walker(ModelKind::Cgw, BOX);
+    let s = SeedSettings::for_gait(&w, &gait);
+    let n = 8;
+    let first = seed_horizon(&w, &gait.x, &[], n, &s).unwrap();
+    // one step later: the robot executed u_0 and stands at x_1; the previous plan's N-1 steps
+    let prefix: Vec<Vec<f64>> = first.u[1..].to_vec();
+    let t0 = std::time::Instant::now();
+    let next = seed_horizon(&w, &first.x[1], &prefix, n, &s).unwrap();
+    println!("stitch: {:?}, {} rollouts", t0.elapsed(), next.rollouts);
+    assert_eq!(next.u.len(), n);
+    assert_eq!(&next.u[..n - 1], &prefix[..]);
+    assert_eq!(&next.x[..n], &first.x[1..]);
+    assert_eq!(&next.phase[..n - 1], &vec![SeedPhase::Prefix; n - 1][..]);
+    assert_ne!(next.phase[n - 1], SeedPhase::Prefix);
+    assert!(next.footholds[n - 1] > next.footholds[n - 2]);
+    check_rolls_out(&w, &next);
+    // the new step costs a few candidate rollouts, not a search
+    assert!(next.rollouts <= 3 * 24 + 10, "{}", next.rollouts);
+}
+
+#[test]
+fn a_prefix_that_falls_is_an_error_naming_its_step() {
+    let (w, gait) = walker(ModelKind::Cgw, BOX);
+    let s = SeedSettings::for_gait(&w, &gait);
+    // a rear-toe push three times the nominal one throws the walker over (it falls)
+    let mut bad = gait.u.clone();
+    bad[1] *= 3.0;
+    let prefix = vec![gait.u.clone(), bad];
+    match seed_horizon(&w, &gait.x, &prefix, 5, &s) {
+        Err(SeedError::PrefixFalls { step, reason }) => {
+            assert_eq!(step, 1);
+            assert!(reason.contains("fell"), "{reason}");
+        }
+        other => panic!("expected PrefixFalls, got {other:?}"),
+    }
+    // bad input is an error, not a panic
+    assert!(matches!(
+        seed_horizon(&w, &gait.x, &[], 0, &s),
+        Err(SeedError::Input(_))
+    ));
+    assert!(matches!(
+        seed_horizon(&w, &[0.0, f64::NAN, 0.0, 0.0], &[], 3, &s),
+        Err(SeedError::Input(_))
+    ));
+    assert!(matches!(
+        seed_horizon(&w, &gait.x, &[vec![0.0; 2]], 3, &s),
+        Err(SeedError::Input(_))
+    ));
+}
+
+#[test]
+fn an_impassable_gap_is_no_feasible_step_not_a_panic() {
+    // 1.2 m of nothing: no step of the CGW reaches across
+    let (w, gait) = walker(
+        ModelKind::Cgw,
+        "profile = [[-2.0, 0.0], [12.0, 0.0]]\ngaps = [[1.0, 2.2]]\n",
+    );
+    let s = SeedSettings {
+        max_rollouts: 3000,
+        ..SeedSettings::for_gait(&w, &gait)
+    };
+    match seed_horizon(&w, &gait.x, &[], 6, &s) {
+        Err(SeedError::NoFeasibleStep { reason, .. }) | Err(SeedError::Budget { reason, .. }) => {
+            assert!(!reason.is_empty())
+        }
+        other => panic!("expected no feasible step, got {other:?}"),
+    }
+}
+
+#[test]
+fn slq_from_the_seed_does_not_raise_the_cost() {
+    for (kind, text, n) in [(ModelKind::Cgw, BOX_5CM, 8), (ModelKind::FiveLink, BOX, 6)] {
+        let (w, gait) = walker(kind, text);
+        let terrain = w.terrain().clone();
+        let s = SeedSettings::for_gait(&w, &gait);
+        let seed = seed_horizon(&w, &gait.x, &[], n, &s).unwrap();
+        let cloud = CostCloud::from_terrain_in(&terrain, -1.0, 10.0, &DeriveParams::default());
+        let ws = WalkSettings::for_model(kind, n, 0.0);
+        let mut p = walk_problem(w, &gait, &cloud, &ws, JacobianMethod::Analytic).unwrap();
+        let u0: Vec<DVector<f64>> = seed.controls();
+        let t0 = std::time::Instant::now();
+        let plan = solve(&mut p.model, &p.cost, &p.x0, &u0, &p.options).unwrap();
+        println!(
+            "{kind:?}: {:?} in {} iterations, cost {} -> {}, {:?}",
+            plan.status,
+            plan.iterations(),
+            plan.log[0].cost,
+            plan.cost,
+            t0.elapsed()
+        );
+        assert!(
+            matches!(plan.status, Status::Converged | Status::MaxIterations),
+            "{:?}",
+            plan.status
+        );
+        // the seed's rollout is SLQ's iteration 0: the seed walks
+        for (a, b) in plan.log[0].footholds.iter().zip(&seed.footholds) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
+        assert!(plan.cost <= plan.log[0].cost);
+        // the nominal seed hits the box, whose cost the seed and the plan avoid
+        let nominal = solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).unwrap();
+        println!(
+            "{kind:?} from the gait's controls: {:?}, cost {}",
+            nominal.status, nominal.cost
+        );
+    }
+}
+
+#[test]
+fn the_same_inputs_give_bit_identical_seeds() {
+    let (w, gait) = walker(ModelKind::Cgw, GAP);
+    let s = SeedSettings::for_gait(&w, &gait);
+    let a = seed_horizon(&w, &gait.x, &[], 6, &s).unwrap();
+    let b = seed_horizon(&w, &gait.x, &[], 6, &s).unwrap();
+    assert_eq!(a, b);
+}

@@ -1,0 +1,119 @@
+//! The simulated robot node: ground-truth physics of the CGW or the 5-link on a terrain file,
+//! noisy sensors, the controller at the control rate, and the topics the hardware bridge
+//! publishes.
+//!
+//! ```text
+//! footfall-sim --config sim.json5
+//! footfall-sim --model cgw --terrain deploy/terrains/course.toml --clock realtime
+//! ```
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::Context;
+use clap::Parser;
+use footfall_msgs::config;
+use footfall_sim::node::{run, Clock, SimConfig};
+
+/// The simulated robot of footfall: physics, sensors and the controller, on zenoh.
+///
+/// Publishes robot/feedback, robot/state, robot/impact, sensor/scan and sim/truth under
+/// footfall/<robot>/ and executes the plans it receives on `plan`. Settings come from a JSON5
+/// file (all optional); flags override it. In lockstep (the default) it waits at each touchdown
+/// for the plan it needs, so results do not depend on the machine's speed.
+#[derive(Parser, Debug)]
+#[command(name = "footfall-sim", version)]
+struct Args {
+    /// JSON5 configuration file (see deploy/config/sim.json5).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// cgw or five-link.
+    #[arg(long)]
+    model: Option<String>,
+    /// The true terrain (TOML).
+    #[arg(long)]
+    terrain: Option<PathBuf>,
+    /// lockstep or realtime.
+    #[arg(long)]
+    clock: Option<String>,
+    /// Stop after this many steps.
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Seed of the sensor noise.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Write the summary of the run here (JSON).
+    #[arg(long)]
+    summary: Option<PathBuf>,
+    /// Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    listen: Vec<String>,
+    /// Zenoh endpoints to connect to.
+    #[arg(long)]
+    connect: Vec<String>,
+}
+
+fn main() -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,zenoh=warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+    let a = Args::parse();
+    let mut cfg: SimConfig = match &a.config {
+        Some(p) => config::load(p)?,
+        None => SimConfig::default(),
+    };
+    if let Some(v) = a.model {
+        cfg.model = v;
+    }
+    if let Some(v) = a.terrain {
+        cfg.terrain = Some(v);
+    }
+    if let Some(v) = a.clock {
+        cfg.clock = match v.as_str() {
+            "lockstep" => Clock::Lockstep,
+            "realtime" => Clock::Realtime,
+            other => anyhow::bail!("--clock {other}: expected lockstep or realtime"),
+        };
+    }
+    if let Some(v) = a.steps {
+        cfg.steps = v;
+    }
+    if let Some(v) = a.seed {
+        cfg.seed = v;
+    }
+    if let Some(v) = a.summary {
+        cfg.summary = Some(v);
+    }
+    if !a.listen.is_empty() {
+        cfg.net.listen = a.listen;
+    }
+    if !a.connect.is_empty() {
+        cfg.net.connect = a.connect;
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
+            .context("installing the Ctrl-C handler")?;
+    }
+    let summary = run(&cfg, &stop)?;
+    tracing::info!(
+        steps = summary.steps,
+        distance_m = summary.distance_m,
+        falls = summary.falls,
+        ending = ?summary.ending,
+        rtf = summary.real_time_factor,
+        "walk ended"
+    );
+    if let Some(p) = &cfg.summary {
+        std::fs::write(p, serde_json::to_string_pretty(&summary)?)
+            .with_context(|| format!("writing the summary {}", p.display()))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,553 @@
+//! The simulated robot as a zenoh node: the same topics the hardware bridge publishes.
+//!
+//! One loop at the control rate: sensors → controller → physics, with the touchdown handled at
+//! its exact instant. Two clocks:
+//! - **real time**: the loop sleeps to keep sim time on the wall clock and takes whatever plan
+//!   has arrived by each touchdown;
+//! - **lockstep**: as fast as possible, but at touchdown n+1 it waits for the plan made from
+//!   touchdown n (while the planner is alive), so a run does not depend on the machine's speed.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use footfall_controller::{Controller, ControllerConfig, Mode, Plan, StepPlan, StepSource};
+use footfall_model::gait::starting_gait;
+use footfall_model::poincare::Settings;
+use footfall_model::terrain::Terrain;
+use footfall_model::{ModelKind, Walker};
+use footfall_msgs::config::NetConfig;
+use footfall_msgs::net::{NetError, Node};
+use footfall_msgs::{
+    Feedback, Impact, PlanMsg, RobotState, Scan, SimTruth, Topic,
+};
+use footfall_perception::{cast, Camera};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::{camera_pose, measure_into, Advance, SensorNoise, World};
+
+/// Which clock drives the simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Clock {
+    Realtime,
+    Lockstep,
+}
+
+/// The sim node's configuration (a JSON5 file; every field has a default).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimConfig {
+    /// `cgw` or `five-link`.
+    pub model: String,
+    /// The true terrain (TOML); `None` is flat ground.
+    pub terrain: Option<PathBuf>,
+    /// Stop after this many steps.
+    pub steps: u64,
+    /// Where the stance foot starts, m.
+    pub start_x: f64,
+    /// Controller rate, Hz.
+    pub rate_hz: f64,
+    pub clock: Clock,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    pub noise: NoiseConfig,
+    pub camera: Camera,
+    /// Rate of `robot/state` and `sim/truth`, Hz.
+    pub state_rate_hz: f64,
+    /// Pushes: [time s, horizontal impulse at the hip N s].
+    pub pushes: Vec<[f64; 2]>,
+    /// Lockstep: how long to wait for a plan at a touchdown before going on without it, s.
+    pub plan_timeout_s: f64,
+    /// How long to wait for the planner and perception to come up before walking, s.
+    pub startup_timeout_s: f64,
+    /// Write the run's summary here as JSON.
+    pub summary: Option<PathBuf>,
+    pub net: NetConfig,
+}
+
+/// Sensor noise (standard deviations).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NoiseConfig {
+    pub encoder_rad: f64,
+    pub imu_angle_rad: f64,
+    pub imu_rate_rad_s: f64,
+}
+
+impl Default for NoiseConfig {
+    fn default() -> Self {
+        let d = SensorNoise::default();
+        NoiseConfig {
+            encoder_rad: d.encoder_std_rad,
+            imu_angle_rad: d.imu_angle_std_rad,
+            imu_rate_rad_s: d.imu_rate_std_rad_s,
+        }
+    }
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            model: "cgw".into(),
+            terrain: None,
+            steps: 30,
+            start_x: 0.0,
+            rate_hz: 1000.0,
+            clock: Clock::Lockstep,
+            seed: 1,
+            noise: NoiseConfig::default(),
+            camera: Camera::default(),
+            state_rate_hz: 100.0,
+            pushes: Vec::new(),
+            plan_timeout_s: 30.0,
+            startup_timeout_s: 30.0,
+            summary: None,
+            net: NetConfig::default(),
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ending {
+    /// The stance foot passed 1 m before the terrain's last point.
+    ReachedEnd,
+    /// The step budget ran out.
+    StepsDone,
+    /// The safe stop: the walker stands.
+    Stood,
+    Fell,
+    /// Ctrl-C.
+    Interrupted,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SimSummary {
+    pub model: String,
+    pub steps: u64,
+    pub distance_m: f64,
+    pub falls: u64,
+    pub fall_reason: Option<String>,
+    pub ending: Ending,
+    pub reached_end: bool,
+    pub sim_time_s: f64,
+    pub wall_time_s: f64,
+    pub real_time_factor: f64,
+    pub footholds: Vec<f64>,
+    /// Where each touchdown's controls came from: plan, continued_plan, nominal, capture_step.
+    pub step_sources: Vec<String>,
+    pub plans_received: u64,
+    pub plans_invalid: u64,
+    pub plans_rejected: u64,
+    pub plan_waits_timed_out: u64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error(transparent)]
+    Net(#[from] NetError),
+    #[error("terrain {path}: {reason}")]
+    Terrain { path: PathBuf, reason: String },
+    #[error("{0}")]
+    Setup(String),
+}
+
+fn source_code(s: StepSource) -> u8 {
+    match s {
+        StepSource::Plan => 0,
+        StepSource::ContinuedPlan => 1,
+        StepSource::Nominal => 2,
+        StepSource::CaptureStep => 3,
+    }
+}
+
+fn source_name(s: StepSource) -> &'static str {
+    match s {
+        StepSource::Plan => "plan",
+        StepSource::ContinuedPlan => "continued_plan",
+        StepSource::Nominal => "nominal",
+        StepSource::CaptureStep => "capture_step",
+    }
+}
+
+/// The controller's plan from a message (sizes were validated on receipt).
+pub fn plan_from_msg(m: &PlanMsg) -> Plan {
+    let (nx, nu) = (m.nx as usize, m.nu as usize);
+    let steps = (0..m.steps())
+        .map(|i| StepPlan {
+            x: m.x[i * nx..(i + 1) * nx].to_vec(),
+            u: m.u[i * nu..(i + 1) * nu].to_vec(),
+            k: m.k[i * nu * nx..(i + 1) * nu * nx].to_vec(),
+        })
+        .collect();
+    Plan {
+        first_step: m.first_step,
+        steps,
+        u_min: m.u_min.clone(),
+        u_max: m.u_max.clone(),
+    }
+}
+
+/// Load a terrain file, or flat ground.
+pub fn load_terrain(path: Option<&PathBuf>) -> Result<Terrain, NodeError> {
+    match path {
+        None => Ok(Terrain::flat()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| NodeError::Terrain {
+                path: p.clone(),
+                reason: e.to_string(),
+            })?;
+            Terrain::from_toml_str(&text).map_err(|e| NodeError::Terrain {
+                path: p.clone(),
+                reason: e.to_string(),
+            })
+        }
+    }
+}
+
+fn ns(t: f64) -> u64 {
+    (t.max(0.0) * 1e9).round() as u64
+}
+
+/// Run the simulated robot until the walk ends or `stop` is set.
+pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> {
+    let kind: ModelKind = cfg
+        .model
+        .parse()
+        .map_err(|e: String| NodeError::Setup(e))?;
+    if kind == ModelKind::Nip {
+        return Err(NodeError::Setup(
+            "the NIP has no controller to simulate; use cgw or five-link".into(),
+        ));
+    }
+    if !(cfg.rate_hz.is_finite() && cfg.rate_hz >= 10.0) {
+        return Err(NodeError::Setup(format!(
+            "rate_hz = {} (needs at least 10 Hz)",
+            cfg.rate_hz
+        )));
+    }
+    let terrain = load_terrain(cfg.terrain.as_ref())?;
+    let end_x = terrain.x_range().1 - 1.0;
+    let (walker, gait) = starting_gait(kind, terrain.slope, &Settings::default())
+        .map_err(|e| NodeError::Setup(format!("no starting gait: {e}")))?;
+    let walker = walker.on(terrain.clone());
+    let mut x0 = gait.x.clone();
+    x0[0] = cfg.start_x;
+    let mut world = World::new(walker.clone(), &x0, &gait.u)
+        .map_err(|e| NodeError::Setup(format!("the start state: {e}")))?;
+    let mut ctl = Controller::new(
+        walker.clone(),
+        ControllerConfig::default(),
+        world.state(),
+        gait.u.clone(),
+    );
+    let noise = SensorNoise {
+        encoder_std_rad: cfg.noise.encoder_rad,
+        imu_angle_std_rad: cfg.noise.imu_angle_rad,
+        imu_rate_std_rad_s: cfg.noise.imu_rate_rad_s,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut cam_rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_add(0x5eed));
+
+    let node = Node::open("sim", &cfg.net)?;
+    let mut pub_feedback = node.publisher::<Feedback>(Topic::Feedback)?;
+    let mut pub_state = node.publisher::<RobotState>(Topic::State)?;
+    let mut pub_impact = node.publisher::<Impact>(Topic::Impact)?;
+    let mut pub_scan = node.publisher::<Scan>(Topic::Scan)?;
+    let mut pub_truth = node.publisher::<SimTruth>(Topic::Truth)?;
+    let sub_plan = node.subscriber::<PlanMsg>(Topic::Plan)?;
+    let mut planner = node.watch("planner")?;
+    let mut perception = node.watch("perception")?;
+    let startup = Duration::from_secs_f64(cfg.startup_timeout_s.max(0.0));
+    let planner_up = planner.wait_alive(startup);
+    let perception_up = perception.wait_alive(startup);
+    tracing::info!(planner_up, perception_up, "starting the walk");
+    // subscriptions need a moment to propagate between peers
+    std::thread::sleep(Duration::from_millis(300));
+
+    let dt = 1.0 / cfg.rate_hz;
+    let scan_every = (cfg.rate_hz / cfg.camera.rate_hz.max(1e-3)).round().max(1.0) as u64;
+    let state_every = (cfg.rate_hz / cfg.state_rate_hz.max(1e-3)).round().max(1.0) as u64;
+    let k = walker.chain().dynamic_dof();
+    let mut force = vec![0.0; k];
+    let mut m = footfall_controller::Measurement {
+        t: 0.0,
+        encoders: vec![0.0; k],
+        imu_angle: 0.0,
+        imu_rate: 0.0,
+        contact: [true, false],
+    };
+    let mut summary = SimSummary {
+        model: kind.name().into(),
+        steps: 0,
+        distance_m: 0.0,
+        falls: 0,
+        fall_reason: None,
+        ending: Ending::Interrupted,
+        reached_end: false,
+        sim_time_s: 0.0,
+        wall_time_s: 0.0,
+        real_time_factor: 0.0,
+        footholds: Vec::new(),
+        step_sources: Vec::new(),
+        plans_received: 0,
+        plans_invalid: 0,
+        plans_rejected: 0,
+        plan_waits_timed_out: 0,
+    };
+    let mut pushes = cfg.pushes.clone();
+    pushes.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let mut next_push = 0;
+    let start_x = world.stance_foot()[0];
+    let wall = Instant::now();
+    let mut last_impact: u64 = 0;
+    // touchdown 0: the start state, so the planner can plan the first steps
+    let mut impact = Impact {
+        step: 0,
+        model: kind.name().into(),
+        x: x0.clone(),
+        u: gait.u.clone(),
+        source: source_code(StepSource::Nominal),
+        last_scan_seq: 0,
+        ..Default::default()
+    };
+    let mut last_scan_seq = 0u64;
+    let mut have_scan = false;
+    // a first scan before the first plan
+    publish_scan(&world, &cfg.camera, &mut cam_rng, &mut pub_scan, &mut have_scan, &mut last_scan_seq)?;
+    impact.last_scan_seq = last_scan_seq;
+    pub_impact.publish(&mut impact, 0)?;
+    let mut tick: u64 = 0;
+    // the newest impact a received plan was made from
+    let mut newest_based_on: Option<u64> = None;
+    let ending = loop {
+        if stop.load(Ordering::Relaxed) {
+            break Ending::Interrupted;
+        }
+        // plans and the planner's liveliness
+        while let Some(p) = sub_plan.try_recv() {
+            newest_based_on = newest_based_on.max(Some(p.based_on_impact));
+            match ctl.set_plan(plan_from_msg(&p)) {
+                Ok(()) => summary.plans_received += 1,
+                Err(e) => {
+                    summary.plans_rejected += 1;
+                    tracing::warn!(reason = %e, "plan rejected by the controller");
+                }
+            }
+        }
+        ctl.set_planner_alive(planner.alive());
+        let t = world.time();
+        while next_push < pushes.len() && pushes[next_push][0] <= t {
+            world.push(pushes[next_push][1]);
+            tracing::info!(t, impulse = pushes[next_push][1], "push");
+            next_push += 1;
+        }
+        measure_into(&world, &noise, &mut rng, &mut m);
+        ctl.tick(&m, &mut force);
+        let mut fb = Feedback {
+            position: m.encoders.clone(),
+            velocity: ctl.estimate().dphi[..k].to_vec(),
+            effort: force.clone(),
+            imu_angle: m.imu_angle,
+            imu_rate: m.imu_rate,
+            contact: m.contact,
+            ..Default::default()
+        };
+        pub_feedback.publish(&mut fb, ns(t))?;
+        if tick % scan_every == 0 {
+            publish_scan(&world, &cfg.camera, &mut cam_rng, &mut pub_scan, &mut have_scan, &mut last_scan_seq)?;
+        }
+        if tick % state_every == 0 {
+            publish_state(&world, &ctl, &mut pub_state, &mut pub_truth, false)?;
+        }
+        tick += 1;
+        match world.advance(dt, &force) {
+            Advance::Ran => {}
+            Advance::Touchdown { t } => {
+                // lockstep: the plan made from the previous touchdown is needed now
+                if cfg.clock == Clock::Lockstep && planner.alive() && ctl.mode() == Mode::Walking {
+                    let waited = newest_based_on.is_some_and(|b| b >= last_impact)
+                        || wait_plan(&sub_plan, &mut ctl, &mut planner, last_impact, cfg, &mut summary, &mut newest_based_on);
+                    if !waited {
+                        summary.plan_waits_timed_out += 1;
+                    }
+                }
+                measure_into(&world, &noise, &mut rng, &mut m);
+                m.t = t;
+                let td = ctl.touchdown(&m);
+                if let Err(e) = world.apply_impact(&td.u) {
+                    summary.falls += 1;
+                    summary.fall_reason = Some(format!("impact: {e}"));
+                    break Ending::Fell;
+                }
+                force.copy_from_slice(&td.force);
+                summary.steps = td.step;
+                summary.footholds.push(world.stance_foot()[0]);
+                summary.step_sources.push(source_name(td.source).into());
+                last_impact = td.step;
+                let mut imp = Impact {
+                    step: td.step,
+                    model: kind.name().into(),
+                    x: td.x.clone(),
+                    u: td.u.clone(),
+                    source: source_code(td.source),
+                    last_scan_seq,
+                    ..Default::default()
+                };
+                pub_impact.publish(&mut imp, ns(t))?;
+                tracing::info!(
+                    step = td.step,
+                    x = world.stance_foot()[0],
+                    energy = world.energy(),
+                    source = source_name(td.source),
+                    "touchdown"
+                );
+                if world.stance_foot()[0] >= end_x {
+                    break Ending::ReachedEnd;
+                }
+                if td.step >= cfg.steps {
+                    break Ending::StepsDone;
+                }
+            }
+            Advance::Stood { .. } => break Ending::Stood,
+            Advance::Fell(f) => {
+                summary.falls += 1;
+                summary.fall_reason = Some(f.to_string());
+                break Ending::Fell;
+            }
+        }
+        if cfg.clock == Clock::Realtime {
+            let due = Duration::from_secs_f64(world.time());
+            let el = wall.elapsed();
+            if due > el {
+                std::thread::sleep(due - el);
+            }
+        }
+    };
+    publish_state(&world, &ctl, &mut pub_state, &mut pub_truth, ending == Ending::Fell)?;
+    summary.ending = ending;
+    summary.reached_end = ending == Ending::ReachedEnd;
+    summary.distance_m = world.stance_foot()[0] - start_x;
+    summary.sim_time_s = world.time();
+    summary.wall_time_s = wall.elapsed().as_secs_f64();
+    summary.real_time_factor = summary.sim_time_s / summary.wall_time_s.max(1e-9);
+    summary.plans_invalid = sub_plan.invalid();
+    // let the last messages leave before the session closes
+    std::thread::sleep(Duration::from_millis(200));
+    Ok(summary)
+}
+
+fn wait_plan(
+    sub: &footfall_msgs::net::Subscriber<PlanMsg>,
+    ctl: &mut Controller,
+    planner: &mut footfall_msgs::net::Liveliness,
+    based_on: u64,
+    cfg: &SimConfig,
+    summary: &mut SimSummary,
+    newest_based_on: &mut Option<u64>,
+) -> bool {
+    let end = Instant::now() + Duration::from_secs_f64(cfg.plan_timeout_s.max(0.0));
+    while Instant::now() < end {
+        if let Some(p) = sub.recv_timeout(Duration::from_millis(50)) {
+            let fresh = p.based_on_impact >= based_on;
+            *newest_based_on = (*newest_based_on).max(Some(p.based_on_impact));
+            match ctl.set_plan(plan_from_msg(&p)) {
+                Ok(()) => summary.plans_received += 1,
+                Err(e) => {
+                    summary.plans_rejected += 1;
+                    tracing::warn!(reason = %e, "plan rejected by the controller");
+                }
+            }
+            if fresh {
+                return true;
+            }
+        }
+        if !planner.alive() {
+            ctl.set_planner_alive(false);
+            return false;
+        }
+    }
+    false
+}
+
+fn publish_scan(
+    world: &World,
+    cam: &Camera,
+    rng: &mut ChaCha8Rng,
+    publ: &mut footfall_msgs::net::Publisher<Scan>,
+    have: &mut bool,
+    last_seq: &mut u64,
+) -> Result<(), NetError> {
+    let pose = camera_pose(world);
+    let s = cast(world.walker().terrain(), &pose, cam, rng);
+    let mut msg = Scan {
+        sensor_x: pose.x,
+        sensor_z: pose.z,
+        sensor_pitch: pose.pitch_rad,
+        pose_variance: 0.0,
+        range_max: cam.range_max_m,
+        fov: cam.fov_rad,
+        mount_pitch: cam.pitch_rad,
+        noise_std: cam.noise_std_m,
+        angles: s.angles,
+        ranges: s.ranges,
+        ..Default::default()
+    };
+    *last_seq = publ.next_seq();
+    *have = true;
+    publ.publish(&mut msg, ns(world.time()))
+}
+
+fn publish_state(
+    world: &World,
+    ctl: &Controller,
+    pub_state: &mut footfall_msgs::net::Publisher<RobotState>,
+    pub_truth: &mut footfall_msgs::net::Publisher<SimTruth>,
+    fallen: bool,
+) -> Result<(), NetError> {
+    let est = ctl.estimate();
+    let walker = world.walker();
+    let n = est.n;
+    let hip = walker.chain().joint(est.base, &est.phi[..n], walker.hip_joint());
+    let mut st = RobotState {
+        step: ctl.step_index(),
+        time_in_step_s: ctl.time_in_step(),
+        mode: match ctl.mode() {
+            Mode::Walking => 0,
+            Mode::SafeStop => 1,
+            Mode::Stopped => 2,
+        },
+        stance_x: est.base[0],
+        stance_z: est.base[1],
+        hip_x: hip[0],
+        hip_z: hip[1],
+        phi: est.phi[..n].to_vec(),
+        dphi: est.dphi[..n].to_vec(),
+        energy_j: ctl.energy(),
+        ..Default::default()
+    };
+    let t = ns(world.time());
+    pub_state.publish(&mut st, t)?;
+    let q = world.state();
+    let h = world.hip();
+    let f = world.stance_foot();
+    let mut tr = SimTruth {
+        step: world.step_index(),
+        stance_x: f[0],
+        stance_z: f[1],
+        hip_x: h[0],
+        hip_z: h[1],
+        phi: q.phi[..q.n].to_vec(),
+        dphi: q.dphi[..q.n].to_vec(),
+        energy_j: world.energy(),
+        fallen,
+        stood: world.is_standing(),
+        ..Default::default()
+    };
+    pub_truth.publish(&mut tr, t)
+}
