@@ -79,8 +79,8 @@ pub struct CaptureConfig {
 impl Default for CaptureConfig {
     fn default() -> Self {
         CaptureConfig {
-            cgw_rate_fraction: 0.5,
-            cgw_max_impulse: 40.0,
+            cgw_rate_fraction: -0.1,
+            cgw_max_impulse: 80.0,
             five_link_step: 0.1,
             five_link_kp3: 40.0,
             five_link_kp4: 60.0,

@@ -190,6 +190,33 @@ enum Command {
                       footfall sim --kill-planner-at 6            # the robot finishes its steps and stops safely"
     )]
     Sim(SimArgs),
+    /// Record footfall's topics to MCAP (runs `footfall-recorder record`; --help for its options).
+    #[command(
+        disable_help_flag = true,
+        long_about = "Record every footfall topic (footfall/**) or the given \
+        key expressions to an MCAP file: one channel per key, CDR messages with ros2msg schemas, zstd \
+        chunks flushed at least every second; Ctrl-C or SIGTERM finishes the file with its summary and \
+        index and prints per-topic counts and sequence gaps. Runs footfall-recorder record with these \
+        arguments.\n\nExamples:\n  footfall record --out walk.mcap --peer 7447\n  footfall record --help"
+    )]
+    Record(PassArgs),
+    /// Replay an MCAP recording onto the topics (runs `footfall-recorder replay`).
+    #[command(
+        disable_help_flag = true,
+        long_about = "Republish a recording with its recorded timing scaled \
+        by --rate; a truncated file replays what it holds and says where it ends. Runs footfall-recorder \
+        replay with these arguments.\n\nExamples:\n  footfall replay walk.mcap --rate 2\n  footfall replay --help"
+    )]
+    Replay(PassArgs),
+    /// Plots and a summary of a recorded walk (runs `footfall-recorder report`).
+    #[command(
+        disable_help_flag = true,
+        long_about = "PNG and SVG plots from a recording: terrain truth vs \
+        mapped, planned vs executed footholds, energy per step, position error, planning time per step, \
+        deadline misses, and summary.txt. Runs footfall-recorder report with these arguments.\n\n\
+        Examples:\n  footfall report walk.mcap --out report/ --terrain deploy/terrains/course.toml"
+    )]
+    Report(PassArgs),
     /// Benchmarks.
     #[command(
         subcommand,
@@ -247,6 +274,9 @@ enum BenchCommand {
                       footfall bench stack --json"
     )]
     Stack(BenchStackArgs),
+    /// Sustained recording throughput with zero loss (runs `footfall-recorder bench`).
+    #[command(disable_help_flag = true)]
+    Record(PassArgs),
 }
 
 #[derive(Debug, Args)]
@@ -303,6 +333,23 @@ struct SimArgs {
     /// A push at the hip: TIME,IMPULSE (s, N s); repeatable.
     #[arg(long, value_name = "T,P")]
     push: Vec<String>,
+    /// Record every topic to this MCAP file [default: footfall-sim-<time>.mcap in the run directory].
+    #[arg(long, value_name = "FILE", conflicts_with = "no_record")]
+    record: Option<PathBuf>,
+    /// Do not record the session.
+    #[arg(long)]
+    no_record: bool,
+}
+
+/// Arguments handed to footfall-recorder as they are.
+#[derive(Debug, Args)]
+struct PassArgs {
+    #[arg(
+        trailing_var_arg = true,
+        allow_hyphen_values = true,
+        value_name = "ARGS"
+    )]
+    args: Vec<String>,
 }
 
 /// The walking models.
@@ -728,7 +775,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sim(a) => {
             let kind = ModelKind::from(a.model);
             if kind == ModelKind::Nip {
-                anyhow::bail!("--model nip: the NIP has no controller to simulate; use cgw or five-link");
+                anyhow::bail!(
+                    "--model nip: the NIP has no controller to simulate; use cgw or five-link"
+                );
             }
             let mut extra = Vec::new();
             if !a.push.is_empty() {
@@ -752,7 +801,21 @@ fn run(cli: Cli) -> Result<()> {
                         .unwrap_or(0)
                 ))
             });
+            let record = if a.no_record {
+                None
+            } else {
+                Some(a.record.clone().unwrap_or_else(|| {
+                    run_dir.join(format!(
+                        "footfall-sim-{}.mcap",
+                        std::time::SystemTime::now()
+                            .duration_since(std::time::UNIX_EPOCH)
+                            .map(|d| d.as_secs())
+                            .unwrap_or(0)
+                    ))
+                }))
+            };
             let req = sim_cmd::SimRequest {
+                record,
                 model: kind.name().to_string(),
                 terrain: a.terrain.clone(),
                 steps: a.steps,
@@ -774,6 +837,10 @@ fn run(cli: Cli) -> Result<()> {
                 Ok(())
             }
         }
+        Command::Record(a) => sim_cmd::pass_through("record", &a.args),
+        Command::Replay(a) => sim_cmd::pass_through("replay", &a.args),
+        Command::Report(a) => sim_cmd::pass_through("report", &a.args),
+        Command::Bench(BenchCommand::Record(a)) => sim_cmd::pass_through("bench", &a.args),
         Command::Bench(BenchCommand::Stack(a)) => {
             let report = stack_bench::run(a.messages, a.sim_seconds, !a.no_walk)?;
             if a.json {

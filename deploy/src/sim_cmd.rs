@@ -34,6 +34,8 @@ pub struct SimRequest {
     pub kill_planner_at: Option<u64>,
     /// ... and start it again at touchdown M.
     pub restart_planner_at: Option<u64>,
+    /// Record every topic to this MCAP file (None: no recording).
+    pub record: Option<PathBuf>,
 }
 
 /// The summary of a run (`--json` prints this).
@@ -60,7 +62,18 @@ pub struct SimReport {
     pub step_sources: Vec<String>,
     /// Faults injected during the run.
     pub faults: Vec<String>,
+    /// Where the session was recorded.
+    pub recording: Option<RecordingSummary>,
     pub run_dir: PathBuf,
+}
+
+/// The session's MCAP recording.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordingSummary {
+    pub files: Vec<PathBuf>,
+    pub messages: u64,
+    /// Messages missing by the publishers' sequence numbers.
+    pub missing: u64,
 }
 
 /// A child process that is interrupted (then killed) when dropped.
@@ -70,8 +83,14 @@ pub struct NodeProcess {
 }
 
 impl NodeProcess {
-    pub fn spawn(name: &'static str, exe: &Path, args: &[String], log: &Path) -> Result<NodeProcess> {
-        let out = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+    pub fn spawn(
+        name: &'static str,
+        exe: &Path,
+        args: &[String],
+        log: &Path,
+    ) -> Result<NodeProcess> {
+        let out =
+            std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
         let child = Command::new(exe)
             .args(args)
             .stdin(Stdio::null())
@@ -122,7 +141,9 @@ impl Drop for NodeProcess {
 /// The node binaries sit next to `footfall` (one `cargo build --release` builds them all).
 pub fn node_exe(name: &str) -> Result<PathBuf> {
     let me = std::env::current_exe().context("locating the footfall executable")?;
-    let dir = me.parent().context("the footfall executable has no directory")?;
+    let dir = me
+        .parent()
+        .context("the footfall executable has no directory")?;
     let exe = dir.join(name);
     if !exe.exists() {
         bail!(
@@ -137,6 +158,7 @@ pub fn node_exe(name: &str) -> Result<PathBuf> {
 #[derive(Debug, Clone, Copy)]
 pub struct Ports {
     pub monitor: u16,
+    pub recorder: u16,
     pub planner: u16,
     pub perception: u16,
     pub sim: u16,
@@ -146,13 +168,20 @@ impl Ports {
     pub fn free() -> Result<Ports> {
         Ok(Ports {
             monitor: free_port()?,
+            recorder: free_port()?,
             planner: free_port()?,
             perception: free_port()?,
             sim: free_port()?,
         })
     }
-    fn all(&self) -> [u16; 4] {
-        [self.monitor, self.planner, self.perception, self.sim]
+    fn all(&self) -> [u16; 5] {
+        [
+            self.monitor,
+            self.recorder,
+            self.planner,
+            self.perception,
+            self.sim,
+        ]
     }
     /// Listen on `own`, connect to every other node (and to `peer`).
     pub fn net(&self, robot: &str, own: u16, peer: Option<&str>) -> NetConfig {
@@ -164,7 +193,13 @@ impl Ports {
 }
 
 fn json5_list(v: &[String]) -> String {
-    format!("[{}]", v.iter().map(|s| format!("{s:?}")).collect::<Vec<_>>().join(", "))
+    format!(
+        "[{}]",
+        v.iter()
+            .map(|s| format!("{s:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
 }
 
 fn net_json5(n: &NetConfig) -> String {
@@ -238,28 +273,59 @@ pub fn run(req: &SimRequest) -> Result<SimReport> {
     }
     let ports = Ports::free()?;
     let [sim_cfg, planner_cfg, perception_cfg] = write_configs(req, &ports, robot)?;
-    let monitor = Node::open("monitor", &ports.net(robot, ports.monitor, req.peer.as_deref()))?;
+    let monitor = Node::open(
+        "monitor",
+        &ports.net(robot, ports.monitor, req.peer.as_deref()),
+    )?;
+    // the recorder subscribes before any node publishes, so the file holds the whole session
+    let recorder = match &req.record {
+        Some(out) => Some(
+            footfall_recorder::Recorder::start(&footfall_recorder::RecordOptions::new(
+                ports.net(robot, ports.recorder, req.peer.as_deref()),
+                out.clone(),
+            ))
+            .with_context(|| format!("starting the recorder on {}", out.display()))?,
+        ),
+        None => None,
+    };
     let sub_impact = monitor.subscriber::<Impact>(Topic::Impact)?;
     let sub_status = monitor.subscriber::<PlannerStatus>(Topic::PlannerStatus)?;
     let sub_truth = monitor.subscriber::<SimTruth>(Topic::Truth)?;
     let arg = |p: &Path| vec!["--config".to_string(), p.display().to_string()];
-    let mut planner = NodeProcess::spawn("planner", &planner_exe, &arg(&planner_cfg), &req.run_dir.join("planner.log"))?;
+    let mut planner = NodeProcess::spawn(
+        "planner",
+        &planner_exe,
+        &arg(&planner_cfg),
+        &req.run_dir.join("planner.log"),
+    )?;
     let mut perception = NodeProcess::spawn(
         "perception",
         &perception_exe,
         &arg(&perception_cfg),
         &req.run_dir.join("perception.log"),
     )?;
-    let mut sim = NodeProcess::spawn("sim", &sim_exe, &arg(&sim_cfg), &req.run_dir.join("sim.log"))?;
+    let mut sim = NodeProcess::spawn(
+        "sim",
+        &sim_exe,
+        &arg(&sim_cfg),
+        &req.run_dir.join("sim.log"),
+    )?;
     if !req.quiet {
         eprintln!(
             "footfall sim: {} on {} ({}), logs in {}",
             req.model,
             req.terrain.display(),
-            if req.realtime { "real time" } else { "lockstep" },
+            if req.realtime {
+                "real time"
+            } else {
+                "lockstep"
+            },
             req.run_dir.display()
         );
-        eprintln!("{:>5} {:>9} {:>10} {:>10}  {}", "step", "x (m)", "energy (J)", "plan (ms)", "plan status");
+        eprintln!(
+            "{:>5} {:>9} {:>10} {:>10}  {}",
+            "step", "x (m)", "energy (J)", "plan (ms)", "plan status"
+        );
     }
     let mut statuses: Vec<PlannerStatus> = Vec::new();
     let mut faults: Vec<String> = Vec::new();
@@ -281,7 +347,12 @@ pub fn run(req: &SimRequest) -> Result<SimReport> {
                 }
             }
             if req.restart_planner_at == Some(i.step) {
-                planner = NodeProcess::spawn("planner", &planner_exe, &arg(&planner_cfg), &req.run_dir.join("planner-restarted.log"))?;
+                planner = NodeProcess::spawn(
+                    "planner",
+                    &planner_exe,
+                    &arg(&planner_cfg),
+                    &req.run_dir.join("planner-restarted.log"),
+                )?;
                 faults.push(format!("planner restarted at touchdown {}", i.step));
                 if !req.quiet {
                     eprintln!("  -- planner restarted at touchdown {}", i.step);
@@ -295,7 +366,10 @@ pub fn run(req: &SimRequest) -> Result<SimReport> {
                     i.x[0] + i.x.get(1).copied().unwrap_or(0.0),
                     energy,
                     last.map_or(f64::NAN, |s| s.solve_time_s * 1e3),
-                    last.map_or("-".to_string(), |s| format!("{} ({} it)", s.status, s.iterations)),
+                    last.map_or("-".to_string(), |s| format!(
+                        "{} ({} it)",
+                        s.status, s.iterations
+                    )),
                 );
             }
         }
@@ -316,6 +390,17 @@ pub fn run(req: &SimRequest) -> Result<SimReport> {
     planner.stop(Duration::from_secs(5));
     perception.stop(Duration::from_secs(5));
     let _ = monitor.close();
+    let recording = match recorder {
+        Some(r) => {
+            let rep = r.stop().context("finishing the recording")?;
+            Some(RecordingSummary {
+                files: rep.files.clone(),
+                messages: rep.written,
+                missing: rep.missing(),
+            })
+        }
+        None => None,
+    };
     if !sim_status.success() {
         bail!(
             "the sim exited with {sim_status}; see {}",
@@ -352,9 +437,14 @@ pub fn run(req: &SimRequest) -> Result<SimReport> {
             .unwrap_or_default(),
         step_sources: s["step_sources"]
             .as_array()
-            .map(|a| a.iter().filter_map(|v| v.as_str().map(str::to_string)).collect())
+            .map(|a| {
+                a.iter()
+                    .filter_map(|v| v.as_str().map(str::to_string))
+                    .collect()
+            })
             .unwrap_or_default(),
         faults,
+        recording,
         run_dir: req.run_dir.clone(),
     })
 }
@@ -367,7 +457,10 @@ pub fn print_report(r: &SimReport) {
     println!(
         "  falls            {}{}",
         r.falls,
-        r.fall_reason.as_ref().map(|s| format!(" ({s})")).unwrap_or_default()
+        r.fall_reason
+            .as_ref()
+            .map(|s| format!(" ({s})"))
+            .unwrap_or_default()
     );
     println!("  ending           {}", r.ending);
     println!("  reached end      {}", r.reached_end);
@@ -382,5 +475,29 @@ pub fn print_report(r: &SimReport) {
         "  sim time         {:.2} s in {:.2} s wall",
         r.sim_time_s, r.wall_time_s
     );
+    if let Some(rec) = &r.recording {
+        for f in &rec.files {
+            println!(
+                "  recorded         {} ({} messages, {} missing)",
+                f.display(),
+                rec.messages,
+                rec.missing
+            );
+        }
+    }
     println!("  logs             {}", r.run_dir.display());
+}
+
+/// Run `footfall-recorder <sub> <args>` in the foreground and exit with its status.
+pub fn pass_through(sub: &str, args: &[String]) -> Result<()> {
+    let exe = node_exe("footfall-recorder")?;
+    let status = Command::new(&exe)
+        .arg(sub)
+        .args(args)
+        .status()
+        .with_context(|| format!("running {}", exe.display()))?;
+    if !status.success() {
+        std::process::exit(status.code().unwrap_or(1));
+    }
+    Ok(())
 }

@@ -120,7 +120,12 @@ pub fn real_time(kind: ModelKind, rate_hz: f64, sim_time_s: f64) -> Result<RealT
     let (walker, gait) = starting_gait(kind, 0.0, &Settings::default())?;
     let walker = walker.on(Terrain::flat());
     let mut world = World::new(walker.clone(), &gait.x, &gait.u)?;
-    let mut ctl = Controller::new(walker.clone(), ControllerConfig::default(), world.state(), gait.u.clone());
+    let mut ctl = Controller::new(
+        walker.clone(),
+        ControllerConfig::default(),
+        world.state(),
+        gait.u.clone(),
+    );
     let noise = SensorNoise::default();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let k = walker.chain().dynamic_dof();
@@ -170,7 +175,10 @@ pub fn run(messages: usize, sim_seconds: f64, walk: bool) -> Result<StackBench> 
     let plan_latency = plan_latency(messages)?;
     let mut real_time_runs = Vec::new();
     for kind in [ModelKind::Cgw, ModelKind::FiveLink] {
-        eprintln!("real-time factor: {} for {sim_seconds} s of sim time ...", kind.name());
+        eprintln!(
+            "real-time factor: {} for {sim_seconds} s of sim time ...",
+            kind.name()
+        );
         real_time_runs.push(real_time(kind, 1000.0, sim_seconds)?);
     }
     let (mut p50, mut p99, mut note) = (None, None, "not run (--no-walk)".to_string());
@@ -183,12 +191,14 @@ pub fn run(messages: usize, sim_seconds: f64, walk: bool) -> Result<StackBench> 
             realtime: false,
             seed: 1,
             horizon: 5,
-            run_dir: std::env::temp_dir().join(format!("footfall-bench-stack-{}", std::process::id())),
+            run_dir: std::env::temp_dir()
+                .join(format!("footfall-bench-stack-{}", std::process::id())),
             quiet: true,
             sim_extra: Vec::new(),
             peer: None,
             kill_planner_at: None,
             restart_planner_at: None,
+            record: None,
         };
         let r = crate::sim_cmd::run(&req)?;
         let (_, gait) = starting_gait(ModelKind::Cgw, 0.0, &Settings::default())?;

@@ -736,7 +736,14 @@ fn curves_and_gap_help_have_examples() {
 #[test]
 fn curves_five_link_json_fits_the_boundary_over_energy_and_leg_length() {
     let o = footfall(&[
-        "curves", "--model", "five-link", "--grid", "3", "--order", "2", "--json",
+        "curves",
+        "--model",
+        "five-link",
+        "--grid",
+        "3",
+        "--order",
+        "2",
+        "--json",
     ]);
     let v = json(&o);
     assert_eq!(v["model"], "five-link");

@@ -65,7 +65,10 @@ fn footholds(v: &Value) -> Vec<f64> {
 
 #[test]
 fn the_walker_crosses_a_course_seen_only_online_and_the_plan_adapts() {
-    let course = sim(&["--terrain", "deploy/terrains/course.toml"], &run_dir("course"));
+    let course = sim(
+        &["--terrain", "deploy/terrains/course.toml"],
+        &run_dir("course"),
+    );
     assert_eq!(course["falls"], 0, "{course:#}");
     assert_eq!(course["reached_end"], true, "{course:#}");
     let f = footholds(&course);
@@ -75,7 +78,15 @@ fn the_walker_crosses_a_course_seen_only_online_and_the_plan_adapts() {
     );
     // the same walk on flat ground: the footholds near the gap differ, so the plan changed when
     // the gap came into view
-    let flat = sim(&["--terrain", "deploy/terrains/flat.toml", "--steps", &f.len().to_string()], &run_dir("flat"));
+    let flat = sim(
+        &[
+            "--terrain",
+            "deploy/terrains/flat.toml",
+            "--steps",
+            &f.len().to_string(),
+        ],
+        &run_dir("flat"),
+    );
     let g = footholds(&flat);
     let near = |v: &[f64]| -> f64 {
         v.iter()
@@ -89,7 +100,13 @@ fn the_walker_crosses_a_course_seen_only_online_and_the_plan_adapts() {
         .filter(|(a, _)| (5.5..7.0).contains(*a))
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
-    assert!(shift > 0.01, "footholds near the gap did not change: course {:?} vs flat {:?} (first near {})", f, g, near(&f));
+    assert!(
+        shift > 0.01,
+        "footholds near the gap did not change: course {:?} vs flat {:?} (first near {})",
+        f,
+        g,
+        near(&f)
+    );
     assert!(course["plans"].as_u64().unwrap() > 5);
 }
 
@@ -100,32 +117,66 @@ fn lockstep_runs_are_deterministic() {
     assert_eq!(footholds(&a), footholds(&b));
     assert_eq!(a["steps"], b["steps"]);
     let c = sim(&["--steps", "8", "--seed", "8"], &run_dir("det-c"));
-    assert_ne!(footholds(&a), footholds(&c), "another seed, other sensor noise");
+    assert_ne!(
+        footholds(&a),
+        footholds(&c),
+        "another seed, other sensor noise"
+    );
 }
 
 #[test]
 fn a_killed_planner_means_a_safe_stop_and_a_restarted_one_walks_on() {
     let stop = sim(
-        &["--terrain", "deploy/terrains/flat.toml", "--steps", "30", "--kill-planner-at", "4"],
+        &[
+            "--terrain",
+            "deploy/terrains/flat.toml",
+            "--steps",
+            "30",
+            "--kill-planner-at",
+            "4",
+        ],
         &run_dir("kill"),
     );
     assert_eq!(stop["falls"], 0, "{stop:#}");
     assert_eq!(stop["ending"], "stood", "{stop:#}");
-    let sources: Vec<&str> = stop["step_sources"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).collect();
+    let sources: Vec<&str> = stop["step_sources"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
     assert_eq!(sources.last(), Some(&"capture_step"), "{sources:?}");
-    assert!(sources.contains(&"continued_plan"), "it walked on the plan it had: {sources:?}");
+    assert!(
+        sources.contains(&"continued_plan"),
+        "it walked on the plan it had: {sources:?}"
+    );
 
     let on = sim(
         &[
-            "--terrain", "deploy/terrains/flat.toml", "--steps", "16",
-            "--kill-planner-at", "4", "--restart-planner-at", "6",
+            "--terrain",
+            "deploy/terrains/flat.toml",
+            "--steps",
+            "16",
+            "--kill-planner-at",
+            "4",
+            "--restart-planner-at",
+            "6",
         ],
         &run_dir("restart"),
     );
     assert_eq!(on["falls"], 0, "{on:#}");
     assert_eq!(on["ending"], "steps_done", "{on:#}");
-    let sources: Vec<&str> = on["step_sources"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).collect();
-    assert_eq!(sources.last(), Some(&"plan"), "new plans after the restart: {sources:?}");
+    let sources: Vec<&str> = on["step_sources"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        sources.last(),
+        Some(&"plan"),
+        "new plans after the restart: {sources:?}"
+    );
 }
 
 #[test]
@@ -136,7 +187,14 @@ fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
     let d2 = dir.clone();
     let walk = std::thread::spawn(move || {
         sim(
-            &["--terrain", "deploy/terrains/flat.toml", "--steps", "12", "--peer", &format!("tcp/127.0.0.1:{port}")],
+            &[
+                "--terrain",
+                "deploy/terrains/flat.toml",
+                "--steps",
+                "12",
+                "--peer",
+                &format!("tcp/127.0.0.1:{port}"),
+            ],
             &d2,
         )
     });
@@ -151,25 +209,56 @@ fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
         cost: vec![0.0; footfall_msgs::MAX_ARRAY + 1],
         ..Default::default()
     };
-    let nan_plan = PlanMsg { nx: 4, nu: 6, u_min: vec![f64::NAN; 6], u_max: vec![1.0; 6], ..Default::default() };
-    let nan_scan = Scan { sensor_x: f64::NAN, ..Default::default() };
-    let nan_impact = Impact { x: vec![f64::NAN; 4], model: "cgw".into(), ..Default::default() };
-    let bad_map = TerrainMap { dx: -1.0, ..Default::default() };
+    let nan_plan = PlanMsg {
+        nx: 4,
+        nu: 6,
+        u_min: vec![f64::NAN; 6],
+        u_max: vec![1.0; 6],
+        ..Default::default()
+    };
+    let nan_scan = Scan {
+        sensor_x: f64::NAN,
+        ..Default::default()
+    };
+    let nan_impact = Impact {
+        x: vec![f64::NAN; 4],
+        model: "cgw".into(),
+        ..Default::default()
+    };
+    let bad_map = TerrainMap {
+        dx: -1.0,
+        ..Default::default()
+    };
     for round in 0..5 {
         for (t, _, _) in TOPICS {
             let key = t.key("sim");
-            injector.put_raw(&key, b"\x00\x01\x00\x00garbage".to_vec()).unwrap();
+            injector
+                .put_raw(&key, b"\x00\x01\x00\x00garbage".to_vec())
+                .unwrap();
             injector.put_raw(&key, vec![0xff; 3]).unwrap();
             let good = encode(&nan_plan);
-            injector.put_raw(&key, good[..good.len() / 2].to_vec()).unwrap();
+            injector
+                .put_raw(&key, good[..good.len() / 2].to_vec())
+                .unwrap();
             injector.put_raw(&key, encode(&huge)).unwrap();
         }
-        injector.put_raw(&Topic::Plan.key("sim"), encode(&nan_plan)).unwrap();
-        injector.put_raw(&Topic::Scan.key("sim"), encode(&nan_scan)).unwrap();
-        injector.put_raw(&Topic::Impact.key("sim"), encode(&nan_impact)).unwrap();
-        injector.put_raw(&Topic::Map.key("sim"), encode(&bad_map)).unwrap();
+        injector
+            .put_raw(&Topic::Plan.key("sim"), encode(&nan_plan))
+            .unwrap();
+        injector
+            .put_raw(&Topic::Scan.key("sim"), encode(&nan_scan))
+            .unwrap();
+        injector
+            .put_raw(&Topic::Impact.key("sim"), encode(&nan_impact))
+            .unwrap();
+        injector
+            .put_raw(&Topic::Map.key("sim"), encode(&bad_map))
+            .unwrap();
         std::thread::sleep(Duration::from_millis(100 + 50 * round));
-        assert!(planner.alive() && perception.alive(), "a node died in round {round}");
+        assert!(
+            planner.alive() && perception.alive(),
+            "a node died in round {round}"
+        );
     }
     let r = walk.join().unwrap();
     assert_eq!(r["falls"], 0, "{r:#}");
@@ -183,7 +272,10 @@ fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
             .unwrap_or(0)
     };
     let planner_log = log("planner.log");
-    assert!(counted(&planner_log, "invalid_impacts") >= 5, "{planner_log}");
+    assert!(
+        counted(&planner_log, "invalid_impacts") >= 5,
+        "{planner_log}"
+    );
     assert!(counted(&planner_log, "invalid_maps") >= 5, "{planner_log}");
     assert!(counted(&log("perception.log"), "invalid_scans") >= 5);
     assert!(r["plans_invalid"].as_u64().unwrap() >= 5, "{r:#}");

@@ -57,10 +57,7 @@ impl NetConfig {
         NetConfig {
             robot: robot.into(),
             listen: vec![format!("tcp/127.0.0.1:{port}")],
-            connect: peers
-                .iter()
-                .map(|p| format!("tcp/127.0.0.1:{p}"))
-                .collect(),
+            connect: peers.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect(),
             ..NetConfig::default()
         }
     }

@@ -274,7 +274,8 @@ pub struct TerrainCost {
 
 impl Message for TerrainCost {
     const TYPE_NAME: &'static str = "footfall_msgs/msg/TerrainCost";
-    const SCHEMA: &'static str = schema!("footfall_msgs/Header header\nfloat64[] x\nfloat64[] cost\nuint64 last_scan_seq\n");
+    const SCHEMA: &'static str =
+        schema!("footfall_msgs/Header header\nfloat64[] x\nfloat64[] cost\nuint64 last_scan_seq\n");
     header_access!();
     fn validate(&self) -> Result<(), Invalid> {
         source_ok(&self.header)?;
@@ -433,7 +434,11 @@ pub const TOPICS: &[(Topic, &str, &str)] = &[
     (Topic::Map, TerrainMap::TYPE_NAME, TerrainMap::SCHEMA),
     (Topic::Cost, TerrainCost::TYPE_NAME, TerrainCost::SCHEMA),
     (Topic::Plan, PlanMsg::TYPE_NAME, PlanMsg::SCHEMA),
-    (Topic::PlannerStatus, PlannerStatus::TYPE_NAME, PlannerStatus::SCHEMA),
+    (
+        Topic::PlannerStatus,
+        PlannerStatus::TYPE_NAME,
+        PlannerStatus::SCHEMA,
+    ),
     (Topic::Truth, SimTruth::TYPE_NAME, SimTruth::SCHEMA),
 ];
 
@@ -481,9 +486,6 @@ impl Topic {
     pub fn from_key(key: &str) -> Option<Topic> {
         let rest = key.strip_prefix("footfall/")?;
         let (_, suffix) = rest.split_once('/')?;
-        TOPICS
-            .iter()
-            .map(|t| t.0)
-            .find(|t| t.suffix() == suffix)
+        TOPICS.iter().map(|t| t.0).find(|t| t.suffix() == suffix)
     }
 }

@@ -171,7 +171,10 @@ fn every_message_decodes_field_for_field_with_mcap_ros2_support() {
         "independent decoder disagrees:\n{text}{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_eq!(text.lines().filter(|l| l.starts_with("ok ")).count(), TOPICS.len());
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("ok ")).count(),
+        TOPICS.len()
+    );
 }
 
 #[test]
@@ -201,7 +204,10 @@ fn encoding_is_little_endian_cdr_with_the_encapsulation_header() {
     let b = encode(&plan());
     assert_eq!(&b[..4], &CDR_LE);
     // header.stamp_ns is the first field, 8-byte aligned right after the encapsulation header
-    assert_eq!(u64::from_le_bytes(b[4..12].try_into().unwrap()), 1_234_567_890_129);
+    assert_eq!(
+        u64::from_le_bytes(b[4..12].try_into().unwrap()),
+        1_234_567_890_129
+    );
 }
 
 #[test]
@@ -213,9 +219,16 @@ fn bad_bytes_are_rejected_with_a_reason() {
         Err(Invalid::Encapsulation(_))
     ));
     for cut in [5, 20, good.len() / 2, good.len() - 1] {
-        assert!(decode::<PlanMsg>(&good[..cut]).is_err(), "truncated at {cut}");
+        assert!(
+            decode::<PlanMsg>(&good[..cut]).is_err(),
+            "truncated at {cut}"
+        );
     }
-    let garbage: Vec<u8> = CDR_LE.iter().copied().chain((0..400).map(|i| (i * 37 % 251) as u8)).collect();
+    let garbage: Vec<u8> = CDR_LE
+        .iter()
+        .copied()
+        .chain((0..400).map(|i| (i * 37 % 251) as u8))
+        .collect();
     assert!(decode::<PlanMsg>(&garbage).is_err());
 
     let mut nan = plan();

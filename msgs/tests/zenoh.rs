@@ -71,7 +71,9 @@ fn invalid_messages_are_counted_and_dropped_and_the_subscriber_goes_on() {
     let mut ok = nan.clone();
     ok.step_period_s = 0.7;
     publ.publish(&mut ok, 5).unwrap();
-    let m = sub.recv_timeout(Duration::from_secs(5)).expect("the valid plan");
+    let m = sub
+        .recv_timeout(Duration::from_secs(5))
+        .expect("the valid plan");
     assert_eq!(m.step_period_s, 0.7);
     // the raw puts travel at another priority than the plan publisher: they may arrive later
     let end = std::time::Instant::now() + Duration::from_secs(5);
@@ -102,14 +104,24 @@ fn control_path_keeps_the_newest_messages() {
     let mut publ = a.publisher::<Impact>(Topic::Impact).unwrap();
     std::thread::sleep(Duration::from_millis(300));
     for i in 0..100 {
-        publ.publish(&mut Impact { step: i, ..Default::default() }, i).unwrap();
+        publ.publish(
+            &mut Impact {
+                step: i,
+                ..Default::default()
+            },
+            i,
+        )
+        .unwrap();
     }
     std::thread::sleep(Duration::from_millis(500));
     let mut steps = Vec::new();
     while let Some(m) = sub.try_recv() {
         steps.push(m.step);
     }
-    assert!(!steps.is_empty() && steps.len() <= net::CONTROL_DEPTH, "{steps:?}");
+    assert!(
+        !steps.is_empty() && steps.len() <= net::CONTROL_DEPTH,
+        "{steps:?}"
+    );
     assert_eq!(*steps.last().unwrap(), 99, "the newest survives");
 }
 
@@ -118,7 +130,10 @@ fn a_bad_config_file_names_the_file_and_the_problem() {
     let p = std::env::temp_dir().join(format!("footfall-bad-{}.json5", std::process::id()));
     std::fs::write(&p, "{ robot: 'x', listn: [] }").unwrap();
     let e = config::load::<NetConfig>(&p).unwrap_err().to_string();
-    assert!(e.contains("listn") && e.contains(&p.display().to_string()), "{e}");
+    assert!(
+        e.contains("listn") && e.contains(&p.display().to_string()),
+        "{e}"
+    );
     let ok = config::load::<NetConfig>(&{
         std::fs::write(&p, "{ robot: 'x', listen: ['tcp/127.0.0.1:7448'] }").unwrap();
         p.clone()

@@ -154,7 +154,12 @@ fn main() -> anyhow::Result<()> {
     let mut pub_status = node.publisher::<PlannerStatus>(Topic::PlannerStatus)?;
     let mut map: Option<TerrainMap> = None;
     let mut cost: Option<TerrainCost> = None;
-    tracing::info!(model = kind.name(), lockstep, steps = cfg.steps, "planner up");
+    tracing::info!(
+        model = kind.name(),
+        lockstep,
+        steps = cfg.steps,
+        "planner up"
+    );
     while !stop.load(Ordering::Relaxed) {
         let Some(first) = sub_impact.recv_timeout(Duration::from_millis(100)) else {
             drain(&sub_map, &sub_cost, &mut map, &mut cost);
@@ -185,7 +190,8 @@ fn main() -> anyhow::Result<()> {
         }
         let (terrain, cloud) = perceived(&map, &cost, cfg.slope, &mut warnings);
         let started = Instant::now();
-        let deadline = (!lockstep).then(|| started + Duration::from_secs_f64(cfg.deadline_fraction * period));
+        let deadline =
+            (!lockstep).then(|| started + Duration::from_secs_f64(cfg.deadline_fraction * period));
         let result = mpc.replan(impact.step, &impact.x, &impact.u, terrain, &cloud, deadline);
         let solve = started.elapsed().as_secs_f64();
         let deadline_s = cfg.deadline_fraction * period;
@@ -265,10 +271,19 @@ fn perceived(
     slope: f64,
     warnings: &mut Vec<String>,
 ) -> (Terrain, CostCloud) {
-    let prior = if slope == 0.0 { Terrain::flat() } else { Terrain::sloped(slope) };
+    let prior = if slope == 0.0 {
+        Terrain::flat()
+    } else {
+        Terrain::sloped(slope)
+    };
     let terrain = match map {
         Some(m) if m.profile_x.len() >= 2 => {
-            let profile = m.profile_x.iter().zip(&m.profile_z).map(|(x, z)| [*x, *z]).collect();
+            let profile = m
+                .profile_x
+                .iter()
+                .zip(&m.profile_z)
+                .map(|(x, z)| [*x, *z])
+                .collect();
             let gaps = m.gaps.chunks(2).map(|g| [g[0], g[1]]).collect();
             match Terrain::new("perceived", profile, gaps, 0.0) {
                 Ok(t) => t,
@@ -342,10 +357,11 @@ fn plan_msg(
         }
         msg.footholds.push(x[0] + x[1]);
         let mut q = footfall_model::FullState::<f64>::zeros(walker.chain().dof());
-        msg.energy.push(match walker.unproject(x.as_slice(), &mut q) {
-            Ok(()) => walker.energy(&q),
-            Err(_) => 0.0,
-        });
+        msg.energy
+            .push(match walker.unproject(x.as_slice(), &mut q) {
+                Ok(()) => walker.energy(&q),
+                Err(_) => 0.0,
+            });
     }
     msg
 }

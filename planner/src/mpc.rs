@@ -119,7 +119,9 @@ impl Mpc {
         deadline: Option<Instant>,
     ) -> Result<Replan, PlanError> {
         let physical = self.walker.on(terrain.clone());
-        let walker = self.walker.on(widen_gaps(terrain, self.settings.gap_margin_m));
+        let walker = self
+            .walker
+            .on(widen_gaps(terrain, self.settings.gap_margin_m));
         let nu = walker.nu();
         let mut warnings = Vec::new();
         // 1. the next touchdown, on the terrain as it is

@@ -251,12 +251,13 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
             .filter(|(i, _)| m.flags.get(*i).copied().unwrap_or(0) == 1)
             .map(|(i, h)| (m.x0 + i as f64 * m.dx, *h))
             .collect();
+        // the mapped profile carries the prior far beyond what was seen: show the perceived
+        // extent and a metre around it
+        let (x0, x1) = (m.extent_min - 1.0, m.extent_max + 1.0);
         if let Some(t) = &terrain {
-            let x0 = m.profile_x.first().copied().unwrap_or(m.extent_min);
-            let x1 = m.profile_x.last().copied().unwrap_or(m.extent_max);
             series.push(Series::new(
                 "true terrain",
-                true_profile(t, x0.min(m.extent_min), x1.max(m.extent_max)),
+                true_profile(t, x0, x1),
                 Mark::Line,
                 plot::GREY,
             ));
@@ -269,11 +270,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
         }
         series.push(Series::new(
             "mapped profile",
-            m.profile_x
-                .iter()
-                .copied()
-                .zip(m.profile_z.iter().copied())
-                .collect(),
+            clip_polyline(&m.profile_x, &m.profile_z, x0, x1),
             Mark::Line,
             plot::BLUE_,
         ));
@@ -505,4 +502,28 @@ fn summary_text(rec: &Recording, w: &Walk, s: &ReportSummary) -> String {
         );
     }
     t
+}
+
+/// The part of a polyline within [x0, x1], with its ends interpolated onto the bounds.
+fn clip_polyline(xs: &[f64], zs: &[f64], x0: f64, x1: f64) -> Vec<(f64, f64)> {
+    let at = |x: f64| -> Option<f64> {
+        let i = xs.windows(2).position(|w| w[0] <= x && x <= w[1])?;
+        let (a, b) = (xs[i], xs[i + 1]);
+        let f = if b > a { (x - a) / (b - a) } else { 0.0 };
+        Some(zs[i] + f * (zs[i + 1] - zs[i]))
+    };
+    let mut out = Vec::new();
+    if let Some(z) = at(x0) {
+        out.push((x0, z));
+    }
+    out.extend(
+        xs.iter()
+            .zip(zs)
+            .filter(|(x, _)| **x > x0 && **x < x1)
+            .map(|(x, z)| (*x, *z)),
+    );
+    if let Some(z) = at(x1) {
+        out.push((x1, z));
+    }
+    out
 }

@@ -15,9 +15,9 @@
 #![allow(clippy::needless_range_loop)]
 
 mod integrator;
+pub mod node;
 mod sensors;
 mod world;
-pub mod node;
 
 pub use sensors::{
     camera_pose, measure, measure_into, SensorNoise, CONTACT_EPS_M, FIVE_LINK_CAMERA_HEIGHT_M,

@@ -18,9 +18,7 @@ use footfall_model::terrain::Terrain;
 use footfall_model::{ModelKind, Walker};
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{NetError, Node};
-use footfall_msgs::{
-    Feedback, Impact, PlanMsg, RobotState, Scan, SimTruth, Topic,
-};
+use footfall_msgs::{Feedback, Impact, PlanMsg, RobotState, Scan, SimTruth, Topic};
 use footfall_perception::{cast, Camera};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -216,10 +214,7 @@ fn ns(t: f64) -> u64 {
 
 /// Run the simulated robot until the walk ends or `stop` is set.
 pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> {
-    let kind: ModelKind = cfg
-        .model
-        .parse()
-        .map_err(|e: String| NodeError::Setup(e))?;
+    let kind: ModelKind = cfg.model.parse().map_err(|e: String| NodeError::Setup(e))?;
     if kind == ModelKind::Nip {
         return Err(NodeError::Setup(
             "the NIP has no controller to simulate; use cgw or five-link".into(),
@@ -271,7 +266,9 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
     std::thread::sleep(Duration::from_millis(300));
 
     let dt = 1.0 / cfg.rate_hz;
-    let scan_every = (cfg.rate_hz / cfg.camera.rate_hz.max(1e-3)).round().max(1.0) as u64;
+    let scan_every = (cfg.rate_hz / cfg.camera.rate_hz.max(1e-3))
+        .round()
+        .max(1.0) as u64;
     let state_every = (cfg.rate_hz / cfg.state_rate_hz.max(1e-3)).round().max(1.0) as u64;
     let k = walker.chain().dynamic_dof();
     let mut force = vec![0.0; k];
@@ -319,7 +316,14 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
     let mut last_scan_seq = 0u64;
     let mut have_scan = false;
     // a first scan before the first plan
-    publish_scan(&world, &cfg.camera, &mut cam_rng, &mut pub_scan, &mut have_scan, &mut last_scan_seq)?;
+    publish_scan(
+        &world,
+        &cfg.camera,
+        &mut cam_rng,
+        &mut pub_scan,
+        &mut have_scan,
+        &mut last_scan_seq,
+    )?;
     impact.last_scan_seq = last_scan_seq;
     pub_impact.publish(&mut impact, 0)?;
     let mut tick: u64 = 0;
@@ -360,7 +364,14 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
         };
         pub_feedback.publish(&mut fb, ns(t))?;
         if tick % scan_every == 0 {
-            publish_scan(&world, &cfg.camera, &mut cam_rng, &mut pub_scan, &mut have_scan, &mut last_scan_seq)?;
+            publish_scan(
+                &world,
+                &cfg.camera,
+                &mut cam_rng,
+                &mut pub_scan,
+                &mut have_scan,
+                &mut last_scan_seq,
+            )?;
         }
         if tick % state_every == 0 {
             publish_state(&world, &ctl, &mut pub_state, &mut pub_truth, false)?;
@@ -372,7 +383,15 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
                 // lockstep: the plan made from the previous touchdown is needed now
                 if cfg.clock == Clock::Lockstep && planner.alive() && ctl.mode() == Mode::Walking {
                     let waited = newest_based_on.is_some_and(|b| b >= last_impact)
-                        || wait_plan(&sub_plan, &mut ctl, &mut planner, last_impact, cfg, &mut summary, &mut newest_based_on);
+                        || wait_plan(
+                            &sub_plan,
+                            &mut ctl,
+                            &mut planner,
+                            last_impact,
+                            cfg,
+                            &mut summary,
+                            &mut newest_based_on,
+                        );
                     if !waited {
                         summary.plan_waits_timed_out += 1;
                     }
@@ -429,7 +448,13 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
             }
         }
     };
-    publish_state(&world, &ctl, &mut pub_state, &mut pub_truth, ending == Ending::Fell)?;
+    publish_state(
+        &world,
+        &ctl,
+        &mut pub_state,
+        &mut pub_truth,
+        ending == Ending::Fell,
+    )?;
     summary.ending = ending;
     summary.reached_end = ending == Ending::ReachedEnd;
     summary.distance_m = world.stance_foot()[0] - start_x;
@@ -513,7 +538,9 @@ fn publish_state(
     let est = ctl.estimate();
     let walker = world.walker();
     let n = est.n;
-    let hip = walker.chain().joint(est.base, &est.phi[..n], walker.hip_joint());
+    let hip = walker
+        .chain()
+        .joint(est.base, &est.phi[..n], walker.hip_joint());
     let mut st = RobotState {
         step: ctl.step_index(),
         time_in_step_s: ctl.time_in_step(),
