@@ -62,6 +62,16 @@ impl NetConfig {
         }
     }
 
+    /// Endpoints given on a command line replace the configured ones.
+    pub fn override_endpoints(&mut self, listen: Vec<String>, connect: Vec<String>) {
+        if !listen.is_empty() {
+            self.listen = listen;
+        }
+        if !connect.is_empty() {
+            self.connect = connect;
+        }
+    }
+
     /// The zenoh configuration this describes.
     pub fn zenoh(&self) -> Result<zenoh::Config, ConfigError> {
         let mut c = match &self.zenoh_config {

@@ -11,6 +11,7 @@
 
 pub mod config;
 pub mod net;
+pub mod process;
 mod types;
 
 pub use types::*;

@@ -6,8 +6,7 @@
 //! ```
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use anyhow::{bail, Context};
@@ -64,14 +63,7 @@ impl Default for PerceptionConfig {
 }
 
 fn main() -> anyhow::Result<()> {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "info,zenoh=warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .init();
+    footfall_msgs::process::init_logging();
     let a = Args::parse();
     let mut cfg: PerceptionConfig = match &a.config {
         Some(p) => config::load(p)?,
@@ -80,23 +72,13 @@ fn main() -> anyhow::Result<()> {
     if let Some(c) = a.clock {
         cfg.clock = c;
     }
-    if !a.listen.is_empty() {
-        cfg.net.listen = a.listen;
-    }
-    if !a.connect.is_empty() {
-        cfg.net.connect = a.connect;
-    }
+    cfg.net.override_endpoints(a.listen, a.connect);
     let every_scan = match cfg.clock.as_str() {
         "lockstep" => true,
         "realtime" => false,
         other => bail!("clock `{other}`: expected lockstep or realtime"),
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
-            .context("installing the Ctrl-C handler")?;
-    }
+    let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
     let prior = if cfg.prior_slope == 0.0 {
         Terrain::flat()
     } else {

@@ -6,8 +6,7 @@
 //! ```
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
@@ -89,14 +88,7 @@ impl Default for PlannerConfig {
 }
 
 fn main() -> anyhow::Result<()> {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "info,zenoh=warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .init();
+    footfall_msgs::process::init_logging();
     let args = Args::parse();
     let mut cfg: PlannerConfig = match &args.config {
         Some(p) => config::load(p)?,
@@ -111,12 +103,7 @@ fn main() -> anyhow::Result<()> {
     if let Some(r) = args.robot {
         cfg.net.robot = r;
     }
-    if !args.listen.is_empty() {
-        cfg.net.listen = args.listen;
-    }
-    if !args.connect.is_empty() {
-        cfg.net.connect = args.connect;
-    }
+    cfg.net.override_endpoints(args.listen, args.connect);
     let lockstep = match cfg.clock.as_str() {
         "lockstep" => true,
         "realtime" => false,
@@ -126,12 +113,7 @@ fn main() -> anyhow::Result<()> {
     if kind == ModelKind::Nip {
         bail!("the planner node plans for cgw or five-link");
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
-            .context("installing the Ctrl-C handler")?;
-    }
+    let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
     let (walker, gait) = starting_gait(kind, cfg.slope, &Settings::default())
         .map_err(|e| anyhow::anyhow!("no nominal gait: {e}"))?;
     let period = gait.period_s;

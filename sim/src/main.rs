@@ -8,8 +8,6 @@
 //! ```
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Parser;
@@ -55,14 +53,7 @@ struct Args {
 }
 
 fn main() -> anyhow::Result<()> {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "info,zenoh=warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .init();
+    footfall_msgs::process::init_logging();
     let a = Args::parse();
     let mut cfg: SimConfig = match &a.config {
         Some(p) => config::load(p)?,
@@ -90,18 +81,8 @@ fn main() -> anyhow::Result<()> {
     if let Some(v) = a.summary {
         cfg.summary = Some(v);
     }
-    if !a.listen.is_empty() {
-        cfg.net.listen = a.listen;
-    }
-    if !a.connect.is_empty() {
-        cfg.net.connect = a.connect;
-    }
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
-            .context("installing the Ctrl-C handler")?;
-    }
+    cfg.net.override_endpoints(a.listen, a.connect);
+    let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
     let summary = run(&cfg, &stop)?;
     tracing::info!(
         steps = summary.steps,
