@@ -156,11 +156,14 @@ fn a_killed_planner_means_a_safe_stop_and_a_restarted_one_walks_on() {
             "--terrain",
             "deploy/terrains/flat.toml",
             "--steps",
-            "16",
+            "12",
+            // in lockstep a robot without a planner runs ahead as fast as it can; on the wall
+            // clock the restarted planner is back before the steps it left run out
+            "--realtime",
             "--kill-planner-at",
-            "4",
+            "3",
             "--restart-planner-at",
-            "6",
+            "5",
         ],
         &run_dir("restart"),
     );

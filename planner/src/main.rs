@@ -134,8 +134,7 @@ fn main() -> anyhow::Result<()> {
     let sub_cost = node.subscriber::<TerrainCost>(Topic::Cost)?;
     let mut pub_plan = node.publisher::<PlanMsg>(Topic::Plan)?;
     let mut pub_status = node.publisher::<PlannerStatus>(Topic::PlannerStatus)?;
-    let mut map: Option<TerrainMap> = None;
-    let mut cost: Option<TerrainCost> = None;
+    let mut maps = MapHistory::default();
     tracing::info!(
         model = kind.name(),
         lockstep,
@@ -144,7 +143,7 @@ fn main() -> anyhow::Result<()> {
     );
     while !stop.load(Ordering::Relaxed) {
         let Some(first) = sub_impact.recv_timeout(Duration::from_millis(100)) else {
-            drain(&sub_map, &sub_cost, &mut map, &mut cost);
+            maps.pull(&sub_map, &sub_cost);
             continue;
         };
         // the newest impact only: an older one is already history
@@ -153,23 +152,30 @@ fn main() -> anyhow::Result<()> {
             tracing::warn!(model = %impact.model, "impact from another model ignored");
             continue;
         }
-        drain(&sub_map, &sub_cost, &mut map, &mut cost);
+        maps.pull(&sub_map, &sub_cost);
         let mut warnings = Vec::new();
-        if lockstep {
+        // lockstep: the map made from exactly the scans published before this touchdown, so the
+        // plan does not depend on how far perception has got since
+        let (map, cost) = if lockstep {
+            let want = impact.last_scan_seq;
             let end = Instant::now() + Duration::from_secs_f64(cfg.map_wait_s);
-            while !map_covers(&map, &cost, impact.last_scan_seq) && Instant::now() < end {
-                if let Some(m) = sub_map.recv_timeout(Duration::from_millis(20)) {
-                    map = Some(m);
+            while maps.exact(want).is_none() && Instant::now() < end {
+                std::thread::sleep(Duration::from_millis(2));
+                maps.pull(&sub_map, &sub_cost);
+            }
+            match maps.exact(want) {
+                Some((m, c)) => (Some(m.clone()), Some(c.clone())),
+                None => {
+                    warnings.push(format!(
+                        "no map of scan {want} after {:.1} s; planning on the newest",
+                        cfg.map_wait_s
+                    ));
+                    (maps.map.back().cloned(), maps.cost.back().cloned())
                 }
-                drain(&sub_map, &sub_cost, &mut map, &mut cost);
             }
-            if !map_covers(&map, &cost, impact.last_scan_seq) {
-                warnings.push(format!(
-                    "no map with scan {} after {:.1} s",
-                    impact.last_scan_seq, cfg.map_wait_s
-                ));
-            }
-        }
+        } else {
+            (maps.map.back().cloned(), maps.cost.back().cloned())
+        };
         let (terrain, cloud) = perceived(&map, &cost, cfg.slope, &mut warnings);
         let started = Instant::now();
         let deadline =
@@ -227,23 +233,41 @@ fn main() -> anyhow::Result<()> {
     Ok(())
 }
 
-fn drain(
-    sub_map: &footfall_msgs::net::Subscriber<TerrainMap>,
-    sub_cost: &footfall_msgs::net::Subscriber<TerrainCost>,
-    map: &mut Option<TerrainMap>,
-    cost: &mut Option<TerrainCost>,
-) {
-    if let Some(m) = sub_map.latest() {
-        *map = Some(m);
-    }
-    if let Some(c) = sub_cost.latest() {
-        *cost = Some(c);
-    }
+/// The maps and costs received lately, oldest first.
+#[derive(Default)]
+struct MapHistory {
+    map: std::collections::VecDeque<TerrainMap>,
+    cost: std::collections::VecDeque<TerrainCost>,
 }
 
-fn map_covers(map: &Option<TerrainMap>, cost: &Option<TerrainCost>, scan: u64) -> bool {
-    map.as_ref().is_some_and(|m| m.last_scan_seq >= scan)
-        && cost.as_ref().is_some_and(|c| c.last_scan_seq >= scan)
+impl MapHistory {
+    const DEPTH: usize = 256;
+
+    fn pull(
+        &mut self,
+        sub_map: &footfall_msgs::net::Subscriber<TerrainMap>,
+        sub_cost: &footfall_msgs::net::Subscriber<TerrainCost>,
+    ) {
+        while let Some(m) = sub_map.try_recv() {
+            if self.map.len() == Self::DEPTH {
+                self.map.pop_front();
+            }
+            self.map.push_back(m);
+        }
+        while let Some(c) = sub_cost.try_recv() {
+            if self.cost.len() == Self::DEPTH {
+                self.cost.pop_front();
+            }
+            self.cost.push_back(c);
+        }
+    }
+
+    /// The map and cost made from scan `seq` and everything before it.
+    fn exact(&self, seq: u64) -> Option<(&TerrainMap, &TerrainCost)> {
+        let m = self.map.iter().rev().find(|m| m.last_scan_seq == seq)?;
+        let c = self.cost.iter().rev().find(|c| c.last_scan_seq == seq)?;
+        Some((m, c))
+    }
 }
 
 /// The terrain and cost as perceived: the mapped profile, or flat ground before any map.
