@@ -12,6 +12,7 @@ mod gap_cmd;
 mod plan_bench;
 mod plan_cmd;
 mod plot;
+mod replay_check;
 mod sim_cmd;
 mod stack_bench;
 mod step_cmd;
@@ -838,6 +839,22 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Record(a) => sim_cmd::pass_through("record", &a.args),
+        Command::Replay(a) if a.args.iter().any(|x| x == "--check-planner") => {
+            let files: Vec<&String> = a.args.iter().filter(|x| !x.starts_with("--")).collect();
+            let [file] = files.as_slice() else {
+                anyhow::bail!("--check-planner takes one recording: footfall replay FILE --check-planner [--json]");
+            };
+            let report = replay_check::run(std::path::Path::new(file.as_str()))?;
+            if a.args.iter().any(|x| x == "--json") {
+                print_json(&report)?;
+            } else {
+                print!("{}", replay_check::render(&report));
+            }
+            if report.identical != report.compared || report.compared == 0 {
+                std::process::exit(2);
+            }
+            Ok(())
+        }
         Command::Replay(a) => sim_cmd::pass_through("replay", &a.args),
         Command::Report(a) => sim_cmd::pass_through("report", &a.args),
         Command::Bench(BenchCommand::Record(a)) => sim_cmd::pass_through("bench", &a.args),

@@ -283,3 +283,107 @@ fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
     assert!(counted(&log("perception.log"), "invalid_scans") >= 5);
     assert!(r["plans_invalid"].as_u64().unwrap() >= 5, "{r:#}");
 }
+
+#[test]
+fn a_lockstep_session_is_recorded_without_loss_and_its_plans_replay_bit_for_bit() {
+    let dir = run_dir("record");
+    let file = dir.join("walk.mcap");
+    let r = sim(&["--steps", "6", "--record", file.to_str().unwrap()], &dir);
+    assert_eq!(r["falls"], 0, "{r:#}");
+    assert_eq!(r["recording"]["missing"], 0, "{r:#}");
+    assert!(r["recording"]["messages"].as_u64().unwrap() > 1000, "{r:#}");
+    let out = footfall()
+        .args([
+            "replay",
+            file.to_str().unwrap(),
+            "--check-planner",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "{e}: {}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    assert!(out.status.success(), "{v:#}");
+    assert!(v["compared"].as_u64().unwrap() >= 6, "{v:#}");
+    assert_eq!(v["identical"], v["compared"], "{v:#}");
+}
+
+#[test]
+fn a_recorded_sim_session_replays_byte_for_byte() {
+    let dir = run_dir("replay");
+    let first = dir.join("first.mcap");
+    let r = sim(&["--steps", "4", "--record", first.to_str().unwrap()], &dir);
+    assert_eq!(r["recording"]["missing"], 0, "{r:#}");
+    // a second recorder listens; the replay connects to it
+    let port = free_port().unwrap();
+    let second = dir.join("second.mcap");
+    let recorder_exe =
+        Path::new(env!("CARGO_BIN_EXE_footfall")).with_file_name("footfall-recorder");
+    let mut rec = Command::new(&recorder_exe)
+        .args([
+            "record",
+            "--out",
+            second.to_str().unwrap(),
+            "--listen",
+            &format!("tcp/127.0.0.1:{port}"),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let watcher = Node::open(
+        "watcher",
+        &NetConfig::loopback("sim", free_port().unwrap(), &[port]),
+    )
+    .unwrap();
+    let mut ready = watcher.watch("recorder/ready").unwrap();
+    assert!(
+        ready.wait_alive(Duration::from_secs(20)),
+        "the recorder never got ready"
+    );
+    let out = footfall()
+        .args([
+            "replay",
+            first.to_str().unwrap(),
+            "--rate",
+            "20",
+            "--connect",
+            &format!("tcp/127.0.0.1:{port}"),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let _ = Command::new("kill")
+        .args(["-INT", &rec.id().to_string()])
+        .status();
+    assert!(rec.wait().unwrap().success());
+    let a = footfall_recorder::read_recording(&first).unwrap();
+    let b = footfall_recorder::read_recording(&second).unwrap();
+    assert!(b.complete);
+    let by_key = |r: &footfall_recorder::Recording| {
+        let mut m: std::collections::BTreeMap<String, Vec<Vec<u8>>> = Default::default();
+        for msg in &r.messages {
+            m.entry(msg.topic.to_string())
+                .or_default()
+                .push(msg.data.clone());
+        }
+        m
+    };
+    let (ka, kb) = (by_key(&a), by_key(&b));
+    assert_eq!(ka.keys().collect::<Vec<_>>(), kb.keys().collect::<Vec<_>>());
+    for (k, msgs) in &ka {
+        assert_eq!(msgs.len(), kb[k].len(), "{k}: message count");
+        assert!(msgs == &kb[k], "{k}: bytes differ");
+    }
+    assert!(ka.values().map(Vec::len).sum::<usize>() > 1000);
+}

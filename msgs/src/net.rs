@@ -269,6 +269,11 @@ impl<M: Message> Subscriber<M> {
         None
     }
 
+    /// Every valid message waiting, oldest first.
+    pub fn drain(&self) -> Vec<M> {
+        std::iter::from_fn(|| self.try_recv()).collect()
+    }
+
     /// The newest valid message among those waiting.
     pub fn latest(&self) -> Option<M> {
         let mut last = None;

@@ -477,9 +477,11 @@ impl Topic {
         format!("footfall/{robot}/{}", self.suffix())
     }
 
-    /// Whether the topic is on the control path (real-time priority, drop-oldest delivery).
+    /// Whether the topic is on the control path (real-time priority, drop-oldest delivery):
+    /// the plan and the touchdown it is made from. The 1 kHz feedback is telemetry for the
+    /// recorder: it must arrive complete, so it is not dropped under load.
     pub fn is_control_path(self) -> bool {
-        matches!(self, Topic::Plan | Topic::Impact | Topic::Feedback)
+        matches!(self, Topic::Plan | Topic::Impact)
     }
 
     /// The topic whose key is `key` (`footfall/<robot>/<suffix>`), if any.

@@ -6,6 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod capture;
+pub mod cycle;
 pub mod energy;
 pub mod energy_cgw;
 pub mod energy_five_link;

@@ -13,14 +13,12 @@ use anyhow::{bail, Context};
 use clap::Parser;
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::{JacobianMethod, Settings};
-use footfall_model::terrain::Terrain;
-use footfall_model::{ModelKind, Walker};
+use footfall_model::ModelKind;
 use footfall_msgs::config::{self, NetConfig};
 use footfall_msgs::net::Node;
 use footfall_msgs::{Impact, PlanMsg, PlannerStatus, TerrainCost, TerrainMap, Topic};
-use footfall_planner::mpc::{status_text, Mpc, MpcSettings, Replan};
-use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
-use footfall_planner::Status;
+use footfall_planner::cycle::{perceived, plan_msg, MapHistory};
+use footfall_planner::mpc::{Mpc, MpcSettings};
 use serde::{Deserialize, Serialize};
 
 /// The planner node of footfall: SLQ over Poincaré maps, once per step, over the terrain
@@ -143,7 +141,7 @@ fn main() -> anyhow::Result<()> {
     );
     while !stop.load(Ordering::Relaxed) {
         let Some(first) = sub_impact.recv_timeout(Duration::from_millis(100)) else {
-            maps.pull(&sub_map, &sub_cost);
+            maps.pull(sub_map.drain(), sub_cost.drain());
             continue;
         };
         // the newest impact only: an older one is already history
@@ -152,7 +150,7 @@ fn main() -> anyhow::Result<()> {
             tracing::warn!(model = %impact.model, "impact from another model ignored");
             continue;
         }
-        maps.pull(&sub_map, &sub_cost);
+        maps.pull(sub_map.drain(), sub_cost.drain());
         let mut warnings = Vec::new();
         // lockstep: the map made from exactly the scans published before this touchdown, so the
         // plan does not depend on how far perception has got since
@@ -161,7 +159,7 @@ fn main() -> anyhow::Result<()> {
             let end = Instant::now() + Duration::from_secs_f64(cfg.map_wait_s);
             while maps.exact(want).is_none() && Instant::now() < end {
                 std::thread::sleep(Duration::from_millis(2));
-                maps.pull(&sub_map, &sub_cost);
+                maps.pull(sub_map.drain(), sub_cost.drain());
             }
             match maps.exact(want) {
                 Some((m, c)) => (Some(m.clone()), Some(c.clone())),
@@ -231,143 +229,4 @@ fn main() -> anyhow::Result<()> {
     );
     node.close()?;
     Ok(())
-}
-
-/// The maps and costs received lately, oldest first.
-#[derive(Default)]
-struct MapHistory {
-    map: std::collections::VecDeque<TerrainMap>,
-    cost: std::collections::VecDeque<TerrainCost>,
-}
-
-impl MapHistory {
-    const DEPTH: usize = 256;
-
-    fn pull(
-        &mut self,
-        sub_map: &footfall_msgs::net::Subscriber<TerrainMap>,
-        sub_cost: &footfall_msgs::net::Subscriber<TerrainCost>,
-    ) {
-        while let Some(m) = sub_map.try_recv() {
-            if self.map.len() == Self::DEPTH {
-                self.map.pop_front();
-            }
-            self.map.push_back(m);
-        }
-        while let Some(c) = sub_cost.try_recv() {
-            if self.cost.len() == Self::DEPTH {
-                self.cost.pop_front();
-            }
-            self.cost.push_back(c);
-        }
-    }
-
-    /// The map and cost made from scan `seq` and everything before it.
-    fn exact(&self, seq: u64) -> Option<(&TerrainMap, &TerrainCost)> {
-        let m = self.map.iter().rev().find(|m| m.last_scan_seq == seq)?;
-        let c = self.cost.iter().rev().find(|c| c.last_scan_seq == seq)?;
-        Some((m, c))
-    }
-}
-
-/// The terrain and cost as perceived: the mapped profile, or flat ground before any map.
-fn perceived(
-    map: &Option<TerrainMap>,
-    cost: &Option<TerrainCost>,
-    slope: f64,
-    warnings: &mut Vec<String>,
-) -> (Terrain, CostCloud) {
-    let prior = if slope == 0.0 {
-        Terrain::flat()
-    } else {
-        Terrain::sloped(slope)
-    };
-    let terrain = match map {
-        Some(m) if m.profile_x.len() >= 2 => {
-            let profile = m
-                .profile_x
-                .iter()
-                .zip(&m.profile_z)
-                .map(|(x, z)| [*x, *z])
-                .collect();
-            let gaps = m.gaps.chunks(2).map(|g| [g[0], g[1]]).collect();
-            match Terrain::new("perceived", profile, gaps, 0.0) {
-                Ok(t) => t,
-                Err(e) => {
-                    warnings.push(format!("unusable map ({e}); planning on the prior"));
-                    prior
-                }
-            }
-        }
-        _ => prior,
-    };
-    let cloud = match cost {
-        Some(c) if !c.x.is_empty() => {
-            match CostCloud::from_points(c.x.iter().zip(&c.cost).map(|(x, v)| [*x, *v]).collect()) {
-                Ok(cl) => cl,
-                Err(e) => {
-                    warnings.push(format!("unusable terrain cost ({e}); derived from the map"));
-                    CostCloud::from_terrain(&terrain, &DeriveParams::default())
-                }
-            }
-        }
-        _ => CostCloud::from_terrain(&terrain, &DeriveParams::default()),
-    };
-    (terrain, cloud)
-}
-
-fn plan_msg(
-    r: &Replan,
-    walker: &footfall_model::AnyWalker,
-    based_on: u64,
-    bounds: &footfall_planner::Bounds,
-    solve: f64,
-) -> PlanMsg {
-    let p = &r.plan;
-    let n = p.u.len();
-    let nx = walker.nx();
-    let nu = walker.nu();
-    let x0 = p.x[0].clone();
-    let mut msg = PlanMsg {
-        first_step: r.first_step,
-        based_on_impact: based_on,
-        nx: nx as u32,
-        nu: nu as u32,
-        u_min: bounds.lower.iter().copied().collect(),
-        u_max: bounds.upper.iter().copied().collect(),
-        iterations: p.iterations() as u32,
-        cost: p.cost,
-        solve_time_s: solve,
-        status: match &p.status {
-            // an infeasible plan still goes out: it is the seed, with no feedback
-            Status::Infeasible(_) => "seed".into(),
-            s => status_text(s),
-        },
-        step_period_s: p.step_period.first().copied().unwrap_or(0.0),
-        ..Default::default()
-    };
-    for i in 0..n {
-        let x = p.x.get(i).unwrap_or(&x0);
-        msg.x.extend(x.iter());
-        msg.u.extend(p.u[i].iter());
-        match p.k_fb.get(i) {
-            // row-major nu × nx
-            Some(k) if p.x.len() > i => {
-                for a in 0..nu {
-                    for b in 0..nx {
-                        msg.k.push(k[(a, b)]);
-                    }
-                }
-            }
-            _ => msg.k.extend(std::iter::repeat(0.0).take(nu * nx)),
-        }
-        msg.footholds.push(x[0] + x[1]);
-        let mut q = footfall_model::FullState::<f64>::zeros(walker.chain().dof());
-        msg.energy
-            .push(match walker.unproject(x.as_slice(), &mut q) {
-                Ok(()) => walker.energy(&q),
-                Err(_) => 0.0,
-            });
-    }
-    msg
 }

@@ -1,0 +1,153 @@
+//! One planning cycle of the planner node, without the network: the terrain a map message
+//! describes, and the `plan` message of a receding-horizon update. The node and a replay of a
+//! recording (`footfall replay --check-planner`) both call these, so a recorded session's plans
+//! can be recomputed bit for bit.
+
+use footfall_model::terrain::Terrain;
+use footfall_model::Walker;
+use footfall_msgs::{PlanMsg, TerrainCost, TerrainMap};
+
+use crate::mpc::{status_text, Replan};
+use crate::terrain_cost::{CostCloud, DeriveParams};
+use crate::Status;
+
+/// The maps and costs received lately, oldest first.
+#[derive(Default)]
+pub struct MapHistory {
+    pub map: std::collections::VecDeque<TerrainMap>,
+    pub cost: std::collections::VecDeque<TerrainCost>,
+}
+
+impl MapHistory {
+    pub const DEPTH: usize = 256;
+
+    /// Take every map and cost waiting on the subscribers.
+    pub fn pull(
+        &mut self,
+        maps: impl IntoIterator<Item = TerrainMap>,
+        costs: impl IntoIterator<Item = TerrainCost>,
+    ) {
+        for m in maps {
+            if self.map.len() == Self::DEPTH {
+                self.map.pop_front();
+            }
+            self.map.push_back(m);
+        }
+        for c in costs {
+            if self.cost.len() == Self::DEPTH {
+                self.cost.pop_front();
+            }
+            self.cost.push_back(c);
+        }
+    }
+
+    /// The map and cost made from scan `seq` and everything before it.
+    pub fn exact(&self, seq: u64) -> Option<(&TerrainMap, &TerrainCost)> {
+        let m = self.map.iter().rev().find(|m| m.last_scan_seq == seq)?;
+        let c = self.cost.iter().rev().find(|c| c.last_scan_seq == seq)?;
+        Some((m, c))
+    }
+}
+
+/// The terrain and cost as perceived: the mapped profile, or flat ground before any map.
+pub fn perceived(
+    map: &Option<TerrainMap>,
+    cost: &Option<TerrainCost>,
+    slope: f64,
+    warnings: &mut Vec<String>,
+) -> (Terrain, CostCloud) {
+    let prior = if slope == 0.0 {
+        Terrain::flat()
+    } else {
+        Terrain::sloped(slope)
+    };
+    let terrain = match map {
+        Some(m) if m.profile_x.len() >= 2 => {
+            let profile = m
+                .profile_x
+                .iter()
+                .zip(&m.profile_z)
+                .map(|(x, z)| [*x, *z])
+                .collect();
+            let gaps = m.gaps.chunks(2).map(|g| [g[0], g[1]]).collect();
+            match Terrain::new("perceived", profile, gaps, 0.0) {
+                Ok(t) => t,
+                Err(e) => {
+                    warnings.push(format!("unusable map ({e}); planning on the prior"));
+                    prior
+                }
+            }
+        }
+        _ => prior,
+    };
+    let cloud = match cost {
+        Some(c) if !c.x.is_empty() => {
+            match CostCloud::from_points(c.x.iter().zip(&c.cost).map(|(x, v)| [*x, *v]).collect()) {
+                Ok(cl) => cl,
+                Err(e) => {
+                    warnings.push(format!("unusable terrain cost ({e}); derived from the map"));
+                    CostCloud::from_terrain(&terrain, &DeriveParams::default())
+                }
+            }
+        }
+        _ => CostCloud::from_terrain(&terrain, &DeriveParams::default()),
+    };
+    (terrain, cloud)
+}
+
+pub fn plan_msg(
+    r: &Replan,
+    walker: &footfall_model::AnyWalker,
+    based_on: u64,
+    bounds: &crate::Bounds,
+    solve: f64,
+) -> PlanMsg {
+    let p = &r.plan;
+    let n = p.u.len();
+    let nx = walker.nx();
+    let nu = walker.nu();
+    let x0 = p.x[0].clone();
+    let mut msg = PlanMsg {
+        first_step: r.first_step,
+        based_on_impact: based_on,
+        nx: nx as u32,
+        nu: nu as u32,
+        u_min: bounds.lower.iter().copied().collect(),
+        u_max: bounds.upper.iter().copied().collect(),
+        iterations: p.iterations() as u32,
+        // an infeasible seed has no cost: 0 on the wire, where numbers must be finite
+        cost: if p.cost.is_finite() { p.cost } else { 0.0 },
+        solve_time_s: solve,
+        status: match &p.status {
+            // an infeasible plan still goes out: it is the seed, with no feedback
+            Status::Infeasible(_) => "seed".into(),
+            s => status_text(s),
+        },
+        step_period_s: p.step_period.first().copied().unwrap_or(0.0),
+        ..Default::default()
+    };
+    for i in 0..n {
+        let x = p.x.get(i).unwrap_or(&x0);
+        msg.x.extend(x.iter());
+        msg.u.extend(p.u[i].iter());
+        match p.k_fb.get(i) {
+            // row-major nu × nx
+            Some(k) if p.x.len() > i => {
+                for a in 0..nu {
+                    for b in 0..nx {
+                        msg.k.push(k[(a, b)]);
+                    }
+                }
+            }
+            _ => msg.k.extend(std::iter::repeat(0.0).take(nu * nx)),
+        }
+        msg.footholds.push(x[0] + x[1]);
+        let mut q = footfall_model::FullState::<f64>::zeros(walker.chain().dof());
+        msg.energy
+            .push(match walker.unproject(x.as_slice(), &mut q) {
+                Ok(()) => walker.energy(&q),
+                Err(_) => 0.0,
+            });
+    }
+    msg
+}
