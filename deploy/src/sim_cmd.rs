@@ -323,8 +323,8 @@ pub fn run(req: &SimRequest) -> Result<SimReport> {
             req.run_dir.display()
         );
         eprintln!(
-            "{:>5} {:>9} {:>10} {:>10}  {}",
-            "step", "x (m)", "energy (J)", "plan (ms)", "plan status"
+            "{:>5} {:>9} {:>10} {:>10}  plan status",
+            "step", "x (m)", "energy (J)", "plan (ms)"
         );
     }
     let mut statuses: Vec<PlannerStatus> = Vec::new();

@@ -47,6 +47,7 @@ pub struct Node {
     robot: String,
     name: String,
     _token: LivelinessToken,
+    ready: Option<LivelinessToken>,
 }
 
 impl Node {
@@ -63,6 +64,7 @@ impl Node {
             robot: net.robot.clone(),
             name: name.to_owned(),
             _token: token,
+            ready: None,
         })
     }
 
@@ -74,6 +76,20 @@ impl Node {
     }
     pub fn session(&self) -> &zenoh::Session {
         &self.session
+    }
+
+    /// Declare `footfall/<robot>/alive/<node>/ready`: call it once the node's subscribers are
+    /// declared, so whoever waits for it knows that what it publishes next is received.
+    pub fn declare_ready(&mut self) -> Result<(), NetError> {
+        let key = format!("{}/ready", alive_key(&self.robot, &self.name));
+        self.ready = Some(
+            self.session
+                .liveliness()
+                .declare_token(key)
+                .wait()
+                .map_err(z)?,
+        );
+        Ok(())
     }
 
     /// A typed publisher on `topic`.
@@ -197,6 +213,27 @@ impl<M: Message> Publisher<M> {
 
     pub fn key(&self) -> &str {
         &self.key
+    }
+
+    /// Whether some subscriber matches this publisher's key.
+    pub fn has_subscribers(&self) -> bool {
+        self.inner
+            .matching_status()
+            .wait()
+            .map(|m| m.matching())
+            .unwrap_or(false)
+    }
+
+    /// Wait at most `timeout` for a matching subscriber; true when there is one.
+    pub fn wait_for_subscribers(&self, timeout: Duration) -> bool {
+        let end = std::time::Instant::now() + timeout;
+        while !self.has_subscribers() {
+            if std::time::Instant::now() >= end {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        true
     }
 
     /// The sequence number the next message will carry.

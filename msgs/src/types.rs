@@ -253,7 +253,7 @@ impl Message for TerrainMap {
         all_finite("profile_z", &self.profile_z)?;
         same_len("profile_z", self.profile_z.len(), self.profile_x.len())?;
         all_finite("gaps", &self.gaps)?;
-        if self.gaps.len() % 2 != 0 {
+        if !self.gaps.len().is_multiple_of(2) {
             return Err(Invalid::Inconsistent {
                 field: "gaps",
                 reason: "an odd number of gap bounds".into(),

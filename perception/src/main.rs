@@ -85,10 +85,11 @@ fn main() -> anyhow::Result<()> {
         Terrain::sloped(cfg.prior_slope)
     };
     let mut map = ElevationMap::new(cfg.map);
-    let node = Node::open("perception", &cfg.net)?;
+    let mut node = Node::open("perception", &cfg.net)?;
     let sub_scan = node.subscriber::<Scan>(Topic::Scan)?;
     let mut pub_map = node.publisher::<TerrainMap>(Topic::Map)?;
     let mut pub_cost = node.publisher::<TerrainCost>(Topic::Cost)?;
+    node.declare_ready()?;
     let derive = DeriveParams::default();
     let mut published = 0u64;
     tracing::info!(every_scan, "perception up");

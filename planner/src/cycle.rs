@@ -139,7 +139,7 @@ pub fn plan_msg(
                     }
                 }
             }
-            _ => msg.k.extend(std::iter::repeat(0.0).take(nu * nx)),
+            _ => msg.k.extend(std::iter::repeat_n(0.0, nu * nx)),
         }
         msg.footholds.push(x[0] + x[1]);
         let mut q = footfall_model::FullState::<f64>::zeros(walker.chain().dof());

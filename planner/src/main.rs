@@ -126,12 +126,13 @@ fn main() -> anyhow::Result<()> {
             gap_margin_m: cfg.gap_margin_m,
         },
     );
-    let node = Node::open("planner", &cfg.net)?;
+    let mut node = Node::open("planner", &cfg.net)?;
     let sub_impact = node.subscriber::<Impact>(Topic::Impact)?;
     let sub_map = node.subscriber::<TerrainMap>(Topic::Map)?;
     let sub_cost = node.subscriber::<TerrainCost>(Topic::Cost)?;
     let mut pub_plan = node.publisher::<PlanMsg>(Topic::Plan)?;
     let mut pub_status = node.publisher::<PlannerStatus>(Topic::PlannerStatus)?;
+    node.declare_ready()?;
     let mut maps = MapHistory::default();
     tracing::info!(
         model = kind.name(),

@@ -202,7 +202,7 @@ pub fn bench_record(opts: &BenchOptions) -> Result<BenchResult, RecorderError> {
     let mut payload = 0u64;
     while t0.elapsed() < until {
         for (p, bytes, every, seq) in pubs.iter_mut() {
-            if tick % *every != 0 {
+            if !tick.is_multiple_of(*every) {
                 continue;
             }
             bytes[4..12].copy_from_slice(&(tick * 1_000_000).to_le_bytes());

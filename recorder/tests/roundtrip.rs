@@ -125,11 +125,13 @@ fn sequence_gaps_and_unknown_keys_are_reported() {
     let key = Topic::PlannerStatus.key(&robot);
     // seq 0, 1, a hole of 3, 5, 6, then the publisher restarts at 0
     for seq in [0u64, 1, 5, 6, 0] {
-        let mut m = footfall_msgs::PlannerStatus::default();
-        m.header = footfall_msgs::Header {
-            stamp_ns: 100 + seq,
-            seq,
-            source: "planner".into(),
+        let m = footfall_msgs::PlannerStatus {
+            header: footfall_msgs::Header {
+                stamp_ns: 100 + seq,
+                seq,
+                source: "planner".into(),
+            },
+            ..Default::default()
         };
         node.put_raw(&key, footfall_msgs::encode(&m)).unwrap();
     }

@@ -257,13 +257,19 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
     let mut pub_truth = node.publisher::<SimTruth>(Topic::Truth)?;
     let sub_plan = node.subscriber::<PlanMsg>(Topic::Plan)?;
     let mut planner = node.watch("planner")?;
-    let mut perception = node.watch("perception")?;
     let startup = Duration::from_secs_f64(cfg.startup_timeout_s.max(0.0));
-    let planner_up = planner.wait_alive(startup);
-    let perception_up = perception.wait_alive(startup);
+    // ready: their subscribers are declared
+    let planner_up = node.watch("planner/ready")?.wait_alive(startup);
+    let perception_up = node.watch("perception/ready")?.wait_alive(startup);
     tracing::info!(planner_up, perception_up, "starting the walk");
-    // subscriptions need a moment to propagate between peers
-    std::thread::sleep(Duration::from_millis(300));
+    // and their subscriptions have reached this session
+    if planner_up && !pub_impact.wait_for_subscribers(startup) {
+        tracing::warn!("no subscriber of robot/impact yet");
+    }
+    if perception_up && !pub_scan.wait_for_subscribers(startup) {
+        tracing::warn!("no subscriber of sensor/scan yet");
+    }
+    std::thread::sleep(Duration::from_millis(200));
 
     let dt = 1.0 / cfg.rate_hz;
     let scan_every = (cfg.rate_hz / cfg.camera.rate_hz.max(1e-3))
@@ -363,7 +369,7 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
             ..Default::default()
         };
         pub_feedback.publish(&mut fb, ns(t))?;
-        if tick % scan_every == 0 {
+        if tick.is_multiple_of(scan_every) {
             publish_scan(
                 &world,
                 &cfg.camera,
@@ -373,7 +379,7 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
                 &mut last_scan_seq,
             )?;
         }
-        if tick % state_every == 0 {
+        if tick.is_multiple_of(state_every) {
             publish_state(&world, &ctl, &mut pub_state, &mut pub_truth, false)?;
         }
         tick += 1;

@@ -1,5 +1,8 @@
 //! Physics invariants and agreement with the model's Poincaré map.
 
+// Index loops read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::{cgw_slope, five_link, max_abs_diff, run_until_event};

@@ -1,5 +1,8 @@
 //! The sensors read the true state, with the configured noise.
 
+// Index loops read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::{cgw_slope, five_link, run_until_event};

@@ -34,8 +34,8 @@ pub fn q_plus(w: &AnyWalker, g: &Gait) -> FullState<f64> {
 pub fn exact_measurement(q: &FullState<f64>, t: f64, contact: [bool; 2]) -> Measurement {
     let k = q.n;
     let mut enc = vec![q.phi[0]; k];
-    for i in 1..k {
-        enc[i] = q.phi[i] - q.phi[i - 1];
+    for (e, w) in enc[1..].iter_mut().zip(q.phi[..k].windows(2)) {
+        *e = w[1] - w[0];
     }
     Measurement {
         t,
