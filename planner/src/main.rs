@@ -194,11 +194,8 @@ fn main() -> anyhow::Result<()> {
                 warnings.extend(r.warnings.iter().cloned());
                 let mut msg = plan_msg(&r, mpc.walker(), impact.step, &bounds, solve);
                 status.iterations = msg.iterations;
-                status.cost = if msg.cost.is_finite() { msg.cost } else { 0.0 };
+                status.cost = msg.cost;
                 status.status = msg.status.clone();
-                if msg.cost.is_infinite() {
-                    msg.cost = 0.0;
-                }
                 pub_plan.publish(&mut msg, impact.header.stamp_ns)?;
                 tracing::info!(
                     step = impact.step,
