@@ -3,17 +3,17 @@
 //! it) to a fresh planner, in order, and compare its plans with the recorded ones. A lockstep
 //! session must match bit for bit (every number of x*, u*, K, footholds, energy, the iteration
 //! count and the cost); a real-time one differs where a deadline cut a solve short.
+//!
+//! The fresh planner runs with the configuration the recorded planner announced on `config`
+//! (model, slope, horizon, iterations, gap margin); only a recording without one (made before
+//! nodes announced their configuration) falls back to the planner's defaults with the horizon of
+//! the recorded plans, and the report says so.
 
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use footfall_model::gait::starting_gait;
-use footfall_model::poincare::{JacobianMethod, Settings};
-use footfall_model::ModelKind;
-use footfall_msgs::{decode, Impact, PlanMsg, TerrainCost, TerrainMap, Topic};
-use footfall_planner::cycle::{perceived, plan_msg, MapHistory};
-use footfall_planner::mpc::{Mpc, MpcSettings};
-use footfall_planner::walk::WalkSettings;
+use footfall_msgs::{decode, Clock, Impact, NodeConfig, PlanMsg, TerrainCost, TerrainMap, Topic};
+use footfall_planner_node::{MapHistory, PlannerConfig, PlannerNode};
 use serde::Serialize;
 
 #[derive(Debug, Clone, Serialize)]
@@ -29,6 +29,8 @@ pub struct CheckReport {
     pub file: String,
     pub model: String,
     pub horizon: usize,
+    /// `recorded` (the planner's announced configuration) or `defaults`.
+    pub config_source: String,
     pub impacts: usize,
     pub recorded_plans: usize,
     pub compared: usize,
@@ -76,12 +78,23 @@ pub fn run(file: &Path) -> Result<CheckReport> {
     let mut maps: Vec<TerrainMap> = Vec::new();
     let mut costs: Vec<TerrainCost> = Vec::new();
     let mut plans: Vec<PlanMsg> = Vec::new();
+    let mut recorded_config: Option<PlannerConfig> = None;
     for m in &rec.messages {
         match Topic::from_key(&m.topic) {
             Some(Topic::Impact) => impacts.extend(decode::<Impact>(&m.data).ok()),
             Some(Topic::Map) => maps.extend(decode::<TerrainMap>(&m.data).ok()),
             Some(Topic::Cost) => costs.extend(decode::<TerrainCost>(&m.data).ok()),
             Some(Topic::Plan) => plans.extend(decode::<PlanMsg>(&m.data).ok()),
+            Some(Topic::Config) => {
+                if let Ok(c) = decode::<NodeConfig>(&m.data) {
+                    if c.node == "planner" {
+                        let cfg = serde_json::from_str(&c.json).with_context(|| {
+                            format!("the recorded planner configuration: {}", c.json)
+                        })?;
+                        recorded_config = Some(cfg);
+                    }
+                }
+            }
             _ => {}
         }
     }
@@ -94,22 +107,22 @@ pub fn run(file: &Path) -> Result<CheckReport> {
     let Some(horizon) = plans.first().map(|p| p.steps()) else {
         bail!("{} holds no plan to compare with", file.display());
     };
-    let kind: ModelKind = first
-        .model
-        .parse()
-        .map_err(|e: String| anyhow::anyhow!("robot/impact names model `{}`: {e}", first.model))?;
-    // the planner node's defaults (its configuration is not recorded)
-    let (walker, gait) = starting_gait(kind, 0.0, &Settings::default())?;
-    let bounds = WalkSettings::for_model(kind, 1, 0.0).bounds;
-    let mut mpc = Mpc::new(
-        walker,
-        gait,
-        MpcSettings {
-            steps: horizon,
-            method: JacobianMethod::Analytic,
-            ..MpcSettings::default()
-        },
-    );
+    let (mut cfg, config_source) = match recorded_config {
+        Some(c) => (c, "recorded"),
+        None => (
+            PlannerConfig {
+                model: first.model.clone(),
+                steps: horizon,
+                ..PlannerConfig::default()
+            },
+            "defaults",
+        ),
+    };
+    // the solve runs to completion: a lockstep recording matches bit for bit, a real-time one
+    // shows where its deadlines cut solves short
+    cfg.clock = Clock::Lockstep;
+    let mut planner = PlannerNode::new(cfg.clone())
+        .with_context(|| format!("a planner for the recorded model `{}`", first.model))?;
     // every map of the session (the node keeps only the newest few hundred, which is all a
     // touchdown ever needs while walking)
     let history = MapHistory {
@@ -118,16 +131,10 @@ pub fn run(file: &Path) -> Result<CheckReport> {
     };
     let mut checks = Vec::new();
     for imp in &impacts {
-        let (map, cost) = match history.exact(imp.last_scan_seq) {
-            Some((m, c)) => (Some(m.clone()), Some(c.clone())),
-            None => (None, None),
-        };
-        let mut warnings = Vec::new();
-        let (terrain, cloud) = perceived(&map, &cost, 0.0, &mut warnings);
-        let Ok(r) = mpc.replan(imp.step, &imp.x, &imp.u, terrain, &cloud, None) else {
+        let (map, cost) = history.exact(imp.last_scan_seq).unzip();
+        let Some(ours) = planner.on_impact(imp, map, cost, Vec::new()).plan else {
             continue;
         };
-        let ours = plan_msg(&r, mpc.walker(), imp.step, &bounds, 0.0);
         let Some(theirs) = plans.iter().find(|p| p.based_on_impact == imp.step) else {
             continue;
         };
@@ -140,8 +147,9 @@ pub fn run(file: &Path) -> Result<CheckReport> {
     }
     Ok(CheckReport {
         file: file.display().to_string(),
-        model: kind.name().into(),
-        horizon,
+        model: planner.kind().name().into(),
+        horizon: cfg.steps,
+        config_source: config_source.into(),
         impacts: impacts.len(),
         recorded_plans: plans.len(),
         compared: checks.len(),
@@ -152,8 +160,8 @@ pub fn run(file: &Path) -> Result<CheckReport> {
 
 pub fn render(r: &CheckReport) -> String {
     let mut s = format!(
-        "{}: {} impacts, {} recorded plans ({}, horizon {})\n",
-        r.file, r.impacts, r.recorded_plans, r.model, r.horizon
+        "{}: {} impacts, {} recorded plans ({}, horizon {}, planner configuration {})\n",
+        r.file, r.impacts, r.recorded_plans, r.model, r.horizon, r.config_source
     );
     for c in &r.checks {
         s.push_str(&format!(

@@ -10,7 +10,10 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context, Result};
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{free_port, Node};
-use footfall_msgs::{Impact, PlannerStatus, SimTruth, Topic};
+use footfall_msgs::{Clock, Impact, PlannerStatus, SimTruth, Topic};
+use footfall_perception_node::PerceptionConfig;
+use footfall_planner_node::PlannerConfig;
+use footfall_sim::node::SimConfig;
 use serde::Serialize;
 
 /// What `footfall sim` was asked to run.
@@ -192,63 +195,70 @@ impl Ports {
     }
 }
 
-fn json5_list(v: &[String]) -> String {
-    format!(
-        "[{}]",
-        v.iter()
-            .map(|s| format!("{s:?}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    )
-}
-
-fn net_json5(n: &NetConfig) -> String {
-    format!(
-        "{{ robot: {:?}, mode: \"peer\", listen: {}, connect: {}, multicast: false }}",
-        n.robot,
-        json5_list(&n.listen),
-        json5_list(&n.connect)
-    )
+/// The three nodes' configurations of a run: every default from the nodes' own `Config`s.
+pub fn node_configs(
+    req: &SimRequest,
+    ports: &Ports,
+    robot: &str,
+) -> Result<(SimConfig, PlannerConfig, PerceptionConfig)> {
+    let clock = if req.realtime {
+        Clock::Realtime
+    } else {
+        Clock::Lockstep
+    };
+    let terrain = std::fs::canonicalize(&req.terrain)
+        .with_context(|| format!("terrain file {}", req.terrain.display()))?;
+    let mut sim = SimConfig {
+        model: req.model.clone(),
+        terrain: Some(terrain),
+        steps: req.steps,
+        clock,
+        seed: req.seed,
+        summary: Some(req.run_dir.join("sim-summary.json")),
+        net: ports.net(robot, ports.sim, req.peer.as_deref()),
+        ..SimConfig::default()
+    };
+    if !req.sim_extra.is_empty() {
+        // extra fields as JSON5 values over the typed config, checked by deserializing it back
+        let mut v = serde_json::to_value(&sim)?;
+        for (k, text) in &req.sim_extra {
+            let value: serde_json::Value =
+                json5::from_str(text).with_context(|| format!("sim config field {k}: {text}"))?;
+            v[k.as_str()] = value;
+        }
+        sim = serde_json::from_value(v).context("sim config with the extra fields")?;
+    }
+    let planner = PlannerConfig {
+        model: req.model.clone(),
+        steps: req.horizon,
+        clock,
+        net: ports.net(robot, ports.planner, req.peer.as_deref()),
+        ..PlannerConfig::default()
+    };
+    let perception = PerceptionConfig {
+        clock,
+        net: ports.net(robot, ports.perception, req.peer.as_deref()),
+        ..PerceptionConfig::default()
+    };
+    Ok((sim, planner, perception))
 }
 
 /// Write the three nodes' configs into the run directory; returns their paths.
 pub fn write_configs(req: &SimRequest, ports: &Ports, robot: &str) -> Result<[PathBuf; 3]> {
     std::fs::create_dir_all(&req.run_dir)
         .with_context(|| format!("creating {}", req.run_dir.display()))?;
-    let clock = if req.realtime { "realtime" } else { "lockstep" };
-    let terrain = std::fs::canonicalize(&req.terrain)
-        .with_context(|| format!("terrain file {}", req.terrain.display()))?;
-    let summary = req.run_dir.join("sim-summary.json");
-    let extra: String = req
-        .sim_extra
-        .iter()
-        .map(|(k, v)| format!("  {k}: {v},\n"))
-        .collect();
-    let sim = format!(
-        "{{\n  model: {:?},\n  terrain: {:?},\n  steps: {},\n  clock: {clock:?},\n  seed: {},\n  summary: {:?},\n{extra}  net: {},\n}}\n",
-        req.model,
-        terrain,
-        req.steps,
-        req.seed,
-        summary,
-        net_json5(&ports.net(robot, ports.sim, req.peer.as_deref()))
-    );
-    let planner = format!(
-        "{{\n  model: {:?},\n  steps: {},\n  clock: {clock:?},\n  net: {},\n}}\n",
-        req.model,
-        req.horizon,
-        net_json5(&ports.net(robot, ports.planner, req.peer.as_deref()))
-    );
-    let perception = format!(
-        "{{\n  clock: {clock:?},\n  net: {},\n}}\n",
-        net_json5(&ports.net(robot, ports.perception, req.peer.as_deref()))
-    );
+    let (sim, planner, perception) = node_configs(req, ports, robot)?;
     let paths = [
         req.run_dir.join("sim.json5"),
         req.run_dir.join("planner.json5"),
         req.run_dir.join("perception.json5"),
     ];
-    for (p, text) in paths.iter().zip([sim, planner, perception]) {
+    let texts = [
+        serde_json::to_string_pretty(&sim)?,
+        serde_json::to_string_pretty(&planner)?,
+        serde_json::to_string_pretty(&perception)?,
+    ];
+    for (p, text) in paths.iter().zip(texts) {
         std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(paths)

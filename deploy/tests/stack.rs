@@ -108,6 +108,20 @@ fn the_walker_crosses_a_course_seen_only_online_and_the_plan_adapts() {
         near(&f)
     );
     assert!(course["plans"].as_u64().unwrap() > 5);
+
+    // the same walk as before the crates were restructured (issue 10): footholds recorded at
+    // 9f33709 with the same command, to well below a millimetre (the integrator's tolerances)
+    let before: Value =
+        serde_json::from_str(include_str!("fixtures/course-footholds.json")).unwrap();
+    let b = footholds(&before);
+    assert_eq!(f.len(), b.len(), "steps: now {f:?}, before {b:?}");
+    for (i, (now, was)) in f.iter().zip(&b).enumerate() {
+        assert!(
+            (now - was).abs() < 1e-6,
+            "foothold {i}: {now} now, {was} before the restructuring\nnow {f:?}\nbefore {b:?}"
+        );
+    }
+    assert_eq!(course["step_sources"], before["step_sources"]);
 }
 
 #[test]
@@ -288,7 +302,18 @@ fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
 fn a_lockstep_session_is_recorded_without_loss_and_its_plans_replay_bit_for_bit() {
     let dir = run_dir("record");
     let file = dir.join("walk.mcap");
-    let r = sim(&["--steps", "6", "--record", file.to_str().unwrap()], &dir);
+    // a horizon other than the planner's default: the replay must take it from the recording
+    let r = sim(
+        &[
+            "--steps",
+            "6",
+            "--horizon",
+            "4",
+            "--record",
+            file.to_str().unwrap(),
+        ],
+        &dir,
+    );
     assert_eq!(r["falls"], 0, "{r:#}");
     assert_eq!(r["recording"]["missing"], 0, "{r:#}");
     assert!(r["recording"]["messages"].as_u64().unwrap() > 1000, "{r:#}");
@@ -311,6 +336,8 @@ fn a_lockstep_session_is_recorded_without_loss_and_its_plans_replay_bit_for_bit(
     assert!(out.status.success(), "{v:#}");
     assert!(v["compared"].as_u64().unwrap() >= 6, "{v:#}");
     assert_eq!(v["identical"], v["compared"], "{v:#}");
+    assert_eq!(v["config_source"], "recorded", "{v:#}");
+    assert_eq!(v["horizon"], 4, "{v:#}");
 }
 
 #[test]

@@ -6,6 +6,10 @@
 //!   stance foot: M(Θ), C(Θ, Θ̇), g(Θ), viscous friction F_v (3.4), (3.5), 7.3.2; kinematics,
 //!   energy and angular momentum (3.8).
 //! - [`terrain`]: terrain profiles from TOML, their height and the touchdown guard φ (4.8).
+//! - [`terrain_cost`]: the terrain-cost point cloud given by a terrain file or derived from its
+//!   profile (4.2, 7.3.2), which perception, the planner and the report share.
+//! - [`camera`]: the planar range camera's geometry and its exact ray cast against a terrain
+//!   (1.1, 7.3.1), which the simulated robot and perception share.
 //! - [`integrate`]: an adaptive Dormand–Prince 5(4) integrator with dense output and event
 //!   location, carrying forward sensitivities (B.9)-(B.11) with the state.
 //! - [`models`]: the nonlinear inverted pendulum (Table 3.1), the compass gait walker (Table 3.2,
@@ -17,7 +21,7 @@
 //! - [`gait`]: Newton's method on P for period-one gaits and their eigenvalues.
 //!
 //! The crate does no I/O and starts no threads: every function is a deterministic function of
-//! its inputs. Models are immutable; the scratch buffers of an evaluation live in a separate
+//! its inputs (the camera's range noise draws from an RNG the caller passes in). Models are immutable; the scratch buffers of an evaluation live in a separate
 //! [`poincare::StepData`] that is allocated once (the Model/Data split of Pinocchio and
 //! Crocoddyl), so evaluating P allocates nothing once warmed up.
 
@@ -25,12 +29,14 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod ad;
+pub mod camera;
 pub mod chain;
 pub mod gait;
 pub mod integrate;
 pub mod models;
 pub mod poincare;
 pub mod terrain;
+pub mod terrain_cost;
 
 pub use chain::{Chain, DhLink};
 pub use models::{AnyWalker, FullState, ModelKind, Walker};

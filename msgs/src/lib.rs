@@ -11,9 +11,11 @@
 
 pub mod config;
 pub mod net;
+pub mod node;
 pub mod process;
 mod types;
 
+pub use node::{Clock, NodeArgs};
 pub use types::*;
 
 use serde::{de::DeserializeOwned, Serialize};

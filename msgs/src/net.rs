@@ -35,6 +35,8 @@ pub enum NetError {
     Config(#[from] ConfigError),
     #[error("zenoh: {0}")]
     Zenoh(String),
+    #[error("configuration as JSON")]
+    ConfigJson(#[source] serde_json::Error),
 }
 
 fn z(e: zenoh::Error) -> NetError {
@@ -48,7 +50,26 @@ pub struct Node {
     name: String,
     _token: LivelinessToken,
     ready: Option<LivelinessToken>,
+    announcer: Option<Announcer>,
 }
+
+/// The thread that republishes a node's configuration; stops and joins when dropped.
+struct Announcer {
+    stop: Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Drop for Announcer {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// How often a node republishes its configuration.
+pub const CONFIG_PERIOD: Duration = Duration::from_secs(1);
 
 impl Node {
     /// Open the session and declare the node's liveliness token.
@@ -65,6 +86,7 @@ impl Node {
             name: name.to_owned(),
             _token: token,
             ready: None,
+            announcer: None,
         })
     }
 
@@ -148,8 +170,55 @@ impl Node {
         Ok(Liveliness { sub, alive: false })
     }
 
+    /// Publish the node's configuration (`cfg` as JSON, every default filled in) on `config`
+    /// now and every [`CONFIG_PERIOD`] until the node closes, so that a recorder that joins
+    /// later still records it. Calling it again replaces the configuration announced.
+    pub fn announce_config<C: serde::Serialize>(&mut self, cfg: &C) -> Result<(), NetError> {
+        let json = serde_json::to_string(cfg).map_err(NetError::ConfigJson)?;
+        self.announcer = None;
+        let mut publisher = self.publisher::<crate::NodeConfig>(Topic::Config)?;
+        let mut msg = crate::NodeConfig {
+            node: self.name.clone(),
+            json,
+            ..Default::default()
+        };
+        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name(format!("{}-config", self.name))
+            .spawn(move || {
+                // a recorder that is already up gets it at once, not a period later
+                let end = std::time::Instant::now() + CONFIG_PERIOD;
+                while !publisher.has_subscribers() && std::time::Instant::now() < end {
+                    if flag.load(Ordering::Relaxed) {
+                        return;
+                    }
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                loop {
+                    if publisher.publish(&mut msg, 0).is_err() {
+                        return;
+                    }
+                    let next = std::time::Instant::now() + CONFIG_PERIOD;
+                    while std::time::Instant::now() < next {
+                        if flag.load(Ordering::Relaxed) {
+                            return;
+                        }
+                        std::thread::sleep(Duration::from_millis(20));
+                    }
+                }
+            })
+            .map_err(|e| NetError::Zenoh(format!("starting the config thread: {e}")))?;
+        self.announcer = Some(Announcer {
+            stop,
+            thread: Some(thread),
+        });
+        Ok(())
+    }
+
     /// Close the session (undeclares everything).
-    pub fn close(self) -> Result<(), NetError> {
+    pub fn close(mut self) -> Result<(), NetError> {
+        self.announcer = None;
         self.session.close().wait().map_err(z)
     }
 }

@@ -422,6 +422,29 @@ impl Message for SimTruth {
     }
 }
 
+/// `config`: a node's configuration as it runs, JSON (every default filled in). Each node
+/// publishes it when it starts and once a second after, so a recording of a session of more than
+/// a second holds the configuration of every node in it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct NodeConfig {
+    pub header: Header,
+    /// The node's name (`sim`, `planner`, `perception`, ...).
+    pub node: String,
+    /// Its configuration as JSON.
+    pub json: String,
+}
+
+impl Message for NodeConfig {
+    const TYPE_NAME: &'static str = "footfall_msgs/msg/NodeConfig";
+    const SCHEMA: &'static str = schema!("footfall_msgs/Header header\nstring node\nstring json\n");
+    header_access!();
+    fn validate(&self) -> Result<(), Invalid> {
+        source_ok(&self.header)?;
+        len("node", self.node.len())?;
+        len("json", self.json.len())
+    }
+}
+
 /// The Header's own definition (for tools that want it alone).
 pub const HEADER_SCHEMA: &str = HEADER_DEF;
 
@@ -440,6 +463,7 @@ pub const TOPICS: &[(Topic, &str, &str)] = &[
         PlannerStatus::SCHEMA,
     ),
     (Topic::Truth, SimTruth::TYPE_NAME, SimTruth::SCHEMA),
+    (Topic::Config, NodeConfig::TYPE_NAME, NodeConfig::SCHEMA),
 ];
 
 /// The topics of DESIGN.md.
@@ -454,6 +478,7 @@ pub enum Topic {
     Plan,
     PlannerStatus,
     Truth,
+    Config,
 }
 
 impl Topic {
@@ -469,6 +494,7 @@ impl Topic {
             Topic::Plan => "plan",
             Topic::PlannerStatus => "planner/status",
             Topic::Truth => "sim/truth",
+            Topic::Config => "config",
         }
     }
 

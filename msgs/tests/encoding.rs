@@ -135,6 +135,11 @@ fn cases() -> Vec<serde_json::Value> {
             fallen: false,
             stood: true,
         }),
+        case(NodeConfig {
+            header: h(9),
+            node: "planner".into(),
+            json: r#"{"model":"cgw","steps":5}"#.into(),
+        }),
     ]
 }
 

@@ -113,7 +113,9 @@ fn control_path_keeps_the_newest_messages() {
         )
         .unwrap();
     }
-    std::thread::sleep(Duration::from_millis(500));
+    // time for the last of them to arrive on a loaded 2-core machine (500 ms was seen to fall
+    // short while other builds ran)
+    std::thread::sleep(Duration::from_millis(1500));
     let mut steps = Vec::new();
     while let Some(m) = sub.try_recv() {
         steps.push(m.step);

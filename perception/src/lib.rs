@@ -1,7 +1,8 @@
-//! Perception (no I/O): the range camera model, the elevation map and the terrain cost.
+//! Perception (no I/O): the elevation map and the terrain cost from it.
 //!
-//! * [`camera`]: a planar range camera ([`Camera`]) cast exactly against a terrain file's
-//!   profile, faces and gaps ([`cast`]), the scans the simulated robot produces.
+//! * [`camera`]: the planar range camera ([`Camera`]) and its exact ray cast ([`cast`]), which
+//!   live in [`footfall_model::camera`] so the simulated robot can cast scans without linking
+//!   perception; re-exported here.
 //! * [`map`]: the [`ElevationMap`] fused from scans placed with the state estimate (thesis §1.1,
 //!   §7.3.1, first version without SLAM), the walkable [`Terrain`](footfall_model::terrain::Terrain)
 //!   made from it and its terrain-cost point cloud (§4.2, §7.3.2).
@@ -11,7 +12,7 @@
 //! ```
 //! use footfall_model::terrain::Terrain;
 //! use footfall_perception::{cast, Camera, ElevationMap, MapConfig, SensorPose};
-//! use footfall_planner::terrain_cost::DeriveParams;
+//! use footfall_model::terrain_cost::DeriveParams;
 //! use rand::SeedableRng;
 //!
 //! let terrain = Terrain::from_toml_str(
@@ -30,7 +31,10 @@
 //! assert!(cost.at(1.6) > cost.at(1.2));
 //! ```
 
-pub mod camera;
+/// The range camera, from [`footfall_model::camera`].
+pub mod camera {
+    pub use footfall_model::camera::*;
+}
 pub mod map;
 
 pub use camera::{cast, intersect, ray_direction, Camera, Scan, SensorPose};

@@ -25,7 +25,7 @@
 //! farthest from the newest scan are dropped beyond that).
 
 use footfall_model::terrain::Terrain;
-use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
+use footfall_model::terrain_cost::{CostCloud, DeriveParams};
 
 use crate::camera::{ray_direction, Camera, Scan, SensorPose};
 use crate::PerceptionError;

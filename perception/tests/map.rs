@@ -3,11 +3,11 @@
 //! the message round trip and its validation, determinism.
 
 use footfall_model::terrain::{Ground, Terrain};
+use footfall_model::terrain_cost::DeriveParams;
 use footfall_perception::{
     cast, Camera, ElevationMap, MapConfig, PerceptionError, PoseStd, Scan, SensorPose, FLAG_GAP,
     FLAG_GROUND, FLAG_UNKNOWN,
 };
-use footfall_planner::terrain_cost::DeriveParams;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -190,7 +190,7 @@ fn cost_is_higher_at_the_box_edges() {
         );
     }
     // Near the truth's own derived cost.
-    let want = footfall_planner::terrain_cost::CostCloud::from_terrain_in(
+    let want = footfall_model::terrain_cost::CostCloud::from_terrain_in(
         &truth,
         1.0,
         2.5,

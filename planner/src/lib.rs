@@ -1,12 +1,13 @@
 //! The planner library (thesis Ch. 4, App. A): terrain-cost polynomials, the shooting problem of
 //! N once-per-step Poincaré maps, and the SLQ solver that picks footholds, motion and feedback
-//! gains at once. No I/O, no threads: a plan is a deterministic function of its inputs.
+//! gains at once. No I/O, no threads: a plan is a deterministic function of its inputs. The
+//! planner node (zenoh, the once-per-step loop) is the package `footfall-planner-node` in
+//! `planner/node/`.
 
 // Index loops read like the equations they implement; keep them.
 #![allow(clippy::needless_range_loop)]
 
 pub mod capture;
-pub mod cycle;
 pub mod energy;
 pub mod energy_cgw;
 pub mod energy_five_link;

@@ -276,10 +276,8 @@ fn too_few_points_bad_points_and_bad_windows_are_errors() {
         (vec![[0.0, 0.0], [f64::INFINITY, 1.0]], 1),
     ] {
         match CostCloud::from_points(points) {
-            Err(e @ CostError::BadPoint { .. }) => {
-                let CostError::BadPoint { index: got, .. } = &e else {
-                    unreachable!()
-                };
+            Err(e) => {
+                let CloudError::BadPoint { index: got, .. } = &e;
                 assert_eq!(*got, index);
                 assert!(e.to_string().contains(&format!("point {index}")), "{e}");
             }

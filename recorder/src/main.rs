@@ -8,7 +8,8 @@ use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use footfall_msgs::config::{self, NetConfig};
+use footfall_msgs::config::NetConfig;
+use footfall_msgs::NodeArgs;
 use footfall_recorder as rec;
 
 #[derive(Parser)]
@@ -32,21 +33,13 @@ struct Cli {
 /// How to join the zenoh mesh (peer mode, multicast scouting off unless asked for).
 #[derive(Args, Clone)]
 struct Net {
-    /// Robot name: keys are footfall/<robot>/...
-    #[arg(long, default_value = "sim")]
-    robot: String,
-    /// Endpoint to listen on, e.g. tcp/127.0.0.1:7450 (repeatable).
-    #[arg(long, value_name = "ENDPOINT")]
-    listen: Vec<String>,
-    /// Endpoint of a node to connect to, e.g. tcp/127.0.0.1:7447 (repeatable).
-    #[arg(long, value_name = "ENDPOINT")]
-    connect: Vec<String>,
+    /// --config here is a NetConfig file (JSON5: robot, mode, listen, connect, multicast,
+    /// zenoh_config); the recorder has no clock of its own, so --clock is ignored.
+    #[command(flatten)]
+    node: NodeArgs,
     /// Shorthand for --connect tcp/127.0.0.1:PORT: a node on this machine (repeatable).
     #[arg(long, value_name = "PORT")]
     peer: Vec<u16>,
-    /// A node configuration file (JSON5, footfall's NetConfig); the flags above add to it.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
     /// A full zenoh configuration file (JSON5), e.g. with TLS for laptop + robot.
     #[arg(long, value_name = "FILE")]
     zenoh_config: Option<PathBuf>,
@@ -60,15 +53,7 @@ struct Net {
 
 impl Net {
     fn config(&self) -> Result<NetConfig> {
-        let mut c = match &self.config {
-            Some(p) => config::load::<NetConfig>(p)?,
-            None => NetConfig::default(),
-        };
-        if self.robot != "sim" || self.config.is_none() {
-            c.robot.clone_from(&self.robot);
-        }
-        c.listen.extend(self.listen.iter().cloned());
-        c.connect.extend(self.connect.iter().cloned());
+        let mut c: NetConfig = self.node.load()?;
         c.connect
             .extend(self.peer.iter().map(|p| format!("tcp/127.0.0.1:{p}")));
         if self.zenoh_config.is_some() {

@@ -11,8 +11,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Parser;
-use footfall_msgs::config;
-use footfall_sim::node::{run, Clock, SimConfig};
+use footfall_msgs::NodeArgs;
+use footfall_sim::node::{run, SimConfig};
 
 /// The simulated robot of footfall: physics, sensors and the controller, on zenoh.
 ///
@@ -23,18 +23,14 @@ use footfall_sim::node::{run, Clock, SimConfig};
 #[derive(Parser, Debug)]
 #[command(name = "footfall-sim", version)]
 struct Args {
-    /// JSON5 configuration file (see deploy/config/sim.json5).
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    node: NodeArgs,
     /// cgw or five-link.
     #[arg(long)]
     model: Option<String>,
     /// The true terrain (TOML).
     #[arg(long)]
     terrain: Option<PathBuf>,
-    /// lockstep or realtime.
-    #[arg(long)]
-    clock: Option<String>,
     /// Stop after this many steps.
     #[arg(long)]
     steps: Option<u64>,
@@ -44,33 +40,17 @@ struct Args {
     /// Write the summary of the run here (JSON).
     #[arg(long)]
     summary: Option<PathBuf>,
-    /// Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447.
-    #[arg(long)]
-    listen: Vec<String>,
-    /// Zenoh endpoints to connect to.
-    #[arg(long)]
-    connect: Vec<String>,
 }
 
 fn main() -> anyhow::Result<()> {
     footfall_msgs::process::init_logging();
     let a = Args::parse();
-    let mut cfg: SimConfig = match &a.config {
-        Some(p) => config::load(p)?,
-        None => SimConfig::default(),
-    };
+    let mut cfg: SimConfig = a.node.load()?;
     if let Some(v) = a.model {
         cfg.model = v;
     }
     if let Some(v) = a.terrain {
         cfg.terrain = Some(v);
-    }
-    if let Some(v) = a.clock {
-        cfg.clock = match v.as_str() {
-            "lockstep" => Clock::Lockstep,
-            "realtime" => Clock::Realtime,
-            other => anyhow::bail!("--clock {other}: expected lockstep or realtime"),
-        };
     }
     if let Some(v) = a.steps {
         cfg.steps = v;
@@ -81,7 +61,6 @@ fn main() -> anyhow::Result<()> {
     if let Some(v) = a.summary {
         cfg.summary = Some(v);
     }
-    cfg.net.override_endpoints(a.listen, a.connect);
     let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
     let summary = run(&cfg, &stop)?;
     tracing::info!(

@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use footfall_controller::{Controller, ControllerConfig, Mode, Plan, StepPlan, StepSource};
+use footfall_model::camera::{cast, Camera};
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::Settings;
 use footfall_model::terrain::Terrain;
@@ -19,20 +20,14 @@ use footfall_model::{ModelKind, Walker};
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{NetError, Node};
 use footfall_msgs::{Feedback, Impact, PlanMsg, RobotState, Scan, SimTruth, Topic};
-use footfall_perception::{cast, Camera};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::{camera_pose, measure_into, Advance, SensorNoise, World};
 
-/// Which clock drives the simulation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Clock {
-    Realtime,
-    Lockstep,
-}
+/// Which clock drives the simulation (one enum for every node).
+pub use footfall_msgs::Clock;
 
 /// The sim node's configuration (a JSON5 file; every field has a default).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -64,6 +59,15 @@ pub struct SimConfig {
     /// Write the run's summary here as JSON.
     pub summary: Option<PathBuf>,
     pub net: NetConfig,
+}
+
+impl footfall_msgs::node::NodeConfig for SimConfig {
+    fn net_mut(&mut self) -> &mut NetConfig {
+        &mut self.net
+    }
+    fn set_clock(&mut self, clock: Clock) {
+        self.clock = clock;
+    }
 }
 
 /// Sensor noise (standard deviations).
@@ -249,7 +253,8 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let mut cam_rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_add(0x5eed));
 
-    let node = Node::open("sim", &cfg.net)?;
+    let mut node = Node::open("sim", &cfg.net)?;
+    node.announce_config(cfg)?;
     let mut pub_feedback = node.publisher::<Feedback>(Topic::Feedback)?;
     let mut pub_state = node.publisher::<RobotState>(Topic::State)?;
     let mut pub_impact = node.publisher::<Impact>(Topic::Impact)?;

@@ -6,9 +6,9 @@
 
 use footfall_controller::Measurement;
 use footfall_model::ad::wrap;
+use footfall_model::camera::SensorPose;
 use footfall_model::models::clearance;
 use footfall_model::{AnyWalker, ModelKind, Walker};
-use footfall_perception::SensorPose;
 use rand::Rng;
 use rand_distr::StandardNormal;
 

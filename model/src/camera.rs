@@ -16,7 +16,7 @@
 //! the gap's far wall (the vertical side of the ground beyond the gap, below its lip) within
 //! range.
 
-use footfall_model::terrain::{Ground, Terrain};
+use crate::terrain::{Ground, Terrain};
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 

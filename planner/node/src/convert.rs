@@ -1,15 +1,14 @@
-//! One planning cycle of the planner node, without the network: the terrain a map message
-//! describes, and the `plan` message of a receding-horizon update. The node and a replay of a
-//! recording (`footfall replay --check-planner`) both call these, so a recorded session's plans
-//! can be recomputed bit for bit.
+//! Between messages and the planner library: the terrain and cost a map message describes (and
+//! the history of maps a lockstep touchdown picks from), and the `plan` message of a
+//! receding-horizon update.
 
 use footfall_model::terrain::Terrain;
 use footfall_model::Walker;
 use footfall_msgs::{PlanMsg, TerrainCost, TerrainMap};
 
-use crate::mpc::{status_text, Replan};
-use crate::terrain_cost::{CostCloud, DeriveParams};
-use crate::Status;
+use footfall_planner::mpc::{status_text, Replan};
+use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
+use footfall_planner::{Bounds, Status};
 
 /// The maps and costs received lately, oldest first.
 #[derive(Default)]
@@ -51,8 +50,8 @@ impl MapHistory {
 
 /// The terrain and cost as perceived: the mapped profile, or flat ground before any map.
 pub fn perceived(
-    map: &Option<TerrainMap>,
-    cost: &Option<TerrainCost>,
+    map: Option<&TerrainMap>,
+    cost: Option<&TerrainCost>,
     slope: f64,
     warnings: &mut Vec<String>,
 ) -> (Terrain, CostCloud) {
@@ -95,11 +94,12 @@ pub fn perceived(
     (terrain, cloud)
 }
 
+/// The `plan` message of a receding-horizon update made from touchdown `based_on`.
 pub fn plan_msg(
     r: &Replan,
     walker: &footfall_model::AnyWalker,
     based_on: u64,
-    bounds: &crate::Bounds,
+    bounds: &Bounds,
     solve: f64,
 ) -> PlanMsg {
     let p = &r.plan;

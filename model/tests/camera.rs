@@ -1,8 +1,8 @@
 //! The range camera against closed-form geometry: flat and sloped planes, a box (front face, top,
 //! shadow), a gap (far wall or nothing), the range limit and the field of view, the noise.
 
+use footfall_model::camera::{cast, ray_direction, Camera, Scan, SensorPose};
 use footfall_model::terrain::Terrain;
-use footfall_perception::{cast, ray_direction, Camera, Scan, SensorPose};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

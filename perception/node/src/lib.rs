@@ -1,0 +1,180 @@
+//! The perception node: fuses range scans into an elevation map with the `footfall-perception`
+//! library and publishes the map (with the walkable profile made from it) and the terrain-cost
+//! point cloud.
+//!
+//! The node has the shape every footfall node has:
+//! - [`PerceptionConfig`]: its public serde configuration, `Default` the one source of defaults;
+//! - [`Perception::on_scan`]: the pure step from a `sensor/scan` message to the `terrain/map` and
+//!   `terrain/cost` messages (none when nothing changed, in real time), tested without a network;
+//! - [`run`]: the zenoh loop around it, until `stop` is set.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use footfall_model::terrain::Terrain;
+use footfall_model::terrain_cost::DeriveParams;
+use footfall_msgs::config::NetConfig;
+use footfall_msgs::net::{NetError, Node};
+use footfall_msgs::node::NodeConfig;
+use footfall_msgs::{Clock, Scan, TerrainCost, TerrainMap, Topic};
+use footfall_perception::{Camera, ElevationMap, MapConfig, SensorPose};
+use serde::{Deserialize, Serialize};
+
+/// The perception node's configuration (a JSON5 file; every field has a default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PerceptionConfig {
+    /// lockstep: publish after every scan (a lockstep planner waits for the map of exactly the
+    /// scans before a touchdown); realtime: publish when the map changed.
+    pub clock: Clock,
+    pub map: MapConfig,
+    /// The ground assumed where nothing has been seen: flat at 0, or this slope (rad).
+    pub prior_slope: f64,
+    pub net: NetConfig,
+}
+
+impl Default for PerceptionConfig {
+    fn default() -> Self {
+        PerceptionConfig {
+            clock: Clock::Lockstep,
+            map: MapConfig::default(),
+            prior_slope: 0.0,
+            net: NetConfig::default(),
+        }
+    }
+}
+
+impl NodeConfig for PerceptionConfig {
+    fn net_mut(&mut self) -> &mut NetConfig {
+        &mut self.net
+    }
+    fn set_clock(&mut self, clock: Clock) {
+        self.clock = clock;
+    }
+}
+
+/// The map and cost one scan produced.
+#[derive(Debug, Clone)]
+pub struct Update {
+    pub map: TerrainMap,
+    pub cost: TerrainCost,
+}
+
+/// Perception's state: the elevation map fused so far.
+pub struct Perception {
+    clock: Clock,
+    prior: Terrain,
+    map: ElevationMap,
+    derive: DeriveParams,
+}
+
+impl Perception {
+    pub fn new(cfg: &PerceptionConfig) -> Perception {
+        let prior = if cfg.prior_slope == 0.0 {
+            Terrain::flat()
+        } else {
+            Terrain::sloped(cfg.prior_slope)
+        };
+        Perception {
+            clock: cfg.clock,
+            prior,
+            map: ElevationMap::new(cfg.map),
+            derive: DeriveParams::default(),
+        }
+    }
+
+    /// The elevation map so far.
+    pub fn map(&self) -> &ElevationMap {
+        &self.map
+    }
+
+    /// Fuse one scan (placed with the pose it carries); the messages to publish, if any.
+    pub fn on_scan(&mut self, scan: &Scan) -> Option<Update> {
+        let cam = Camera {
+            range_max_m: scan.range_max,
+            fov_rad: scan.fov,
+            rays: scan.angles.len(),
+            pitch_rad: scan.mount_pitch,
+            noise_std_m: scan.noise_std,
+            rate_hz: 0.0,
+        };
+        let pose = SensorPose {
+            x: scan.sensor_x,
+            z: scan.sensor_z,
+            pitch_rad: scan.sensor_pitch,
+        };
+        let s = footfall_perception::Scan {
+            angles: scan.angles.clone(),
+            ranges: scan.ranges.clone(),
+        };
+        let changed = self.map.integrate(&s, &pose, &cam);
+        if !changed && self.clock == Clock::Realtime {
+            return None;
+        }
+        let (x0, dx, heights, variances) = self.map.cells();
+        let flags = self.map.flags().to_vec();
+        let (e0, e1) = self.map.extent().unwrap_or((0.0, 0.0));
+        let terrain = self.map.to_terrain(&self.prior);
+        let map = TerrainMap {
+            x0,
+            dx,
+            // unknown cells: height 0 and a negative variance
+            heights: heights
+                .iter()
+                .map(|h| if h.is_finite() { *h } else { 0.0 })
+                .collect(),
+            variances: variances
+                .iter()
+                .map(|v| if v.is_finite() { *v } else { -1.0 })
+                .collect(),
+            flags,
+            extent_min: e0,
+            extent_max: e1,
+            last_scan_seq: scan.header.seq,
+            profile_x: terrain.profile.iter().map(|p| p[0]).collect(),
+            profile_z: terrain.profile.iter().map(|p| p[1]).collect(),
+            gaps: terrain.gaps.iter().flat_map(|g| [g[0], g[1]]).collect(),
+            ..Default::default()
+        };
+        let cloud = self.map.cost_cloud(&self.derive);
+        let cost = TerrainCost {
+            x: cloud.points.iter().map(|p| p[0]).collect(),
+            cost: cloud.points.iter().map(|p| p[1]).collect(),
+            last_scan_seq: scan.header.seq,
+            ..Default::default()
+        };
+        Some(Update { map, cost })
+    }
+}
+
+/// Run the perception node until `stop` is set.
+pub fn run(cfg: &PerceptionConfig, stop: &AtomicBool) -> Result<(), NetError> {
+    let mut perception = Perception::new(cfg);
+    let mut node = Node::open("perception", &cfg.net)?;
+    let sub_scan = node.subscriber::<Scan>(Topic::Scan)?;
+    let mut pub_map = node.publisher::<TerrainMap>(Topic::Map)?;
+    let mut pub_cost = node.publisher::<TerrainCost>(Topic::Cost)?;
+    node.announce_config(cfg)?;
+    node.declare_ready()?;
+    let mut published = 0u64;
+    tracing::info!(clock = %cfg.clock, "perception up");
+    while !stop.load(Ordering::Relaxed) {
+        let Some(scan) = sub_scan.recv_timeout(Duration::from_millis(100)) else {
+            continue;
+        };
+        let Some(Update { mut map, mut cost }) = perception.on_scan(&scan) else {
+            continue;
+        };
+        pub_map.publish(&mut map, scan.header.stamp_ns)?;
+        pub_cost.publish(&mut cost, scan.header.stamp_ns)?;
+        published += 1;
+    }
+    tracing::info!(
+        scans = sub_scan.received(),
+        invalid_scans = sub_scan.invalid(),
+        published,
+        "perception stopping"
+    );
+    node.close()?;
+    Ok(())
+}

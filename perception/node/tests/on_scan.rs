@@ -1,0 +1,92 @@
+//! The perception node's step, without a network: a scan in, a map and a cost out.
+
+use footfall_model::camera::{cast, Camera, SensorPose};
+use footfall_model::terrain::Terrain;
+use footfall_msgs::{Clock, Header, Scan};
+use footfall_perception_node::{Perception, PerceptionConfig};
+use rand::SeedableRng;
+
+fn scan_of_a_box(seq: u64) -> Scan {
+    let terrain = Terrain::from_toml_str(
+        "profile = [[-2.0, 0.0], [1.6, 0.0], [1.6, 0.04], [1.9, 0.04], [1.9, 0.0], [12.0, 0.0]]",
+    )
+    .unwrap();
+    let cam = Camera {
+        noise_std_m: 0.0,
+        ..Camera::default()
+    };
+    let pose = SensorPose {
+        x: 0.5,
+        z: 1.0,
+        pitch_rad: 0.0,
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let s = cast(&terrain, &pose, &cam, &mut rng);
+    Scan {
+        header: Header {
+            seq,
+            ..Default::default()
+        },
+        sensor_x: pose.x,
+        sensor_z: pose.z,
+        sensor_pitch: pose.pitch_rad,
+        pose_variance: 0.0,
+        range_max: cam.range_max_m,
+        fov: cam.fov_rad,
+        mount_pitch: cam.pitch_rad,
+        noise_std: cam.noise_std_m,
+        angles: s.angles,
+        ranges: s.ranges,
+    }
+}
+
+#[test]
+fn a_scan_of_a_box_maps_the_box_and_costs_its_edges() {
+    let mut p = Perception::new(&PerceptionConfig::default());
+    let u = p
+        .on_scan(&scan_of_a_box(7))
+        .expect("a first scan publishes");
+    assert_eq!(u.map.last_scan_seq, 7);
+    assert_eq!(u.cost.last_scan_seq, 7);
+    // the walkable profile has the box top at 4 cm between its faces
+    let z_at = |x: f64| {
+        let i = u.map.profile_x.iter().rposition(|px| *px <= x).unwrap();
+        u.map.profile_z[i]
+    };
+    assert!((z_at(1.75) - 0.04).abs() < 0.005, "box top {}", z_at(1.75));
+    assert!(
+        z_at(1.2).abs() < 0.005,
+        "ground before the box {}",
+        z_at(1.2)
+    );
+    // a foothold at the box's front face costs more than one on the flat before it
+    let cost_at = |x: f64| {
+        let i = u.cost.x.iter().position(|cx| *cx >= x).unwrap();
+        u.cost.cost[i]
+    };
+    assert!(
+        cost_at(1.6) > cost_at(1.2) + 0.5,
+        "{} vs {}",
+        cost_at(1.6),
+        cost_at(1.2)
+    );
+    assert_eq!(u.map.heights.len(), u.map.variances.len());
+    assert!(u.map.heights.iter().all(|h| h.is_finite()));
+}
+
+#[test]
+fn lockstep_publishes_after_every_scan_and_realtime_only_on_change() {
+    let mut lock = Perception::new(&PerceptionConfig::default());
+    let mut real = Perception::new(&PerceptionConfig {
+        clock: Clock::Realtime,
+        ..PerceptionConfig::default()
+    });
+    assert!(lock.on_scan(&scan_of_a_box(0)).is_some());
+    assert!(real.on_scan(&scan_of_a_box(0)).is_some());
+    // the same exact scan again adds nothing new
+    let again = lock
+        .on_scan(&scan_of_a_box(1))
+        .expect("lockstep publishes every scan");
+    assert_eq!(again.map.last_scan_seq, 1);
+    assert!(real.on_scan(&scan_of_a_box(1)).is_none());
+}

@@ -1,0 +1,304 @@
+//! The planner node: once per step, from the latest touchdown and terrain map, plan the next N
+//! steps (footholds, motion, gains) with the `footfall-planner` library and publish `plan` and
+//! `planner/status`.
+//!
+//! The node has the shape every footfall node has:
+//! - [`PlannerConfig`]: its public serde configuration, `Default` the one source of defaults;
+//! - [`PlannerNode::on_impact`]: the pure step from a touchdown and the map made before it to the
+//!   `plan` and `planner/status` messages, tested without a network, and used by
+//!   `footfall replay --check-planner` to recompute a recorded session's plans bit for bit;
+//! - [`run`]: the zenoh loop around it, until `stop` is set.
+
+pub mod convert;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use footfall_model::gait::starting_gait;
+use footfall_model::poincare::{JacobianMethod, Settings};
+use footfall_model::ModelKind;
+use footfall_msgs::config::NetConfig;
+use footfall_msgs::net::{NetError, Node};
+use footfall_msgs::node::NodeConfig;
+use footfall_msgs::{Clock, Impact, PlanMsg, PlannerStatus, TerrainCost, TerrainMap, Topic};
+use footfall_planner::mpc::{Mpc, MpcSettings};
+use footfall_planner::walk::WalkSettings;
+use footfall_planner::Bounds;
+use serde::{Deserialize, Serialize};
+
+pub use convert::{perceived, plan_msg, MapHistory};
+
+/// The planner node's configuration (a JSON5 file; every field has a default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// Model to plan for: `cgw` or `five-link`.
+    pub model: String,
+    /// Slope of the nominal gait and of the prior ground where nothing is mapped, rad.
+    pub slope: f64,
+    /// Horizon N, steps.
+    pub steps: usize,
+    /// SLQ iterations per replan at most.
+    pub max_iterations: usize,
+    /// Gaps are planned this much wider on each side, m.
+    pub gap_margin_m: f64,
+    /// Realtime: the solve's deadline as a fraction of the nominal step period.
+    pub deadline_fraction: f64,
+    pub clock: Clock,
+    /// Lockstep: how long to wait for the map a touchdown needs, s.
+    pub map_wait_s: f64,
+    pub net: NetConfig,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        PlannerConfig {
+            model: "cgw".into(),
+            slope: 0.0,
+            steps: 5,
+            max_iterations: 20,
+            gap_margin_m: 0.05,
+            deadline_fraction: 0.5,
+            clock: Clock::Lockstep,
+            map_wait_s: 10.0,
+            net: NetConfig::default(),
+        }
+    }
+}
+
+impl NodeConfig for PlannerConfig {
+    fn net_mut(&mut self) -> &mut NetConfig {
+        &mut self.net
+    }
+    fn set_clock(&mut self, clock: Clock) {
+        self.clock = clock;
+    }
+}
+
+/// Why the planner node could not start or went down.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error("planner config: model `{0}`: {1}")]
+    Model(String, String),
+    #[error("the planner node plans for cgw or five-link, not {0}")]
+    Unsupported(&'static str),
+    #[error("no nominal gait for {model}")]
+    Gait {
+        model: &'static str,
+        #[source]
+        source: footfall_model::ModelError,
+    },
+    #[error(transparent)]
+    Net(#[from] NetError),
+}
+
+/// What one planning cycle produced.
+#[derive(Debug, Clone)]
+pub struct Cycle {
+    /// The new plan, if any (none when the seed could not be built at all).
+    pub plan: Option<PlanMsg>,
+    pub status: PlannerStatus,
+}
+
+/// The planner's state between touchdowns: the receding-horizon optimizer and its settings.
+pub struct PlannerNode {
+    cfg: PlannerConfig,
+    kind: ModelKind,
+    mpc: Mpc,
+    bounds: Bounds,
+    period_s: f64,
+}
+
+impl PlannerNode {
+    /// The planner for `cfg.model`, warm on its nominal gait.
+    pub fn new(cfg: PlannerConfig) -> Result<PlannerNode, NodeError> {
+        let kind: ModelKind = cfg
+            .model
+            .parse()
+            .map_err(|e: String| NodeError::Model(cfg.model.clone(), e))?;
+        if kind == ModelKind::Nip {
+            return Err(NodeError::Unsupported(kind.name()));
+        }
+        let (walker, gait) =
+            starting_gait(kind, cfg.slope, &Settings::default()).map_err(|source| {
+                NodeError::Gait {
+                    model: kind.name(),
+                    source,
+                }
+            })?;
+        let period_s = gait.period_s;
+        let bounds = WalkSettings::for_model(kind, 1, 0.0).bounds;
+        let mpc = Mpc::new(
+            walker,
+            gait,
+            MpcSettings {
+                steps: cfg.steps,
+                method: JacobianMethod::Analytic,
+                max_iterations: cfg.max_iterations,
+                gap_margin_m: cfg.gap_margin_m,
+            },
+        );
+        Ok(PlannerNode {
+            cfg,
+            kind,
+            mpc,
+            bounds,
+            period_s,
+        })
+    }
+
+    pub fn config(&self) -> &PlannerConfig {
+        &self.cfg
+    }
+
+    pub fn kind(&self) -> ModelKind {
+        self.kind
+    }
+
+    /// The nominal gait's step period, s.
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// The solve's deadline after it starts: none in lockstep, `deadline_fraction` of the step
+    /// period in real time.
+    pub fn deadline(&self) -> Option<Duration> {
+        (self.cfg.clock == Clock::Realtime)
+            .then(|| Duration::from_secs_f64(self.cfg.deadline_fraction * self.period_s))
+    }
+
+    /// One planning cycle: from touchdown `impact` and the map and cost to plan on (none: the
+    /// prior ground), the `plan` and `planner/status` messages. `warnings` are carried into the
+    /// status. Deterministic in lockstep; in real time the solve stops at [`Self::deadline`].
+    pub fn on_impact(
+        &mut self,
+        impact: &Impact,
+        map: Option<&TerrainMap>,
+        cost: Option<&TerrainCost>,
+        mut warnings: Vec<String>,
+    ) -> Cycle {
+        let (terrain, cloud) = perceived(map, cost, self.cfg.slope, &mut warnings);
+        let started = Instant::now();
+        let deadline = self.deadline();
+        let result = self.mpc.replan(
+            impact.step,
+            &impact.x,
+            &impact.u,
+            terrain,
+            &cloud,
+            deadline.map(|d| started + d),
+        );
+        let solve = started.elapsed().as_secs_f64();
+        let deadline_s = deadline.map_or(0.0, |d| d.as_secs_f64());
+        let mut status = PlannerStatus {
+            step: impact.step,
+            solve_time_s: solve,
+            deadline_s,
+            deadline_missed: deadline.is_some() && solve > deadline_s,
+            ..Default::default()
+        };
+        let plan = match result {
+            Ok(r) => {
+                warnings.extend(r.warnings.iter().cloned());
+                let msg = plan_msg(&r, self.mpc.walker(), impact.step, &self.bounds, solve);
+                status.iterations = msg.iterations;
+                status.cost = msg.cost;
+                status.status = msg.status.clone();
+                Some(msg)
+            }
+            Err(e) => {
+                status.status = "failed".into();
+                warnings.push(format!("no plan: {e}"));
+                None
+            }
+        };
+        status.warnings = warnings;
+        Cycle { plan, status }
+    }
+}
+
+/// Run the planner node until `stop` is set.
+pub fn run(cfg: &PlannerConfig, stop: &AtomicBool) -> Result<(), NodeError> {
+    let mut planner = PlannerNode::new(cfg.clone())?;
+    let lockstep = cfg.clock == Clock::Lockstep;
+    let mut node = Node::open("planner", &cfg.net)?;
+    let sub_impact = node.subscriber::<Impact>(Topic::Impact)?;
+    let sub_map = node.subscriber::<TerrainMap>(Topic::Map)?;
+    let sub_cost = node.subscriber::<TerrainCost>(Topic::Cost)?;
+    let mut pub_plan = node.publisher::<PlanMsg>(Topic::Plan)?;
+    let mut pub_status = node.publisher::<PlannerStatus>(Topic::PlannerStatus)?;
+    node.announce_config(cfg)?;
+    node.declare_ready()?;
+    let mut maps = MapHistory::default();
+    tracing::info!(
+        model = planner.kind().name(),
+        clock = %cfg.clock,
+        steps = cfg.steps,
+        "planner up"
+    );
+    while !stop.load(Ordering::Relaxed) {
+        let Some(first) = sub_impact.recv_timeout(Duration::from_millis(100)) else {
+            maps.pull(sub_map.drain(), sub_cost.drain());
+            continue;
+        };
+        // the newest impact only: an older one is already history
+        let impact = sub_impact.latest().unwrap_or(first);
+        if impact.model != planner.kind().name() {
+            tracing::warn!(model = %impact.model, "impact from another model ignored");
+            continue;
+        }
+        maps.pull(sub_map.drain(), sub_cost.drain());
+        let mut warnings = Vec::new();
+        // lockstep: the map made from exactly the scans published before this touchdown, so the
+        // plan does not depend on how far perception has got since
+        let (map, cost) = if lockstep {
+            let want = impact.last_scan_seq;
+            let end = Instant::now() + Duration::from_secs_f64(cfg.map_wait_s);
+            while maps.exact(want).is_none() && Instant::now() < end {
+                std::thread::sleep(Duration::from_millis(2));
+                maps.pull(sub_map.drain(), sub_cost.drain());
+            }
+            match maps.exact(want) {
+                Some((m, c)) => (Some(m.clone()), Some(c.clone())),
+                None => {
+                    warnings.push(format!(
+                        "no map of scan {want} after {:.1} s; planning on the newest",
+                        cfg.map_wait_s
+                    ));
+                    (maps.map.back().cloned(), maps.cost.back().cloned())
+                }
+            }
+        } else {
+            (maps.map.back().cloned(), maps.cost.back().cloned())
+        };
+        let Cycle { plan, mut status } =
+            planner.on_impact(&impact, map.as_ref(), cost.as_ref(), warnings);
+        match plan {
+            Some(mut msg) => {
+                pub_plan.publish(&mut msg, impact.header.stamp_ns)?;
+                tracing::info!(
+                    step = impact.step,
+                    first = msg.first_step,
+                    iterations = msg.iterations,
+                    solve_ms = status.solve_time_s * 1e3,
+                    status = %msg.status,
+                    "plan"
+                );
+            }
+            None => tracing::warn!(step = impact.step, "planning failed"),
+        }
+        for w in &status.warnings {
+            tracing::warn!(step = impact.step, "{w}");
+        }
+        pub_status.publish(&mut status, impact.header.stamp_ns)?;
+    }
+    tracing::info!(
+        impacts = sub_impact.received(),
+        invalid_impacts = sub_impact.invalid(),
+        invalid_maps = sub_map.invalid(),
+        invalid_costs = sub_cost.invalid(),
+        "planner stopping"
+    );
+    node.close()?;
+    Ok(())
+}

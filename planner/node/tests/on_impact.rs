@@ -1,0 +1,116 @@
+//! The planner node's step, without a network: a touchdown (and the map before it) in, a plan out.
+
+use footfall_model::gait::starting_gait;
+use footfall_model::poincare::Settings;
+use footfall_model::ModelKind;
+use footfall_msgs::{Clock, Impact, TerrainMap};
+use footfall_planner_node::{PlannerConfig, PlannerNode};
+
+fn touchdown_at_nominal() -> (Impact, f64) {
+    let (_, gait) = starting_gait(ModelKind::Cgw, 0.0, &Settings::default()).unwrap();
+    let step = gait.x[1];
+    (
+        Impact {
+            step: 0,
+            model: "cgw".into(),
+            x: gait.x.clone(),
+            u: gait.u.clone(),
+            ..Default::default()
+        },
+        step,
+    )
+}
+
+#[test]
+fn a_touchdown_on_flat_ground_gives_a_plan_of_the_horizon_that_walks_forward() {
+    let cfg = PlannerConfig::default();
+    let mut planner = PlannerNode::new(cfg.clone()).unwrap();
+    let (impact, step) = touchdown_at_nominal();
+    let cycle = planner.on_impact(&impact, None, None, Vec::new());
+    let plan = cycle.plan.expect("a plan");
+    assert_eq!(plan.footholds.len(), cfg.steps);
+    assert_eq!(plan.based_on_impact, 0);
+    assert_eq!(cycle.status.step, 0);
+    assert!(!cycle.status.deadline_missed && cycle.status.deadline_s == 0.0);
+    assert_eq!(cycle.status.status, plan.status);
+    // on flat ground with nothing to avoid the footholds stay near the nominal gait's, one
+    // nominal step apart (within 20 % of a step)
+    for w in plan.footholds.windows(2) {
+        assert!(
+            ((w[1] - w[0]) - step).abs() < 0.2 * step,
+            "footholds {:?}, nominal step {step}",
+            plan.footholds
+        );
+    }
+    // the step is a deterministic function of its inputs
+    let mut again = PlannerNode::new(cfg).unwrap();
+    let other = again
+        .on_impact(&impact, None, None, Vec::new())
+        .plan
+        .unwrap();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&plan.footholds), bits(&other.footholds));
+    assert_eq!(bits(&plan.u), bits(&other.u));
+    assert_eq!(bits(&plan.k), bits(&other.k));
+}
+
+#[test]
+fn a_mapped_gap_under_a_nominal_foothold_moves_the_foothold_out_of_it() {
+    let cfg = PlannerConfig::default();
+    let mut planner = PlannerNode::new(cfg.clone()).unwrap();
+    let (impact, step) = touchdown_at_nominal();
+    let flat = planner
+        .on_impact(&impact, None, None, Vec::new())
+        .plan
+        .unwrap();
+    // a 10 cm gap centred on the second planned foothold over flat ground
+    let mut planner = PlannerNode::new(cfg.clone()).unwrap();
+    let c = flat.footholds[1];
+    let gap = [c - 0.05, c + 0.05];
+    let map = TerrainMap {
+        profile_x: vec![-2.0, 12.0],
+        profile_z: vec![0.0, 0.0],
+        gaps: gap.to_vec(),
+        ..Default::default()
+    };
+    let cycle = planner.on_impact(&impact, Some(&map), None, Vec::new());
+    let plan = cycle.plan.expect("a plan");
+    for f in &plan.footholds {
+        assert!(
+            *f < gap[0] - 0.02 || *f > gap[1] + 0.02,
+            "foothold {f} within 2 cm of the gap {gap:?}: {:?} (nominal step {step})",
+            plan.footholds
+        );
+    }
+}
+
+#[test]
+fn realtime_has_a_deadline_of_its_fraction_of_the_step_period() {
+    let cfg = PlannerConfig {
+        clock: Clock::Realtime,
+        ..PlannerConfig::default()
+    };
+    let planner = PlannerNode::new(cfg.clone()).unwrap();
+    let d = planner
+        .deadline()
+        .expect("a deadline in real time")
+        .as_secs_f64();
+    assert!((d - cfg.deadline_fraction * planner.period_s()).abs() < 1e-9);
+    assert!(PlannerNode::new(PlannerConfig::default())
+        .unwrap()
+        .deadline()
+        .is_none());
+}
+
+#[test]
+fn bad_models_are_clear_errors() {
+    for (model, want) in [("nip", "cgw or five-link"), ("hexapod", "hexapod")] {
+        let e = PlannerNode::new(PlannerConfig {
+            model: model.into(),
+            ..PlannerConfig::default()
+        })
+        .err()
+        .unwrap_or_else(|| panic!("{model} accepted"));
+        assert!(e.to_string().contains(want), "{model}: {e}");
+    }
+}
