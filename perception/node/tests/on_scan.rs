@@ -90,3 +90,12 @@ fn lockstep_publishes_after_every_scan_and_realtime_only_on_change() {
     assert_eq!(again.map.last_scan_seq, 1);
     assert!(real.on_scan(&scan_of_a_box(1)).is_none());
 }
+
+#[test]
+fn the_example_config_holds_the_defaults() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../deploy/config/perception.json5");
+    let mut example: PerceptionConfig = footfall_msgs::config::load(std::path::Path::new(path))
+        .unwrap_or_else(|e| panic!("{path}: {e}"));
+    example.net = Default::default();
+    assert_eq!(example, PerceptionConfig::default());
+}

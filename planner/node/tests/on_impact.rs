@@ -114,3 +114,13 @@ fn bad_models_are_clear_errors() {
         assert!(e.to_string().contains(want), "{model}: {e}");
     }
 }
+
+#[test]
+fn the_example_config_holds_the_defaults() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../deploy/config/planner.json5");
+    let mut example: PlannerConfig = footfall_msgs::config::load(std::path::Path::new(path))
+        .unwrap_or_else(|e| panic!("{path}: {e}"));
+    // the example connects to a robot; everything else is the default
+    example.net = Default::default();
+    assert_eq!(example, PlannerConfig::default());
+}
