@@ -7,21 +7,19 @@
 //!   without the network, for the CGW and the 5-link;
 //! - replan time as a fraction of the step period, from a lockstep `footfall sim` run.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::convert::Infallible;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
-use footfall_controller::{Controller, ControllerConfig};
+use footfall_controller::ControllerConfig;
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::Settings;
 use footfall_model::terrain::Terrain;
-use footfall_model::{ModelKind, Walker};
+use footfall_model::ModelKind;
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{free_port, Node};
 use footfall_msgs::{PlanMsg, Topic};
-use footfall_sim::{measure_into, Advance, SensorNoise, World};
-use rand::SeedableRng;
+use footfall_sim::{Advance, SensorNoise, SimRobot, World};
 use serde::Serialize;
 
 #[derive(Debug, Clone, Serialize)]
@@ -119,45 +117,30 @@ pub fn plan_latency(messages: usize) -> Result<Latency> {
 pub fn real_time(kind: ModelKind, rate_hz: f64, sim_time_s: f64) -> Result<RealTime> {
     let (walker, gait) = starting_gait(kind, 0.0, &Settings::default())?;
     let walker = walker.on(Terrain::flat());
-    let mut world = World::new(walker.clone(), &gait.x, &gait.u)?;
-    let mut ctl = Controller::new(
-        walker.clone(),
+    let world = World::new(walker, &gait.x, &gait.u)?;
+    let mut robot = SimRobot::new(
+        world,
         ControllerConfig::default(),
-        world.state(),
-        gait.u.clone(),
+        &gait.u,
+        SensorNoise::default(),
+        1,
     );
-    let noise = SensorNoise::default();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    let k = walker.chain().dynamic_dof();
-    let mut force = vec![0.0; k];
-    let mut m = footfall_controller::Measurement {
-        t: 0.0,
-        encoders: vec![0.0; k],
-        imu_angle: 0.0,
-        imu_rate: 0.0,
-        contact: [true, false],
-    };
     let dt = 1.0 / rate_hz;
-    let stop = Arc::new(AtomicBool::new(false));
     let start = Instant::now();
     let mut ticks = 0u64;
-    while world.time() < sim_time_s && !stop.load(Ordering::Relaxed) {
-        measure_into(&world, &noise, &mut rng, &mut m);
-        ctl.tick(&m, &mut force);
+    while robot.world().time() < sim_time_s {
         ticks += 1;
-        match world.advance(dt, &force) {
+        match robot.tick(dt, |_| Ok::<(), Infallible>(()))? {
             Advance::Ran => {}
             Advance::Touchdown { .. } => {
-                measure_into(&world, &noise, &mut rng, &mut m);
-                let td = ctl.touchdown(&m);
-                world.apply_impact(&td.u)?;
-                force.copy_from_slice(&td.force);
+                robot.touchdown()?;
             }
             Advance::Stood { .. } => break,
             Advance::Fell(f) => bail!("the {} fell in the benchmark: {f}", kind.name()),
         }
     }
     let wall = start.elapsed().as_secs_f64();
+    let world = robot.world();
     Ok(RealTime {
         model: kind.name(),
         rate_hz,

@@ -11,7 +11,13 @@
 //! (not on the interpolant) move it until the time changes by less than 1e-13 s, so the final
 //! state satisfies φ = 0 to rounding and its sensitivities are those of the step actually taken.
 //!
-//! [`Dopri`] holds all buffers; after the first call it allocates nothing.
+//! Two drivers share the stepper, its dense output and the event location:
+//! - [`Dopri::integrate`] runs one swing from its start to the touchdown (the Poincaré map);
+//! - [`Stepper::advance_to`] is stateful: it advances its state to one time after another and
+//!   keeps its step size between calls, stopping early at the first counted guard crossing. The
+//!   simulated robot uses it to integrate one control tick at a time under a held force.
+//!
+//! [`Dopri`] and [`Stepper`] hold all buffers; after the first call they allocate nothing.
 
 use crate::Fall;
 
@@ -85,6 +91,17 @@ pub enum Ending {
         t: f64,
     },
     Fell(Fall),
+}
+
+/// Why an integration could not go on (a bug in the system or its settings, not a fall).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum IntegrateError {
+    #[error("more than {0} steps without touchdown")]
+    TooManySteps(usize),
+    #[error("non-finite state")]
+    NonFinite,
+    #[error("step size underflow at t = {t} s")]
+    StepUnderflow { t: f64 },
 }
 
 /// Statistics of the last integration.
@@ -253,7 +270,7 @@ impl Dopri {
         t0: f64,
         z: &mut [f64],
         tol: &Tolerances,
-    ) -> Result<Ending, String> {
+    ) -> Result<Ending, IntegrateError> {
         let n = sys.dim();
         assert_eq!(z.len(), n, "integrate: state length");
         self.resize(n);
@@ -268,10 +285,7 @@ impl Dopri {
         let mut last_rejected = false;
         loop {
             if self.stats.accepted + self.stats.rejected >= tol.max_steps {
-                return Err(format!(
-                    "more than {} steps without touchdown",
-                    tol.max_steps
-                ));
+                return Err(IntegrateError::TooManySteps(tol.max_steps));
             }
             if t - t0 >= tol.t_max {
                 return Ok(Ending::Fell(Fall::NoTouchdown { t_max: tol.t_max }));
@@ -283,18 +297,18 @@ impl Dopri {
             self.y_start = y0;
             if !err.is_finite() {
                 if h < 1e-14 {
-                    return Err("non-finite state".into());
+                    return Err(IntegrateError::NonFinite);
                 }
-                h *= 0.1;
+                h *= reject_factor(err);
                 self.stats.rejected += 1;
                 continue;
             }
             if err > 1.0 {
                 self.stats.rejected += 1;
-                h *= (0.9 * err.powf(-0.2)).clamp(0.2, 1.0);
+                h *= reject_factor(err);
                 last_rejected = true;
                 if h < 1e-14 {
-                    return Err("step size underflow".into());
+                    return Err(IntegrateError::StepUnderflow { t });
                 }
                 continue;
             }
@@ -316,7 +330,7 @@ impl Dopri {
             if let Some(f) = sys.fall(t, &z[..ne]) {
                 return Ok(Ending::Fell(f));
             }
-            let mut fac = (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+            let mut fac = accept_factor(err);
             if last_rejected {
                 fac = fac.min(1.0);
             }
@@ -407,5 +421,195 @@ impl Dopri {
         }
         z.copy_from_slice(&self.y_new);
         t_e
+    }
+}
+
+/// Step-size factor after a rejected step: the error controller's, or a tenth after a
+/// non-finite error.
+fn reject_factor(err: f64) -> f64 {
+    if err.is_finite() {
+        (0.9 * err.powf(-0.2)).clamp(0.2, 1.0)
+    } else {
+        0.1
+    }
+}
+
+/// Step-size factor after an accepted step.
+fn accept_factor(err: f64) -> f64 {
+    (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0)
+}
+
+/// Where [`Stepper::advance_to`] stopped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Advanced {
+    /// The state is at the requested time.
+    Reached,
+    /// A counted guard crossing ([`OdeSystem::counts`]) at time `t`, located as in
+    /// [`Dopri::integrate`]; the state is the state at the crossing.
+    Event { t: f64 },
+    /// [`OdeSystem::fall`] reported a fall after an accepted step.
+    Fell(Fall),
+}
+
+/// A stateful Dormand–Prince 5(4) integration with dense output and event location: the state
+/// is advanced to one time after another ([`Stepper::advance_to`]), the step size carries over
+/// from one call to the next, and a counted guard crossing stops it at the crossing's instant.
+///
+/// Step-size control uses the same error norm and factors as [`Dopri::integrate`]; a step that
+/// would pass the requested time is cut short there, and a cut step does not shrink the step
+/// size of the next call. Only [`Tolerances::rtol`], `atol`, `h_max` and `h_init` are used; the
+/// caller's [`OdeSystem::fall`] decides how long a swing may last.
+///
+/// ```
+/// use footfall_model::integrate::{Advanced, OdeSystem, Stepper, Tolerances};
+/// use footfall_model::Fall;
+///
+/// /// A ball dropped from 1 m; the guard is its height.
+/// struct Drop;
+/// impl OdeSystem for Drop {
+///     fn dim(&self) -> usize { 2 }
+///     fn n_err(&self) -> usize { 2 }
+///     fn rhs(&mut self, _t: f64, z: &[f64], dz: &mut [f64]) { dz[0] = z[1]; dz[1] = -9.81; }
+///     fn guard(&mut self, _t: f64, y: &[f64]) -> f64 { y[0] }
+///     fn guard_rate(&mut self, _t: f64, _y: &[f64], dy: &[f64]) -> f64 { dy[0] }
+///     fn counts(&mut self, _t: f64, _y: &[f64]) -> bool { true }
+///     fn fall(&mut self, _t: f64, _y: &[f64]) -> Option<Fall> { None }
+/// }
+///
+/// let tol = Tolerances::default();
+/// let mut stepper = Stepper::new(2);
+/// stepper.start(&mut Drop, 0.0, &[1.0, 0.0], &tol);
+/// // ten ticks of 10 ms: still falling
+/// for i in 1..=10 {
+///     assert_eq!(stepper.advance_to(&mut Drop, i as f64 * 0.01, &tol), Ok(Advanced::Reached));
+/// }
+/// assert!((stepper.state()[0] - (1.0 - 0.5 * 9.81 * 0.01)).abs() < 1e-12);
+/// // the ground is reached at sqrt(2 / g), within the next 1 s tick
+/// let Ok(Advanced::Event { t }) = stepper.advance_to(&mut Drop, 1.1, &tol) else { panic!() };
+/// assert!((t - (2.0f64 / 9.81).sqrt()).abs() < 1e-12);
+/// assert!(stepper.state()[0].abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct Stepper {
+    dopri: Dopri,
+    /// Time of the current state.
+    t: f64,
+    /// Next trial step, s (0 before the first start).
+    h: f64,
+    /// The guard at the current state.
+    g_prev: f64,
+}
+
+impl Stepper {
+    /// Buffers for vectors of length `dim`.
+    pub fn new(dim: usize) -> Self {
+        Stepper {
+            dopri: Dopri::new(dim),
+            ..Stepper::default()
+        }
+    }
+
+    /// (Re)start at the state `y` at time `t`: evaluates the derivative and the guard there.
+    /// The step size carries over from before (the first start takes `h_init`).
+    pub fn start<S: OdeSystem>(&mut self, sys: &mut S, t: f64, y: &[f64], tol: &Tolerances) {
+        let n = sys.dim();
+        assert_eq!(y.len(), n, "Stepper::start: state length");
+        self.dopri.resize(n);
+        self.dopri.y_start.copy_from_slice(y);
+        sys.rhs(t, y, &mut self.dopri.k[0]);
+        self.dopri.stats.rhs_evals += 1;
+        self.g_prev = sys.guard(t, &y[..sys.n_err()]);
+        self.t = t;
+        if self.h <= 0.0 {
+            self.h = tol.h_init.min(tol.h_max);
+        }
+        sys.observe(t, y);
+    }
+
+    /// Time of the current state.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &[f64] {
+        &self.dopri.y_start
+    }
+
+    /// The derivative at the current state, as evaluated by [`Stepper::start`] or the last
+    /// step. A caller that changes the system in a way it can apply to the derivative directly
+    /// (a held force acts affinely on the accelerations) may update it here instead of
+    /// restarting.
+    pub fn derivative_mut(&mut self) -> &mut [f64] {
+        &mut self.dopri.k[0]
+    }
+
+    /// Statistics since construction.
+    pub fn stats(&self) -> Stats {
+        self.dopri.stats
+    }
+
+    /// Advance the state to time `t_end`, stopping early at the first counted guard crossing
+    /// (a crossing from positive to non-positive over an accepted step, located on the dense
+    /// output and refined by Newton on exact steps, as [`Dopri::integrate`] does) or when
+    /// [`OdeSystem::fall`] reports a fall after an accepted step. Allocates nothing.
+    pub fn advance_to<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+        tol: &Tolerances,
+    ) -> Result<Advanced, IntegrateError> {
+        let ne = sys.n_err();
+        let d = &mut self.dopri;
+        loop {
+            if !(self.t < t_end) {
+                return Ok(Advanced::Reached);
+            }
+            let remaining = t_end - self.t;
+            let clipped = self.h >= remaining;
+            let h = if clipped { remaining } else { self.h };
+            let y0 = std::mem::take(&mut d.y_start);
+            let err = d.step(sys, self.t, &y0, h, tol);
+            d.y_start = y0;
+            if !(err <= 1.0) {
+                d.stats.rejected += 1;
+                self.h = h * reject_factor(err);
+                if self.h <= 1e-14 {
+                    return Err(IntegrateError::StepUnderflow { t: self.t });
+                }
+                continue;
+            }
+            d.stats.accepted += 1;
+            let t_new = if clipped { t_end } else { self.t + h };
+            let g_new = sys.guard(t_new, &d.y_new[..ne]);
+            if self.g_prev > 0.0 && g_new <= 0.0 {
+                if let Some(t_e) = d.locate(sys, self.t, h, self.g_prev, g_new) {
+                    let mut y = std::mem::take(&mut d.y_start);
+                    let t_c = d.refine(sys, self.t, t_e, &mut y, tol);
+                    d.y_start = y;
+                    d.k.swap(0, 6);
+                    self.t = t_c;
+                    self.g_prev = 0.0;
+                    sys.observe(t_c, &d.y_start);
+                    return Ok(Advanced::Event { t: t_c });
+                }
+            }
+            std::mem::swap(&mut d.y_start, &mut d.y_new);
+            d.k.swap(0, 6);
+            self.t = t_new;
+            self.g_prev = g_new;
+            sys.observe(t_new, &d.y_start);
+            let fac = accept_factor(err);
+            let next = (h * fac).min(tol.h_max);
+            // a step cut short by the requested time says nothing against the longer step
+            self.h = if clipped && fac >= 1.0 {
+                self.h.max(next)
+            } else {
+                next
+            };
+            if let Some(f) = sys.fall(t_new, &d.y_start[..ne]) {
+                return Ok(Advanced::Fell(f));
+            }
+        }
     }
 }

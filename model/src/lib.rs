@@ -75,7 +75,7 @@ impl std::fmt::Display for Fall {
 }
 
 /// Everything that can go wrong in this crate.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
     #[error("the walker fell: {0}")]
     Fell(Fall),
@@ -96,7 +96,7 @@ pub enum ModelError {
     #[error("infeasible section state: {0}")]
     Infeasible(String),
     #[error("the integrator failed: {0}")]
-    Integrator(String),
+    Integrator(#[from] integrate::IntegrateError),
     #[error("no period-one gait found: {0}")]
     NoGait(String),
     #[error(transparent)]

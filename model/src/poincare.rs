@@ -549,10 +549,7 @@ fn rollout<W: Walker>(
         sens,
         recorder,
     };
-    let ending = d
-        .dopri
-        .integrate(&mut flow, 0.0, &mut d.z[..dim], tol)
-        .map_err(ModelError::Integrator)?;
+    let ending = d.dopri.integrate(&mut flow, 0.0, &mut d.z[..dim], tol)?;
     d.stats = d.dopri.stats();
     let t_c = match ending {
         Ending::Touchdown { t } => t,

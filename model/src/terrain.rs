@@ -44,7 +44,7 @@ const KEYS: [&str; 5] = ["name", "profile", "gaps", "slope", "cost"];
 const MAX_SLOPE: f64 = 1.0;
 
 /// Why a terrain file was rejected.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TerrainError {
     /// The text is not valid TOML; the message (from `toml`) includes the line and column.
     #[error("terrain file: {0}")]

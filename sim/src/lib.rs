@@ -8,17 +8,20 @@
 //! - [`measure`]: joint encoders, the IMU on the stance leg and the foot contact switches, with
 //!   Gaussian noise ([`SensorNoise`]), as a [`footfall_controller::Measurement`].
 //! - [`camera_pose`]: where the range camera sits (the hip, or the top of the 5-link's torso).
+//! - [`SimRobot`]: the control loop without the network, one tick at a time (pushes, sensors,
+//!   controller, physics), shared by the sim node and `footfall bench stack`.
 //!
 //! The zenoh node that wires these to the topics lives in the `sim` binary.
 
 // Index loops read like the equations they implement; keep them (as in footfall-model).
 #![allow(clippy::needless_range_loop)]
 
-mod integrator;
 pub mod node;
+mod robot;
 mod sensors;
 mod world;
 
+pub use robot::SimRobot;
 pub use sensors::{
     camera_pose, measure, measure_into, SensorNoise, CONTACT_EPS_M, FIVE_LINK_CAMERA_HEIGHT_M,
 };

@@ -24,7 +24,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::{camera_pose, measure_into, Advance, SensorNoise, World};
+use crate::{camera_pose, Advance, SensorNoise, SimRobot, World};
 
 /// Which clock drives the simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -149,8 +149,20 @@ pub struct SimSummary {
 pub enum NodeError {
     #[error(transparent)]
     Net(#[from] NetError),
-    #[error("terrain {path}: {reason}")]
-    Terrain { path: PathBuf, reason: String },
+    #[error("terrain {path}: {source}")]
+    TerrainRead {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("terrain {path}: {source}")]
+    Terrain {
+        path: PathBuf,
+        source: footfall_model::terrain::TerrainError,
+    },
+    #[error("no starting gait: {0}")]
+    Gait(#[source] footfall_model::ModelError),
+    #[error("the start state: {0}")]
+    StartState(#[source] crate::SimError),
     #[error("{0}")]
     Setup(String),
 }
@@ -196,13 +208,13 @@ pub fn load_terrain(path: Option<&PathBuf>) -> Result<Terrain, NodeError> {
     match path {
         None => Ok(Terrain::flat()),
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| NodeError::Terrain {
+            let text = std::fs::read_to_string(p).map_err(|source| NodeError::TerrainRead {
                 path: p.clone(),
-                reason: e.to_string(),
+                source,
             })?;
-            Terrain::from_toml_str(&text).map_err(|e| NodeError::Terrain {
+            Terrain::from_toml_str(&text).map_err(|source| NodeError::Terrain {
                 path: p.clone(),
-                reason: e.to_string(),
+                source,
             })
         }
     }
@@ -228,25 +240,19 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
     }
     let terrain = load_terrain(cfg.terrain.as_ref())?;
     let end_x = terrain.x_range().1 - 1.0;
-    let (walker, gait) = starting_gait(kind, terrain.slope, &Settings::default())
-        .map_err(|e| NodeError::Setup(format!("no starting gait: {e}")))?;
+    let (walker, gait) =
+        starting_gait(kind, terrain.slope, &Settings::default()).map_err(NodeError::Gait)?;
     let walker = walker.on(terrain.clone());
     let mut x0 = gait.x.clone();
     x0[0] = cfg.start_x;
-    let mut world = World::new(walker.clone(), &x0, &gait.u)
-        .map_err(|e| NodeError::Setup(format!("the start state: {e}")))?;
-    let mut ctl = Controller::new(
-        walker.clone(),
-        ControllerConfig::default(),
-        world.state(),
-        gait.u.clone(),
-    );
+    let world = World::new(walker.clone(), &x0, &gait.u).map_err(NodeError::StartState)?;
     let noise = SensorNoise {
         encoder_std_rad: cfg.noise.encoder_rad,
         imu_angle_std_rad: cfg.noise.imu_angle_rad,
         imu_rate_std_rad_s: cfg.noise.imu_rate_rad_s,
     };
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut robot = SimRobot::new(world, ControllerConfig::default(), &gait.u, noise, cfg.seed)
+        .with_pushes(&cfg.pushes);
     let mut cam_rng = ChaCha8Rng::seed_from_u64(cfg.seed.wrapping_add(0x5eed));
 
     let node = Node::open("sim", &cfg.net)?;
@@ -277,14 +283,6 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
         .max(1.0) as u64;
     let state_every = (cfg.rate_hz / cfg.state_rate_hz.max(1e-3)).round().max(1.0) as u64;
     let k = walker.chain().dynamic_dof();
-    let mut force = vec![0.0; k];
-    let mut m = footfall_controller::Measurement {
-        t: 0.0,
-        encoders: vec![0.0; k],
-        imu_angle: 0.0,
-        imu_rate: 0.0,
-        contact: [true, false],
-    };
     let mut summary = SimSummary {
         model: kind.name().into(),
         steps: 0,
@@ -303,10 +301,7 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
         plans_rejected: 0,
         plan_waits_timed_out: 0,
     };
-    let mut pushes = cfg.pushes.clone();
-    pushes.sort_by(|a, b| a[0].total_cmp(&b[0]));
-    let mut next_push = 0;
-    let start_x = world.stance_foot()[0];
+    let start_x = robot.world().stance_foot()[0];
     let wall = Instant::now();
     let mut last_impact: u64 = 0;
     // touchdown 0: the start state, so the planner can plan the first steps
@@ -323,7 +318,7 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
     let mut have_scan = false;
     // a first scan before the first plan
     publish_scan(
-        &world,
+        robot.world(),
         &cfg.camera,
         &mut cam_rng,
         &mut pub_scan,
@@ -342,7 +337,7 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
         // plans and the planner's liveliness
         while let Some(p) = sub_plan.try_recv() {
             newest_based_on = newest_based_on.max(Some(p.based_on_impact));
-            match ctl.set_plan(plan_from_msg(&p)) {
+            match robot.controller_mut().set_plan(plan_from_msg(&p)) {
                 Ok(()) => summary.plans_received += 1,
                 Err(e) => {
                     summary.plans_rejected += 1;
@@ -350,48 +345,48 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
                 }
             }
         }
-        ctl.set_planner_alive(planner.alive());
-        let t = world.time();
-        while next_push < pushes.len() && pushes[next_push][0] <= t {
-            world.push(pushes[next_push][1]);
-            tracing::info!(t, impulse = pushes[next_push][1], "push");
-            next_push += 1;
-        }
-        measure_into(&world, &noise, &mut rng, &mut m);
-        ctl.tick(&m, &mut force);
-        let mut fb = Feedback {
-            position: m.encoders.clone(),
-            velocity: ctl.estimate().dphi[..k].to_vec(),
-            effort: force.clone(),
-            imu_angle: m.imu_angle,
-            imu_rate: m.imu_rate,
-            contact: m.contact,
-            ..Default::default()
-        };
-        pub_feedback.publish(&mut fb, ns(t))?;
-        if tick.is_multiple_of(scan_every) {
-            publish_scan(
-                &world,
-                &cfg.camera,
-                &mut cam_rng,
-                &mut pub_scan,
-                &mut have_scan,
-                &mut last_scan_seq,
-            )?;
-        }
-        if tick.is_multiple_of(state_every) {
-            publish_state(&world, &ctl, &mut pub_state, &mut pub_truth, false)?;
-        }
+        robot.controller_mut().set_planner_alive(planner.alive());
+        let advance = robot.tick(dt, |r| {
+            let (world, ctl, m) = (r.world(), r.controller(), r.measurement());
+            let t = world.time();
+            let mut fb = Feedback {
+                position: m.encoders.clone(),
+                velocity: ctl.estimate().dphi[..k].to_vec(),
+                effort: r.force().to_vec(),
+                imu_angle: m.imu_angle,
+                imu_rate: m.imu_rate,
+                contact: m.contact,
+                ..Default::default()
+            };
+            pub_feedback.publish(&mut fb, ns(t))?;
+            if tick.is_multiple_of(scan_every) {
+                publish_scan(
+                    world,
+                    &cfg.camera,
+                    &mut cam_rng,
+                    &mut pub_scan,
+                    &mut have_scan,
+                    &mut last_scan_seq,
+                )?;
+            }
+            if tick.is_multiple_of(state_every) {
+                publish_state(world, ctl, &mut pub_state, &mut pub_truth, false)?;
+            }
+            Ok::<(), NetError>(())
+        })?;
         tick += 1;
-        match world.advance(dt, &force) {
+        match advance {
             Advance::Ran => {}
             Advance::Touchdown { t } => {
                 // lockstep: the plan made from the previous touchdown is needed now
-                if cfg.clock == Clock::Lockstep && planner.alive() && ctl.mode() == Mode::Walking {
+                if cfg.clock == Clock::Lockstep
+                    && planner.alive()
+                    && robot.controller().mode() == Mode::Walking
+                {
                     let waited = newest_based_on.is_some_and(|b| b >= last_impact)
                         || wait_plan(
                             &sub_plan,
-                            &mut ctl,
+                            robot.controller_mut(),
                             &mut planner,
                             last_impact,
                             cfg,
@@ -402,15 +397,15 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
                         summary.plan_waits_timed_out += 1;
                     }
                 }
-                measure_into(&world, &noise, &mut rng, &mut m);
-                m.t = t;
-                let td = ctl.touchdown(&m);
-                if let Err(e) = world.apply_impact(&td.u) {
-                    summary.falls += 1;
-                    summary.fall_reason = Some(format!("impact: {e}"));
-                    break Ending::Fell;
-                }
-                force.copy_from_slice(&td.force);
+                let td = match robot.touchdown() {
+                    Ok(td) => td,
+                    Err(e) => {
+                        summary.falls += 1;
+                        summary.fall_reason = Some(format!("impact: {e}"));
+                        break Ending::Fell;
+                    }
+                };
+                let world = robot.world();
                 summary.steps = td.step;
                 summary.footholds.push(world.stance_foot()[0]);
                 summary.step_sources.push(source_name(td.source).into());
@@ -447,16 +442,17 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
             }
         }
         if cfg.clock == Clock::Realtime {
-            let due = Duration::from_secs_f64(world.time());
+            let due = Duration::from_secs_f64(robot.world().time());
             let el = wall.elapsed();
             if due > el {
                 std::thread::sleep(due - el);
             }
         }
     };
+    let world = robot.world();
     publish_state(
-        &world,
-        &ctl,
+        world,
+        robot.controller(),
         &mut pub_state,
         &mut pub_truth,
         ending == Ending::Fell,

@@ -3,7 +3,8 @@
 //!
 //! The swing phase (3.5) runs under a generalized force that the caller holds constant over each
 //! [`World::advance`] (the zero-order hold of a controller running at its feedback rate). The
-//! integrator is the Dormand–Prince 5(4) pair of the model crate with the same event location:
+//! integrator is the model crate's stateful [`Stepper`] (the Dormand–Prince 5(4) pair of the
+//! Poincaré map, advanced to one tick's end after another) with the same event location:
 //! a sign change of the guard φ (4.8) over an accepted step is bracketed on the dense output,
 //! then moved by Newton iterations on exact Runge–Kutta steps until the time changes by less than
 //! 1e-13 s, so touchdowns happen at their true instant and not at tick boundaries.
@@ -24,8 +25,12 @@ use footfall_model::models::{angular_momentum_about, check_inputs, FullState};
 use footfall_model::{AnyWalker, Fall, Walker, MAX_LINKS};
 use num_dual::Dual64;
 
-use crate::integrator::{Dynamics, Stepper, DIM};
+use footfall_model::integrate::{Advanced, OdeSystem, Stepper, Tolerances};
+
 use crate::SimError;
+
+/// Longest integrated vector: [φ, φ̇] of the dynamic links.
+const DIM: usize = 2 * MAX_LINKS;
 
 /// What one [`World::advance`] did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -107,20 +112,19 @@ pub struct World {
     /// Controls of the current step (its guard may depend on them).
     u: Vec<f64>,
     t: f64,
+    /// World time of the last impact, s.
+    t_impact: f64,
     t_since_impact: f64,
     step: u64,
     phase: Phase,
     chain_data: ChainData,
+    /// The swing's integrator; its clock is the time since impact.
     stepper: Stepper,
-    /// The held force that `stepper.k[0]` was evaluated with.
+    /// The held force that the stepper's derivative was evaluated with.
     force: [f64; MAX_LINKS],
-    /// Whether `stepper.y_start` and `stepper.k[0]` describe the current state and held force,
+    /// Whether the stepper's state and derivative describe the current state and held force,
     /// with `chain_data` holding the factor of M at that state.
     primed: bool,
-    /// The guard at the current state.
-    g_prev: f64,
-    /// Next trial step, s.
-    h: f64,
 }
 
 impl World {
@@ -149,15 +153,14 @@ impl World {
             k,
             u: u0.to_vec(),
             t: 0.0,
+            t_impact: 0.0,
             t_since_impact: 0.0,
             step: 0,
             phase: Phase::AtTouchdown { t: 0.0 },
             chain_data,
-            stepper: Stepper::new(),
+            stepper: Stepper::new(2 * k),
             force: [0.0; MAX_LINKS],
             primed: false,
-            g_prev: 0.0,
-            h: settings.h_max.min(1e-3),
             walker,
         };
         world.impact(u0)?;
@@ -184,7 +187,6 @@ impl World {
             Phase::Fell(f) => return Advance::Fell(f),
         }
         let k = self.k;
-        let n2 = 2 * k;
         assert_eq!(
             force.len(),
             k,
@@ -200,7 +202,7 @@ impl World {
         if force != &self.force[..k] {
             if self.primed {
                 // φ̈ is affine in the force: f(y0) under the new force is the old one plus
-                // M⁻¹ ΔQ, with M factorized at y0 by the evaluation that produced k[0]
+                // M⁻¹ ΔQ, with M factorized at y0 by the evaluation that produced f(y0)
                 let mut dq = [0.0; MAX_LINKS];
                 for i in 0..k {
                     dq[i] = force[i] - self.force[i];
@@ -208,12 +210,15 @@ impl World {
                 self.walker
                     .chain()
                     .solve_mass(&self.chain_data, &mut dq[..k]);
+                let f0 = self.stepper.derivative_mut();
                 for i in 0..k {
-                    self.stepper.k[0][k + i] += dq[i];
+                    f0[k + i] += dq[i];
                 }
             }
             self.force[..k].copy_from_slice(force);
         }
+        let tol = self.tolerances();
+        let t_impact = self.t_impact;
         let World {
             walker,
             settings,
@@ -222,97 +227,69 @@ impl World {
             stepper,
             chain_data,
             force: held,
+            t_since_impact,
+            primed,
             ..
         } = self;
-        let mut sys = Dynamics {
-            chain: walker.chain(),
+        let mut sys = Swing {
+            walker,
             data: chain_data,
+            q,
+            u,
             force: &held[..k],
             k,
+            t_impact,
+            t_max: settings.t_max,
+            kind: EventKind::Touchdown,
         };
-        if !self.primed {
-            stepper.y_start[..k].copy_from_slice(&q.phi[..k]);
-            stepper.y_start[k..n2].copy_from_slice(&q.dphi[..k]);
-            stepper.start(&mut sys, n2);
-            self.primed = true;
+        if !*primed {
+            let mut y = [0.0; DIM];
+            y[..k].copy_from_slice(&sys.q.phi[..k]);
+            y[k..2 * k].copy_from_slice(&sys.q.dphi[..k]);
+            stepper.start(&mut sys, *t_since_impact, &y[..2 * k], &tol);
+            *primed = true;
         }
-        let mut used = 0.0;
-        while used < dt {
-            let remaining = dt - used;
-            let clipped = self.h >= remaining;
-            let h = if clipped { remaining } else { self.h };
-            let err = stepper.step(&mut sys, n2, h, settings.rtol, settings.atol);
-            if err.is_nan() || err > 1.0 {
-                let fac = if err.is_finite() {
-                    (0.9 * err.powf(-0.2)).clamp(0.2, 1.0)
-                } else {
-                    0.1
-                };
-                self.h = h * fac;
-                assert!(
-                    self.h > 1e-14,
-                    "World::advance: step size underflow at t = {} (force {force:?})",
-                    self.t
-                );
-                continue;
-            }
-            // accepted: look for a guard crossing over [0, h]
-            let g_new = guard_at(walker, q, u, &stepper.y_new[..n2], k);
-            if self.g_prev > 0.0 && g_new <= 0.0 {
-                if let Some(event) = locate(walker, q, u, stepper, k, h, self.g_prev, g_new) {
-                    let te = refine(
-                        &mut sys,
-                        walker,
-                        q,
-                        u,
-                        stepper,
-                        k,
-                        event.theta * h,
-                        settings,
-                    );
-                    set_state(q, &stepper.y_new[..n2], k);
-                    self.t += te;
-                    self.t_since_impact += te;
-                    self.g_prev = 0.0;
-                    self.primed = false;
-                    let t = self.t;
-                    self.phase = match event.kind {
-                        EventKind::Touchdown => Phase::AtTouchdown { t },
-                        EventKind::Stand => Phase::Stood { t },
-                    };
-                    return match event.kind {
-                        EventKind::Touchdown => Advance::Touchdown { t },
-                        EventKind::Stand => Advance::Stood { t },
-                    };
+        let outcome = stepper
+            .advance_to(&mut sys, *t_since_impact + dt, &tol)
+            .unwrap_or_else(|e| panic!("World::advance: {e} (force {force:?})"));
+        let kind = sys.kind;
+        set_state(q, stepper.state(), k);
+        *t_since_impact = stepper.time();
+        self.t = self.t_impact + self.t_since_impact;
+        match outcome {
+            Advanced::Reached => Advance::Ran,
+            Advanced::Event { .. } => {
+                self.primed = false;
+                let t = self.t;
+                match kind {
+                    EventKind::Touchdown => {
+                        self.phase = Phase::AtTouchdown { t };
+                        Advance::Touchdown { t }
+                    }
+                    EventKind::Stand => {
+                        self.phase = Phase::Stood { t };
+                        Advance::Stood { t }
+                    }
                 }
             }
-            stepper.accept(n2);
-            set_state(q, &stepper.y_start[..n2], k);
-            used += h;
-            self.t += h;
-            self.t_since_impact += h;
-            self.g_prev = g_new;
-            let fac = (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
-            let next = (h * fac).min(settings.h_max);
-            // a step cut short by the end of the tick says nothing against the longer step
-            self.h = if clipped && fac >= 1.0 {
-                self.h.max(next)
-            } else {
-                next
-            };
-            if let Some(f) = walker.fall(self.t, q) {
+            Advanced::Fell(f) => {
                 self.phase = Phase::Fell(f);
-                return Advance::Fell(f);
-            }
-            if self.t_since_impact >= settings.t_max {
-                let f = Fall::NoTouchdown {
-                    t_max: settings.t_max,
-                };
-                self.phase = Phase::Fell(f);
-                return Advance::Fell(f);
+                Advance::Fell(f)
             }
         }
-        Advance::Ran
+    }
+
+    /// The integrator settings of [`WorldSettings`].
+    fn tolerances(&self) -> Tolerances {
+        let s = &self.settings;
+        Tolerances {
+            rtol: s.rtol,
+            atol: s.atol,
+            h_max: s.h_max,
+            h_init: 1e-3,
+            t_max: s.t_max,
+            ..Tolerances::default()
+        }
     }
 
     /// After [`Advance::Touchdown`]: apply the impact map with the step's controls `u` (its
@@ -352,12 +329,13 @@ impl World {
         self.q = q_plus;
         self.u.copy_from_slice(u);
         self.step += 1;
+        self.t_impact = self.t;
         self.t_since_impact = 0.0;
         self.phase = Phase::Swing;
         self.primed = false;
-        self.g_prev = self.walker.guard(&self.q, &self.u);
+        let g = self.walker.guard(&self.q, &self.u);
         // the trailing foot stays down under a body moving backwards: the walker stands at once
-        if self.g_prev <= 0.0 && hip_velocity_x(&self.walker, &self.q) < 0.0 {
+        if g <= 0.0 && hip_velocity_x(&self.walker, &self.q) < 0.0 {
             let k = self.k;
             let mut y = [0.0; DIM];
             y[..k].copy_from_slice(&self.q.phi[..k]);
@@ -470,7 +448,7 @@ impl World {
 
     /// Right-hand-side evaluations of the dynamics since construction (a cost diagnostic).
     pub fn rhs_evals(&self) -> u64 {
-        self.stepper.rhs_evals
+        self.stepper.stats().rhs_evals as u64
     }
 
     pub fn settings(&self) -> &WorldSettings {
@@ -550,108 +528,86 @@ fn hip_velocity_x(w: &AnyWalker, q: &FullState<f64>) -> f64 {
         .sum()
 }
 
+/// What a counted guard crossing is.
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum EventKind {
     Touchdown,
     Stand,
 }
 
-struct Event {
-    theta: f64,
+/// The swing dynamics under a held generalized force as an [`OdeSystem`] on y = [φ, φ̇] of the
+/// dynamic links: φ̈ from the chain's forward dynamics (joint friction included there). With
+/// the force held the system is autonomous; its clock is the time since impact.
+struct Swing<'a> {
+    walker: &'a AnyWalker,
+    data: &'a mut ChainData,
+    /// The full state whose stance foot and non-integrated links the guard reads.
+    q: &'a FullState<f64>,
+    u: &'a [f64],
+    /// Absolute generalized forces on the dynamic links (length `k`).
+    force: &'a [f64],
+    /// Number of dynamic links.
+    k: usize,
+    /// World time of the impact that started the swing, s.
+    t_impact: f64,
+    /// A swing without touchdown for this long is a fall, s.
+    t_max: f64,
+    /// The classification of the last counted crossing, set by [`OdeSystem::counts`].
     kind: EventKind,
 }
 
-/// Root of the guard on the dense output of the last step (Illinois on θ ∈ [0, 1], as the model
-/// integrator), classified at the root; `None` for a scuff.
-#[allow(clippy::too_many_arguments)]
-fn locate(
-    w: &AnyWalker,
-    q: &FullState<f64>,
-    u: &[f64],
-    st: &mut Stepper,
-    k: usize,
-    h: f64,
-    g0: f64,
-    g1: f64,
-) -> Option<Event> {
-    let n2 = 2 * k;
-    let (mut a, mut b, mut ga, mut gb) = (0.0, 1.0, g0, g1);
-    let mut side = 0;
-    let mut theta = 1.0;
-    for _ in 0..100 {
-        theta = (a * gb - b * ga) / (gb - ga);
-        if !(theta > a && theta < b) {
-            theta = 0.5 * (a + b);
-        }
-        st.interpolate(n2, h, theta);
-        let g = guard_at(w, q, u, &st.dense[..n2], k);
-        if g > 0.0 {
-            a = theta;
-            ga = g;
-            if side == -1 {
-                gb *= 0.5;
-            }
-            side = -1;
-        } else {
-            b = theta;
-            gb = g;
-            if side == 1 {
-                ga *= 0.5;
-            }
-            side = 1;
-        }
-        if (b - a) * h < 1e-15 || g == 0.0 {
-            break;
-        }
+impl OdeSystem for Swing<'_> {
+    fn dim(&self) -> usize {
+        2 * self.k
     }
-    st.interpolate(n2, h, theta);
-    let s = with_y(q, &st.dense[..n2], k);
-    if w.counts(&s, u) {
-        return Some(Event {
-            theta,
-            kind: EventKind::Touchdown,
-        });
-    }
-    // fell back: the foot came down behind the stance foot with the hip moving backwards
-    let chain = w.chain();
-    let foot = chain.end_effector(s.base, &s.phi[..s.n]);
-    let hip_vx = hip_velocity_x(w, &s);
-    (foot[0] < s.base[0] - STAND_MARGIN_M && hip_vx < 0.0).then_some(Event {
-        theta,
-        kind: EventKind::Stand,
-    })
-}
 
-/// Newton on exact RK steps from the start of the last step to the guard's root near `t_e`;
-/// leaves the state at the root in `st.y_new` and returns the time from the step's start.
-#[allow(clippy::too_many_arguments)]
-fn refine(
-    sys: &mut Dynamics<'_>,
-    w: &AnyWalker,
-    q: &FullState<f64>,
-    u: &[f64],
-    st: &mut Stepper,
-    k: usize,
-    mut t_e: f64,
-    settings: &WorldSettings,
-) -> f64 {
-    let n2 = 2 * k;
-    let mut best = (f64::INFINITY, t_e);
-    for _ in 0..8 {
-        st.step(sys, n2, t_e, settings.rtol, settings.atol);
-        let g = guard_at(w, q, u, &st.y_new[..n2], k);
-        let rate = guard_rate(w, q, u, &st.y_new[..n2], &st.k[6][..n2], k);
-        if g.abs() < best.0 {
-            best = (g.abs(), t_e);
-        }
-        let dt = if rate != 0.0 { -g / rate } else { 0.0 };
-        if dt.abs() < 1e-13 || !dt.is_finite() {
-            break;
-        }
-        t_e += dt;
+    fn n_err(&self) -> usize {
+        2 * self.k
     }
-    if best.1 != t_e {
-        t_e = best.1;
-        st.step(sys, n2, t_e, settings.rtol, settings.atol);
+
+    #[inline]
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        let k = self.k;
+        let (phi, dphi) = y.split_at(k);
+        dy[..k].copy_from_slice(&dphi[..k]);
+        self.walker.chain().forward_dynamics(
+            self.data,
+            phi,
+            &dphi[..k],
+            self.force,
+            &mut dy[k..2 * k],
+        );
     }
-    t_e
+
+    fn guard(&mut self, _t: f64, y: &[f64]) -> f64 {
+        guard_at(self.walker, self.q, self.u, y, self.k)
+    }
+
+    fn guard_rate(&mut self, _t: f64, y: &[f64], dy: &[f64]) -> f64 {
+        guard_rate(self.walker, self.q, self.u, y, dy, self.k)
+    }
+
+    /// A touchdown if the walker counts it; a stand if the foot came down behind the stance
+    /// foot with the hip moving backwards; otherwise a scuff, which does not count.
+    fn counts(&mut self, _t: f64, y: &[f64]) -> bool {
+        let w = self.walker;
+        let s = with_y(self.q, y, self.k);
+        if w.counts(&s, self.u) {
+            self.kind = EventKind::Touchdown;
+            return true;
+        }
+        let foot = w.chain().end_effector(s.base, &s.phi[..s.n]);
+        let stand = foot[0] < s.base[0] - STAND_MARGIN_M && hip_velocity_x(w, &s) < 0.0;
+        if stand {
+            self.kind = EventKind::Stand;
+        }
+        stand
+    }
+
+    fn fall(&mut self, t: f64, y: &[f64]) -> Option<Fall> {
+        let s = with_y(self.q, y, self.k);
+        self.walker
+            .fall(self.t_impact + t, &s)
+            .or_else(|| (t >= self.t_max).then_some(Fall::NoTouchdown { t_max: self.t_max }))
+    }
 }
