@@ -98,11 +98,16 @@ pub enum EnergyError {
         dz: f64,
         dx_max: f64,
     },
+    #[error("no walk-on / fall-back decision at Δx = {dx} m inside the capture bracket")]
+    NoDecision { dx: f64 },
     #[error("regression: {0}")]
     Regression(String),
     /// A walk planned with the curves went wrong on the model (gap crossing).
     #[error("walk: {0}")]
     Walk(String),
+    /// The model refused a state or a step the curves asked of it.
+    #[error(transparent)]
+    Model(#[from] footfall_model::ModelError),
 }
 
 /// The two curves of Ch. 5.

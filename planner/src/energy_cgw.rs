@@ -48,6 +48,7 @@ use footfall_model::models::{CompassGait, FullState, Walker};
 use footfall_model::poincare::trajectory;
 use footfall_model::{ModelError, Terrain};
 
+use crate::boundary::{capture_boundary, BoundarySearch};
 use crate::energy::{Curve, EnergyError};
 
 /// The fate of a step.
@@ -175,7 +176,7 @@ pub fn capture_outcome(
     match r {
         Ok(_) => Ok(Outcome::WalksOn),
         Err(ModelError::Fell(_)) => Ok(Outcome::FallsBack),
-        Err(e) => Err(EnergyError::Walk(e.to_string())),
+        Err(e) => Err(e.into()),
     }
 }
 
@@ -190,46 +191,19 @@ fn dx_max(w: &CompassGait, dz: f64) -> f64 {
 /// and bisected to 1e-9 m.
 pub fn cgw_curve_of_capture(w: &CompassGait, e_prev: f64, dz: f64) -> Result<f64, EnergyError> {
     check(e_prev, 1.0, dz)?;
-    let hi_max = dx_max(w, dz);
-    let lo_min = 0.02;
-    let n = 48;
-    let fate = |dx: f64| -> Option<Outcome> { capture_outcome(w, e_prev, dx, dz).ok() };
-    let mut prev: Option<(f64, Outcome)> = None;
-    let mut bracket = None;
-    for i in 0..n {
-        let dx = lo_min + (hi_max - lo_min) * i as f64 / (n - 1) as f64;
-        let Some(o) = fate(dx) else {
-            continue;
-        };
-        if let Some((pdx, Outcome::WalksOn)) = prev {
-            if o == Outcome::FallsBack {
-                bracket = Some((pdx, dx));
-                break;
-            }
-        }
-        prev = Some((dx, o));
-    }
-    let Some((mut lo, mut hi)) = bracket else {
-        return Err(EnergyError::NoRoot {
-            curve: Curve::Capture,
-            e_minus: e_prev,
-            dz,
-            dx_max: hi_max,
-        });
+    let search = BoundarySearch {
+        dx_min: 0.02,
+        dx_max: dx_max(w, dz),
+        scan_points: 48,
+        tol_m: 1e-9,
     };
-    while hi - lo > 1e-9 {
-        let mid = 0.5 * (lo + hi);
-        match fate(mid) {
-            Some(Outcome::WalksOn) => lo = mid,
-            Some(Outcome::FallsBack) => hi = mid,
-            None => {
-                return Err(EnergyError::Walk(format!(
-                    "no decision at Δx = {mid} m inside the bracket"
-                )))
-            }
-        }
-    }
-    Ok(0.5 * (lo + hi))
+    let fate = |dx: f64| -> Option<Outcome> { capture_outcome(w, e_prev, dx, dz).ok() };
+    capture_boundary(&search, fate)?.ok_or(EnergyError::NoRoot {
+        curve: Curve::Capture,
+        e_minus: e_prev,
+        dz,
+        dx_max: search.dx_max,
+    })
 }
 
 /// Sample the curve of capture on an `n_e` × `n_dz` grid of (E_[n-1], Δz) (endpoints

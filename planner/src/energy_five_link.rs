@@ -27,6 +27,7 @@ use footfall_model::models::{direction_angle, FiveLink, FullState, Walker};
 use footfall_model::poincare::trajectory;
 use footfall_model::{AnyWalker, ModelError, Terrain};
 
+use crate::boundary::{capture_boundary, BoundarySearch};
 use crate::energy::{Curve, EnergyError};
 pub use crate::energy_cgw::Outcome;
 use crate::energy_cgw::{capture_tolerances, step_terrain};
@@ -48,8 +49,7 @@ pub struct FiveLinkCapture {
 impl FiveLinkCapture {
     /// Table 7.2's walker with the default controls of its starting gait, on level ground.
     pub fn thesis() -> Result<FiveLinkCapture, EnergyError> {
-        let walker =
-            FiveLink::thesis(Terrain::flat()).map_err(|e| EnergyError::Walk(e.to_string()))?;
+        let walker = FiveLink::thesis(Terrain::flat())?;
         let c = five_link_controls();
         let mut u = [0.0; 6];
         u.copy_from_slice(&c[..6]);
@@ -152,7 +152,7 @@ pub fn capture_outcome(
     match r {
         Ok(_) => Ok(Outcome::WalksOn),
         Err(ModelError::Fell(_)) => Ok(Outcome::FallsBack),
-        Err(e) => Err(EnergyError::Walk(e.to_string())),
+        Err(e) => Err(e.into()),
     }
 }
 
@@ -172,52 +172,26 @@ pub fn five_link_curve_of_capture(
     let reach = ((full * (1.0 + l_swing)).powi(2) - c.dz * c.dz)
         .max(0.0)
         .sqrt();
-    let (lo_min, hi_max) = (0.02, 0.98 * reach);
-    let fate = |dx: f64| capture_outcome(c, e_prev, dx, l_swing).ok();
-    let mut prev: Option<(f64, Outcome)> = None;
-    let mut bracket = None;
-    for i in 0..SCAN {
-        let dx = lo_min + (hi_max - lo_min) * i as f64 / (SCAN - 1) as f64;
-        let Some(o) = fate(dx) else {
-            continue;
-        };
-        if let Some((pdx, Outcome::WalksOn)) = prev {
-            if o == Outcome::FallsBack {
-                bracket = Some((pdx, dx));
-                break;
-            }
-        }
-        prev = Some((dx, o));
-    }
-    let Some((mut lo, mut hi)) = bracket else {
-        return Err(EnergyError::NoRoot {
-            curve: Curve::Capture,
-            e_minus: e_prev,
-            dz: c.dz,
-            dx_max: hi_max,
-        });
+    let search = BoundarySearch {
+        dx_min: 0.02,
+        dx_max: 0.98 * reach,
+        scan_points: SCAN,
+        tol_m: 1e-5,
     };
-    while hi - lo > 1e-5 {
-        let mid = 0.5 * (lo + hi);
-        match fate(mid) {
-            Some(Outcome::WalksOn) => lo = mid,
-            Some(Outcome::FallsBack) => hi = mid,
-            None => {
-                return Err(EnergyError::Walk(format!(
-                    "no decision at Δx = {mid} m inside the bracket"
-                )))
-            }
-        }
-    }
-    Ok(0.5 * (lo + hi))
+    let fate = |dx: f64| capture_outcome(c, e_prev, dx, l_swing).ok();
+    capture_boundary(&search, fate)?.ok_or(EnergyError::NoRoot {
+        curve: Curve::Capture,
+        e_minus: e_prev,
+        dz: c.dz,
+        dx_max: search.dx_max,
+    })
 }
 
 /// The kinetic energy of the 5-link's starting gait just before touchdown, J: the natural scale
 /// of E_[n-1].
 pub fn gait_kinetic_energy(w: &FiveLink, x: &[f64]) -> Result<f64, EnergyError> {
     let mut q = FullState::<f64>::zeros(5);
-    w.unproject(x, &mut q)
-        .map_err(|e| EnergyError::Walk(e.to_string()))?;
+    w.unproject(x, &mut q)?;
     Ok(w.chain()
         .kinetic_energy([0.0; 2], &q.phi[..5], &q.dphi[..5]))
 }

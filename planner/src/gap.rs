@@ -153,7 +153,7 @@ pub fn cross_gap(
     };
     let mut phase = Phase::Nominal;
     for n in 1..=s.max_steps {
-        let e_minus = local_energy(w, &x).map_err(|e| EnergyError::Walk(e.to_string()))?;
+        let e_minus = local_energy(w, &x)?;
         let foothold = x[0] + x[1];
         let dz_here = rise(&t, x[0], x[1]);
         let e_plus = post_impact_energy(w, e_minus, x[1], dz_here)?;
@@ -225,11 +225,11 @@ pub fn cross_gap(
                 out.reason = Some(f.to_string());
                 break;
             }
-            Err(e) => return Err(EnergyError::Walk(e.to_string())),
+            Err(e) => return Err(e.into()),
         }
         if out.crossed && phase == Phase::Nominal && n > out.crossing_step.unwrap_or(0) + 2 {
             // back to nominal: record the next touchdown and stop
-            let e = local_energy(w, &x).map_err(|e| EnergyError::Walk(e.to_string()))?;
+            let e = local_energy(w, &x)?;
             out.steps.push(GapStep {
                 step: n + 1,
                 energy_j: e,

@@ -5,6 +5,7 @@
 // Index loops read like the equations they implement; keep them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod boundary;
 pub mod capture;
 pub mod cycle;
 pub mod energy;
@@ -36,5 +37,5 @@ pub enum PlanError {
     #[error(transparent)]
     Qp(#[from] qp::QpError),
     #[error("terrain cost: {0}")]
-    TerrainCost(String),
+    TerrainCost(#[from] terrain_cost::CostError),
 }

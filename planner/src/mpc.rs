@@ -240,13 +240,7 @@ pub fn widen_gaps(mut t: Terrain, margin: f64) -> Terrain {
     t
 }
 
-/// A short name of a solve's outcome, for messages.
+/// A short name of a solve's outcome, for messages: the [`Status`]'s `Display`.
 pub fn status_text(s: &Status) -> String {
-    match s {
-        Status::Converged => "converged".into(),
-        Status::MaxIterations => "max_iterations".into(),
-        Status::LineSearchFailed => "line_search_failed".into(),
-        Status::Deadline => "deadline".into(),
-        Status::Infeasible(why) => format!("infeasible: {why}"),
-    }
+    s.to_string()
 }

@@ -160,8 +160,12 @@ impl Seed {
 pub enum SeedError {
     #[error("bad seed input: {0}")]
     Input(String),
-    #[error("the previous plan's control {step} does not walk from its state: {reason}")]
-    PrefixFalls { step: usize, reason: String },
+    #[error("the previous plan's control {step} does not walk from its state: {source}")]
+    PrefixFalls {
+        step: usize,
+        #[source]
+        source: ModelError,
+    },
     #[error("no feasible step {step}: {reason}")]
     NoFeasibleStep { step: usize, reason: String },
     #[error("no seed within {rollouts} evaluations of P (stuck at step {step}: {reason})")]
@@ -170,6 +174,9 @@ pub enum SeedError {
         step: usize,
         reason: String,
     },
+    /// The start state is not a state of the walker.
+    #[error(transparent)]
+    Model(#[from] ModelError),
 }
 
 /// Local energy 𝒯 + 𝒰 - M g z_stance of a section state, J.
@@ -501,10 +508,8 @@ pub fn seed_horizon<W: Walker>(
     // (1) of Fig 6.6: the previously optimized steps, as they were
     let mut x = x0.to_vec();
     for (k, u) in prefix.iter().enumerate() {
-        step(w, &mut data, &x, u, None, &s.poincare).map_err(|e| SeedError::PrefixFalls {
-            step: k,
-            reason: e.to_string(),
-        })?;
+        step(w, &mut data, &x, u, None, &s.poincare)
+            .map_err(|source| SeedError::PrefixFalls { step: k, source })?;
         x.copy_from_slice(&data.x_next);
         let e = local_energy_of(w, &data.q_end);
         seed.u.push(u.clone());
@@ -517,7 +522,7 @@ pub fn seed_horizon<W: Walker>(
     let e_nom = match s.nominal_energy {
         Some(e) if e.is_finite() => e,
         Some(e) => return Err(SeedError::Input(format!("nominal energy {e} J"))),
-        None => local_energy(w, &x).map_err(|e| SeedError::Input(e.to_string()))?,
+        None => local_energy(w, &x)?,
     };
     // (2): the new steps, depth first over their candidates
     let mut search = Search {

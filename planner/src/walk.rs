@@ -129,7 +129,7 @@ pub fn walk_problem(
                 c: p.c,
             })),
             Err(CostError::TooFewPoints { .. }) => terrain.push(None),
-            Err(e) => return Err(PlanError::TerrainCost(e.to_string())),
+            Err(e) => return Err(e.into()),
         }
     }
     let x_des = (0..=n)

@@ -163,8 +163,9 @@ fn a_prefix_that_falls_is_an_error_naming_its_step() {
     bad[1] *= 3.0;
     let prefix = vec![gait.u.clone(), bad];
     match seed_horizon(&w, &gait.x, &prefix, 5, &s) {
-        Err(SeedError::PrefixFalls { step, reason }) => {
+        Err(SeedError::PrefixFalls { step, source }) => {
             assert_eq!(step, 1);
+            let reason = source.to_string();
             assert!(reason.contains("fell"), "{reason}");
         }
         other => panic!("expected PrefixFalls, got {other:?}"),
