@@ -12,10 +12,12 @@ pub enum ConfigError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{path}: {reason}")]
-    Parse { path: PathBuf, reason: String },
+    #[error("{path}: {source}")]
+    Parse { path: PathBuf, source: json5::Error },
+    #[error("zenoh configuration {path}: {source}")]
+    ZenohFile { path: PathBuf, source: zenoh::Error },
     #[error("zenoh configuration: {0}")]
-    Zenoh(String),
+    Zenoh(#[source] zenoh::Error),
 }
 
 /// The zenoh session of a node. The defaults are the all-in-sim setup: peer mode, multicast
@@ -75,11 +77,13 @@ impl NetConfig {
     /// The zenoh configuration this describes.
     pub fn zenoh(&self) -> Result<zenoh::Config, ConfigError> {
         let mut c = match &self.zenoh_config {
-            Some(p) => zenoh::Config::from_file(p)
-                .map_err(|e| ConfigError::Zenoh(format!("{}: {e}", p.display())))?,
+            Some(p) => zenoh::Config::from_file(p).map_err(|source| ConfigError::ZenohFile {
+                path: p.clone(),
+                source,
+            })?,
             None => zenoh::Config::default(),
         };
-        let z = |e: zenoh::Error| ConfigError::Zenoh(e.to_string());
+        let z = ConfigError::Zenoh;
         let json = |v: &[String]| serde_json_list(v);
         c.insert_json5("mode", &format!("\"{}\"", self.mode))
             .map_err(z)?;
@@ -108,8 +112,8 @@ pub fn load<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
         path: path.to_owned(),
         source,
     })?;
-    json5::from_str(&text).map_err(|e| ConfigError::Parse {
+    json5::from_str(&text).map_err(|source| ConfigError::Parse {
         path: path.to_owned(),
-        reason: e.to_string(),
+        source,
     })
 }

@@ -34,11 +34,11 @@ pub enum NetError {
     #[error(transparent)]
     Config(#[from] ConfigError),
     #[error("zenoh: {0}")]
-    Zenoh(String),
+    Zenoh(#[source] zenoh::Error),
 }
 
 fn z(e: zenoh::Error) -> NetError {
-    NetError::Zenoh(e.to_string())
+    NetError::Zenoh(e)
 }
 
 /// One node's zenoh session.
