@@ -1,0 +1,107 @@
+//! The elevation map's classification: from the fused heights and the free-space ceilings to
+//! the cell flags (ground, gap, unknown), the published heights and the perceived extent.
+
+use super::*;
+
+impl ElevationMap {
+    /// Recompute the flags and the published heights and variances.
+    pub(super) fn classify(&mut self) {
+        let n = self.mean.len();
+        let known: Vec<bool> = (0..n).map(|i| self.mean[i].is_finite()).collect();
+        let gap1 = self.gap_pass(&known);
+        let usable: Vec<bool> = (0..n).map(|i| known[i] && !gap1[i]).collect();
+        let mut gap = self.gap_pass(&usable);
+        // Unknown cells crossed by rays that join a gap belong to it.
+        let joinable = |i: usize| !known[i] && self.ceiling[i] < f64::INFINITY;
+        for i in 1..n {
+            if !gap[i] && gap[i - 1] && joinable(i) {
+                gap[i] = true;
+            }
+        }
+        for i in (0..n.saturating_sub(1)).rev() {
+            if !gap[i] && gap[i + 1] && joinable(i) {
+                gap[i] = true;
+            }
+        }
+        self.flags.resize(n, FLAG_UNKNOWN);
+        self.out_h.resize(n, f64::NAN);
+        self.out_var.resize(n, f64::NAN);
+        for i in 0..n {
+            let (f, h, v) = if gap[i] {
+                (FLAG_GAP, f64::NAN, f64::NAN)
+            } else if known[i] {
+                (FLAG_GROUND, self.mean[i], self.var[i])
+            } else {
+                (FLAG_UNKNOWN, f64::NAN, f64::NAN)
+            };
+            self.flags[i] = f;
+            self.out_h[i] = h;
+            self.out_var[i] = v;
+        }
+    }
+
+    /// Cells lying more than `gap_depth_m` below the neighbouring ground on both sides (by their
+    /// height when known, else by their ceiling), the ground being the `usable` cells.
+    fn gap_pass(&self, usable: &[bool]) -> Vec<bool> {
+        let n = usable.len();
+        let w = ((self.cfg.neighbour_window_m / self.cfg.cell_m).ceil() as usize).max(1);
+        let level = |range: &mut dyn Iterator<Item = usize>, nearest: Option<usize>| {
+            let m = range
+                .filter(|&j| usable[j])
+                .map(|j| self.mean[j])
+                .fold(f64::NEG_INFINITY, f64::max);
+            if m > f64::NEG_INFINITY {
+                Some(m)
+            } else {
+                nearest.map(|j| self.mean[j])
+            }
+        };
+        // Nearest usable cell on each side.
+        let mut left_near = vec![None; n];
+        let mut last = None;
+        for i in 0..n {
+            left_near[i] = last;
+            if usable[i] {
+                last = Some(i);
+            }
+        }
+        let mut right_near = vec![None; n];
+        last = None;
+        for i in (0..n).rev() {
+            right_near[i] = last;
+            if usable[i] {
+                last = Some(i);
+            }
+        }
+        let d = self.cfg.gap_depth_m;
+        (0..n)
+            .map(|i| {
+                // A ray that passed well below a cell's measured height without a return there
+                // overrules it (the height came from noisy spill-over, e.g. at a gap's wall).
+                let probe = if self.mean[i].is_finite() {
+                    self.mean[i].min(self.ceiling[i])
+                } else {
+                    self.ceiling[i]
+                };
+                if probe == f64::INFINITY {
+                    return false;
+                }
+                let l = level(&mut (i.saturating_sub(w)..i), left_near[i]);
+                let r = level(&mut (i + 1..(i + 1 + w).min(n)), right_near[i]);
+                let reference = match (l, r) {
+                    (Some(a), Some(b)) => a.min(b),
+                    (Some(a), None) | (None, Some(a)) => a,
+                    (None, None) => return probe == f64::NEG_INFINITY,
+                };
+                probe < reference - d
+            })
+            .collect()
+    }
+
+    /// Cells [first, last] that hold ground or a gap, as x boundaries.
+    pub(super) fn flagged_extent(&self) -> Option<(f64, f64)> {
+        let first = self.flags.iter().position(|&f| f != FLAG_UNKNOWN)?;
+        let last = self.flags.iter().rposition(|&f| f != FLAG_UNKNOWN)?;
+        Some((self.left_of(first), self.left_of(last + 1)))
+    }
+}
