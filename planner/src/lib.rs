@@ -11,6 +11,7 @@ pub mod cycle;
 pub mod energy;
 pub mod energy_cgw;
 pub mod energy_five_link;
+pub mod foothold_problem;
 pub mod gap;
 pub mod mpc;
 pub mod problem;
@@ -18,7 +19,8 @@ pub mod qp;
 pub mod seed;
 pub mod slq;
 pub mod terrain_cost;
-pub mod walk;
+/// The old name of [`foothold_problem`], until the node and `footfall` use the new one.
+pub use foothold_problem as walk;
 
 pub use problem::{Cost, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights};
 pub use slq::{

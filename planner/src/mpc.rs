@@ -22,7 +22,7 @@ use nalgebra::DVector;
 use crate::seed::{seed_horizon, SeedSettings};
 use crate::slq::{self, Plan, Status};
 use crate::terrain_cost::CostCloud;
-use crate::walk::{walk_problem, WalkSettings};
+use crate::foothold_problem::{walk_problem, WalkSettings};
 use crate::PlanError;
 
 /// How the horizon is planned.
