@@ -15,7 +15,7 @@ use crate::PlanError;
 
 /// Everything that defines a walker's plan, besides the walker and its gait.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct WalkSettings {
+pub struct FootholdSettings {
     pub steps: usize,
     /// The stance foot at the start, m.
     pub start_x: f64,
@@ -24,9 +24,9 @@ pub struct WalkSettings {
     pub fit: FitParams,
 }
 
-impl WalkSettings {
+impl FootholdSettings {
     /// Defaults per model: what is tracked, how heavily, and the control bounds.
-    pub fn for_model(kind: ModelKind, steps: usize, start_x: f64) -> WalkSettings {
+    pub fn for_model(kind: ModelKind, steps: usize, start_x: f64) -> FootholdSettings {
         let v = |s: &[f64]| DVector::from_column_slice(s);
         let (weights, bounds) = match kind {
             // x = [x_stance, step, θ̇1, θ̇2], u = [u_I1, u_I2, kp1, kp2, kd1, kd2]
@@ -76,7 +76,7 @@ impl WalkSettings {
             eps: 10.0,
             ..FitParams::default()
         };
-        WalkSettings {
+        FootholdSettings {
             steps,
             start_x,
             weights,
@@ -87,7 +87,7 @@ impl WalkSettings {
 }
 
 /// The pieces `slq::solve` takes.
-pub struct WalkProblem {
+pub struct FootholdProblem {
     pub model: PoincareModel<AnyWalker>,
     pub cost: Cost,
     pub x0: DVector<f64>,
@@ -99,13 +99,13 @@ pub struct WalkProblem {
 }
 
 /// Set up the plan of `walker` from its `gait`, over the cost cloud of its terrain.
-pub fn walk_problem(
+pub fn foothold_problem(
     walker: AnyWalker,
     gait: &Gait,
     cloud: &CostCloud,
-    settings: &WalkSettings,
+    settings: &FootholdSettings,
     method: JacobianMethod,
-) -> Result<WalkProblem, PlanError> {
+) -> Result<FootholdProblem, PlanError> {
     let n = settings.steps;
     if n == 0 {
         return Err(PlanError::Input("a plan needs at least one step".into()));
@@ -154,7 +154,7 @@ pub fn walk_problem(
         bounds: Some(settings.bounds.clone()),
         ..SlqOptions::default()
     };
-    Ok(WalkProblem {
+    Ok(FootholdProblem {
         model: PoincareModel::new(walker, Settings::default(), method),
         cost,
         x0,
@@ -163,6 +163,12 @@ pub fn walk_problem(
         nominal_footholds,
     })
 }
+
+/// The old names, until the planner node and `footfall` use the new ones.
+pub use self::{
+    foothold_problem as walk_problem, FootholdProblem as WalkProblem,
+    FootholdSettings as WalkSettings,
+};
 
 /// Step-length limits as section constraints (App. A.1) for walkers whose step is a state, not
 /// a control (the CGW): step ≤ max, or step ≥ min, on x_1..N.

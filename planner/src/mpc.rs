@@ -22,7 +22,7 @@ use nalgebra::DVector;
 use crate::seed::{seed_horizon, SeedSettings};
 use crate::slq::{self, Plan, Status};
 use crate::terrain_cost::CostCloud;
-use crate::foothold_problem::{walk_problem, WalkSettings};
+use crate::foothold_problem::{foothold_problem, FootholdSettings};
 use crate::PlanError;
 
 /// How the horizon is planned.
@@ -175,9 +175,9 @@ impl Mpc {
             }
         };
         // 3. SLQ from x_{n+1}
-        let mut ws = WalkSettings::for_model(walker.kind(), n_steps, x1[0]);
+        let mut ws = FootholdSettings::for_model(walker.kind(), n_steps, x1[0]);
         ws.steps = n_steps;
-        let mut problem = walk_problem(walker, &self.gait, cloud, &ws, self.settings.method)?;
+        let mut problem = foothold_problem(walker, &self.gait, cloud, &ws, self.settings.method)?;
         problem.x0 = x1.clone();
         problem.options.max_iterations = self.settings.max_iterations;
         problem.options.deadline = deadline;
