@@ -40,8 +40,8 @@ impl StepData {
     }
 }
 
-/// Called with every accepted point of a swing: (t, q, φ̈).
-pub type Recorder<'r> = &'r mut dyn FnMut(f64, &FullState<f64>, &[f64]);
+/// A callback that observes a swing: called with every accepted point (t, q, φ̈).
+pub type StepObserver<'r> = &'r mut dyn FnMut(f64, &FullState<f64>, &[f64]);
 
 /// How to compute A and B.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -204,7 +204,7 @@ struct Flow<'a, 'r, W: Walker> {
     nx: usize,
     np: usize,
     sens: bool,
-    recorder: Option<Recorder<'r>>,
+    observer: Option<StepObserver<'r>>,
 }
 
 impl<W: Walker> Flow<'_, '_, W> {
@@ -373,13 +373,13 @@ impl<W: Walker> OdeSystem for Flow<'_, '_, W> {
         self.w.fall(t, &q)
     }
     fn observe(&mut self, t: f64, z: &[f64]) {
-        if self.recorder.is_some() {
+        if self.observer.is_some() {
             let q = self.state(z);
             let mut dz = vec![0.0; 2 * self.k];
             let sens = std::mem::replace(&mut self.sens, false);
             self.rhs(t, &z[..2 * self.k], &mut dz);
             self.sens = sens;
-            if let Some(r) = self.recorder.as_mut() {
+            if let Some(r) = self.observer.as_mut() {
                 r(t, &q, &dz[self.k..]);
             }
         }
@@ -421,17 +421,17 @@ pub fn step<W: Walker>(
     })
 }
 
-/// Integrate one step and record every accepted point: (t, q, φ̈).
+/// Integrate one step, calling `observe` with every accepted point: (t, q, φ̈).
 pub fn trajectory<W: Walker>(
     w: &W,
     x: &[f64],
     u: &[f64],
     tol: &Tolerances,
-    record: Recorder<'_>,
+    observe: StepObserver<'_>,
 ) -> Result<StepData, ModelError> {
     check_inputs(w, x, u)?;
     let mut data = StepData::new(w);
-    rollout(w, &mut data, x, u, false, tol, Some(record))?;
+    rollout(w, &mut data, x, u, false, tol, Some(observe))?;
     Ok(data)
 }
 
@@ -508,7 +508,7 @@ fn rollout<W: Walker>(
     u: &[f64],
     sens: bool,
     tol: &Tolerances,
-    recorder: Option<Recorder<'_>>,
+    observer: Option<StepObserver<'_>>,
 ) -> Result<(), ModelError> {
     let (nx, nu, n, k) = (d.nx, d.nu, d.n, d.k);
     let np = nx + nu;
@@ -547,7 +547,7 @@ fn rollout<W: Walker>(
         nx,
         np,
         sens,
-        recorder,
+        observer,
     };
     let ending = d.dopri.integrate(&mut flow, 0.0, &mut d.z[..dim], tol)?;
     d.stats = d.dopri.stats();
