@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::capture::capture_controls;
 use crate::plan::{execute_step, last_step, step_of, validate_plan};
-use crate::{ControllerConfig, ControllerError, Estimator, Measurement, Plan};
+use crate::{ControllerConfig, ControllerError, Estimator, ExecutablePlan, Measurement};
 
 /// What the controller is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -81,7 +81,7 @@ pub struct Controller {
     /// Controls of the current step.
     u: Vec<f64>,
     u_nominal: Vec<f64>,
-    plan: Option<Plan>,
+    plan: Option<ExecutablePlan>,
     planner_alive: bool,
     mode: Mode,
     step: u64,
@@ -143,7 +143,7 @@ impl Controller {
     /// Take a new plan after checking its sizes and numbers. A plan is refused when it is
     /// malformed, when it ends before the next touchdown, or when it starts before the plan
     /// already held (out-of-order delivery); the controller then keeps what it had.
-    pub fn set_plan(&mut self, plan: Plan) -> Result<(), ControllerError> {
+    pub fn set_plan(&mut self, plan: ExecutablePlan) -> Result<(), ControllerError> {
         validate_plan(&plan, self.walker.nx(), self.walker.nu())?;
         let next = self.step + 1;
         if last_step(&plan) < next {
@@ -338,7 +338,7 @@ impl Controller {
     }
 
     /// The plan held, if any.
-    pub fn plan(&self) -> Option<&Plan> {
+    pub fn plan(&self) -> Option<&ExecutablePlan> {
         self.plan.as_ref()
     }
 

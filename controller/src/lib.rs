@@ -2,7 +2,7 @@
 //! (`footfall-sim`) and on hardware (`footfall-bridge`).
 //!
 //! - [`Measurement`]: what the sensors give at each control tick.
-//! - [`Plan`]: the planner's N steps, executed one per touchdown as u_n = u*_n + K_n (x_n - x*_n),
+//! - [`ExecutablePlan`]: the planner's N steps, executed one per touchdown as u_n = u*_n + K_n (x_n - x*_n),
 //!   clipped to the bounds ([`execute_step`], thesis 4.2.1).
 //! - [`Estimator`]: the EKF on encoders, IMU and the impact map (thesis 7.3.1).
 //! - [`Controller`]: estimation, the step state machine, plan execution and the safe stop

@@ -2,12 +2,12 @@
 //! of the SLQ solution (thesis 4.2.1, (4.20): the controls and gains of the backward pass),
 //! clipped to the control bounds, and the checks a plan from the network must pass first.
 
-use crate::{ControllerError, Plan};
+use crate::{ControllerError, ExecutablePlan};
 
 /// Check a plan's sizes and numbers against a model with `nx` section coordinates and `nu`
 /// controls: every step has x (n_x), u (n_u) and K (n_u × n_x) of finite numbers, the bounds
 /// have n_u entries, are not NaN and satisfy u_min ≤ u_max, and there is at least one step.
-pub fn validate_plan(plan: &Plan, nx: usize, nu: usize) -> Result<(), ControllerError> {
+pub fn validate_plan(plan: &ExecutablePlan, nx: usize, nu: usize) -> Result<(), ControllerError> {
     if plan.steps.is_empty() {
         return Err(ControllerError::EmptyPlan);
     }
@@ -59,8 +59,8 @@ pub fn validate_plan(plan: &Plan, nx: usize, nu: usize) -> Result<(), Controller
 /// have passed [`validate_plan`].
 ///
 /// ```
-/// use footfall_controller::{execute_step, Plan, StepPlan};
-/// let plan = Plan {
+/// use footfall_controller::{execute_step, ExecutablePlan, StepPlan};
+/// let plan = ExecutablePlan {
 ///     first_step: 3,
 ///     steps: vec![StepPlan { x: vec![1.0], u: vec![0.5], k: vec![2.0] }],
 ///     u_min: vec![0.0],
@@ -71,7 +71,7 @@ pub fn validate_plan(plan: &Plan, nx: usize, nu: usize) -> Result<(), Controller
 /// assert!((u[0] - 0.7).abs() < 1e-12); // 0.5 + 2 (1.1 - 1)
 /// assert!(!execute_step(&plan, 4, &[1.1], &mut u)); // no step 4
 /// ```
-pub fn execute_step(plan: &Plan, n: u64, x: &[f64], u: &mut [f64]) -> bool {
+pub fn execute_step(plan: &ExecutablePlan, n: u64, x: &[f64], u: &mut [f64]) -> bool {
     let Some(step) = step_of(plan, n) else {
         return false;
     };
@@ -87,12 +87,12 @@ pub fn execute_step(plan: &Plan, n: u64, x: &[f64], u: &mut [f64]) -> bool {
 }
 
 /// Step `n` of the plan, if it has one: `steps[n - first_step]`.
-pub fn step_of(plan: &Plan, n: u64) -> Option<&crate::StepPlan> {
+pub fn step_of(plan: &ExecutablePlan, n: u64) -> Option<&crate::StepPlan> {
     let i = n.checked_sub(plan.first_step)?;
     plan.steps.get(usize::try_from(i).ok()?)
 }
 
 /// The last touchdown index a plan covers.
-pub fn last_step(plan: &Plan) -> u64 {
+pub fn last_step(plan: &ExecutablePlan) -> u64 {
     plan.first_step + plan.steps.len() as u64 - 1
 }

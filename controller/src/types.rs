@@ -32,10 +32,13 @@ pub struct StepPlan {
 
 /// The planner's plan: `steps[i]` is executed at touchdown `first_step + i`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Plan {
+pub struct ExecutablePlan {
     pub first_step: u64,
     pub steps: Vec<StepPlan>,
     /// Control bounds; the executed u is clipped to them.
     pub u_min: Vec<f64>,
     pub u_max: Vec<f64>,
 }
+
+/// The old name of [`ExecutablePlan`], until the bridge and the tests use the new one.
+pub use self::ExecutablePlan as Plan;

@@ -23,9 +23,11 @@ pub mod terrain_cost;
 pub use foothold_problem as walk;
 
 pub use problem::{Cost, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights};
+/// The old name of [`SlqSolution`], until the planner node and `footfall` use the new one.
+pub use slq::SlqSolution as Plan;
 pub use slq::{
-    solve, solve_constrained, solve_warm, Bounds, IterationLog, Plan, SectionConstraint,
-    SlqOptions, Status,
+    solve, solve_constrained, solve_warm, Bounds, IterationLog, SectionConstraint, SlqOptions,
+    SlqSolution, Status,
 };
 
 /// Everything that can go wrong in the planner. Outcomes of a solve (converged, line search

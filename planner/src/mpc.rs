@@ -19,10 +19,10 @@ use footfall_model::terrain::Terrain;
 use footfall_model::{AnyWalker, Walker};
 use nalgebra::DVector;
 
-use crate::seed::{seed_horizon, SeedSettings};
-use crate::slq::{self, Plan, Status};
-use crate::terrain_cost::CostCloud;
 use crate::foothold_problem::{foothold_problem, FootholdSettings};
+use crate::seed::{seed_horizon, SeedSettings};
+use crate::slq::{self, SlqSolution, Status};
+use crate::terrain_cost::CostCloud;
 use crate::PlanError;
 
 /// How the horizon is planned.
@@ -54,7 +54,7 @@ pub struct Replan {
     /// Step `i` of `plan` is executed at touchdown `first_step + i`.
     pub first_step: u64,
     /// x*_0 is the predicted pre-impact state of touchdown `first_step`.
-    pub plan: Plan,
+    pub plan: SlqSolution,
     /// How many of the seed's steps came from the previous plan.
     pub stitched_steps: usize,
     /// What the robot should know about this plan (a fallback seed, a stale map, ...).
@@ -78,7 +78,7 @@ pub struct Mpc {
     walker: AnyWalker,
     gait: Gait,
     settings: MpcSettings,
-    last: Option<(u64, Plan)>,
+    last: Option<(u64, SlqSolution)>,
     data: StepData,
 }
 
@@ -103,7 +103,7 @@ impl Mpc {
     }
 
     /// The last plan and the touchdown its step 0 is for.
-    pub fn last(&self) -> Option<&(u64, Plan)> {
+    pub fn last(&self) -> Option<&(u64, SlqSolution)> {
         self.last.as_ref()
     }
 

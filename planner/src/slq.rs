@@ -149,7 +149,7 @@ pub struct IterationLog {
 
 /// An N-step plan: per step u*, x*, K and the predictions, plus how the solve went.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Plan {
+pub struct SlqSolution {
     /// Pre-impact states x*_0..N.
     pub x: Vec<DVector<f64>>,
     /// Controls u*_0..N-1.
@@ -173,7 +173,7 @@ pub struct Plan {
     pub b: Vec<DMatrix<f64>>,
 }
 
-impl Plan {
+impl SlqSolution {
     pub fn iterations(&self) -> usize {
         self.log.len().saturating_sub(1)
     }
@@ -243,7 +243,7 @@ pub fn solve<M: StepModel>(
     x0: &DVector<f64>,
     u_init: &[DVector<f64>],
     opts: &SlqOptions,
-) -> Result<Plan, PlanError> {
+) -> Result<SlqSolution, PlanError> {
     solve_constrained(model, cost, x0, u_init, opts, &[])
 }
 
@@ -255,7 +255,7 @@ pub fn solve_constrained<M: StepModel>(
     u_init: &[DVector<f64>],
     opts: &SlqOptions,
     constraints: &[&dyn SectionConstraint],
-) -> Result<Plan, PlanError> {
+) -> Result<SlqSolution, PlanError> {
     solve_from(model, cost, x0, u_init, opts, constraints, None)
 }
 
@@ -266,10 +266,10 @@ pub fn solve_constrained<M: StepModel>(
 pub fn solve_warm<M: StepModel>(
     model: &mut M,
     cost: &Cost,
-    previous: &Plan,
+    previous: &SlqSolution,
     opts: &SlqOptions,
     constraints: &[&dyn SectionConstraint],
-) -> Result<Plan, PlanError> {
+) -> Result<SlqSolution, PlanError> {
     if previous.x.len() < 2 || previous.a.len() != previous.u.len() {
         return Err(PlanError::Input(
             "the previous plan has no linearized trajectory to shift".into(),
@@ -295,8 +295,8 @@ fn solve_from<M: StepModel>(
     u_init: &[DVector<f64>],
     opts: &SlqOptions,
     constraints: &[&dyn SectionConstraint],
-    previous: Option<&Plan>,
-) -> Result<Plan, PlanError> {
+    previous: Option<&SlqSolution>,
+) -> Result<SlqSolution, PlanError> {
     let start = Instant::now();
     let n = cost.horizon();
     check_inputs(model, cost, x0, u_init, opts)?;
@@ -384,7 +384,7 @@ fn solve_from<M: StepModel>(
     };
     let footholds = (1..=n).map(|i| cost.foothold.dot(&cur.x[i])).collect();
     let constraint_violation = violation(constraints, &cur.x);
-    Ok(Plan {
+    Ok(SlqSolution {
         constraint_violation,
         a: std::mem::take(&mut cur.a),
         b: std::mem::take(&mut cur.b),
@@ -456,8 +456,8 @@ fn infeasible(
     n: usize,
     reason: String,
     start: Instant,
-) -> Plan {
-    Plan {
+) -> SlqSolution {
+    SlqSolution {
         x: vec![x0.clone()],
         u: u.to_vec(),
         k_fb: vec![DMatrix::zeros(u.first().map_or(0, |v| v.len()), x0.len()); n],
@@ -548,7 +548,7 @@ fn shifted_rollout<M: StepModel>(
     cost: &Cost,
     x0: &DVector<f64>,
     u: &[DVector<f64>],
-    previous: &Plan,
+    previous: &SlqSolution,
     eval: &mut StepEval,
 ) -> Result<Rollout, PlanError> {
     let n = u.len();

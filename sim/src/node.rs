@@ -11,7 +11,9 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use footfall_controller::{Controller, ControllerConfig, Mode, Plan, StepPlan, StepSource};
+use footfall_controller::{
+    Controller, ControllerConfig, ExecutablePlan, Mode, StepPlan, StepSource,
+};
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::Settings;
 use footfall_model::terrain::Terrain;
@@ -186,7 +188,7 @@ fn source_name(s: StepSource) -> &'static str {
 }
 
 /// The controller's plan from a message (sizes were validated on receipt).
-pub fn plan_from_msg(m: &PlanMsg) -> Plan {
+pub fn plan_from_msg(m: &PlanMsg) -> ExecutablePlan {
     let (nx, nu) = (m.nx as usize, m.nu as usize);
     let steps = (0..m.steps())
         .map(|i| StepPlan {
@@ -195,7 +197,7 @@ pub fn plan_from_msg(m: &PlanMsg) -> Plan {
             k: m.k[i * nu * nx..(i + 1) * nu * nx].to_vec(),
         })
         .collect();
-    Plan {
+    ExecutablePlan {
         first_step: m.first_step,
         steps,
         u_min: m.u_min.clone(),
