@@ -465,8 +465,8 @@ pub enum Advanced {
 /// use footfall_model::Fall;
 ///
 /// /// A ball dropped from 1 m; the guard is its height.
-/// struct Drop;
-/// impl OdeSystem for Drop {
+/// struct Ball;
+/// impl OdeSystem for Ball {
 ///     fn dim(&self) -> usize { 2 }
 ///     fn n_err(&self) -> usize { 2 }
 ///     fn rhs(&mut self, _t: f64, z: &[f64], dz: &mut [f64]) { dz[0] = z[1]; dz[1] = -9.81; }
@@ -478,14 +478,14 @@ pub enum Advanced {
 ///
 /// let tol = Tolerances::default();
 /// let mut stepper = Stepper::new(2);
-/// stepper.start(&mut Drop, 0.0, &[1.0, 0.0], &tol);
+/// stepper.start(&mut Ball, 0.0, &[1.0, 0.0], &tol);
 /// // ten ticks of 10 ms: still falling
 /// for i in 1..=10 {
-///     assert_eq!(stepper.advance_to(&mut Drop, i as f64 * 0.01, &tol), Ok(Advanced::Reached));
+///     assert_eq!(stepper.advance_to(&mut Ball, i as f64 * 0.01, &tol), Ok(Advanced::Reached));
 /// }
 /// assert!((stepper.state()[0] - (1.0 - 0.5 * 9.81 * 0.01)).abs() < 1e-12);
 /// // the ground is reached at sqrt(2 / g), within the next 1 s tick
-/// let Ok(Advanced::Event { t }) = stepper.advance_to(&mut Drop, 1.1, &tol) else { panic!() };
+/// let Ok(Advanced::Event { t }) = stepper.advance_to(&mut Ball, 1.1, &tol) else { panic!() };
 /// assert!((t - (2.0f64 / 9.81).sqrt()).abs() < 1e-12);
 /// assert!(stepper.state()[0].abs() < 1e-12);
 /// ```
@@ -562,7 +562,7 @@ impl Stepper {
         let ne = sys.n_err();
         let d = &mut self.dopri;
         loop {
-            if !(self.t < t_end) {
+            if self.t >= t_end || t_end.is_nan() {
                 return Ok(Advanced::Reached);
             }
             let remaining = t_end - self.t;
@@ -571,7 +571,7 @@ impl Stepper {
             let y0 = std::mem::take(&mut d.y_start);
             let err = d.step(sys, self.t, &y0, h, tol);
             d.y_start = y0;
-            if !(err <= 1.0) {
+            if err.is_nan() || err > 1.0 {
                 d.stats.rejected += 1;
                 self.h = h * reject_factor(err);
                 if self.h <= 1e-14 {

@@ -169,9 +169,7 @@ pub fn bench_record(opts: &BenchOptions) -> Result<BenchResult, RecorderError> {
     let node = Node::open("bench-publisher", &NetConfig::loopback(&robot, pp, &[pr]))?;
     let mut ready = node.watch("recorder/ready")?;
     if !ready.wait_alive(Duration::from_secs(10)) {
-        return Err(RecorderError::Zenoh(
-            "the recorder never became ready".into(),
-        ));
+        return Err(RecorderError::NotReady("the recorder never became ready"));
     }
     let mut pubs = Vec::new();
     for (t, bytes, every) in mix() {
@@ -180,7 +178,7 @@ pub fn bench_record(opts: &BenchOptions) -> Result<BenchResult, RecorderError> {
             .declare_publisher(t.key(&robot))
             .congestion_control(CongestionControl::Block)
             .wait()
-            .map_err(|e| RecorderError::Zenoh(e.to_string()))?;
+            .map_err(RecorderError::Zenoh)?;
         pubs.push((p, bytes, every, 0u64));
     }
     // let the subscriber declaration settle on every key
@@ -210,7 +208,7 @@ pub fn bench_record(opts: &BenchOptions) -> Result<BenchResult, RecorderError> {
             *seq += 1;
             p.put(bytes.clone())
                 .wait()
-                .map_err(|e| RecorderError::Zenoh(e.to_string()))?;
+                .map_err(RecorderError::Zenoh)?;
             published += 1;
             payload += bytes.len() as u64;
         }

@@ -61,13 +61,18 @@ pub enum RecorderError {
     #[error(transparent)]
     Net(#[from] footfall_msgs::net::NetError),
     #[error("zenoh: {0}")]
-    Zenoh(String),
+    Zenoh(#[source] zenoh::Error),
+    #[error("{0}")]
+    NotReady(&'static str),
     #[error("invalid option: {0}")]
     Invalid(String),
     #[error("drawing {}: {reason}", path.display())]
     Plot { path: PathBuf, reason: String },
-    #[error("terrain {}: {reason}", path.display())]
-    Terrain { path: PathBuf, reason: String },
+    #[error("terrain {}: {source}", path.display())]
+    Terrain {
+        path: PathBuf,
+        source: footfall_model::terrain::TerrainError,
+    },
 }
 
 pub(crate) fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> RecorderError + '_ {

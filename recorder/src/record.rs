@@ -258,7 +258,7 @@ impl Recorder {
                     });
                 })
                 .wait()
-                .map_err(|e| RecorderError::Zenoh(e.to_string()))?;
+                .map_err(RecorderError::Zenoh)?;
             subscribers.push(sub);
         }
         let ready = node
@@ -269,7 +269,7 @@ impl Recorder {
                 &format!("{}/ready", opts.node_name),
             ))
             .wait()
-            .map_err(|e| RecorderError::Zenoh(e.to_string()))?;
+            .map_err(RecorderError::Zenoh)?;
         tracing::info!(file = %first.display(), keys = ?keys, "recording");
         Ok(Recorder {
             node: Some(node),

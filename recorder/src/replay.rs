@@ -138,7 +138,7 @@ pub fn replay(opts: &ReplayOptions, stop: &AtomicBool) -> Result<ReplayReport, R
         if Topic::from_key(&m.topic).is_some_and(|t| t.is_control_path()) {
             b = b.priority(Priority::RealTime).express(true);
         }
-        let p = b.wait().map_err(|e| RecorderError::Zenoh(e.to_string()))?;
+        let p = b.wait().map_err(RecorderError::Zenoh)?;
         publishers.insert(m.topic.to_string(), p);
     }
     let deadline = Instant::now() + opts.wait_for_subscribers;
@@ -191,7 +191,7 @@ pub fn replay(opts: &ReplayOptions, stop: &AtomicBool) -> Result<ReplayReport, R
             let p = &publishers[&*m.topic];
             p.put(m.data.clone())
                 .wait()
-                .map_err(|e| RecorderError::Zenoh(e.to_string()))?;
+                .map_err(RecorderError::Zenoh)?;
             report.published += 1;
             *report.per_topic.entry(m.topic.to_string()).or_default() += 1;
         }

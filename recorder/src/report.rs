@@ -218,9 +218,9 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
         Some(p) => {
             let text = std::fs::read_to_string(p).map_err(io_err(p))?;
             Some(
-                Terrain::from_toml_str(&text).map_err(|e| RecorderError::Terrain {
+                Terrain::from_toml_str(&text).map_err(|source| RecorderError::Terrain {
                     path: p.clone(),
-                    reason: e.to_string(),
+                    source,
                 })?,
             )
         }
