@@ -13,9 +13,10 @@
 //!
 //! Two drivers share the stepper, its dense output and the event location:
 //! - [`Dopri::integrate`] runs one swing from its start to the touchdown (the Poincaré map);
-//! - [`Stepper::advance_to`] is stateful: it advances its state to one time after another and
-//!   keeps its step size between calls, stopping early at the first counted guard crossing. The
-//!   simulated robot uses it to integrate one control tick at a time under a held force.
+//! - [`Stepper::advance`] / [`Stepper::advance_to`] are stateful: they advance the state to one
+//!   time after another and keep the step size between calls, stopping early at the first
+//!   counted guard crossing. The simulated robot uses them to integrate one control tick at a
+//!   time under a held force.
 //!
 //! [`Dopri`] and [`Stepper`] hold all buffers; after the first call they allocate nothing.
 
@@ -439,7 +440,7 @@ fn accept_factor(err: f64) -> f64 {
     (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0)
 }
 
-/// Where [`Stepper::advance_to`] stopped.
+/// Where [`Stepper::advance`] (or [`Stepper::advance_to`]) stopped.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Advanced {
     /// The state is at the requested time.
@@ -452,7 +453,8 @@ pub enum Advanced {
 }
 
 /// A stateful Dormand–Prince 5(4) integration with dense output and event location: the state
-/// is advanced to one time after another ([`Stepper::advance_to`]), the step size carries over
+/// is advanced to one time after another ([`Stepper::advance`], [`Stepper::advance_to`]), the
+/// step size carries over
 /// from one call to the next, and a counted guard crossing stops it at the crossing's instant.
 ///
 /// Step-size control uses the same error norm and factors as [`Dopri::integrate`]; a step that
@@ -549,27 +551,43 @@ impl Stepper {
         self.dopri.stats
     }
 
-    /// Advance the state to time `t_end`, stopping early at the first counted guard crossing
-    /// (a crossing from positive to non-positive over an accepted step, located on the dense
-    /// output and refined by Newton on exact steps, as [`Dopri::integrate`] does) or when
-    /// [`OdeSystem::fall`] reports a fall after an accepted step. Allocates nothing.
+    /// Advance the state to time `t_end`: [`Stepper::advance`] by `t_end - self.time()`.
     pub fn advance_to<S: OdeSystem>(
         &mut self,
         sys: &mut S,
         t_end: f64,
         tol: &Tolerances,
     ) -> Result<Advanced, IntegrateError> {
+        self.advance(sys, t_end - self.t, tol)
+    }
+
+    /// Advance the state by `dt`, stopping early at the first counted guard crossing (a
+    /// crossing from positive to non-positive over an accepted step, located on the dense
+    /// output and refined by Newton on exact steps, as [`Dopri::integrate`] does) or when
+    /// [`OdeSystem::fall`] reports a fall after an accepted step. Allocates nothing.
+    ///
+    /// Within a step, times are measured from the step's start (the location and the Newton
+    /// refinement work on the offset into the step, exact to rounding of the offset, not of
+    /// the absolute time); the clock advances by the steps taken.
+    pub fn advance<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        dt: f64,
+        tol: &Tolerances,
+    ) -> Result<Advanced, IntegrateError> {
         let ne = sys.n_err();
         let d = &mut self.dopri;
-        loop {
-            if self.t >= t_end || t_end.is_nan() {
-                return Ok(Advanced::Reached);
-            }
-            let remaining = t_end - self.t;
+        let mut used = 0.0;
+        while used < dt {
+            let remaining = dt - used;
             let clipped = self.h >= remaining;
             let h = if clipped { remaining } else { self.h };
+            let mut local = FromStepStart {
+                sys: &mut *sys,
+                t0: self.t,
+            };
             let y0 = std::mem::take(&mut d.y_start);
-            let err = d.step(sys, self.t, &y0, h, tol);
+            let err = d.step(&mut local, 0.0, &y0, h, tol);
             d.y_start = y0;
             if err.is_nan() || err > 1.0 {
                 d.stats.rejected += 1;
@@ -580,36 +598,71 @@ impl Stepper {
                 continue;
             }
             d.stats.accepted += 1;
-            let t_new = if clipped { t_end } else { self.t + h };
-            let g_new = sys.guard(t_new, &d.y_new[..ne]);
+            let g_new = local.guard(h, &d.y_new[..ne]);
             if self.g_prev > 0.0 && g_new <= 0.0 {
-                if let Some(t_e) = d.locate(sys, self.t, h, self.g_prev, g_new) {
+                if let Some(tau) = d.locate(&mut local, 0.0, h, self.g_prev, g_new) {
                     let mut y = std::mem::take(&mut d.y_start);
-                    let t_c = d.refine(sys, self.t, t_e, &mut y, tol);
+                    let tau = d.refine(&mut local, 0.0, tau, &mut y, tol);
                     d.y_start = y;
                     d.k.swap(0, 6);
-                    self.t = t_c;
+                    self.t += tau;
                     self.g_prev = 0.0;
-                    sys.observe(t_c, &d.y_start);
-                    return Ok(Advanced::Event { t: t_c });
+                    sys.observe(self.t, &d.y_start);
+                    return Ok(Advanced::Event { t: self.t });
                 }
             }
             std::mem::swap(&mut d.y_start, &mut d.y_new);
             d.k.swap(0, 6);
-            self.t = t_new;
+            used += h;
+            self.t += h;
             self.g_prev = g_new;
-            sys.observe(t_new, &d.y_start);
+            sys.observe(self.t, &d.y_start);
             let fac = accept_factor(err);
             let next = (h * fac).min(tol.h_max);
-            // a step cut short by the requested time says nothing against the longer step
+            // a step cut short by the end of the interval says nothing against the longer step
             self.h = if clipped && fac >= 1.0 {
                 self.h.max(next)
             } else {
                 next
             };
-            if let Some(f) = sys.fall(t_new, &d.y_start[..ne]) {
+            if let Some(f) = sys.fall(self.t, &d.y_start[..ne]) {
                 return Ok(Advanced::Fell(f));
             }
         }
+        Ok(Advanced::Reached)
+    }
+}
+
+/// A system seen from the start `t0` of a step: the shared stepper, dense output and event
+/// location work on the offset into the step, the system gets the absolute time.
+struct FromStepStart<'a, S> {
+    sys: &'a mut S,
+    t0: f64,
+}
+
+impl<S: OdeSystem> OdeSystem for FromStepStart<'_, S> {
+    fn dim(&self) -> usize {
+        self.sys.dim()
+    }
+    fn n_err(&self) -> usize {
+        self.sys.n_err()
+    }
+    fn rhs(&mut self, t: f64, z: &[f64], dz: &mut [f64]) {
+        self.sys.rhs(self.t0 + t, z, dz)
+    }
+    fn guard(&mut self, t: f64, y: &[f64]) -> f64 {
+        self.sys.guard(self.t0 + t, y)
+    }
+    fn guard_rate(&mut self, t: f64, y: &[f64], dy: &[f64]) -> f64 {
+        self.sys.guard_rate(self.t0 + t, y, dy)
+    }
+    fn counts(&mut self, t: f64, y: &[f64]) -> bool {
+        self.sys.counts(self.t0 + t, y)
+    }
+    fn fall(&mut self, t: f64, y: &[f64]) -> Option<Fall> {
+        self.sys.fall(self.t0 + t, y)
+    }
+    fn observe(&mut self, t: f64, z: &[f64]) {
+        self.sys.observe(self.t0 + t, z)
     }
 }

@@ -206,9 +206,7 @@ pub fn bench_record(opts: &BenchOptions) -> Result<BenchResult, RecorderError> {
             bytes[4..12].copy_from_slice(&(tick * 1_000_000).to_le_bytes());
             bytes[12..20].copy_from_slice(&seq.to_le_bytes());
             *seq += 1;
-            p.put(bytes.clone())
-                .wait()
-                .map_err(RecorderError::Zenoh)?;
+            p.put(bytes.clone()).wait().map_err(RecorderError::Zenoh)?;
             published += 1;
             payload += bytes.len() as u64;
         }

@@ -189,9 +189,7 @@ pub fn replay(opts: &ReplayOptions, stop: &AtomicBool) -> Result<ReplayReport, R
                 std::thread::sleep((due - now).min(Duration::from_millis(50)));
             }
             let p = &publishers[&*m.topic];
-            p.put(m.data.clone())
-                .wait()
-                .map_err(RecorderError::Zenoh)?;
+            p.put(m.data.clone()).wait().map_err(RecorderError::Zenoh)?;
             report.published += 1;
             *report.per_topic.entry(m.topic.to_string()).or_default() += 1;
         }

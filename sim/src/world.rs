@@ -118,7 +118,7 @@ pub struct World {
     step: u64,
     phase: Phase,
     chain_data: ChainData,
-    /// The swing's integrator; its clock is the time since impact.
+    /// The swing's integrator; its clock is the world time.
     stepper: Stepper,
     /// The held force that the stepper's derivative was evaluated with.
     force: [f64; MAX_LINKS],
@@ -227,7 +227,7 @@ impl World {
             stepper,
             chain_data,
             force: held,
-            t_since_impact,
+            t,
             primed,
             ..
         } = self;
@@ -246,16 +246,16 @@ impl World {
             let mut y = [0.0; DIM];
             y[..k].copy_from_slice(&sys.q.phi[..k]);
             y[k..2 * k].copy_from_slice(&sys.q.dphi[..k]);
-            stepper.start(&mut sys, *t_since_impact, &y[..2 * k], &tol);
+            stepper.start(&mut sys, *t, &y[..2 * k], &tol);
             *primed = true;
         }
         let outcome = stepper
-            .advance_to(&mut sys, *t_since_impact + dt, &tol)
+            .advance(&mut sys, dt, &tol)
             .unwrap_or_else(|e| panic!("World::advance: {e} (force {force:?})"));
         let kind = sys.kind;
         set_state(q, stepper.state(), k);
-        *t_since_impact = stepper.time();
-        self.t = self.t_impact + self.t_since_impact;
+        *t = stepper.time();
+        self.t_since_impact = self.t - self.t_impact;
         match outcome {
             Advanced::Reached => Advance::Ran,
             Advanced::Event { .. } => {
@@ -537,7 +537,7 @@ enum EventKind {
 
 /// The swing dynamics under a held generalized force as an [`OdeSystem`] on y = [φ, φ̇] of the
 /// dynamic links: φ̈ from the chain's forward dynamics (joint friction included there). With
-/// the force held the system is autonomous; its clock is the time since impact.
+/// the force held the system is autonomous; its clock is the world time.
 struct Swing<'a> {
     walker: &'a AnyWalker,
     data: &'a mut ChainData,
@@ -606,8 +606,8 @@ impl OdeSystem for Swing<'_> {
 
     fn fall(&mut self, t: f64, y: &[f64]) -> Option<Fall> {
         let s = with_y(self.q, y, self.k);
-        self.walker
-            .fall(self.t_impact + t, &s)
-            .or_else(|| (t >= self.t_max).then_some(Fall::NoTouchdown { t_max: self.t_max }))
+        self.walker.fall(t, &s).or_else(|| {
+            (t - self.t_impact >= self.t_max).then_some(Fall::NoTouchdown { t_max: self.t_max })
+        })
     }
 }
