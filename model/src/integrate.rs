@@ -666,3 +666,61 @@ impl<S: OdeSystem> OdeSystem for FromStepStart<'_, S> {
         self.sys.observe(self.t0 + t, z)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pendulum released at 0.5 rad from the vertical; the guard is its angle (zero at the
+    /// bottom).
+    struct Pendulum;
+
+    impl OdeSystem for Pendulum {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn n_err(&self) -> usize {
+            2
+        }
+        fn rhs(&mut self, _t: f64, z: &[f64], dz: &mut [f64]) {
+            dz[0] = z[1];
+            dz[1] = -9.81 * z[0].sin();
+        }
+        fn guard(&mut self, _t: f64, y: &[f64]) -> f64 {
+            y[0]
+        }
+        fn guard_rate(&mut self, _t: f64, _y: &[f64], dy: &[f64]) -> f64 {
+            dy[0]
+        }
+        fn counts(&mut self, _t: f64, _y: &[f64]) -> bool {
+            true
+        }
+        fn fall(&mut self, _t: f64, _y: &[f64]) -> Option<Fall> {
+            None
+        }
+    }
+
+    #[test]
+    fn ticks_of_the_stepper_find_the_event_that_one_integration_finds() {
+        let tol = Tolerances::default();
+        let mut z = [0.5, 0.0];
+        let Ok(Ending::Touchdown { t: t_once }) =
+            Dopri::new(2).integrate(&mut Pendulum, 0.0, &mut z, &tol)
+        else {
+            panic!("no touchdown in one integration");
+        };
+        let mut stepper = Stepper::new(2);
+        stepper.start(&mut Pendulum, 0.0, &[0.5, 0.0], &tol);
+        let t_ticks = loop {
+            match stepper.advance(&mut Pendulum, 1e-3, &tol).unwrap() {
+                Advanced::Reached => {}
+                Advanced::Event { t } => break t,
+                Advanced::Fell(f) => panic!("{f}"),
+            }
+        };
+        assert!((t_once - t_ticks).abs() < 1e-8, "{t_once} vs {t_ticks}");
+        assert!((stepper.state()[1] - z[1]).abs() < 1e-7);
+        assert!(stepper.state()[0].abs() < 1e-12);
+        assert_eq!(stepper.time(), t_ticks);
+    }
+}
