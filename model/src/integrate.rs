@@ -463,7 +463,7 @@ pub enum Advanced {
 /// caller's [`OdeSystem::fall`] decides how long a swing may last.
 ///
 /// ```
-/// use footfall_model::integrate::{Advanced, OdeSystem, Stepper, Tolerances};
+/// use footfall_model::integrate::{Advanced, Dopri, Ending, OdeSystem, Stepper, Tolerances};
 /// use footfall_model::Fall;
 ///
 /// /// A ball dropped from 1 m; the guard is its height.
@@ -490,6 +490,13 @@ pub enum Advanced {
 /// let Ok(Advanced::Event { t }) = stepper.advance_to(&mut Ball, 1.1, &tol) else { panic!() };
 /// assert!((t - (2.0f64 / 9.81).sqrt()).abs() < 1e-12);
 /// assert!(stepper.state()[0].abs() < 1e-12);
+/// // where one integration from the start finds it
+/// let mut z = [1.0, 0.0];
+/// let Ok(Ending::Touchdown { t: t_once }) = Dopri::new(2).integrate(&mut Ball, 0.0, &mut z, &tol)
+/// else {
+///     panic!()
+/// };
+/// assert!((t - t_once).abs() < 1e-12 && (stepper.state()[1] - z[1]).abs() < 1e-10);
 /// ```
 #[derive(Debug, Clone, Default)]
 pub struct Stepper {
@@ -664,63 +671,5 @@ impl<S: OdeSystem> OdeSystem for FromStepStart<'_, S> {
     }
     fn observe(&mut self, t: f64, z: &[f64]) {
         self.sys.observe(self.t0 + t, z)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A pendulum released at 0.5 rad from the vertical; the guard is its angle (zero at the
-    /// bottom).
-    struct Pendulum;
-
-    impl OdeSystem for Pendulum {
-        fn dim(&self) -> usize {
-            2
-        }
-        fn n_err(&self) -> usize {
-            2
-        }
-        fn rhs(&mut self, _t: f64, z: &[f64], dz: &mut [f64]) {
-            dz[0] = z[1];
-            dz[1] = -9.81 * z[0].sin();
-        }
-        fn guard(&mut self, _t: f64, y: &[f64]) -> f64 {
-            y[0]
-        }
-        fn guard_rate(&mut self, _t: f64, _y: &[f64], dy: &[f64]) -> f64 {
-            dy[0]
-        }
-        fn counts(&mut self, _t: f64, _y: &[f64]) -> bool {
-            true
-        }
-        fn fall(&mut self, _t: f64, _y: &[f64]) -> Option<Fall> {
-            None
-        }
-    }
-
-    #[test]
-    fn ticks_of_the_stepper_find_the_event_that_one_integration_finds() {
-        let tol = Tolerances::default();
-        let mut z = [0.5, 0.0];
-        let Ok(Ending::Touchdown { t: t_once }) =
-            Dopri::new(2).integrate(&mut Pendulum, 0.0, &mut z, &tol)
-        else {
-            panic!("no touchdown in one integration");
-        };
-        let mut stepper = Stepper::new(2);
-        stepper.start(&mut Pendulum, 0.0, &[0.5, 0.0], &tol);
-        let t_ticks = loop {
-            match stepper.advance(&mut Pendulum, 1e-3, &tol).unwrap() {
-                Advanced::Reached => {}
-                Advanced::Event { t } => break t,
-                Advanced::Fell(f) => panic!("{f}"),
-            }
-        };
-        assert!((t_once - t_ticks).abs() < 1e-8, "{t_once} vs {t_ticks}");
-        assert!((stepper.state()[1] - z[1]).abs() < 1e-7);
-        assert!(stepper.state()[0].abs() < 1e-12);
-        assert_eq!(stepper.time(), t_ticks);
     }
 }
