@@ -47,8 +47,8 @@ const MAX_SLOPE: f64 = 1.0;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TerrainError {
     /// The text is not valid TOML; the message (from `toml`) includes the line and column.
-    #[error("terrain file: {0}")]
-    Syntax(String),
+    #[error("terrain file: {}", .0.to_string().trim_end())]
+    Syntax(#[source] toml::de::Error),
     /// A top-level key that is not one of `name`, `profile`, `gaps`, `slope`, `cost`.
     #[error("terrain file: unknown key `{0}` (expected one of name, profile, gaps, slope, cost)")]
     UnknownKey(String),
@@ -93,9 +93,7 @@ pub enum Ground {
 impl Terrain {
     /// Parse and validate a terrain file.
     pub fn from_toml_str(text: &str) -> Result<Terrain, TerrainError> {
-        let table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| TerrainError::Syntax(e.to_string().trim_end().into()))?;
+        let table: toml::Table = text.parse().map_err(TerrainError::Syntax)?;
         if let Some(key) = table.keys().find(|k| !KEYS.contains(&k.as_str())) {
             return Err(TerrainError::UnknownKey(key.clone()));
         }
@@ -343,7 +341,7 @@ fn type_error(text: &str, table: &toml::Table, err: &toml::de::Error) -> Terrain
             .find(|k| table.get(*k).is_some_and(|v| !type_ok(k, v)))
     });
     let Some(key) = key else {
-        return TerrainError::Syntax(err.to_string().trim_end().into());
+        return TerrainError::Syntax(err.clone());
     };
     // For an array of pairs, name the first element that is not a pair.
     let index = match table.get(key) {
