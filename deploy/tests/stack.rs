@@ -110,18 +110,20 @@ fn the_walker_crosses_a_course_seen_only_online_and_the_plan_adapts() {
     assert!(course["plans"].as_u64().unwrap() > 5);
 
     // the same walk as before the crates were restructured (issue 10): footholds recorded at
-    // 9f33709 with the same command, to well below a millimetre (the integrator's tolerances)
+    // 9f33709 with the same command, bit for bit (the sim's integrator moved to model, the
+    // planner and perception to their node packages; none of it may change a number)
     let before: Value =
         serde_json::from_str(include_str!("fixtures/course-footholds.json")).unwrap();
     let b = footholds(&before);
     assert_eq!(f.len(), b.len(), "steps: now {f:?}, before {b:?}");
     for (i, (now, was)) in f.iter().zip(&b).enumerate() {
         assert!(
-            (now - was).abs() < 1e-6,
+            now.to_bits() == was.to_bits(),
             "foothold {i}: {now} now, {was} before the restructuring\nnow {f:?}\nbefore {b:?}"
         );
     }
     assert_eq!(course["step_sources"], before["step_sources"]);
+    assert_eq!(course["sim_time_s"], before["sim_time_s"]);
 }
 
 #[test]

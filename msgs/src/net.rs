@@ -34,13 +34,15 @@ pub enum NetError {
     #[error(transparent)]
     Config(#[from] ConfigError),
     #[error("zenoh: {0}")]
-    Zenoh(String),
+    Zenoh(#[source] zenoh::Error),
     #[error("configuration as JSON")]
     ConfigJson(#[source] serde_json::Error),
+    #[error("starting the thread that announces the configuration")]
+    Thread(#[source] std::io::Error),
 }
 
 fn z(e: zenoh::Error) -> NetError {
-    NetError::Zenoh(e.to_string())
+    NetError::Zenoh(e)
 }
 
 /// One node's zenoh session.
@@ -208,7 +210,7 @@ impl Node {
                     }
                 }
             })
-            .map_err(|e| NetError::Zenoh(format!("starting the config thread: {e}")))?;
+            .map_err(NetError::Thread)?;
         self.announcer = Some(Announcer {
             stop,
             thread: Some(thread),

@@ -7,10 +7,12 @@
 // Index loops read like the equations they implement; keep them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod boundary;
 pub mod capture;
 pub mod energy;
 pub mod energy_cgw;
 pub mod energy_five_link;
+pub mod foothold_problem;
 pub mod gap;
 pub mod mpc;
 pub mod problem;
@@ -18,12 +20,15 @@ pub mod qp;
 pub mod seed;
 pub mod slq;
 pub mod terrain_cost;
-pub mod walk;
+/// The old name of [`foothold_problem`], until the node and `footfall` use the new one.
+pub use foothold_problem as walk;
 
 pub use problem::{Cost, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights};
+/// The old name of [`SlqSolution`], until the planner node and `footfall` use the new one.
+pub use slq::SlqSolution as Plan;
 pub use slq::{
-    solve, solve_constrained, solve_warm, Bounds, IterationLog, Plan, SectionConstraint,
-    SlqOptions, Status,
+    solve, solve_constrained, solve_warm, Bounds, IterationLog, SectionConstraint, SlqOptions,
+    SlqSolution, Status,
 };
 
 /// Everything that can go wrong in the planner. Outcomes of a solve (converged, line search
@@ -37,5 +42,5 @@ pub enum PlanError {
     #[error(transparent)]
     Qp(#[from] qp::QpError),
     #[error("terrain cost: {0}")]
-    TerrainCost(String),
+    TerrainCost(#[from] terrain_cost::CostError),
 }

@@ -19,10 +19,10 @@ use footfall_model::terrain::Terrain;
 use footfall_model::{AnyWalker, Walker};
 use nalgebra::DVector;
 
+use crate::foothold_problem::{foothold_problem, FootholdSettings};
 use crate::seed::{seed_horizon, SeedSettings};
-use crate::slq::{self, Plan, Status};
+use crate::slq::{self, SlqSolution, Status};
 use crate::terrain_cost::CostCloud;
-use crate::walk::{walk_problem, WalkSettings};
 use crate::PlanError;
 
 /// How the horizon is planned.
@@ -54,7 +54,7 @@ pub struct Replan {
     /// Step `i` of `plan` is executed at touchdown `first_step + i`.
     pub first_step: u64,
     /// x*_0 is the predicted pre-impact state of touchdown `first_step`.
-    pub plan: Plan,
+    pub plan: SlqSolution,
     /// How many of the seed's steps came from the previous plan.
     pub stitched_steps: usize,
     /// What the robot should know about this plan (a fallback seed, a stale map, ...).
@@ -78,7 +78,7 @@ pub struct Mpc {
     walker: AnyWalker,
     gait: Gait,
     settings: MpcSettings,
-    last: Option<(u64, Plan)>,
+    last: Option<(u64, SlqSolution)>,
     data: StepData,
 }
 
@@ -103,7 +103,7 @@ impl Mpc {
     }
 
     /// The last plan and the touchdown its step 0 is for.
-    pub fn last(&self) -> Option<&(u64, Plan)> {
+    pub fn last(&self) -> Option<&(u64, SlqSolution)> {
         self.last.as_ref()
     }
 
@@ -175,9 +175,9 @@ impl Mpc {
             }
         };
         // 3. SLQ from x_{n+1}
-        let mut ws = WalkSettings::for_model(walker.kind(), n_steps, x1[0]);
+        let mut ws = FootholdSettings::for_model(walker.kind(), n_steps, x1[0]);
         ws.steps = n_steps;
-        let mut problem = walk_problem(walker, &self.gait, cloud, &ws, self.settings.method)?;
+        let mut problem = foothold_problem(walker, &self.gait, cloud, &ws, self.settings.method)?;
         problem.x0 = x1.clone();
         problem.options.max_iterations = self.settings.max_iterations;
         problem.options.deadline = deadline;
@@ -240,13 +240,7 @@ pub fn widen_gaps(mut t: Terrain, margin: f64) -> Terrain {
     t
 }
 
-/// A short name of a solve's outcome, for messages.
+/// A short name of a solve's outcome, for messages: the [`Status`]'s `Display`.
 pub fn status_text(s: &Status) -> String {
-    match s {
-        Status::Converged => "converged".into(),
-        Status::MaxIterations => "max_iterations".into(),
-        Status::LineSearchFailed => "line_search_failed".into(),
-        Status::Deadline => "deadline".into(),
-        Status::Infeasible(why) => format!("infeasible: {why}"),
-    }
+    s.to_string()
 }

@@ -93,7 +93,10 @@ fn lockstep_publishes_after_every_scan_and_realtime_only_on_change() {
 
 #[test]
 fn the_example_config_holds_the_defaults() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../deploy/config/perception.json5");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../deploy/config/perception.json5"
+    );
     let mut example: PerceptionConfig = footfall_msgs::config::load(std::path::Path::new(path))
         .unwrap_or_else(|e| panic!("{path}: {e}"));
     example.net = Default::default();

@@ -117,7 +117,10 @@ fn bad_models_are_clear_errors() {
 
 #[test]
 fn the_example_config_holds_the_defaults() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../deploy/config/planner.json5");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../deploy/config/planner.json5"
+    );
     let mut example: PlannerConfig = footfall_msgs::config::load(std::path::Path::new(path))
         .unwrap_or_else(|e| panic!("{path}: {e}"));
     // the example connects to a robot; everything else is the default
