@@ -9,7 +9,48 @@ use footfall_model::poincare::{step, Settings, StepData};
 use footfall_model::{ModelKind, Walker};
 use serde::Serialize;
 
-use crate::common::{describe_slope, fmt_num, link_names, name_values, unit_of, wrap_angle};
+use crate::args::{resolve_slope, ModelArg};
+use crate::output::print_json;
+use crate::output::{describe_slope, fmt_num, link_names, name_values, unit_of, wrap_angle};
+use clap::Args;
+
+/// Find the model's starting period-one gait and its stability.
+#[derive(Debug, Args)]
+#[command(
+    allow_negative_numbers = true,
+    long_about = "Find the model's starting period-one gait: the pre-impact fixed point of P (section \
+                  coordinates and the absolute link angles from the vertical), the eigenvalues of A at it \
+                  (the translation mode removed), period, step length, speed and the controls that produce it.\n\n\
+                  The CGW walks passively downhill and on flat ground is driven by the rear-toe impulse; the \
+                  5-link uses its default controller; the NIP is passive and has no gait on level ground, so \
+                  without --slope it is put on a 3° (0.05236 rad) downhill slope.\n\n\
+                  Example:\n  \
+                  footfall gait --model cgw --slope 0.0523599\n  \
+                  footfall gait --model five-link --json"
+)]
+pub struct GaitArgs {
+    /// Walking model.
+    #[arg(long, value_enum)]
+    pub model: ModelArg,
+    /// Terrain slope, rad, positive downhill in +x [default: 0 for cgw and five-link, 0.05236 (3°) for nip].
+    #[arg(long, value_name = "RAD")]
+    pub slope: Option<f64>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: GaitArgs) -> Result<()> {
+    let kind = ModelKind::from(a.model);
+    let (slope, note) = resolve_slope(kind, a.slope)?;
+    let report = compute(kind, slope, note)?;
+    if a.json {
+        print_json(&report)
+    } else {
+        print!("{}", render(&report));
+        Ok(())
+    }
+}
 
 /// Everything `footfall gait` reports. The JSON keys are the field names.
 #[derive(Debug, Clone, Serialize)]

@@ -10,7 +10,81 @@ use footfall_model::Terrain;
 use footfall_planner::gap::{cross_gap, nominal_step, GapCrossing, GapSettings, Phase};
 use serde::Serialize;
 
-use crate::common::{check_slope, describe_slope, fmt_num, parse_values};
+use crate::args::{check_slope, parse_values, NIP_DEFAULT_SLOPE};
+use crate::output::{check_plot_path, print_json, wrote_plot};
+use crate::output::{describe_slope, fmt_num};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Walk the NIP over a gap by energy management (thesis Fig 7.4).
+#[derive(Debug, Args)]
+#[command(
+    allow_negative_numbers = true,
+    long_about = "Gap crossing by energy management (thesis 5.1, 5.2, 7.2, Fig 7.4): the NIP (mgl = 10 J, l = 1 m) \
+                  walks steadily down a slope at --energy, pre-impact local energy, from x = 0. Ahead lies a \
+                  gap too wide for that energy: from the last foothold before it the far lip is beyond the \
+                  curve of capture. So it steps short (left of the curve of equal energy) to gain energy \
+                  until the curve of capture clears the far lip, crosses with one long step, losing energy, \
+                  and sheds the surplus with long steps back to the nominal energy. The footholds come from \
+                  the exact curves; every step is taken on the model, so a fall is the walker's.\n\n\
+                  Prints per step the phase (nominal, accumulate, cross, shed), the pre-impact energy, the \
+                  foothold and the curve-of-capture reach from it, and a summary beside the thesis' numbers \
+                  (7 steps of accumulation, crossing at step 9, ~4.5 J lost crossing, 10.05 J after). --plot \
+                  writes an SVG: (a) the energy per step by phase, (b) the footholds and reaches per step \
+                  over the gap and the terrain.\n\n\
+                  Not crossing is a result, not an error: the exit status is 0 and the reason is printed. \
+                  Bad input (a --gap with x0 ≥ x1, an --energy not above mgl) exits 1.\n\n\
+                  Example:\n  \
+                  footfall gap\n  \
+                  footfall gap --gap 4,4.8 --json\n  \
+                  footfall gap --plot gap.svg"
+)]
+pub struct GapArgs {
+    /// Terrain slope, rad, positive downhill in +x [default: 0.05236 (3°)].
+    #[arg(
+        long,
+        value_name = "RAD",
+        default_value_t = NIP_DEFAULT_SLOPE,
+        hide_default_value = true
+    )]
+    pub slope: f64,
+    /// The gap's near and far lip, m, comma-separated (x0 < x1; the walk starts at x = 0) [default: 3.0,3.75].
+    #[arg(long, value_name = "X0,X1", allow_hyphen_values = true)]
+    pub gap: Option<String>,
+    /// Nominal pre-impact local energy of the steady gait, J (above mgl = 10 J).
+    #[arg(long, value_name = "J", default_value_t = DEFAULT_ENERGY)]
+    pub energy: f64,
+    /// Write the figure (energy per step, footholds over the gap) to this SVG file.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: GapArgs) -> Result<()> {
+    let gap = match &a.gap {
+        Some(text) => parse_gap(text)?,
+        None => DEFAULT_GAP,
+    };
+    if let Some(path) = &a.plot {
+        check_plot_path(path)?;
+    }
+    let report = compute(a.slope, gap, a.energy)?;
+    if a.json {
+        print_json(&report)?;
+        if !report.crossed {
+            eprintln!("warning: {}", outcome(&report));
+        }
+    } else {
+        print!("{}", render(&report));
+    }
+    if let Some(path) = &a.plot {
+        crate::figures::gap_figure(path, &report)?;
+        wrote_plot(path, a.json);
+    }
+    Ok(())
+}
 
 /// The default gap of Fig 7.4, m.
 pub const DEFAULT_GAP: [f64; 2] = [3.0, 3.75];
@@ -339,12 +413,7 @@ mod tests {
 
     #[test]
     fn the_default_gap_is_crossed() {
-        let r = compute(
-            crate::common::NIP_DEFAULT_SLOPE,
-            DEFAULT_GAP,
-            DEFAULT_ENERGY,
-        )
-        .unwrap();
+        let r = compute(NIP_DEFAULT_SLOPE, DEFAULT_GAP, DEFAULT_ENERGY).unwrap();
         assert!(r.crossed && !r.fell, "{:?}", r.reason);
         assert!(r.accumulate_steps >= 2);
         assert!(r.steps.last().unwrap().capture_dx.is_none());

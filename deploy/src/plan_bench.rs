@@ -15,7 +15,65 @@ use footfall_planner::{solve, solve_warm, Plan};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
+use crate::args::ModelArg;
+use crate::output::{print_json, progress_bar};
 use crate::plan_cmd::{setup, status_parts};
+use clap::Args;
+
+/// Time a 10-step SLQ plan: cold, warm-started one step later, and with finite differences.
+#[derive(Debug, Args)]
+#[command(
+    long_about = "Time a 10-step (--steps) SLQ plan, median over --samples solves each: a cold solve from the gait's \
+                  controls with analytic Jacobians, a warm replan one step later (the horizon shifted by one \
+                  step with no terrain term on the new last step, from the plan's x_1, seeded with its shifted \
+                  controls), and the cold solve with forward-difference Jacobians. Reports the iterations, the \
+                  time per iteration, the mean predicted step period and the warm replan as a fraction of one \
+                  step (targets: < 1% for the CGW, < 5% for the 5-link; reported, not enforced). The CGW plans \
+                  over the cost band of Fig 7.2 / 7.3 (deploy/terrains/cgw-cost-band.toml) from x = 0, the \
+                  5-link over deploy/terrains/box.toml from x = 0.1 m (from 0 the seed, its gait's open-loop \
+                  controls, falls on the box at the 7th step); both files are built in. Progress goes to \
+                  stderr.\n\n\
+                  Examples:\n  \
+                  footfall bench plan --model cgw\n  \
+                  footfall bench plan --model five-link --samples 3 --json"
+)]
+pub struct BenchPlanArgs {
+    /// Walking model: cgw (cost band) or five-link (box).
+    #[arg(long, value_enum, default_value = "cgw")]
+    pub model: ModelArg,
+    /// Timed solves of each kind (cold, warm, finite differences); the median is reported.
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    pub samples: usize,
+    /// Steps in the horizon, 1 to 50.
+    #[arg(long, value_name = "N", default_value_t = STEPS)]
+    pub steps: usize,
+    /// Stance-foot position at the start, m [default: 0 for cgw, 0.1 for five-link].
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    pub start_x: Option<f64>,
+    /// Print one JSON object instead of the table (progress still goes to stderr).
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: BenchPlanArgs) -> Result<()> {
+    let kind = ModelKind::from(a.model);
+    let req = PlanBenchRequest {
+        kind,
+        samples: a.samples,
+        steps: a.steps,
+        start_x: a.start_x.unwrap_or_else(|| default_start_x(kind)),
+    };
+    let pb = progress_bar(total_ticks(a.samples));
+    let report = compute(&req, &pb);
+    pb.finish_and_clear();
+    let report = report?;
+    if a.json {
+        print_json(&report)
+    } else {
+        print!("{}", render(&report));
+        Ok(())
+    }
+}
 
 pub const CGW_TERRAIN: &str = include_str!("../terrains/cgw-cost-band.toml");
 pub const BOX_TERRAIN: &str = include_str!("../terrains/box.toml");
@@ -128,7 +186,7 @@ fn timed(
 }
 
 /// Run the benchmark. Progress goes to `pb` (use `ProgressBar::hidden()` for none).
-pub fn run(req: &PlanBenchRequest, pb: &ProgressBar) -> Result<PlanBenchReport> {
+pub fn compute(req: &PlanBenchRequest, pb: &ProgressBar) -> Result<PlanBenchReport> {
     if req.samples == 0 {
         bail!("--samples must be at least 1");
     }

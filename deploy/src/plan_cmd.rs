@@ -6,9 +6,8 @@
 //! footholds ([`walk_problem`]) and one [`solve`] from the gait's controls.
 
 use std::fmt::Write as _;
-use std::path::Path;
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{bail, Context, Result};
 use footfall_model::gait::{starting_gait, Gait};
 use footfall_model::poincare::{JacobianMethod, Settings};
 use footfall_model::{ModelKind, Terrain, Walker};
@@ -17,7 +16,105 @@ use footfall_planner::walk::{walk_problem, WalkProblem, WalkSettings};
 use footfall_planner::{solve, Plan, Status, StepEval, StepModel};
 use serde::Serialize;
 
-use crate::common::{describe_slope, fmt_num, unit_of};
+use crate::args::{MethodArg, ModelArg};
+use crate::examples::read_terrain;
+use crate::output::{check_plot_path, print_json, wrote_plot};
+use crate::output::{describe_slope, fmt_num, unit_of};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Plan N steps over a terrain file with SLQ: footholds, motion and feedback gains at once.
+#[derive(Debug, Args)]
+#[command(
+    allow_negative_numbers = true,
+    long_about = "Plan N steps of a walker over a terrain file with SLQ between Poincaré maps (thesis 4.2, 7.1): \
+                  one optimization picks the footholds, shapes the motion between them and returns the feedback \
+                  gains. The walk starts from the model's starting gait on the terrain's slope (see `footfall \
+                  gait`) with the stance foot at --start-x; the terrain cost is the file's `cost` cloud or, \
+                  without one, derived from its profile (corners, faces, height changes and gaps cost more), and \
+                  is fitted by a convex quadratic around each nominal foothold (costs below \
+                  1e-9 count as 0). The cost tracks the gait, pushes the footholds off costly terrain and \
+                  weights the last step heavily so that the gait returns.\n\n\
+                  Prints the status, the iteration log (cost, max ‖u_ff‖, line-search step α, regularization μ, \
+                  time) and per step the planned and nominal foothold, the terrain cost at both, the predicted \
+                  energy and step period and the controls. --plot writes an SVG after the thesis' Fig 7.2 / 7.3: \
+                  (a) the terrain cost with the footholds of every iteration, (b) the cost per iteration, (c) the \
+                  state deviation from the nominal gait per step, scaled by its max, (d) the energy deviation \
+                  from the seed per step. The seed's energies are those of the gait's controls rolled out from \
+                  the start (the solver's iteration 0).\n\n\
+                  Models: cgw and five-link on any terrain; the NIP only on a downhill slope. The exit status is \
+                  0 whenever a plan was computed, whatever its status (converged, max_iterations, \
+                  line_search_failed, infeasible); bad input exits 1.\n\n\
+                  Examples:\n  \
+                  footfall plan --model cgw --terrain deploy/terrains/cgw-cost-band.toml --plot plan.svg\n  \
+                  footfall plan --model five-link --terrain deploy/terrains/box.toml --steps 6 --json"
+)]
+pub struct PlanArgs {
+    /// Walking model.
+    #[arg(long, value_enum)]
+    pub model: ModelArg,
+    /// Terrain file, TOML: profile, gaps, slope (rad, positive downhill), cost (see deploy/terrains/).
+    #[arg(long, value_name = "FILE")]
+    pub terrain: PathBuf,
+    /// Steps in the horizon, 1 to 50.
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub steps: usize,
+    /// Stance-foot position at the start, m (x in the walking direction).
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    pub start_x: f64,
+    /// How to compute the Jacobians A, B of every step.
+    #[arg(long, value_enum, default_value = "analytic")]
+    pub method: MethodArg,
+    /// Write the Fig 7.2 / 7.3-style figure (four panels) to this SVG file.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: PlanArgs) -> Result<()> {
+    if let Some(path) = &a.plot {
+        check_plot_path(path)?;
+    }
+    let req = PlanRequest {
+        kind: a.model.into(),
+        terrain_path: a.terrain,
+        steps: a.steps,
+        start_x: a.start_x,
+        method: a.method.into(),
+    };
+    let (report, cloud) = compute(&req)?;
+    if a.json {
+        print_json(&report)?;
+    } else {
+        print!("{}", render(&report));
+    }
+    if a.json && report.status != "converged" {
+        match &report.status_reason {
+            Some(why) => eprintln!("warning: the plan is {}: {why}", report.status),
+            None => eprintln!("warning: the plan did not converge ({})", report.status),
+        }
+    }
+    if let Some(path) = &a.plot {
+        if report.iteration_log.is_empty() {
+            eprintln!(
+                "warning: not writing {}: the plan is {} and has no iterations to draw",
+                path.display(),
+                report.status
+            );
+            return Ok(());
+        }
+        crate::plot::plan_figure(path, &report, &cloud)?;
+        wrote_plot(path, a.json);
+    }
+    Ok(())
+}
 
 /// Longest horizon `footfall plan` accepts.
 pub const MAX_STEPS: usize = 50;
@@ -34,34 +131,6 @@ pub fn check_steps(steps: usize) -> Result<()> {
 pub fn check_start_x(start_x: f64) -> Result<()> {
     if !start_x.is_finite() {
         bail!("--start-x must be a finite number of metres, got {start_x}");
-    }
-    Ok(())
-}
-
-/// Read and validate a terrain file; errors name the file (and, from the parser, the line or
-/// key at fault).
-pub fn read_terrain(path: &Path) -> Result<Terrain> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read terrain file {}", path.display()))?;
-    Terrain::from_toml_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))
-}
-
-/// Check before planning that a plot can be written where asked: its folder must exist.
-pub fn check_plot_path(path: &Path) -> Result<()> {
-    if path.as_os_str().is_empty() {
-        bail!("--plot needs a file name");
-    }
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            bail!(
-                "--plot {}: the folder {} does not exist",
-                path.display(),
-                dir.display()
-            );
-        }
-    }
-    if path.is_dir() {
-        bail!("--plot {} is a folder, not a file", path.display());
     }
     Ok(())
 }

@@ -501,3 +501,132 @@ pub fn pass_through(sub: &str, args: &[String]) -> Result<()> {
     }
     Ok(())
 }
+
+// ---- the command line: `footfall sim` ----
+
+/// The arguments of `footfall sim`.
+/// Run the whole stack in simulation: the simulated robot, perception and the planner as
+/// separate processes on zenoh (loopback, peer mode), with a line per step and a summary.
+#[derive(Debug, clap::Args)]
+#[command(
+    long_about = "Run the whole stack on this machine: footfall-sim (physics, sensors, the controller), \
+                  footfall-perception (elevation map and terrain cost from the range camera) and \
+                  footfall-planner (SLQ once per step within a deadline) as separate processes talking \
+                  over zenoh in peer mode on 127.0.0.1 (multicast off, no router, a free port each). \
+                  Prints a line per step (step, foothold, energy, plan time) and a summary.\n\n\
+                  The default course (deploy/terrains/course.toml) starts flat and has a gap and a box \
+                  beyond the camera's first view. Lockstep (the default) runs as fast as possible and \
+                  waits for each plan, so a seed always gives the same walk; --realtime runs on the wall \
+                  clock with the planner's deadline.\n\n\
+                  The node binaries sit next to `footfall`: build them all with `cargo build --release`.\n\n\
+                  Examples:\n  \
+                  footfall sim\n  \
+                  footfall sim --model cgw --terrain deploy/terrains/course.toml --steps 30 --json\n  \
+                  footfall sim --realtime\n  \
+                  footfall sim --kill-planner-at 6            # the robot finishes its steps and stops safely"
+)]
+pub struct SimArgs {
+    /// Walking model (cgw or five-link).
+    #[arg(long, value_enum, default_value = "cgw")]
+    pub model: crate::args::ModelArg,
+    /// The true terrain the simulated robot walks on (TOML).
+    #[arg(long, default_value = "deploy/terrains/course.toml")]
+    pub terrain: PathBuf,
+    /// Stop after this many steps.
+    #[arg(long, default_value_t = 40)]
+    pub steps: u64,
+    /// Run on the wall clock (the planner gets a deadline) instead of lockstep.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Planner horizon, steps.
+    #[arg(long, default_value_t = 5)]
+    pub horizon: usize,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Where the node configs and logs go (default: a new directory under the system temp dir).
+    #[arg(long)]
+    pub run_dir: Option<PathBuf>,
+    /// An extra zenoh endpoint every node connects to (e.g. a recorder or monitor listening there).
+    #[arg(long)]
+    pub peer: Option<String>,
+    /// Fault injection: SIGKILL the planner when touchdown N is reported.
+    #[arg(long, value_name = "N")]
+    pub kill_planner_at: Option<u64>,
+    /// Fault injection: start the planner again at touchdown M.
+    #[arg(long, value_name = "M")]
+    pub restart_planner_at: Option<u64>,
+    /// A push at the hip: TIME,IMPULSE (s, N s); repeatable.
+    #[arg(long, value_name = "T,P")]
+    pub push: Vec<String>,
+    /// Record every topic to this MCAP file [default: footfall-sim-<time>.mcap in the run directory].
+    #[arg(long, value_name = "FILE", conflicts_with = "no_record")]
+    pub record: Option<PathBuf>,
+    /// Do not record the session.
+    #[arg(long)]
+    pub no_record: bool,
+}
+
+/// `footfall sim`: resolve the arguments (a built-in terrain is written into the run
+/// directory), run the stack and print its summary.
+pub fn main(a: SimArgs) -> Result<()> {
+    let kind = footfall_model::ModelKind::from(a.model);
+    if kind == footfall_model::ModelKind::Nip {
+        bail!("--model nip: the NIP has no controller to simulate; use cgw or five-link");
+    }
+    let mut extra = Vec::new();
+    if !a.push.is_empty() {
+        let mut pushes = Vec::new();
+        for p in &a.push {
+            let v = crate::args::parse_values("--push", p)?;
+            if v.len() != 2 {
+                bail!("--push {p}: expected TIME,IMPULSE (two numbers)");
+            }
+            pushes.push(format!("[{}, {}]", v[0], v[1]));
+        }
+        extra.push(("pushes".to_string(), format!("[{}]", pushes.join(", "))));
+    }
+    let now = || {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0)
+    };
+    let run_dir = a.run_dir.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("footfall-sim-{}-{}", std::process::id(), now()))
+    });
+    let record = if a.no_record {
+        None
+    } else {
+        Some(
+            a.record
+                .clone()
+                .unwrap_or_else(|| run_dir.join(format!("footfall-sim-{}.mcap", now()))),
+        )
+    };
+    let req = SimRequest {
+        record,
+        model: kind.name().to_string(),
+        terrain: crate::examples::terrain_file(&a.terrain, &run_dir)?,
+        steps: a.steps,
+        realtime: a.realtime,
+        seed: a.seed,
+        horizon: a.horizon,
+        run_dir,
+        quiet: a.json,
+        sim_extra: extra,
+        peer: a.peer.clone(),
+        kill_planner_at: a.kill_planner_at,
+        restart_planner_at: a.restart_planner_at,
+    };
+    let report = run(&req)?;
+    if a.json {
+        crate::output::print_json(&report)
+    } else {
+        print_report(&report);
+        Ok(())
+    }
+}

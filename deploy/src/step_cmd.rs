@@ -9,9 +9,74 @@ use footfall_model::terrain::Terrain;
 use footfall_model::{AnyWalker, ModelKind, Walker};
 use serde::Serialize;
 
-use crate::common::{
-    check_len, describe_slope, matrix_table, name_values, parse_values, rows, unit_of,
-};
+use crate::args::{check_len, parse_values};
+use crate::args::{resolve_slope, MethodArg, ModelArg};
+use crate::output::print_json;
+use crate::output::{describe_slope, matrix_table, name_values, rows, unit_of};
+use clap::Args;
+
+/// Take one step of the Poincaré map P and print A = ∂P/∂x, B = ∂P/∂u.
+#[derive(Debug, Args)]
+#[command(
+    allow_negative_numbers = true,
+    long_about = "Take one step of the Poincaré map from a pre-impact section state x under the once-per-step \
+                  controls u: print x_next = P(x, u), the swing duration t_c, the Jacobians A = ∂P/∂x and \
+                  B = ∂P/∂u, and the mechanical energy before and after.\n\n\
+                  Without --state or --control the starting gait's are used (see `footfall gait`). The starting \
+                  gait is found in any case when it exists: the CGW's hip PD acts about its swing trajectory.\n\n\
+                  Example:\n  \
+                  footfall step --model cgw --state 0,0.5,-1.2,1.0 --control 0,0.3,2,1,0.5,0.2 --method central\n  \
+                  footfall step --model cgw --json"
+)]
+pub struct StepArgs {
+    /// Walking model.
+    #[arg(long, value_enum)]
+    pub model: ModelArg,
+    /// Terrain slope, rad, positive downhill in +x [default: 0 for cgw and five-link, 0.05236 (3°) for nip].
+    #[arg(long, value_name = "RAD")]
+    pub slope: Option<f64>,
+    /// Pre-impact section state x, comma-separated: cgw x_stance,step (m), dtheta1,dtheta2 (rad/s); nip
+    /// x_stance,step (m), dtheta1 (rad/s); five-link x_stance,step (m), knee_stance,knee_swing,torso (rad),
+    /// dtheta1..dtheta5 (rad/s) [default: the starting gait's].
+    #[arg(long, value_name = "X1,X2,...", allow_hyphen_values = true)]
+    pub state: Option<String>,
+    /// Once-per-step controls u, comma-separated: cgw u_i1,u_i2 (N s), kp1,kp2 (N m/rad), kd1,kd2 (N m s/rad);
+    /// nip next_step (m); five-link kp3,kp4 (N m/rad), kd3,kd4 (N m s/rad), l_step (m), l_swing (fraction of
+    /// leg length) [default: the starting gait's].
+    #[arg(long, value_name = "U1,U2,...", allow_hyphen_values = true)]
+    pub control: Option<String>,
+    /// How to compute A and B.
+    #[arg(long, value_enum, default_value = "analytic")]
+    pub method: MethodArg,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: StepArgs) -> Result<()> {
+    let kind = ModelKind::from(a.model);
+    let (slope, note) = resolve_slope(kind, a.slope)?;
+    let req = StepRequest {
+        kind,
+        slope,
+        state: a.state,
+        control: a.control,
+        method: a.method.into(),
+    };
+    let mut report = compute(&req)?;
+    if a.json {
+        for n in &report.notes {
+            eprintln!("warning: {n}");
+        }
+        print_json(&report)
+    } else {
+        if let Some(n) = note {
+            report.notes.insert(0, n);
+        }
+        print!("{}", render(&report));
+        Ok(())
+    }
+}
 
 /// What the user asked for.
 #[derive(Debug, Clone)]

@@ -6,6 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod capture;
+pub mod curves;
 pub mod cycle;
 pub mod energy;
 pub mod energy_cgw;

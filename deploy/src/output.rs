@@ -1,47 +1,14 @@
-//! Helpers shared by the subcommands: parsing of comma-separated vectors, slope defaults, units
-//! of the named coordinates, angle wrapping and plain-text tables.
+//! What the subcommands share on the way out: units and names of coordinates, numbers, slopes
+//! and matrices as text, JSON, progress bars and where a plot went.
+
+use std::io::IsTerminal as _;
+use std::path::Path;
 
 use anyhow::{bail, Result};
 use footfall_model::ModelKind;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nalgebra::DMatrix;
-
-/// The slope the NIP uses when none is given: it has no gait on level ground. 3° in rad.
-pub const NIP_DEFAULT_SLOPE: f64 = 0.052_359_877_559_829_89;
-
-/// Largest |slope| the terrain accepts, rad (exclusive).
-pub const MAX_SLOPE: f64 = 1.0;
-
-/// The slope to use, and a note to print when it was defaulted to something that is not flat.
-pub fn resolve_slope(kind: ModelKind, slope: Option<f64>) -> Result<(f64, Option<String>)> {
-    let (slope, note) = match (slope, kind) {
-        (Some(s), _) => (s, None),
-        (None, ModelKind::Nip) => (
-            NIP_DEFAULT_SLOPE,
-            Some(format!(
-                "no --slope given: the NIP has no flat-ground gait, using a {:.2}° ({NIP_DEFAULT_SLOPE:.5} rad) downhill slope",
-                NIP_DEFAULT_SLOPE.to_degrees()
-            )),
-        ),
-        (None, _) => (0.0, None),
-    };
-    check_slope(slope)?;
-    Ok((slope, note))
-}
-
-/// Reject slopes that are not finite or steeper than the terrain allows (probably degrees).
-pub fn check_slope(slope: f64) -> Result<()> {
-    if !slope.is_finite() {
-        bail!("--slope must be a finite number of radians, got {slope}");
-    }
-    if slope.abs() >= MAX_SLOPE {
-        bail!(
-            "--slope {slope} rad is steeper than the {MAX_SLOPE} rad the terrain allows; the slope is in \
-             radians (did you mean {:.5} rad = {slope}°?)",
-            slope.to_radians()
-        );
-    }
-    Ok(())
-}
+use serde::Serialize;
 
 /// A human description of a terrain slope.
 pub fn describe_slope(slope: f64) -> String {
@@ -54,43 +21,6 @@ pub fn describe_slope(slope: f64) -> String {
             slope.to_degrees()
         )
     }
-}
-
-/// Parse a comma-separated list of numbers given to `option`, naming the bad token on failure.
-pub fn parse_values(option: &str, text: &str) -> Result<Vec<f64>> {
-    let tokens: Vec<&str> = text.split(',').map(str::trim).collect();
-    let count = tokens.len();
-    let mut out = Vec::with_capacity(count);
-    for (i, tok) in tokens.iter().enumerate() {
-        if tok.is_empty() {
-            bail!("{option}: value {} of {count} is empty in `{text}` (expected comma-separated numbers)", i + 1);
-        }
-        match tok.parse::<f64>() {
-            Ok(v) if v.is_finite() => out.push(v),
-            Ok(_) => bail!(
-                "{option}: value {} of {count}, `{tok}`, is not finite",
-                i + 1
-            ),
-            Err(_) => bail!(
-                "{option}: value {} of {count}, `{tok}`, is not a number",
-                i + 1
-            ),
-        }
-    }
-    Ok(out)
-}
-
-/// Check that `option` got one value per name.
-pub fn check_len(option: &str, names: &[&str], values: &[f64]) -> Result<()> {
-    if values.len() != names.len() {
-        bail!(
-            "{option} needs {} values ({}), got {}",
-            names.len(),
-            names.join(", "),
-            values.len()
-        );
-    }
-    Ok(())
 }
 
 /// The unit of a section coordinate or control, from its name (empty when dimensionless or
@@ -204,61 +134,58 @@ pub fn fmt_num(v: f64) -> String {
     }
 }
 
+/// Print `v` as pretty JSON on stdout.
+pub fn print_json<T: Serialize>(v: &T) -> Result<()> {
+    println!("{}", serde_json::to_string_pretty(v)?);
+    Ok(())
+}
+
+/// A progress bar on stderr, hidden when stderr is not a terminal.
+pub fn progress_bar(total: u64) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    let style =
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+    pb.set_style(style);
+    pb
+}
+
+/// Say where the plot went: on stdout with text output, on stderr with --json.
+pub fn wrote_plot(path: &Path, json: bool) {
+    let msg = format!("wrote the plot to {}", path.display());
+    if json {
+        eprintln!("{msg}");
+    } else {
+        println!("{msg}");
+    }
+}
+
+/// Check before computing that a plot can be written where asked: its folder must exist.
+pub fn check_plot_path(path: &Path) -> Result<()> {
+    if path.as_os_str().is_empty() {
+        bail!("--plot needs a file name");
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            bail!(
+                "--plot {}: the folder {} does not exist",
+                path.display(),
+                dir.display()
+            );
+        }
+    }
+    if path.is_dir() {
+        bail!("--plot {} is a folder, not a file", path.display());
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn parses_lists_and_names_bad_tokens() {
-        assert_eq!(
-            parse_values("--state", "0, 0.5,-1.2,1e-3").unwrap(),
-            vec![0.0, 0.5, -1.2, 1e-3]
-        );
-        let e = parse_values("--state", "0,abc,1").unwrap_err().to_string();
-        assert!(
-            e.contains("--state") && e.contains("`abc`") && e.contains("value 2 of 3"),
-            "{e}"
-        );
-        let e = parse_values("--control", "1,,2").unwrap_err().to_string();
-        assert!(e.contains("--control") && e.contains("empty"), "{e}");
-        assert!(parse_values("--state", "nan").is_err());
-        assert!(parse_values("--state", "inf").is_err());
-    }
-
-    #[test]
-    fn length_errors_name_the_expected_values() {
-        let names = ["x_stance", "step", "dtheta1", "dtheta2"];
-        assert!(check_len("--state", &names, &[0.0; 4]).is_ok());
-        let e = check_len("--state", &names, &[0.0; 3])
-            .unwrap_err()
-            .to_string();
-        assert_eq!(
-            e,
-            "--state needs 4 values (x_stance, step, dtheta1, dtheta2), got 3"
-        );
-    }
-
-    #[test]
-    fn slope_defaults_and_checks() {
-        let (s, note) = resolve_slope(ModelKind::Nip, None).unwrap();
-        assert!((s - 3f64.to_radians()).abs() < 1e-15);
-        assert!(note.unwrap().contains("slope"));
-        assert_eq!(resolve_slope(ModelKind::Cgw, None).unwrap(), (0.0, None));
-        assert_eq!(
-            resolve_slope(ModelKind::FiveLink, None).unwrap(),
-            (0.0, None)
-        );
-        assert_eq!(
-            resolve_slope(ModelKind::Nip, Some(0.0)).unwrap(),
-            (0.0, None)
-        );
-        let e = resolve_slope(ModelKind::Cgw, Some(3.0))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("radians"), "{e}");
-        assert!(check_slope(f64::NAN).is_err());
-        assert!(check_slope(-0.1).is_ok());
-    }
 
     #[test]
     fn wraps_angles_to_half_open_interval() {

@@ -13,7 +13,61 @@ use indicatif::ProgressBar;
 use nalgebra::DMatrix;
 use serde::Serialize;
 
-use crate::common::{describe_slope, name_values};
+use crate::output::{describe_slope, name_values};
+
+use crate::args::{check_slope, ModelArg};
+use crate::output::{print_json, progress_bar};
+use clap::Args;
+
+/// Time analytic Jacobians of P against forward and central differences (thesis Table 7.1).
+#[derive(Debug, Args)]
+#[command(
+    allow_negative_numbers = true,
+    long_about = "Time one evaluation of P without Jacobians, with analytic A, B, and with forward and central \
+                  differences (median over --samples runs, after a warm-up), and measure each method's error \
+                  against a reference (central differences at rtol 1e-13). Finite differences use the step \
+                  with the smallest error from a sweep over 1e-3 ... 1e-8. The CGW runs at its passive 3° gait \
+                  with u = [0.2, 0.3, 2, 1, 0.5, 0.2] so that every column of B is nontrivial; the thesis' \
+                  Table 7.1 is shown beside. Progress goes to stderr.\n\n\
+                  Example:\n  \
+                  footfall bench jacobians --model cgw\n  \
+                  footfall bench jacobians --model cgw --samples 50 --json"
+)]
+pub struct BenchArgs {
+    /// Walking model.
+    #[arg(long, value_enum, default_value = "cgw")]
+    pub model: ModelArg,
+    /// Terrain slope, rad, positive downhill in +x [default: 0.05236 (3°) for cgw and nip, 0 for five-link].
+    #[arg(long, value_name = "RAD")]
+    pub slope: Option<f64>,
+    /// Timed runs per method (each a full evaluation of P); the median is reported.
+    #[arg(long, value_name = "N", default_value_t = 200)]
+    pub samples: usize,
+    /// Print one JSON object instead of the table (progress still goes to stderr).
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: BenchArgs) -> Result<()> {
+    let kind = ModelKind::from(a.model);
+    let slope = a.slope.unwrap_or_else(|| default_slope(kind));
+    check_slope(slope)?;
+    let req = BenchRequest {
+        kind,
+        slope,
+        samples: a.samples,
+    };
+    let pb = progress_bar(total_ticks(a.samples));
+    let report = compute(&req, &pb);
+    pb.finish_and_clear();
+    let report = report?;
+    if a.json {
+        print_json(&report)
+    } else {
+        print!("{}", render(&report));
+        Ok(())
+    }
+}
 
 /// Finite-difference steps (relative to max(1, |v|)) tried for forward and central differences.
 pub const FD_STEPS: [f64; 11] = [
@@ -208,7 +262,7 @@ pub fn total_ticks(n: usize) -> u64 {
 }
 
 /// Run the benchmark. Progress goes to `pb` (use `ProgressBar::hidden()` for none).
-pub fn run(req: &BenchRequest, pb: &ProgressBar) -> Result<BenchReport> {
+pub fn compute(req: &BenchRequest, pb: &ProgressBar) -> Result<BenchReport> {
     if req.samples == 0 {
         bail!("--samples must be at least 1");
     }
@@ -479,7 +533,7 @@ mod tests {
             slope: default_slope(ModelKind::Cgw),
             samples: 3,
         };
-        let r = run(&req, &ProgressBar::hidden()).unwrap();
+        let r = compute(&req, &ProgressBar::hidden()).unwrap();
         assert_eq!(r.control, CGW_BENCH_CONTROLS.to_vec());
         for t in [r.rollout_s, r.analytic_s, r.forward_s, r.central_s] {
             assert!(t > 0.0 && t.is_finite());

@@ -15,21 +15,12 @@ use anyhow::Result;
 use footfall_planner::gap::Phase;
 use plotters::prelude::*;
 
-use crate::curves_cmd::{
-    cgw_curve_lines, curve_lines, energy_contour, thesis_cgw, thesis_nip, CgwCurvesReport,
-    CurvesReport, FitReport,
-};
 use crate::gap_cmd::{phase_name, GapReport};
 use crate::plot::{integer_label, range, write_svg, Area, FONT};
-
-/// Δz of the capture and equal-energy curves drawn, m (inside Tables C.1's and C.2's domains).
-const CAPTURE_DZ: [f64; 5] = [-0.3, -0.15, 0.0, 0.15, 0.3];
-const EQUAL_DZ: [f64; 5] = [-0.45, -0.35, -0.25, -0.15, -0.05];
-/// Energies per curve.
-const CURVE_POINTS: usize = 81;
-/// Phase-portrait window, rad, and energy levels, J (besides the separatrix and E⁻).
-const THETA_MAX: f64 = 0.7;
-const LEVELS: [f64; 4] = [8.5, 9.25, 11.0, 13.5];
+use footfall_planner::curves::cgw::CgwCurvesReport;
+use footfall_planner::curves::five_link::FiveLinkCurvesReport;
+use footfall_planner::curves::nip::{CurvesReport, NipFigure, LEVELS, THETA_MAX};
+use footfall_planner::curves::{CurveLine, FitReport};
 
 fn line_colour(k: usize) -> RGBColor {
     const C: [RGBColor; 5] = [
@@ -43,11 +34,11 @@ fn line_colour(k: usize) -> RGBColor {
 }
 
 /// Write the curves figure to `path`.
-pub fn curves_figure(path: &Path, r: &CurvesReport) -> Result<()> {
-    write_svg(path, (1500, 1150), |root| draw_curves(root, r))
+pub fn curves_figure(path: &Path, r: &CurvesReport, d: &NipFigure) -> Result<()> {
+    write_svg(path, (1500, 1150), |root| draw_curves(root, r, d))
 }
 
-fn draw_curves(root: &Area, r: &CurvesReport) -> Result<()> {
+fn draw_curves(root: &Area, r: &CurvesReport, d: &NipFigure) -> Result<()> {
     root.fill(&WHITE)?;
     let title = format!(
         "footfall curves: NIP, mgl = {} J, l = {} m — exact curves, order {} / {} regressions, Fig 5.4 cases",
@@ -56,31 +47,27 @@ fn draw_curves(root: &Area, r: &CurvesReport) -> Result<()> {
     let root = root.titled(&title, (FONT, 22))?;
     let (top, bottom) = root.split_vertically(root.relative_to_height(0.5));
     let (left, right) = top.split_horizontally(top.relative_to_width(0.5));
-    let nip = thesis_nip()?;
     curve_panel(
         &left,
         &r.capture,
-        &curve_lines(&nip, &r.capture, &CAPTURE_DZ, CURVE_POINTS),
+        &d.capture_lines,
         "(a) curve of capture (E⁺ = mgl): solid exact, dashed regression",
         SeriesLabelPosition::LowerRight,
     )?;
     curve_panel(
         &right,
         &r.equal_energy,
-        &curve_lines(&nip, &r.equal_energy, &EQUAL_DZ, CURVE_POINTS),
+        &d.equal_lines,
         "(b) curve of equal energy (E⁺ = E⁻): solid exact, dashed regression",
         SeriesLabelPosition::UpperRight,
     )?;
-    phase_panel(&bottom, r)?;
+    phase_panel(&bottom, r, d)?;
     Ok(())
 }
 
-/// Energies per CGW curve (each point is a bisection of whole steps).
-const CGW_CURVE_POINTS: usize = 13;
-
 /// Write the CGW curve-of-capture figure to `path`: Δx over E_[n-1] at the low end, middle and
 /// high end of the sampled Δz, exact (solid) and the regression (dashed).
-pub fn cgw_curves_figure(path: &Path, r: &CgwCurvesReport) -> Result<()> {
+pub fn cgw_curves_figure(path: &Path, r: &CgwCurvesReport, lines: &[CurveLine]) -> Result<()> {
     let draw = |root: &Area| -> Result<()> {
         root.fill(&WHITE)?;
         let title = format!(
@@ -88,13 +75,10 @@ pub fn cgw_curves_figure(path: &Path, r: &CgwCurvesReport) -> Result<()> {
             r.policy.kp2, r.policy.kd2, r.policy.step_target, r.capture.order
         );
         let root = root.titled(&title, (FONT, 20))?;
-        let [z0, z1] = r.capture.domain_dz_m;
-        let dzs = [z0, 0.5 * (z0 + z1), z1];
-        let w = thesis_cgw()?;
         curve_panel(
             &root,
             &r.capture,
-            &cgw_curve_lines(&w, &r.capture, &dzs, CGW_CURVE_POINTS),
+            lines,
             "curve of capture (walks on / falls back; E = pre-impact kinetic energy): solid exact, dashed regression",
             SeriesLabelPosition::LowerRight,
         )
@@ -105,7 +89,7 @@ pub fn cgw_curves_figure(path: &Path, r: &CgwCurvesReport) -> Result<()> {
 fn curve_panel(
     area: &Area,
     f: &FitReport,
-    lines: &[crate::curves_cmd::CurveLine],
+    lines: &[CurveLine],
     caption: &str,
     legend: SeriesLabelPosition,
 ) -> Result<()> {
@@ -158,10 +142,9 @@ fn curve_panel(
     Ok(())
 }
 
-fn phase_panel(area: &Area, r: &CurvesReport) -> Result<()> {
+fn phase_panel(area: &Area, r: &CurvesReport, d: &NipFigure) -> Result<()> {
     let mgl = r.parameters.mgl_j;
-    let ml2 = r.parameters.mass_kg * r.parameters.leg_m * r.parameters.leg_m;
-    let wmax = (2.0 * (14.0 - mgl * THETA_MAX.cos()) / ml2).sqrt();
+    let wmax = d.rate_max;
     let mut chart = ChartBuilder::on(area)
         .caption(
             format!(
@@ -182,13 +165,10 @@ fn phase_panel(area: &Area, r: &CurvesReport) -> Result<()> {
         .light_line_style(WHITE)
         .draw()?;
     let grey = BLACK.mix(0.35);
-    for level in LEVELS {
-        for (k, run) in energy_contour(mgl, ml2, level, THETA_MAX, 201)
-            .into_iter()
-            .enumerate()
-        {
-            let s = chart.draw_series(LineSeries::new(run, grey.stroke_width(1)))?;
-            if level == LEVELS[0] && k == 0 {
+    for (level, runs) in &d.levels {
+        for (k, run) in runs.iter().enumerate() {
+            let s = chart.draw_series(LineSeries::new(run.clone(), grey.stroke_width(1)))?;
+            if *level == LEVELS[0] && k == 0 {
                 s.label(format!(
                     "energy contours {} J",
                     LEVELS.map(|l| l.to_string()).join(", ")
@@ -199,11 +179,8 @@ fn phase_panel(area: &Area, r: &CurvesReport) -> Result<()> {
             }
         }
     }
-    for (k, run) in energy_contour(mgl, ml2, mgl, THETA_MAX, 201)
-        .into_iter()
-        .enumerate()
-    {
-        let s = chart.draw_series(LineSeries::new(run, BLACK.stroke_width(2)))?;
+    for (k, run) in d.separatrix.iter().enumerate() {
+        let s = chart.draw_series(LineSeries::new(run.clone(), BLACK.stroke_width(2)))?;
         if k == 0 {
             s.label(format!("separatrix E = mgl = {mgl} J"))
                 .legend(|(x, y)| {
@@ -213,11 +190,13 @@ fn phase_panel(area: &Area, r: &CurvesReport) -> Result<()> {
     }
     let e_minus = r.phase_e_minus_j;
     let pre_colour = RGBColor(120, 120, 120);
-    for (k, run) in energy_contour(mgl, ml2, e_minus, THETA_MAX, 201)
-        .into_iter()
-        .enumerate()
-    {
-        let s = chart.draw_series(DashedLineSeries::new(run, 4, 4, pre_colour.stroke_width(2)))?;
+    for (k, run) in d.e_minus.iter().enumerate() {
+        let s = chart.draw_series(DashedLineSeries::new(
+            run.clone(),
+            4,
+            4,
+            pre_colour.stroke_width(2),
+        ))?;
         if k == 0 {
             s.label(format!("E⁻ = {e_minus} J (before the impacts)"))
                 .legend(move |(x, y)| {
@@ -497,4 +476,86 @@ fn footholds_panel(area: &Area, r: &GapReport) -> Result<()> {
         .label_font((FONT, 13))
         .draw()?;
     Ok(())
+}
+
+/// Write the 5-link figure: Δx_cp over E_[n-1], one colour per sampled swing-leg length, the
+/// samples (dots) and the regression (dashed).
+pub fn five_link_curves_figure(path: &Path, r: &FiveLinkCurvesReport) -> Result<()> {
+    let draw = |root: &Area| -> Result<()> {
+        root.fill(&WHITE)?;
+        let f = &r.capture;
+        let title = format!(
+            "footfall curves: 5-link capture boundary vs swing-leg length at touchdown (Fig 6.5), order {} regression",
+            f.order
+        );
+        let root = root.titled(&title, (FONT, 20))?;
+        let [e0, e1] = f.domain_e_j;
+        let mut ls: Vec<f64> = r.samples.iter().map(|s| s[1]).collect();
+        ls.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        ls.sort_by(f64::total_cmp);
+        ls.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        let n = 41;
+        let fit_line = |l: f64| -> Vec<(f64, f64)> {
+            (0..n)
+                .map(|i| {
+                    let e = e0 + (e1 - e0) * i as f64 / (n - 1) as f64;
+                    (e, f.regression.eval(e, l))
+                })
+                .collect()
+        };
+        let ys = r.samples.iter().map(|s| s[2]).chain(
+            ls.iter()
+                .flat_map(|&l| fit_line(l).into_iter().map(|p| p.1)),
+        );
+        let (y0, y1) = range(ys, false);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "curve of capture (walks on / falls back; E = pre-impact kinetic energy): dots simulated, dashed regression",
+                (FONT, 17),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(e0..e1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc("pre-impact kinetic energy E_[n-1] (J)")
+            .y_desc("step Δx (m)")
+            .light_line_style(WHITE)
+            .draw()?;
+        for (k, &l) in ls.iter().enumerate() {
+            let t = if ls.len() > 1 {
+                k as f64 / (ls.len() - 1) as f64
+            } else {
+                0.0
+            };
+            let colour = HSLColor(0.66 * (1.0 - t), 0.85, 0.45);
+            chart
+                .draw_series(DashedLineSeries::new(
+                    fit_line(l),
+                    6,
+                    4,
+                    colour.stroke_width(2),
+                ))?
+                .label(format!("l_swing = {l:.3}"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            chart.draw_series(
+                r.samples
+                    .iter()
+                    .filter(|s| (s[1] - l).abs() < 1e-12)
+                    .map(|s| Circle::new((s[0], s[2]), 4, colour.filled())),
+            )?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT, 13))
+            .draw()?;
+        Ok(())
+    };
+    write_svg(path, (1000, 700), draw)
 }
