@@ -766,3 +766,62 @@ fn curves_five_link_json_fits_the_boundary_over_energy_and_leg_length() {
     let bs = &v["bent_vs_straight_m"];
     assert!(bs[0].as_f64().unwrap() > bs[1].as_f64().unwrap(), "{bs}");
 }
+
+#[test]
+fn footfall_works_from_any_directory() {
+    // a fresh folder with no deploy/terrains in it: the examples are built into the binary
+    let dir = temp_dir("anywhere");
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_footfall"))
+            .current_dir(&dir)
+            .args(args)
+            .output()
+            .expect("run footfall")
+    };
+    let v = json(&run(&[
+        "plan",
+        "--model",
+        "cgw",
+        "--terrain",
+        "cgw-cost-band.toml",
+        "--steps",
+        "3",
+        "--json",
+    ]));
+    assert_eq!(v["footholds_x"].as_array().map(Vec::len), Some(3), "{v}");
+    // with or without .toml, and by its repository path
+    for name in ["cgw-cost-band", "deploy/terrains/cgw-cost-band.toml"] {
+        let o = run(&[
+            "plan",
+            "--model",
+            "cgw",
+            "--terrain",
+            name,
+            "--steps",
+            "3",
+            "--json",
+        ]);
+        assert_eq!(json(&o)["footholds_x"], v["footholds_x"], "{name}");
+    }
+    // a real file always wins over the built-in of the same name
+    std::fs::write(
+        dir.join("flat.toml"),
+        "name = \"mine\"\nprofile = [[-2.0, 0.0], [1.0, 0.0]]\nslopes = 0.0\n",
+    )
+    .unwrap();
+    let err = stderr(&run(&[
+        "plan",
+        "--model",
+        "cgw",
+        "--terrain",
+        "flat.toml",
+        "--steps",
+        "3",
+    ]));
+    assert!(err.contains("`slopes`"), "{err}");
+    // the default course needs no file; footfall sim finds its nodes next to the binary
+    let o = run(&["sim", "--steps", "3", "--json", "--no-record"]);
+    let _ = std::fs::remove_dir_all(&dir);
+    let v = json(&o);
+    assert!(v["steps"].as_u64().unwrap_or(0) >= 3, "{v}");
+}
