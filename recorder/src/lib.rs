@@ -14,7 +14,6 @@
 //! - [`bench_record`]: sustained messages/s and MB/s recorded with zero loss on loopback.
 
 mod bench;
-mod plot;
 mod read;
 mod record;
 mod replay;

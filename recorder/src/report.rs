@@ -10,15 +10,15 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use footfall_model::terrain::{Ground, Terrain};
 use footfall_msgs::{
     decode, Impact, Message, PlanMsg, PlannerStatus, RobotState, SimTruth, TerrainMap, Topic,
 };
 
-use crate::plot::{self, Figure, Mark, Series};
 use crate::{io_err, read_recording, RecorderError, Recording};
+use footfall_plot::{self as plot, Axis, Mark, Panel, Series};
 
 /// What to report on.
 #[derive(Debug, Clone)]
@@ -272,7 +272,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
             "mapped profile",
             clip_polyline(&m.profile_x, &m.profile_z, x0, x1),
             Mark::Line,
-            plot::BLUE_,
+            plot::BLUE,
         ));
         series.push(Series::new("mapped cells", cells, Mark::Dots, plot::ORANGE));
     } else if let Some(t) = &terrain {
@@ -284,8 +284,8 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
             plot::GREY,
         ));
     }
-    files.extend(plot::draw(
-        &Figure {
+    files.extend(draw(
+        &Chart {
             title: format!(
                 "Terrain: {} vs mapped (last terrain/map)",
                 if terrain.is_some() {
@@ -308,8 +308,8 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
             .filter_map(|r| f(r).map(|v| (r.step as f64, v)))
             .collect()
     };
-    files.extend(plot::draw(
-        &Figure {
+    files.extend(draw(
+        &Chart {
             title: "Footholds: planned vs executed".into(),
             x_label: "step (touchdown)".into(),
             y_label: "foothold x (m)".into(),
@@ -318,7 +318,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
                     "planned",
                     pts(&|r| r.planned_foothold),
                     Mark::LineDots,
-                    plot::BLUE_,
+                    plot::BLUE,
                 ),
                 Series::new(
                     "executed",
@@ -333,8 +333,8 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
     )?);
 
     // energy
-    files.extend(plot::draw(
-        &Figure {
+    files.extend(draw(
+        &Chart {
             title: "Pre-impact energy per step".into(),
             x_label: "step (touchdown)".into(),
             y_label: "energy (J)".into(),
@@ -349,13 +349,13 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
                     "estimate (robot/state)",
                     pts(&|r| r.energy_estimate),
                     Mark::LineDots,
-                    plot::GREEN_,
+                    plot::GREEN,
                 ),
                 Series::new(
                     "planned (plan)",
                     pts(&|r| r.energy_planned),
                     Mark::LineDots,
-                    plot::BLUE_,
+                    plot::BLUE,
                 ),
             ],
             empty_note: "no robot/impact in the recording".into(),
@@ -364,8 +364,8 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
     )?);
 
     // position error, Fig 7.10
-    files.extend(plot::draw(
-        &Figure {
+    files.extend(draw(
+        &Chart {
             title: "Position error: executed - planned foothold (Fig 7.10)".into(),
             x_label: "step (touchdown)".into(),
             y_label: "error (m)".into(),
@@ -373,7 +373,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
                 "error",
                 pts(&|r| r.error),
                 Mark::LineDots,
-                plot::RED_,
+                plot::RED,
             )],
             empty_note: "no step with both a plan and an impact".into(),
         },
@@ -398,15 +398,15 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
         .filter(|s| s.deadline_missed)
         .map(|s| (s.step as f64, s.solve_time_s * 1e3))
         .collect();
-    files.extend(plot::draw(
-        &Figure {
+    files.extend(draw(
+        &Chart {
             title: "Planning time per step".into(),
             x_label: "step".into(),
             y_label: "solve time (ms)".into(),
             series: vec![
-                Series::new("solve time", solve, Mark::LineDots, plot::BLUE_),
+                Series::new("solve time", solve, Mark::LineDots, plot::BLUE),
                 Series::new("deadline", deadline, Mark::Thin, plot::GREY),
-                Series::new("deadline missed", misses.clone(), Mark::Crosses, plot::RED_),
+                Series::new("deadline missed", misses.clone(), Mark::Crosses, plot::RED),
             ],
             empty_note: "no planner/status in the recording".into(),
         },
@@ -526,4 +526,35 @@ fn clip_polyline(xs: &[f64], zs: &[f64], x0: f64, x1: f64) -> Vec<(f64, f64)> {
         out.push((x1, z));
     }
     out
+}
+
+/// One chart of the report: a title, axis labels, the series and what to say when there are
+/// none.
+struct Chart {
+    title: String,
+    x_label: String,
+    y_label: String,
+    series: Vec<Series>,
+    empty_note: String,
+}
+
+/// Draw `c` to `<stem>.svg` and `<stem>.png`, with headroom above the data for the legend.
+fn draw(c: &Chart, stem: &Path) -> Result<Vec<PathBuf>, RecorderError> {
+    let (lo, hi) = plot::range(
+        c.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)),
+        false,
+    );
+    let mut panel = Panel::new(
+        &c.title,
+        Axis::new(&c.x_label),
+        Axis::new(&c.y_label).range(lo, hi + 0.25 * (hi - lo)),
+    );
+    panel.series = c.series.clone();
+    panel.empty_note = c.empty_note.clone();
+    plot::Figure::single((960, 600), panel)
+        .save(stem)
+        .map_err(|e| RecorderError::Plot {
+            path: e.path,
+            reason: e.reason,
+        })
 }
