@@ -1,258 +1,364 @@
-//! The `footfall curves --plot` and `footfall gap --plot` figures.
+//! The figures of `footfall plan`, `curves` and `gap`, built from what the libraries returned and
+//! drawn by `footfall-plot`; nothing here computes physics.
 //!
-//! Curves (thesis Fig 5.4 - 5.6, App. C): (a) the curve of capture Δx over E for a few Δz, exact
-//! (solid) and our regression (dashed); (b) the curve of equal energy likewise; (c) the NIP phase
-//! portrait (θ, θ̇) with energy contours, the separatrix E = mgl and the five steps of Fig 5.4
-//! from E⁻ = 12 J, Δz = -0.1 m: pre-impact point (hollow), impact jump (dashed), post-impact
-//! stance phase (solid).
+//! Plan (after the thesis' Fig 7.2 / 7.3): (a) the footholds of every SLQ iteration over the
+//! terrain cost, (b) the cost per iteration, (c) the state deviation from the nominal gait per
+//! step, scaled by its max, (d) the energy deviation from the seed per step.
 //!
-//! Gap (thesis Fig 7.4): (a) the pre-impact energy per step, coloured by phase; (b) per step the
-//! foothold and the curve-of-capture reach from it, over the gap; the terrain with the footholds.
+//! Curves (Fig 5.4 - 5.6, 6.4, 6.5, App. C): the exact curves (solid) and our regressions (dashed)
+//! for a few Δz or swing-leg lengths; for the NIP also the phase portrait with energy contours,
+//! the separatrix E = mgl and the five steps of Fig 5.4 (hollow pre-impact, dashed impact, solid
+//! stance).
+//!
+//! Gap (Fig 7.4): (a) the pre-impact energy per step by phase; (b) per step the foothold and the
+//! curve-of-capture reach from it over the gap, and the terrain with the footholds.
 
 use std::path::Path;
 
 use anyhow::Result;
-use footfall_planner::gap::Phase;
-use plotters::prelude::*;
-
-use crate::gap_cmd::{phase_name, GapReport};
-use crate::plot::{integer_label, range, write_svg, Area, FONT};
 use footfall_planner::curves::cgw::CgwCurvesReport;
 use footfall_planner::curves::five_link::FiveLinkCurvesReport;
 use footfall_planner::curves::nip::{CurvesReport, NipFigure, LEVELS, THETA_MAX};
 use footfall_planner::curves::{CurveLine, FitReport};
+use footfall_planner::gap::Phase;
+use footfall_planner::terrain_cost::CostCloud;
+use footfall_plot::{
+    palette, ramp, range, Axis, Color, Figure, Legend, Mark, Panel, RGBColor, Series, BLACK, RED,
+};
 
-fn line_colour(k: usize) -> RGBColor {
-    const C: [RGBColor; 5] = [
-        RGBColor(31, 119, 180),
-        RGBColor(255, 127, 14),
-        RGBColor(44, 160, 44),
-        RGBColor(214, 39, 40),
-        RGBColor(148, 103, 189),
-    ];
-    C[k % C.len()]
+use crate::gap_cmd::{outcome, phase_name, GapReport};
+use crate::plan_cmd::PlanReport;
+
+const WHOLE: [f64; 4] = [0.0, 0.0, 1.0, 1.0];
+
+/// Write the figure of a plan to `path`.
+pub fn plan_figure(path: &Path, r: &PlanReport, cloud: &CostCloud) -> Result<()> {
+    let title = format!(
+        "footfall plan: {}, {} steps on \"{}\" — {} after {} iterations",
+        r.model, r.steps, r.terrain_name, r.status, r.iterations
+    );
+    let xs = r
+        .iteration_footholds
+        .iter()
+        .flatten()
+        .chain(&r.nominal_footholds_x)
+        .chain(&r.footholds_x)
+        .copied()
+        .chain([r.start_x_m]);
+    let (x0, x1) = range(xs, false);
+    let last = r.iteration_footholds.len().saturating_sub(1);
+    let mut a = Panel::new(
+        "(a) footholds per SLQ iteration (blue: seed ... red: final)",
+        Axis::new("").range(x0, x1),
+        Axis::new("SLQ iteration")
+            .range(-0.6, last as f64 + 0.6)
+            .integers(),
+    )
+    .legend(Legend::None);
+    let rows = -0.6..last as f64 + 0.6;
+    let nominal = r
+        .nominal_footholds_x
+        .iter()
+        .flat_map(|&f| [(f, rows.start), (f, rows.end)]);
+    a.push(Series::new("", nominal.collect(), Mark::Segments, BLACK.mix(0.35)).size(1));
+    for (k, fs) in r.iteration_footholds.iter().enumerate() {
+        let pts = fs.iter().map(|&f| (f, k as f64)).collect();
+        let t = if last == 0 {
+            1.0
+        } else {
+            k as f64 / last as f64
+        };
+        a.push(Series::new("", pts, Mark::Dots, ramp(t)).size(if k == last { 5 } else { 3 }));
+    }
+    let costs: Vec<(f64, f64)> = cloud.window(x0, x1).iter().map(|p| (p[0], p[1])).collect();
+    let (_, c1) = range(costs.iter().map(|p| p.1), true);
+    let mut cost = Panel::new(
+        "terrain cost",
+        Axis::new("x (m)").range(x0, x1),
+        Axis::new("terrain cost").range(0.0, c1.max(1e-3)),
+    )
+    .legend(legend_corner(&costs, x0, x1));
+    cost.push(Series::new("terrain cost", costs, Mark::Line, BLACK));
+    let on_cost = |fs: &[f64]| fs.iter().map(|&f| (f, cloud.at(f))).collect();
+    cost.push(Series::new(
+        "nominal footholds (grey lines above)",
+        on_cost(&r.nominal_footholds_x),
+        Mark::Crosses,
+        BLACK,
+    ));
+    cost.push(
+        Series::new(
+            "planned footholds",
+            on_cost(&r.footholds_x),
+            Mark::Dots,
+            RED,
+        )
+        .size(6),
+    );
+
+    let log: Vec<(f64, f64)> = r
+        .iteration_log
+        .iter()
+        .map(|l| (l.iteration as f64, l.cost))
+        .collect();
+    let (_, i1) = range(log.iter().map(|p| p.0), true);
+    let mut b = Panel::new(
+        "(b) cost per iteration",
+        Axis::new("SLQ iteration")
+            .range(-0.2, i1.max(1.0))
+            .integers(),
+        Axis::new("cost J"),
+    );
+    b.push(Series::new("", log, Mark::LineDots, palette(0)));
+
+    let n_last = (r.states.len().max(2) - 1) as f64;
+    let mut c = Panel::new(
+        "(c) state deviation from the nominal gait, scaled by its max",
+        // the legend sits right of the last step
+        Axis::new("step n")
+            .range(-0.2, 1.5 * n_last + 0.6)
+            .integers(),
+        Axis::new("(x_n - x_nom,n) / max |.|").range(-1.15, 1.15),
+    );
+    for i in 1..r.state_names.len() {
+        let dev: Vec<f64> = r
+            .states
+            .iter()
+            .zip(&r.nominal_states)
+            .map(|(x, xd)| x[i] - xd[i])
+            .collect();
+        let scale = dev.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
+        let scale = if scale > 0.0 { scale } else { 1.0 };
+        let pts = dev.iter().enumerate().map(|(n, d)| (n as f64, d / scale));
+        let label = format!("{} (max {:.3e})", r.state_names[i], scale);
+        c.push(Series::new(&label, pts.collect(), Mark::LineDots, palette(i - 1)).size(3));
+    }
+
+    let energy: Vec<(f64, f64)> = r
+        .energy_deviation_j
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| d.is_finite())
+        .map(|(n, &d)| ((n + 1) as f64, d))
+        .collect();
+    let xe = r.steps.max(1) as f64 + 0.2;
+    let mut d = Panel::new(
+        "(d) energy deviation from the seed per step",
+        Axis::new("step n").range(0.8, xe).integers(),
+        Axis::new("E_n - E_seed,n (J)").with_zero(),
+    );
+    d.push(Series::new(
+        "",
+        vec![(0.8, 0.0), (xe, 0.0)],
+        Mark::Thin,
+        BLACK.mix(0.4),
+    ));
+    d.push(Series::new("", energy, Mark::LineDots, palette(4)));
+
+    Figure::new(&title, (1400, 1000))
+        .add([0.0, 0.0, 0.5, 0.3], a)
+        .add([0.0, 0.3, 0.5, 0.5], cost)
+        .add([0.5, 0.0, 1.0, 0.5], b)
+        .add([0.0, 0.5, 0.5, 1.0], c)
+        .add([0.5, 0.5, 1.0, 1.0], d)
+        .write(path)?;
+    Ok(())
 }
 
-/// Write the curves figure to `path`.
+/// Where the legend of the cost curve goes: above the half of the x range with the lower cost.
+fn legend_corner(pts: &[(f64, f64)], x0: f64, x1: f64) -> Legend {
+    let mid = 0.5 * (x0 + x1);
+    let peak = |left: bool| {
+        pts.iter()
+            .filter(|p| (p.0 < mid) == left)
+            .fold(0.0_f64, |m, p| m.max(p.1))
+    };
+    if peak(true) <= peak(false) {
+        Legend::UpperLeft
+    } else {
+        Legend::UpperRight
+    }
+}
+
+/// Δx over E: the exact curve (solid) and the regression (dashed) per line.
+fn curve_panel(title: &str, x_label: &str, f: &FitReport, lines: &[CurveLine]) -> Panel {
+    let [e0, e1] = f.domain_e_j;
+    let mut p = Panel::new(
+        title,
+        Axis::new(x_label).range(e0, e1),
+        Axis::new("step Δx (m)").with_zero(),
+    )
+    .legend(Legend::LowerRight);
+    for (k, l) in lines.iter().enumerate() {
+        for (i, run) in l.exact.iter().enumerate() {
+            let name = if i == 0 {
+                format!("Δz = {:+.2} m", l.dz)
+            } else {
+                String::new()
+            };
+            p.push(Series::new(&name, run.clone(), Mark::Line, palette(k)));
+        }
+        for run in &l.fit {
+            p.push(Series::new("", run.clone(), Mark::Dashed, palette(k)));
+        }
+    }
+    p
+}
+
+/// Write the NIP curves figure to `path`.
 pub fn curves_figure(path: &Path, r: &CurvesReport, d: &NipFigure) -> Result<()> {
-    write_svg(path, (1500, 1150), |root| draw_curves(root, r, d))
-}
-
-fn draw_curves(root: &Area, r: &CurvesReport, d: &NipFigure) -> Result<()> {
-    root.fill(&WHITE)?;
     let title = format!(
         "footfall curves: NIP, mgl = {} J, l = {} m — exact curves, order {} / {} regressions, Fig 5.4 cases",
         r.parameters.mgl_j, r.parameters.leg_m, r.capture.order, r.equal_energy.order
     );
-    let root = root.titled(&title, (FONT, 22))?;
-    let (top, bottom) = root.split_vertically(root.relative_to_height(0.5));
-    let (left, right) = top.split_horizontally(top.relative_to_width(0.5));
-    curve_panel(
-        &left,
+    let e = "pre-impact energy E⁻ (J)";
+    let a = curve_panel(
+        "(a) curve of capture (E⁺ = mgl): solid exact, dashed regression",
+        e,
         &r.capture,
         &d.capture_lines,
-        "(a) curve of capture (E⁺ = mgl): solid exact, dashed regression",
-        SeriesLabelPosition::LowerRight,
-    )?;
-    curve_panel(
-        &right,
+    );
+    let b = curve_panel(
+        "(b) curve of equal energy (E⁺ = E⁻): solid exact, dashed regression",
+        e,
         &r.equal_energy,
         &d.equal_lines,
-        "(b) curve of equal energy (E⁺ = E⁻): solid exact, dashed regression",
-        SeriesLabelPosition::UpperRight,
-    )?;
-    phase_panel(&bottom, r, d)?;
+    )
+    .legend(Legend::UpperRight);
+    let mgl = r.parameters.mgl_j;
+    let wmax = d.rate_max;
+    let mut c = Panel::new(
+        &format!(
+            "(c) phase portrait (Fig 5.6), the steps of Fig 5.4 from E⁻ = {} J, Δz = {} m: \
+             hollow pre-impact, dashed impact, solid stance",
+            r.phase_e_minus_j, r.phase_dz_m
+        ),
+        Axis::new("stance leg angle θ from the vertical (rad, positive leaning back)")
+            .range(-THETA_MAX, THETA_MAX),
+        Axis::new("θ̇ (rad/s)").range(-wmax, wmax),
+    )
+    .legend(Legend::UpperLeft);
+    let contours = format!(
+        "energy contours {} J",
+        LEVELS.map(|l| l.to_string()).join(", ")
+    );
+    let named = |k: usize, name: &str| {
+        if k == 0 {
+            name.to_string()
+        } else {
+            String::new()
+        }
+    };
+    for (j, (_, runs)) in d.levels.iter().enumerate() {
+        for (k, run) in runs.iter().enumerate() {
+            let name = named(j + k, &contours);
+            c.push(Series::new(&name, run.clone(), Mark::Thin, BLACK.mix(0.35)));
+        }
+    }
+    for (k, run) in d.separatrix.iter().enumerate() {
+        let name = named(k, &format!("separatrix E = mgl = {mgl} J"));
+        c.push(Series::new(&name, run.clone(), Mark::Line, BLACK));
+    }
+    let before = format!("E⁻ = {} J (before the impacts)", r.phase_e_minus_j);
+    for (k, run) in d.e_minus.iter().enumerate() {
+        let name = named(k, &before);
+        c.push(Series::new(
+            &name,
+            run.clone(),
+            Mark::Dashed,
+            RGBColor(120, 120, 120),
+        ));
+    }
+    for (k, case) in r.phase_cases.iter().enumerate() {
+        let pre = (case.pre_impact[0], case.pre_impact[1]);
+        let post = (case.post_impact[0], case.post_impact[1]);
+        c.push(Series::new("", vec![pre, post], Mark::Dashed, palette(k)));
+        c.push(Series::new("", vec![pre], Mark::Rings, palette(k)).size(5));
+        c.push(Series::new("", vec![post], Mark::Dots, palette(k)).size(5));
+        let path = case
+            .path
+            .iter()
+            .copied()
+            .filter(|p| p.0.abs() <= THETA_MAX && p.1.abs() <= wmax);
+        let name = format!(
+            "({}) Δx = {:.3} m, {}: E⁺ = {:.2} J, {}",
+            case.case, case.dx_m, case.description, case.e_plus_j, case.fate
+        );
+        c.push(Series::new(&name, path.collect(), Mark::Line, palette(k)).size(3));
+    }
+    Figure::new(&title, (1500, 1150))
+        .add([0.0, 0.0, 0.5, 0.5], a)
+        .add([0.5, 0.0, 1.0, 0.5], b)
+        .add([0.0, 0.5, 1.0, 1.0], c)
+        .write(path)?;
     Ok(())
 }
 
 /// Write the CGW curve-of-capture figure to `path`: Δx over E_[n-1] at the low end, middle and
 /// high end of the sampled Δz, exact (solid) and the regression (dashed).
 pub fn cgw_curves_figure(path: &Path, r: &CgwCurvesReport, lines: &[CurveLine]) -> Result<()> {
-    let draw = |root: &Area| -> Result<()> {
-        root.fill(&WHITE)?;
-        let title = format!(
-            "footfall curves: CGW under policy U (K_p2 = {}, K_d2 = {}, x_step^d = {} m), order {} regression",
-            r.policy.kp2, r.policy.kd2, r.policy.step_target, r.capture.order
-        );
-        let root = root.titled(&title, (FONT, 20))?;
-        curve_panel(
-            &root,
-            &r.capture,
-            lines,
-            "curve of capture (walks on / falls back; E = pre-impact kinetic energy): solid exact, dashed regression",
-            SeriesLabelPosition::LowerRight,
-        )
-    };
-    write_svg(path, (1000, 700), draw)
+    let title = format!(
+        "footfall curves: CGW under policy U (K_p2 = {}, K_d2 = {}, x_step^d = {} m), order {} regression",
+        r.policy.kp2, r.policy.kd2, r.policy.step_target, r.capture.order
+    );
+    let p = curve_panel(
+        "curve of capture (walks on / falls back; E = pre-impact kinetic energy): solid exact, dashed regression",
+        "pre-impact energy E⁻ (J)",
+        &r.capture,
+        lines,
+    );
+    Figure::new(&title, (1000, 700)).add(WHOLE, p).write(path)?;
+    Ok(())
 }
 
-fn curve_panel(
-    area: &Area,
-    f: &FitReport,
-    lines: &[CurveLine],
-    caption: &str,
-    legend: SeriesLabelPosition,
-) -> Result<()> {
-    let ys = lines
-        .iter()
-        .flat_map(|l| l.exact.iter().chain(&l.fit).flatten().map(|p| p.1));
-    let (y0, y1) = range(ys, true);
+/// Write the 5-link figure: Δx_cp over E_[n-1], one colour per sampled swing-leg length, the
+/// samples (dots) and the regression (dashed).
+pub fn five_link_curves_figure(path: &Path, r: &FiveLinkCurvesReport) -> Result<()> {
+    let f = &r.capture;
+    let title = format!(
+        "footfall curves: 5-link capture boundary vs swing-leg length at touchdown (Fig 6.5), order {} regression",
+        f.order
+    );
     let [e0, e1] = f.domain_e_j;
-    let mut chart = ChartBuilder::on(area)
-        .caption(caption, (FONT, 17))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(e0..e1, y0..y1)?;
-    chart
-        .configure_mesh()
-        .x_desc("pre-impact energy E⁻ (J)")
-        .y_desc("step Δx (m)")
-        .light_line_style(WHITE)
-        .draw()?;
-    for (k, l) in lines.iter().enumerate() {
-        let colour = line_colour(k);
-        let mut first = true;
-        for run in &l.exact {
-            let s = chart.draw_series(LineSeries::new(run.clone(), colour.stroke_width(2)))?;
-            if first {
-                s.label(format!("Δz = {:+.2} m", l.dz))
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                    });
-                first = false;
-            }
-        }
-        for run in &l.fit {
-            chart.draw_series(DashedLineSeries::new(
-                run.clone(),
-                6,
-                4,
-                colour.stroke_width(2),
-            ))?;
-        }
+    let mut ls: Vec<f64> = r.samples.iter().map(|s| s[1]).collect();
+    ls.sort_by(f64::total_cmp);
+    ls.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+    let mut p = Panel::new(
+        "curve of capture (walks on / falls back; E = pre-impact kinetic energy): dots simulated, dashed regression",
+        Axis::new("pre-impact kinetic energy E_[n-1] (J)").range(e0, e1),
+        Axis::new("step Δx (m)"),
+    )
+    .legend(Legend::LowerRight);
+    for (k, &l) in ls.iter().enumerate() {
+        let t = if ls.len() > 1 {
+            k as f64 / (ls.len() - 1) as f64
+        } else {
+            0.0
+        };
+        let fit = (0..41).map(|i| {
+            let e = e0 + (e1 - e0) * i as f64 / 40.0;
+            (e, f.regression.eval(e, l))
+        });
+        let name = format!("l_swing = {l:.3}");
+        p.push(Series::new(&name, fit.collect(), Mark::Dashed, ramp(t)));
+        let dots = r.samples.iter().filter(|s| (s[1] - l).abs() < 1e-12);
+        p.push(Series::new(
+            "",
+            dots.map(|s| (s[0], s[2])).collect(),
+            Mark::Dots,
+            ramp(t),
+        ));
     }
-    chart
-        .configure_series_labels()
-        .position(legend)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 13))
-        .draw()?;
+    Figure::new(&title, (1000, 700)).add(WHOLE, p).write(path)?;
     Ok(())
-}
-
-fn phase_panel(area: &Area, r: &CurvesReport, d: &NipFigure) -> Result<()> {
-    let mgl = r.parameters.mgl_j;
-    let wmax = d.rate_max;
-    let mut chart = ChartBuilder::on(area)
-        .caption(
-            format!(
-                "(c) phase portrait (Fig 5.6), the steps of Fig 5.4 from E⁻ = {} J, Δz = {} m: \
-                 hollow pre-impact, dashed impact, solid stance",
-                r.phase_e_minus_j, r.phase_dz_m
-            ),
-            (FONT, 17),
-        )
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(-THETA_MAX..THETA_MAX, -wmax..wmax)?;
-    chart
-        .configure_mesh()
-        .x_desc("stance leg angle θ from the vertical (rad, positive leaning back)")
-        .y_desc("θ̇ (rad/s)")
-        .light_line_style(WHITE)
-        .draw()?;
-    let grey = BLACK.mix(0.35);
-    for (level, runs) in &d.levels {
-        for (k, run) in runs.iter().enumerate() {
-            let s = chart.draw_series(LineSeries::new(run.clone(), grey.stroke_width(1)))?;
-            if *level == LEVELS[0] && k == 0 {
-                s.label(format!(
-                    "energy contours {} J",
-                    LEVELS.map(|l| l.to_string()).join(", ")
-                ))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(1))
-                });
-            }
-        }
-    }
-    for (k, run) in d.separatrix.iter().enumerate() {
-        let s = chart.draw_series(LineSeries::new(run.clone(), BLACK.stroke_width(2)))?;
-        if k == 0 {
-            s.label(format!("separatrix E = mgl = {mgl} J"))
-                .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
-                });
-        }
-    }
-    let e_minus = r.phase_e_minus_j;
-    let pre_colour = RGBColor(120, 120, 120);
-    for (k, run) in d.e_minus.iter().enumerate() {
-        let s = chart.draw_series(DashedLineSeries::new(
-            run.clone(),
-            4,
-            4,
-            pre_colour.stroke_width(2),
-        ))?;
-        if k == 0 {
-            s.label(format!("E⁻ = {e_minus} J (before the impacts)"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], pre_colour.stroke_width(2))
-                });
-        }
-    }
-    for (k, c) in r.phase_cases.iter().enumerate() {
-        let colour = line_colour(k);
-        let pre = (c.pre_impact[0], c.pre_impact[1]);
-        let post = (c.post_impact[0], c.post_impact[1]);
-        chart.draw_series(DashedLineSeries::new(
-            [pre, post],
-            5,
-            3,
-            colour.stroke_width(2),
-        ))?;
-        chart.draw_series([Circle::new(pre, 5, colour.stroke_width(2))])?;
-        chart.draw_series([Circle::new(post, 5, colour.filled())])?;
-        let path: Vec<(f64, f64)> = c
-            .path
-            .iter()
-            .copied()
-            .filter(|p| p.0.abs() <= THETA_MAX && p.1.abs() <= wmax)
-            .collect();
-        chart
-            .draw_series(LineSeries::new(path, colour.stroke_width(3)))?
-            .label(format!(
-                "({}) Δx = {:.3} m, {}: E⁺ = {:.2} J, {}",
-                c.case, c.dx_m, c.description, c.e_plus_j, c.fate
-            ))
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
-            });
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 13))
-        .draw()?;
-    Ok(())
-}
-
-/// One decimal, without "-0.0".
-fn no_negative_zero(v: &f64) -> String {
-    format!("{:.1}", if v.abs() < 0.05 { 0.0 } else { *v })
 }
 
 fn phase_colour(p: Phase) -> RGBColor {
     match p {
         Phase::Nominal => RGBColor(110, 110, 110),
-        Phase::Accumulate => RGBColor(31, 119, 180),
-        Phase::Cross => RGBColor(214, 39, 40),
-        Phase::Shed => RGBColor(255, 127, 14),
+        Phase::Accumulate => footfall_plot::BLUE,
+        Phase::Cross => RED,
+        Phase::Shed => footfall_plot::ORANGE,
     }
 }
 
@@ -260,103 +366,48 @@ const PHASES: [Phase; 4] = [Phase::Nominal, Phase::Accumulate, Phase::Cross, Pha
 
 /// Write the gap figure to `path`.
 pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
-    write_svg(path, (1400, 1000), |root| draw_gap(root, r))
-}
-
-fn draw_gap(root: &Area, r: &GapReport) -> Result<()> {
-    root.fill(&WHITE)?;
     let title = format!(
         "footfall gap: NIP over the gap [{}, {}] m at {} J nominal, slope {:.2}° — {}",
         r.gap[0],
         r.gap[1],
         r.nominal_energy_j,
         r.slope_rad.to_degrees(),
-        crate::gap_cmd::outcome(r)
+        outcome(r)
     );
-    let root = root.titled(&title, (FONT, 20))?;
-    let (top, bottom) = root.split_vertically(root.relative_to_height(0.42));
-    energy_panel(&top, r)?;
-    footholds_panel(&bottom, r)?;
-    Ok(())
-}
-
-fn energy_panel(area: &Area, r: &GapReport) -> Result<()> {
     let n = r.steps.len().max(1) as f64;
-    let energies = r
-        .steps
-        .iter()
-        .map(|s| s.energy_j)
-        .chain(r.energy_after_j)
-        .chain([r.nominal_energy_j, r.mgl_j]);
-    let (_, y1) = range(energies, false);
-    let y0 = r.mgl_j.min(
-        r.steps
-            .iter()
-            .map(|s| s.energy_j)
-            .fold(f64::INFINITY, f64::min),
-    ) - 0.3;
-    let mut chart = ChartBuilder::on(area)
-        .caption(
-            "(a) pre-impact energy per step, by phase (dashed: nominal, black: mgl)",
-            (FONT, 17),
-        )
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(0.4..n + 0.6, y0..y1)?;
-    chart
-        .configure_mesh()
-        .x_desc("step n")
-        .y_desc("E⁻ (J)")
-        .x_label_formatter(&integer_label)
-        .light_line_style(WHITE)
-        .draw()?;
+    let energies = r.steps.iter().map(|s| s.energy_j);
+    let (_, y1) = range(
+        energies
+            .clone()
+            .chain(r.energy_after_j)
+            .chain([r.nominal_energy_j, r.mgl_j]),
+        false,
+    );
+    let y0 = r.mgl_j.min(energies.fold(f64::INFINITY, f64::min)) - 0.3;
+    let mut a = Panel::new(
+        "(a) pre-impact energy per step, by phase (dashed: nominal, black: mgl)",
+        Axis::new("step n").range(0.4, n + 0.6).integers(),
+        Axis::new("E⁻ (J)").range(y0, y1),
+    )
+    .legend(Legend::UpperLeft);
+    let of = |p: Phase| r.steps.iter().filter(move |s| s.phase == p);
     for p in PHASES {
-        let colour = phase_colour(p);
-        let bars: Vec<_> = r
-            .steps
-            .iter()
-            .filter(|s| s.phase == p)
-            .map(|s| {
-                let x = s.step as f64;
-                Rectangle::new([(x - 0.35, y0), (x + 0.35, s.energy_j)], colour.filled())
-            })
-            .collect();
-        if bars.is_empty() {
-            continue;
-        }
-        chart
-            .draw_series(bars)?
-            .label(phase_name(p))
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], colour.filled()));
+        let bars = of(p).map(|s| (s.step as f64, s.energy_j)).collect();
+        a.push(Series::new(
+            phase_name(p),
+            bars,
+            Mark::Bars,
+            phase_colour(p),
+        ));
     }
-    chart.draw_series(DashedLineSeries::new(
-        [(0.4, r.nominal_energy_j), (n + 0.6, r.nominal_energy_j)],
-        6,
-        4,
-        BLACK.stroke_width(1),
-    ))?;
-    chart.draw_series(LineSeries::new(
-        [(0.4, r.mgl_j), (n + 0.6, r.mgl_j)],
-        BLACK.stroke_width(1),
-    ))?;
+    let across = |e: f64| vec![(0.4, e), (n + 0.6, e)];
+    a.push(Series::new("", across(r.nominal_energy_j), Mark::Dashed, BLACK).size(1));
+    a.push(Series::new("", across(r.mgl_j), Mark::Thin, BLACK));
     if let (Some(k), Some(e)) = (r.crossing_step, r.energy_after_j) {
-        chart
-            .draw_series([Cross::new((k as f64, e), 7, BLACK.stroke_width(2))])?
-            .label(format!("E⁺ after the crossing, {e:.2} J"))
-            .legend(|(x, y)| Cross::new((x + 7, y), 5, BLACK.stroke_width(2)));
+        let name = format!("E⁺ after the crossing, {e:.2} J");
+        a.push(Series::new(&name, vec![(k as f64, e)], Mark::Crosses, BLACK).size(7));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 13))
-        .draw()?;
-    Ok(())
-}
 
-fn footholds_panel(area: &Area, r: &GapReport) -> Result<()> {
     let terrain = crate::gap_cmd::terrain(r.slope_rad, r.gap)?;
     let xs = r
         .steps
@@ -364,198 +415,74 @@ fn footholds_panel(area: &Area, r: &GapReport) -> Result<()> {
         .flat_map(|s| [s.foothold_x, s.foothold_x + s.capture_dx.unwrap_or(0.0)])
         .chain([r.start_x_m, r.gap[0], r.gap[1]]);
     let (x0, x1) = range(xs, false);
-    let rows = r.steps.len().max(1) as f64;
-    let (upper, lower) = area.split_vertically(area.relative_to_height(0.62));
-
-    // per step: the foothold and the reach of the curve of capture from it
-    let mut chart = ChartBuilder::on(&upper)
-        .caption(
-            "(b) footholds per step and the curve-of-capture reach from each (the longest safe next step)",
-            (FONT, 17),
-        )
-        .margin(12)
-        .margin_bottom(0)
-        .x_label_area_size(0)
-        .y_label_area_size(55)
-        .build_cartesian_2d(x0..x1, 0.4..rows + 0.6)?;
-    chart
-        .configure_mesh()
-        .y_desc("step n")
-        .y_label_formatter(&integer_label)
-        .light_line_style(WHITE)
-        .draw()?;
-    chart.draw_series([Rectangle::new(
-        [(r.gap[0], 0.4), (r.gap[1], rows + 0.6)],
-        RED.mix(0.12).filled(),
-    )])?;
-    for s in &r.steps {
-        let colour = phase_colour(s.phase);
-        let y = s.step as f64;
-        if let Some(c) = s.capture_dx {
-            chart.draw_series([PathElement::new(
-                vec![(s.foothold_x, y), (s.foothold_x + c, y)],
-                colour.mix(0.6).stroke_width(2),
-            )])?;
-            chart.draw_series([PathElement::new(
-                vec![(s.foothold_x + c, y - 0.25), (s.foothold_x + c, y + 0.25)],
-                colour.stroke_width(2),
-            )])?;
-        }
-        chart.draw_series([Circle::new((s.foothold_x, y), 5, colour.filled())])?;
-    }
-
-    // the terrain, the gap and the footholds on it
-    let hs: Vec<f64> = [x0, x1].iter().map(|&x| terrain.height(x)).collect();
-    let (z0, z1) = range(hs.iter().copied().chain([hs[0] + 0.1, hs[1] - 0.25]), false);
-    let mut chart = ChartBuilder::on(&lower)
-        .margin(12)
-        .margin_top(4)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(x0..x1, z0..z1)?;
-    chart
-        .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc("z (m)")
-        .y_label_formatter(&no_negative_zero)
-        .light_line_style(WHITE)
-        .draw()?;
-    let ground = |a: f64, b: f64| -> Vec<(f64, f64)> {
-        (0..=50)
-            .map(|i| {
-                let x = a + (b - a) * i as f64 / 50.0;
-                (x, terrain.height(x))
-            })
-            .collect()
-    };
-    chart
-        .draw_series(LineSeries::new(
-            ground(x0, r.gap[0].max(x0)),
-            BLACK.stroke_width(2),
-        ))?
-        .label("ground")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
-    chart.draw_series(LineSeries::new(
-        ground(r.gap[1].min(x1), x1),
-        BLACK.stroke_width(2),
-    ))?;
-    chart
-        .draw_series([Rectangle::new(
-            [(r.gap[0], terrain.height(r.gap[0])), (r.gap[1], z0)],
-            RED.mix(0.25).filled(),
-        )])?
-        .label(format!("gap [{}, {}] m", r.gap[0], r.gap[1]))
-        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], RED.mix(0.25).filled()));
+    let mut b = Panel::new(
+        "(b) footholds per step and the curve-of-capture reach from each (the longest safe next step)",
+        Axis::new("").range(x0, x1),
+        Axis::new("step n").range(0.4, n + 0.6).integers(),
+    )
+    .legend(Legend::None);
+    let gap = vec![(r.gap[0], 0.0), (r.gap[1], 0.0)];
+    b.push(Series::new("", gap.clone(), Mark::Bands, RED.mix(0.12)));
     for p in PHASES {
         let colour = phase_colour(p);
-        let pts: Vec<_> = r
-            .steps
-            .iter()
-            .filter(|s| s.phase == p)
-            .map(|s| {
-                Circle::new(
-                    (s.foothold_x, terrain.height(s.foothold_x)),
-                    5,
-                    colour.filled(),
-                )
-            })
-            .collect();
-        if pts.is_empty() {
-            continue;
-        }
-        chart
-            .draw_series(pts)?
-            .label(format!("{} footholds", phase_name(p)))
-            .legend(move |(x, y)| Circle::new((x + 7, y), 5, colour.filled()));
+        let reach = of(p).filter_map(|s| s.capture_dx.map(|c| (s, c)));
+        let spans = reach.clone().flat_map(|(s, c)| {
+            [
+                (s.foothold_x, s.step as f64),
+                (s.foothold_x + c, s.step as f64),
+            ]
+        });
+        b.push(Series::new(
+            "",
+            spans.collect(),
+            Mark::Segments,
+            colour.mix(0.6),
+        ));
+        let ticks = reach.flat_map(|(s, c)| {
+            let (x, y) = (s.foothold_x + c, s.step as f64);
+            [(x, y - 0.25), (x, y + 0.25)]
+        });
+        b.push(Series::new("", ticks.collect(), Mark::Segments, colour));
+        let feet = of(p).map(|s| (s.foothold_x, s.step as f64)).collect();
+        b.push(Series::new("", feet, Mark::Dots, colour).size(5));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 13))
-        .draw()?;
-    Ok(())
-}
-
-/// Write the 5-link figure: Δx_cp over E_[n-1], one colour per sampled swing-leg length, the
-/// samples (dots) and the regression (dashed).
-pub fn five_link_curves_figure(path: &Path, r: &FiveLinkCurvesReport) -> Result<()> {
-    let draw = |root: &Area| -> Result<()> {
-        root.fill(&WHITE)?;
-        let f = &r.capture;
-        let title = format!(
-            "footfall curves: 5-link capture boundary vs swing-leg length at touchdown (Fig 6.5), order {} regression",
-            f.order
-        );
-        let root = root.titled(&title, (FONT, 20))?;
-        let [e0, e1] = f.domain_e_j;
-        let mut ls: Vec<f64> = r.samples.iter().map(|s| s[1]).collect();
-        ls.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
-        ls.sort_by(f64::total_cmp);
-        ls.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
-        let n = 41;
-        let fit_line = |l: f64| -> Vec<(f64, f64)> {
-            (0..n)
-                .map(|i| {
-                    let e = e0 + (e1 - e0) * i as f64 / (n - 1) as f64;
-                    (e, f.regression.eval(e, l))
-                })
-                .collect()
-        };
-        let ys = r.samples.iter().map(|s| s[2]).chain(
-            ls.iter()
-                .flat_map(|&l| fit_line(l).into_iter().map(|p| p.1)),
-        );
-        let (y0, y1) = range(ys, false);
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                "curve of capture (walks on / falls back; E = pre-impact kinetic energy): dots simulated, dashed regression",
-                (FONT, 17),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(55)
-            .build_cartesian_2d(e0..e1, y0..y1)?;
-        chart
-            .configure_mesh()
-            .x_desc("pre-impact kinetic energy E_[n-1] (J)")
-            .y_desc("step Δx (m)")
-            .light_line_style(WHITE)
-            .draw()?;
-        for (k, &l) in ls.iter().enumerate() {
-            let t = if ls.len() > 1 {
-                k as f64 / (ls.len() - 1) as f64
-            } else {
-                0.0
-            };
-            let colour = HSLColor(0.66 * (1.0 - t), 0.85, 0.45);
-            chart
-                .draw_series(DashedLineSeries::new(
-                    fit_line(l),
-                    6,
-                    4,
-                    colour.stroke_width(2),
-                ))?
-                .label(format!("l_swing = {l:.3}"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                });
-            chart.draw_series(
-                r.samples
-                    .iter()
-                    .filter(|s| (s[1] - l).abs() < 1e-12)
-                    .map(|s| Circle::new((s[0], s[2]), 4, colour.filled())),
-            )?;
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT, 13))
-            .draw()?;
-        Ok(())
+    let hs = [terrain.height(x0), terrain.height(x1)];
+    let (z0, z1) = range(hs.into_iter().chain([hs[0] + 0.1, hs[1] - 0.25]), false);
+    let mut ground = Panel::new(
+        "",
+        Axis::new("x (m)").range(x0, x1),
+        Axis::new("z (m)").range(z0, z1),
+    )
+    .legend(Legend::LowerLeft);
+    let line = |a: f64, b: f64| -> Vec<(f64, f64)> {
+        (0..=50)
+            .map(|i| a + (b - a) * i as f64 / 50.0)
+            .map(|x| (x, terrain.height(x)))
+            .collect()
     };
-    write_svg(path, (1000, 700), draw)
+    ground.push(Series::new(
+        "ground",
+        line(x0, r.gap[0].max(x0)),
+        Mark::Line,
+        BLACK,
+    ));
+    ground.push(Series::new(
+        "",
+        line(r.gap[1].min(x1), x1),
+        Mark::Line,
+        BLACK,
+    ));
+    let name = format!("gap [{}, {}] m", r.gap[0], r.gap[1]);
+    ground.push(Series::new(&name, gap, Mark::Bands, RED.mix(0.25)));
+    for p in PHASES {
+        let feet = of(p).map(|s| (s.foothold_x, terrain.height(s.foothold_x)));
+        let name = format!("{} footholds", phase_name(p));
+        ground.push(Series::new(&name, feet.collect(), Mark::Dots, phase_colour(p)).size(5));
+    }
+    Figure::new(&title, (1400, 1000))
+        .add([0.0, 0.0, 1.0, 0.42], a)
+        .add([0.0, 0.42, 1.0, 0.78], b)
+        .add([0.0, 0.78, 1.0, 1.0], ground)
+        .write(path)?;
+    Ok(())
 }

@@ -17,7 +17,6 @@ mod gap_cmd;
 mod output;
 mod plan_bench;
 mod plan_cmd;
-mod plot;
 mod recorder_cmd;
 mod replay_check;
 mod sim_cmd;

@@ -110,7 +110,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             );
             return Ok(());
         }
-        crate::plot::plan_figure(path, &report, &cloud)?;
+        crate::figures::plan_figure(path, &report, &cloud)?;
         wrote_plot(path, a.json);
     }
     Ok(())

@@ -265,6 +265,18 @@ impl Figure {
         root.present().map_err(|e| err(e.to_string()))
     }
 
+    /// Write the figure to `path`: PNG when it ends in `.png`, else SVG.
+    pub fn write(&self, path: &Path) -> Result<(), PlotError> {
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+        {
+            self.png(path)
+        } else {
+            self.svg(path)
+        }
+    }
+
     /// Write `<stem>.svg` and `<stem>.png`; returns both paths.
     pub fn save(&self, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
         let (svg, png) = (stem.with_extension("svg"), stem.with_extension("png"));
@@ -339,7 +351,7 @@ where
                 min_decimal: 0,
                 max_decimal: 3,
             }
-            .print(*v)
+            .print(if v.abs() < 1e-12 { 0.0 } else { *v })
         )
     };
     let xf = move |v: &f64| if xi { integer_label(v) } else { plain(v) };
