@@ -5,12 +5,14 @@ use std::fmt::Write as _;
 use std::hint::black_box;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use footfall_model::gait::starting_gait;
-use footfall_model::poincare::{max_rel_error, step, JacobianMethod, Settings, StepData};
+use footfall_model::jacobian_accuracy::{
+    jacobian_accuracy, TightErrors, ACCURACY_TICKS, REFERENCE_FD_STEP, REFERENCE_RTOL,
+};
+use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
 use footfall_model::{AnyWalker, ModelKind, Walker};
 use indicatif::ProgressBar;
-use nalgebra::DMatrix;
 use serde::Serialize;
 
 use crate::output::{describe_slope, name_values};
@@ -69,21 +71,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
 }
 
-/// Finite-difference steps (relative to max(1, |v|)) tried for forward and central differences.
-pub const FD_STEPS: [f64; 11] = [
-    1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8,
-];
-
 /// The CGW controls of the benchmark: the gait's, with both toe impulses and all hip gains on so
 /// that every column of B is nontrivial.
 pub const CGW_BENCH_CONTROLS: [f64; 6] = [0.2, 0.3, 2.0, 1.0, 0.5, 0.2];
-
-/// Relative tolerance of the reference integration.
-pub const REFERENCE_RTOL: f64 = 1e-13;
-/// Central-difference step of the reference. The reference is Richardson-extrapolated from the
-/// steps h and h/2, (4 C(h/2) - C(h)) / 3, whose truncation error is O(h⁴): with h = 1e-3 that is
-/// ~1e-12, and the integration noise at rtol 1e-13 divided by h stays near 1e-10.
-pub const REFERENCE_FD_STEP: f64 = 1e-3;
 
 /// Untimed evaluations before each timed series.
 pub const WARMUP: usize = 5;
@@ -156,14 +146,6 @@ pub struct BenchReport {
     pub t_c: f64,
 }
 
-/// Errors of the three methods against another reference.
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct TightErrors {
-    pub analytic_error: f64,
-    pub forward_error: f64,
-    pub central_error: f64,
-}
-
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -176,9 +158,6 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-/// The best step of a sweep: (step, error, [A | B]).
-type Best = (f64, f64, DMatrix<f64>);
-
 struct Point<'a> {
     w: &'a AnyWalker,
     x: &'a [f64],
@@ -189,11 +168,6 @@ impl Point<'_> {
     fn eval(&self, d: &mut StepData, m: Option<JacobianMethod>, s: &Settings) -> Result<()> {
         step(self.w, d, self.x, self.u, m, s)?;
         Ok(())
-    }
-
-    fn jacobian(&self, d: &mut StepData, m: JacobianMethod, s: &Settings) -> Result<DMatrix<f64>> {
-        self.eval(d, Some(m), s)?;
-        Ok(d.ab())
     }
 
     /// Median wall time of one evaluation over `n` runs after `WARMUP` untimed ones.
@@ -225,40 +199,11 @@ impl Point<'_> {
         }
         Ok(median(&mut t))
     }
-
-    /// Errors of a method against the reference over the step sweep; the best (step, error).
-    fn sweep(
-        &self,
-        d: &mut StepData,
-        m: JacobianMethod,
-        base: &Settings,
-        reference: &DMatrix<f64>,
-        pb: &ProgressBar,
-    ) -> (Vec<(f64, Option<f64>)>, Option<Best>) {
-        let mut rows = Vec::new();
-        let mut best: Option<Best> = None;
-        for h in FD_STEPS {
-            let s = Settings {
-                fd_step: h,
-                ..*base
-            };
-            let jac = self.jacobian(d, m, &s).ok();
-            let err = jac.as_ref().map(|j| max_rel_error(j, reference));
-            if let (Some(e), Some(j)) = (err, jac) {
-                if best.as_ref().is_none_or(|(_, be, _)| e < *be) {
-                    best = Some((h, e, j));
-                }
-            }
-            rows.push((h, err));
-            pb.inc(1);
-        }
-        (rows, best)
-    }
 }
 
 /// Total progress ticks of a run with `n` samples.
 pub fn total_ticks(n: usize) -> u64 {
-    (2 + 1 + 2 * FD_STEPS.len() + 4 * (WARMUP + n)) as u64
+    (ACCURACY_TICKS + 4 * (WARMUP + n)) as u64
 }
 
 /// Run the benchmark. Progress goes to `pb` (use `ProgressBar::hidden()` for none).
@@ -296,51 +241,17 @@ pub fn compute(req: &BenchRequest, pb: &ProgressBar) -> Result<BenchReport> {
         )
     };
 
-    pb.set_message("reference Jacobians (rtol 1e-13)");
-    let tight = Settings {
-        tol: settings.tol.with_rtol(REFERENCE_RTOL),
-        fd_step: REFERENCE_FD_STEP,
+    let tick = &mut |stage: &str| {
+        if stage.is_empty() {
+            pb.inc(1);
+        } else {
+            pb.set_message(stage.to_string());
+        }
     };
-    let coarse = p
-        .jacobian(&mut d, JacobianMethod::Central, &tight)
-        .with_context(ctx)?;
-    let half = Settings {
-        fd_step: 0.5 * REFERENCE_FD_STEP,
-        ..tight
-    };
-    let fine = p
-        .jacobian(&mut d, JacobianMethod::Central, &half)
-        .with_context(ctx)?;
-    let reference = (fine * 4.0 - coarse) / 3.0;
-    pb.inc(1);
-    let analytic_tight = p
-        .jacobian(&mut d, JacobianMethod::Analytic, &tight)
-        .with_context(ctx)?;
-    pb.inc(1);
-    let reference_check = max_rel_error(&analytic_tight, &reference);
-
-    pb.set_message("errors");
-    let analytic = p
-        .jacobian(&mut d, JacobianMethod::Analytic, &settings)
-        .with_context(ctx)?;
-    let analytic_error = max_rel_error(&analytic, &reference);
-    pb.inc(1);
-    pb.set_message("forward-difference step sweep");
-    let (forward_sweep, fbest) =
-        p.sweep(&mut d, JacobianMethod::Forward, &settings, &reference, pb);
-    pb.set_message("central-difference step sweep");
-    let (central_sweep, cbest) =
-        p.sweep(&mut d, JacobianMethod::Central, &settings, &reference, pb);
-    let (forward_step, forward_error, forward) =
-        fbest.context("forward differences failed at every step size")?;
-    let (central_step, central_error, central) =
-        cbest.context("central differences failed at every step size")?;
-    let vs_tight_analytic = TightErrors {
-        analytic_error: max_rel_error(&analytic, &analytic_tight),
-        forward_error: max_rel_error(&forward, &analytic_tight),
-        central_error: max_rel_error(&central, &analytic_tight),
-    };
-
+    let acc = jacobian_accuracy(&w, &mut d, &x, &u, &settings, tick)
+        .with_context(ctx)?
+        .map_err(|why| anyhow!(why))?;
+    let (forward_step, central_step) = (acc.forward.best_step, acc.central.best_step);
     let n = req.samples;
     pb.set_message("timing the plain rollout");
     let rollout_s = p.time(&mut d, None, &settings, n, pb).with_context(ctx)?;
@@ -386,17 +297,17 @@ pub fn compute(req: &BenchRequest, pb: &ProgressBar) -> Result<BenchReport> {
         forward_over_analytic: forward_s / analytic_s,
         central_over_analytic: central_s / analytic_s,
         analytic_over_rollout: analytic_s / rollout_s,
-        analytic_error,
-        forward_error,
-        central_error,
+        analytic_error: acc.analytic_error,
+        forward_error: acc.forward.best_error,
+        central_error: acc.central.best_error,
         forward_step,
         central_step,
-        forward_sweep,
-        central_sweep,
+        forward_sweep: acc.forward.rows,
+        central_sweep: acc.central.rows,
         reference_rtol: REFERENCE_RTOL,
         reference_fd_step: REFERENCE_FD_STEP,
-        reference_check,
-        vs_tight_analytic,
+        reference_check: acc.reference_check,
+        vs_tight_analytic: acc.vs_tight_analytic,
         accepted_steps: stats.accepted,
         rejected_steps: stats.rejected,
         rhs_evals: stats.rhs_evals,
@@ -518,6 +429,7 @@ pub fn render(r: &BenchReport) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use footfall_model::jacobian_accuracy::FD_STEPS;
 
     #[test]
     fn median_of_odd_and_even() {

@@ -28,6 +28,7 @@ pub mod ad;
 pub mod chain;
 pub mod gait;
 pub mod integrate;
+pub mod jacobian_accuracy;
 pub mod models;
 pub mod poincare;
 pub mod terrain;
