@@ -391,8 +391,6 @@ pub fn render_five_link(r: &FiveLinkCurvesReport) -> String {
     s
 }
 
-/// Write the 5-link figure: Δx_cp over E_[n-1], one colour per sampled swing-leg length, the
-
 #[cfg(test)]
 mod tests {
     use super::*;

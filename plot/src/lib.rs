@@ -344,15 +344,12 @@ where
         .map_err(e)?;
     let (xi, yi) = (p.x.integers, p.y.integers);
     let plain = |v: &f64| {
-        format!(
-            "{}",
-            plotters::data::float::FloatPrettyPrinter {
-                allow_scientific: true,
-                min_decimal: 0,
-                max_decimal: 3,
-            }
-            .print(if v.abs() < 1e-12 { 0.0 } else { *v })
-        )
+        plotters::data::float::FloatPrettyPrinter {
+            allow_scientific: true,
+            min_decimal: 0,
+            max_decimal: 3,
+        }
+        .print(if v.abs() < 1e-12 { 0.0 } else { *v })
     };
     let xf = move |v: &f64| if xi { integer_label(v) } else { plain(v) };
     let yf = move |v: &f64| if yi { integer_label(v) } else { plain(v) };

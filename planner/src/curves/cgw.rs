@@ -63,8 +63,6 @@ pub struct CgwCurvesReport {
 }
 
 /// The thesis' CGW with policy U ([`default_policy`]: K_p2 = 100, K_d2 = 20, x_step^d = 0.5 m).
-
-/// The thesis' CGW with policy U ([`default_policy`]: K_p2 = 100, K_d2 = 20, x_step^d = 0.5 m).
 pub fn thesis_cgw() -> Result<CompassGait, CurvesError> {
     Ok(model_at(CompassGait::thesis(Terrain::flat()), || {
         "building the thesis CGW".into()

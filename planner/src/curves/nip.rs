@@ -384,6 +384,9 @@ pub fn nip_curve_lines(
     super::curve_lines(f, dzs, n, &super::serial_map, &exact)
 }
 
+/// A line through (θ, θ̇) points.
+pub type Polyline = Vec<(f64, f64)>;
+
 /// What the `footfall curves --model nip` figure draws besides the report: the exact curves and
 /// their fits at [`CAPTURE_DZ`] and [`EQUAL_DZ`], and the phase portrait's energy contours.
 #[derive(Debug, Clone)]
@@ -391,7 +394,7 @@ pub struct NipFigure {
     pub capture_lines: Vec<CurveLine>,
     pub equal_lines: Vec<CurveLine>,
     /// The contours at [`LEVELS`], each as its polylines.
-    pub levels: Vec<(f64, Vec<Vec<(f64, f64)>>)>,
+    pub levels: Vec<(f64, Vec<Polyline>)>,
     /// The separatrix E = mgl and the pre-impact level E⁻ of the Fig 5.4 cases.
     pub separatrix: Vec<Vec<(f64, f64)>>,
     pub e_minus: Vec<Vec<(f64, f64)>>,
