@@ -13,7 +13,7 @@ use footfall_model::poincare::{JacobianMethod, Settings};
 use footfall_model::{ModelKind, Terrain, Walker};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
 use footfall_planner::walk::{walk_problem, WalkProblem, WalkSettings};
-use footfall_planner::{solve, Plan, Status, StepEval, StepModel};
+use footfall_planner::{solve, Plan, Status};
 use serde::Serialize;
 
 use crate::args::{MethodArg, ModelArg};
@@ -208,29 +208,14 @@ pub fn solve_problem(p: &mut WalkProblem) -> Result<Plan> {
     solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).context("solving the plan")
 }
 
-/// The energies J at x_1..N of the seed: the problem's seed controls (clamped to the bounds, as
-/// the solver does) rolled out from x_0 with `p.model.step`. This is the iteration-0 rollout of
-/// the solver, without its Jacobians. NaN from a step on where the seed does not walk.
+/// The energies J at x_1..N of the problem's seed, as the solver's iteration 0 sees them.
 pub fn seed_energies(p: &mut WalkProblem) -> Vec<f64> {
-    let n = p.seed.len();
-    let mut eval = StepEval::new(p.model.nx(), p.model.nu());
-    let mut x = p.x0.clone();
-    let mut out = Vec::with_capacity(n);
-    for u in &p.seed {
-        let mut u = u.clone();
-        if let Some(b) = &p.options.bounds {
-            for j in 0..u.len() {
-                u[j] = u[j].clamp(b.lower[j], b.upper[j]);
-            }
-        }
-        if p.model.step(&x, &u, false, &mut eval).is_err() {
-            break;
-        }
-        x.copy_from(&eval.x_next);
-        out.push(eval.energy);
-    }
-    out.resize(n, f64::NAN);
-    out
+    footfall_planner::rollout::seed_energies(
+        &mut p.model,
+        &p.x0,
+        &p.seed,
+        p.options.bounds.as_ref(),
+    )
 }
 
 /// A status as its JSON tag and, when infeasible, the reason.

@@ -15,6 +15,7 @@ pub mod gap;
 pub mod mpc;
 pub mod problem;
 pub mod qp;
+pub mod rollout;
 pub mod seed;
 pub mod slq;
 pub mod terrain_cost;
