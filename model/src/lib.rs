@@ -33,6 +33,7 @@ pub mod camera;
 pub mod chain;
 pub mod gait;
 pub mod integrate;
+pub mod jacobian_accuracy;
 pub mod models;
 pub mod poincare;
 pub mod terrain;

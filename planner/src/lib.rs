@@ -9,6 +9,7 @@
 
 pub mod boundary;
 pub mod capture;
+pub mod curves;
 pub mod energy;
 pub mod energy_cgw;
 pub mod energy_five_link;
@@ -17,6 +18,7 @@ pub mod gap;
 pub mod mpc;
 pub mod problem;
 pub mod qp;
+pub mod rollout;
 pub mod seed;
 pub mod slq;
 pub mod terrain_cost;
