@@ -2,6 +2,10 @@
 
 use std::process::{Command, Output};
 
+/// The planner tests' checks of a plan apart from the solver (objective, projected gradient).
+#[path = "../../planner/tests/common/mod.rs"]
+mod plan_checks;
+
 fn footfall(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_footfall"))
         .args(args)
@@ -419,6 +423,12 @@ fn plan_rejects_bad_steps_and_start() {
 
 #[test]
 fn plan_five_link_over_the_box() {
+    use footfall_model::gait::starting_gait;
+    use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
+    use footfall_model::{ModelKind, Terrain};
+    use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
+    use footfall_planner::walk::{walk_problem, WalkSettings};
+    use nalgebra::DVector;
     let boxed = terrain_file("box.toml");
     let v = json(&footfall(&[
         "plan",
@@ -430,12 +440,68 @@ fn plan_five_link_over_the_box() {
         "4",
         "--json",
     ]));
-    assert!(
-        matches!(v["status"].as_str(), Some("converged" | "max_iterations")),
-        "{v}"
-    );
-    assert_eq!(numbers(&v["footholds_x"]).len(), 4);
+    assert_eq!(v["status"], "converged", "{v}");
     assert_eq!(v["control_names"].as_array().unwrap().len(), 6);
+    let footholds = numbers(&v["footholds_x"]);
+    assert_eq!(footholds.len(), 4);
+    // The reported plan is what its controls do: stepping the model here from the reported x_0
+    // with the reported controls gives the reported states (to the integrator's tolerance).
+    let text = std::fs::read_to_string(&boxed).unwrap();
+    let terrain = Terrain::from_toml_str(&text).unwrap();
+    let (w, gait) =
+        starting_gait(ModelKind::FiveLink, terrain.slope, &Settings::default()).unwrap();
+    let w = w.on(terrain.clone());
+    let states: Vec<Vec<f64>> = v["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(numbers)
+        .collect();
+    let controls: Vec<Vec<f64>> = v["controls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(numbers)
+        .collect();
+    let mut d = StepData::new(&w);
+    let mut x = states[0].clone();
+    for (k, u) in controls.iter().enumerate() {
+        step(&w, &mut d, &x, u, None, &Settings::default()).unwrap();
+        x.copy_from_slice(&d.x_next);
+        let err = x
+            .iter()
+            .zip(&states[k + 1])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-6, "step {k}: {x:?} vs {:?}", states[k + 1]);
+        assert!((x[0] + x[1] - footholds[k]).abs() < 1e-6);
+    }
+    // SLQ did the work, checked apart from it: the same problem as `plan_cmd::setup` builds
+    // (its cost recomputed from the reported controls is the reported cost), the gait's controls
+    // are not stationary in it and the reported controls are, to first order (projected
+    // gradient by central differences at most a tenth of the seed's)
+    let cloud = CostCloud::from_terrain_in(&terrain, -1.0, 8.0, &DeriveParams::default());
+    let ws = WalkSettings::for_model(ModelKind::FiveLink, 4, 0.0);
+    let mut p = walk_problem(w, &gait, &cloud, &ws, JacobianMethod::Analytic).unwrap();
+    let u: Vec<DVector<f64>> = controls
+        .iter()
+        .map(|c| DVector::from_column_slice(c))
+        .collect();
+    let cost = v["cost"].as_f64().unwrap();
+    let recomputed = plan_checks::objective(&mut p, &u).unwrap();
+    assert!(
+        (recomputed - cost).abs() <= 1e-9 * cost.abs().max(1.0),
+        "{recomputed} vs {cost}"
+    );
+    let seed = p.seed.clone();
+    let g_seed = plan_checks::projected_gradient(&mut p, &seed);
+    let g_plan = plan_checks::projected_gradient(&mut p, &u);
+    assert!(
+        g_seed > 1e-2 && g_plan < 0.1 * g_seed,
+        "gradient {g_seed} -> {g_plan}"
+    );
+    let costs = numbers(&v["cost_per_iteration"]);
+    assert!(costs[costs.len() - 1] < costs[0], "{costs:?}");
 }
 
 #[test]

@@ -104,8 +104,37 @@ fn cgw_matches_3_22_to_3_24() {
             close(&table.coriolis_matrix(&th, &dth), &cm) < 1e-12,
             "C at {s:?}"
         );
-        // and the printed C11, C22 entries agree with it
-        assert!((cm[(0, 0)] + (c1 + c2) * s[1].sin() * dth[1]).abs() < 1e-12);
+        // Independently of both: the Christoffel symbols of (3.22)'s M, differentiated here
+        // by central differences, C_ij = Σ_k ½ (∂M_ij/∂θ_k + ∂M_ik/∂θ_j - ∂M_jk/∂θ_i) θ̇_k.
+        // The step h = 1e-5 leaves a truncation error of order h² |M'''| ≈ 1e-10 · c.
+        let m_of = |t: [f64; 2]| {
+            let cs = t[1].cos();
+            [
+                [2.0 * (c1 + c2) * (1.0 + cs) + c3, c1 + (c1 + c2) * cs],
+                [c1 + (c1 + c2) * cs, c1],
+            ]
+        };
+        let hd = 1e-5;
+        let dm = |i: usize, j: usize, k: usize| {
+            let (mut up, mut down) = (th, th);
+            up[k] += hd;
+            down[k] -= hd;
+            (m_of(up)[i][j] - m_of(down)[i][j]) / (2.0 * hd)
+        };
+        let christoffel = DMatrix::from_fn(2, 2, |i, j| {
+            (0..2)
+                .map(|k| 0.5 * (dm(i, j, k) + dm(i, k, j) - dm(j, k, i)) * dth[k])
+                .sum::<f64>()
+        });
+        let scale = (c1 + c2) * (dth[0].abs() + dth[1].abs()).max(1.0);
+        assert!(
+            close(&table.coriolis_matrix(&th, &dth), &christoffel) < 1e-8 * scale,
+            "C vs the Christoffel symbols of (3.22) at {s:?}:\n{christoffel}"
+        );
+        // and the printed (3.23)'s C11 = -(c1 + c2) sin θ2 θ̇2 and C22 = 0 are right
+        let c11 = -(c1 + c2) * s[1].sin() * dth[1];
+        assert!((christoffel[(0, 0)] - c11).abs() < 1e-8 * scale);
+        assert!(christoffel[(1, 1)].abs() < 1e-8 * scale);
         let g = DVector::from_column_slice(&[
             k.c4 * s[0].sin() + k.c5 * (s[0] + s[1]).sin(),
             k.c5 * (s[0] + s[1]).sin(),

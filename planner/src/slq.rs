@@ -109,6 +109,10 @@ pub struct IterationLog {
     pub time_s: f64,
     /// Footholds of the iterate, f(x_1..N).
     pub footholds: Vec<f64>,
+    /// Steps linearized (P evaluated with A, B) since the previous line: for iteration 0 the
+    /// seed's rollout (N cold, 1 for a warm start that reuses N-1), then the line search and the
+    /// accepted iterate's linearization.
+    pub linearizations: usize,
 }
 
 /// An N-step plan: per step u*, x*, K and the predictions, plus how the solve went.
@@ -269,6 +273,10 @@ fn solve_from<M: StepModel>(
         u0.iter_mut().for_each(|u| b.clamp(u));
     }
     let mut eval = StepEval::new(model.nx(), model.nu());
+    let model = &mut Counting {
+        model,
+        linearized: 0,
+    };
     // steps 1-3: the seed's rollout, linearization and cost
     let first = match previous {
         Some(p) => shifted_rollout(model, cost, x0, &u0, p, &mut eval),
@@ -287,7 +295,14 @@ fn solve_from<M: StepModel>(
         }
         Err(e) => return Err(e),
     };
-    let mut log = vec![log_line(0, &cur, cost, 0.0, 0.0, opts.mu_init, start)];
+    let mut log = vec![log_line(
+        0,
+        &cur,
+        cost,
+        (0.0, 0.0, opts.mu_init),
+        model,
+        start,
+    )];
     let mut mu = opts.mu_init;
     let mut status = Status::MaxIterations;
     let mut last_gains: Option<Gains> = None;
@@ -321,7 +336,14 @@ fn solve_from<M: StepModel>(
                 let improvement = (cur.cost - next.cost) / cur.cost.abs().max(1.0);
                 cur = next;
                 mu = (mu / opts.mu_factor).max(opts.mu_min);
-                log.push(log_line(it, &cur, cost, gains.uff_norm, alpha, mu, start));
+                log.push(log_line(
+                    it,
+                    &cur,
+                    cost,
+                    (gains.uff_norm, alpha, mu),
+                    model,
+                    start,
+                ));
                 last_gains = Some(gains);
                 if improvement < opts.tol_cost {
                     status = Status::Converged;
@@ -438,16 +460,16 @@ fn infeasible(
     }
 }
 
-fn log_line(
+fn log_line<M: StepModel>(
     it: usize,
     r: &Rollout,
     cost: &Cost,
-    uff: f64,
-    alpha: f64,
-    mu: f64,
+    (uff, alpha, mu): (f64, f64, f64),
+    model: &mut Counting<'_, M>,
     start: Instant,
 ) -> IterationLog {
     IterationLog {
+        linearizations: std::mem::take(&mut model.linearized),
         iteration: it,
         cost: r.cost,
         uff_norm: uff,
@@ -823,6 +845,34 @@ fn active_set_box_qp(
         }
     }
     DVector::from_fn(m, |j, _| x[j].clamp(lo[j], hi[j]))
+}
+
+/// The model as the solver sees it: counts the steps it linearizes, for the iteration log.
+struct Counting<'a, M> {
+    model: &'a mut M,
+    linearized: usize,
+}
+
+impl<M: StepModel> StepModel for Counting<'_, M> {
+    fn nx(&self) -> usize {
+        self.model.nx()
+    }
+    fn nu(&self) -> usize {
+        self.model.nu()
+    }
+    fn step(
+        &mut self,
+        x: &DVector<f64>,
+        u: &DVector<f64>,
+        jacobians: bool,
+        out: &mut StepEval,
+    ) -> Result<(), PlanError> {
+        self.linearized += usize::from(jacobians);
+        self.model.step(x, u, jacobians, out)
+    }
+    fn energy(&self, x: &DVector<f64>) -> f64 {
+        self.model.energy(x)
+    }
 }
 
 /// A and B along a rollout's own states and controls (the same inputs give the same states).

@@ -11,6 +11,9 @@ use footfall_planner::walk::{walk_problem, WalkSettings};
 use footfall_planner::{solve, Status};
 use nalgebra::DVector;
 
+mod common;
+use common::{objective, projected_gradient};
+
 const BOX: &str = include_str!("../../deploy/terrains/box.toml");
 
 /// A 5 cm box, 30 cm long, on flat ground.
@@ -214,32 +217,68 @@ fn slq_from_the_seed_does_not_raise_the_cost() {
         let ws = WalkSettings::for_model(kind, n, 0.0);
         let mut p = walk_problem(w, &gait, &cloud, &ws, JacobianMethod::Analytic).unwrap();
         let u0: Vec<DVector<f64>> = seed.controls();
-        let t0 = std::time::Instant::now();
         let plan = solve(&mut p.model, &p.cost, &p.x0, &u0, &p.options).unwrap();
-        println!(
-            "{kind:?}: {:?} in {} iterations, cost {} -> {}, {:?}",
-            plan.status,
-            plan.iterations(),
-            plan.log[0].cost,
-            plan.cost,
-            t0.elapsed()
-        );
-        assert!(
-            matches!(plan.status, Status::Converged | Status::MaxIterations),
-            "{:?}",
-            plan.status
-        );
+        assert_eq!(plan.status, Status::Converged, "{kind:?}: {:?}", plan.log);
         // the seed's rollout is SLQ's iteration 0: the seed walks
         for (a, b) in plan.log[0].footholds.iter().zip(&seed.footholds) {
             assert!((a - b).abs() < 1e-9, "{a} vs {b}");
         }
-        assert!(plan.cost <= plan.log[0].cost);
-        // the nominal seed hits the box, whose cost the seed and the plan avoid
-        let nominal = solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).unwrap();
-        println!(
-            "{kind:?} from the gait's controls: {:?}, cost {}",
-            nominal.status, nominal.cost
+        // the costs recomputed here, by stepping the model, apart from the solver
+        let seed_cost = objective(&mut p, &u0).unwrap();
+        let plan_cost = objective(&mut p, &plan.u).unwrap();
+        assert!((seed_cost - plan.log[0].cost).abs() <= 1e-9 * seed_cost.abs().max(1.0));
+        assert!((plan_cost - plan.cost).abs() <= 1e-9 * plan_cost.abs().max(1.0));
+        assert!(
+            plan_cost <= seed_cost,
+            "{kind:?}: {seed_cost} -> {plan_cost}"
         );
+        // and SLQ improved on the seed, not just kept it: the seed is not stationary, the plan
+        // is to first order (projected gradient by central differences of the recomputed
+        // objective at most a tenth of the seed's; SLQ returning its seed keeps the seed's)
+        let g_seed = projected_gradient(&mut p, &u0);
+        let g_plan = projected_gradient(&mut p, &plan.u);
+        assert!(
+            g_seed > 1.0,
+            "{kind:?}: the seed is already stationary ({g_seed})"
+        );
+        assert!(
+            g_plan < 0.1 * g_seed,
+            "{kind:?}: projected gradient {g_seed} at the seed, {g_plan} at the plan"
+        );
+        // The nominal seed (the gait's controls) hits the box: one of its footholds is on the
+        // box (its top or, for the CGW, its face at 1.6 m), and it starts SLQ from a worse cost
+        // than the seed does.
+        let nominal = solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).unwrap();
+        let (box_start, box_end) = (terrain.kinks()[0], terrain.kinks()[1]);
+        assert!(
+            nominal.log[0]
+                .footholds
+                .iter()
+                .any(|&f| f >= box_start - 1e-9 && f <= box_end),
+            "{kind:?}: the nominal footholds {:?} miss the box",
+            nominal.log[0].footholds
+        );
+        assert!(
+            nominal.log[0].cost > seed_cost,
+            "{kind:?}: nominal {} vs seed {seed_cost}",
+            nominal.log[0].cost
+        );
+        // The seed keeps its feet clear of the box's edges. So does the 5-link's plan; the CGW's
+        // plan puts foothold 2 back on the box's face at 1.6 m, where the nominal walk lands
+        // (the terrain-cost polynomials are fitted around the nominal footholds), so for it only
+        // the seed's clearance is asserted.
+        let clear = |f: &[f64]| {
+            f.iter().all(|&f| {
+                terrain
+                    .kinks()
+                    .iter()
+                    .all(|k| (f - k).abs() >= s.edge_margin)
+            })
+        };
+        assert!(clear(&seed.footholds), "{:?}", seed.footholds);
+        if kind == ModelKind::FiveLink {
+            assert!(clear(&plan.footholds), "{:?}", plan.footholds);
+        }
     }
 }
 

@@ -7,6 +7,9 @@ use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
 use footfall_planner::walk::{walk_problem, WalkProblem, WalkSettings};
 use footfall_planner::{solve, Plan, Status};
 
+mod common;
+use common::{objective, projected_gradient};
+
 const BAND: &str = include_str!("../../deploy/terrains/cgw-cost-band.toml");
 const BOX: &str = include_str!("../../deploy/terrains/box.toml");
 
@@ -128,16 +131,69 @@ fn an_unreachable_terrain_is_infeasible_not_a_panic() {
 
 #[test]
 fn five_link_plans_over_flat_ground_and_a_box() {
-    for text in [include_str!("../../deploy/terrains/flat.toml"), BOX] {
-        let (mut p, _, _) = problem(ModelKind::FiveLink, text, 6, 0.0);
+    for (name, text) in [
+        ("flat", include_str!("../../deploy/terrains/flat.toml")),
+        ("box", BOX),
+    ] {
+        let (mut p, gait, _) = problem(ModelKind::FiveLink, text, 6, 0.0);
         let plan = plan(&mut p);
+        assert_eq!(plan.status, Status::Converged, "{name}: {:?}", plan.log);
+        // the returned plan is what its controls do: its cost recomputed here by stepping the
+        // model agrees with the solver's
+        let seed = p.seed.clone();
+        let seed_cost = objective(&mut p, &seed).unwrap();
+        let plan_cost = objective(&mut p, &plan.u).unwrap();
         assert!(
-            matches!(plan.status, Status::Converged | Status::MaxIterations),
-            "{:?}",
-            plan.status
+            (plan_cost - plan.cost).abs() <= 1e-9 * plan.cost.abs().max(1.0),
+            "{name}: recomputed {plan_cost} vs {}",
+            plan.cost
         );
-        assert!(plan.cost <= plan.log[0].cost);
+        assert!(plan_cost <= seed_cost, "{name}: {seed_cost} -> {plan_cost}");
+        // It is a plan, not the seed: the seed (the gait's controls) is not stationary on either
+        // terrain, and the plan is, to first order (the projected gradient, by central
+        // differences of the recomputed objective, at most a tenth of the seed's; an SLQ that
+        // returns its seed has the seed's).
+        let (g_seed, g_plan) = (
+            projected_gradient(&mut p, &seed),
+            projected_gradient(&mut p, &plan.u),
+        );
+        assert!(
+            g_seed > 1e-2,
+            "{name}: the seed is already stationary ({g_seed})"
+        );
+        assert!(
+            g_plan < 0.1 * g_seed,
+            "{name}: projected gradient {g_seed} at the seed, {g_plan} at the plan"
+        );
+        // it walks forward, and the heavily weighted last step (q_final 1e3 on the step
+        // length) regains the gait's step to 1 %
         assert_eq!(plan.footholds.len(), 6);
+        assert!(
+            plan.footholds.windows(2).all(|w| w[1] > w[0]),
+            "{:?}",
+            plan.footholds
+        );
+        let last = plan.x.last().unwrap();
+        assert!(
+            (last[1] - gait.x[1]).abs() < 0.01 * gait.x[1],
+            "{name}: last step {} vs the gait's {}",
+            last[1],
+            gait.x[1]
+        );
+        if name == "flat" {
+            // nothing to avoid on level ground: the footholds stay the gait's, to within 1 cm
+            for (a, b) in plan.footholds.iter().zip(&p.nominal_footholds) {
+                assert!((a - b).abs() < 0.01, "flat: foothold {a} vs nominal {b}");
+            }
+        } else {
+            // Over the box the gait's controls track far worse than on level ground (where the
+            // seed's cost is a tenth of a unit and stationary to 1e-1); the plan removes at
+            // least 99 % of the seed's cost.
+            assert!(
+                plan_cost < 0.01 * seed_cost,
+                "box: cost {seed_cost} -> {plan_cost}"
+            );
+        }
     }
 }
 
@@ -206,6 +262,15 @@ fn solve_warm_reuses_the_shifted_linearization_exactly() {
     )
     .unwrap();
     let warm = footfall_planner::solve_warm(&mut p.model, &p.cost, &cold, &p.options, &[]).unwrap();
+    // The reuse, counted: the seed's rollout linearizes all N = 10 steps cold, and only the
+    // new last step warm (the N-1 shifted steps take the previous plan's A, B).
+    assert_eq!(cold.log[0].linearizations, 10);
+    assert_eq!(plain.log[0].linearizations, 10);
+    assert_eq!(warm.log[0].linearizations, 1, "{:?}", warm.log[0]);
+    // after the first rollout both solve the same way
+    for (a, b) in plain.log.iter().zip(&warm.log).skip(1) {
+        assert_eq!(a.linearizations, b.linearizations);
+    }
     // reusing A, B of the unchanged steps changes nothing but the time
     assert_eq!(plain.u, warm.u);
     assert_eq!(plain.x, warm.x);

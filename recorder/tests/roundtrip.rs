@@ -74,8 +74,17 @@ fn recorded_messages_read_back_and_replay_byte_for_byte() {
         "{}",
         r.recording
     );
-    // the recording spans 1.5 s; at rate 3 the replay takes about 0.5 s
-    assert!(r.wall_s > 0.4 && r.wall_s < 1.5, "{}", r.wall_s);
+    // Paced replay cannot run ahead of the recorded times: the messages span (last - first)
+    // log time, so at rate 3 the replay takes at least a third of that. No upper bound: how
+    // much longer a busy machine takes is a timing, and timings are not asserted in tests.
+    let times = || got.messages.iter().map(|m| m.log_time);
+    let span_s = (times().max().unwrap() - times().min().unwrap()) as f64 * 1e-9;
+    assert!(span_s > 1.0, "the walk spans {span_s} s");
+    assert!(
+        r.wall_s >= span_s / 3.0 * 0.99,
+        "{} s for {span_s} s at rate 3",
+        r.wall_s
+    );
     wait_for(sent.total() as u64, || {
         arrived
             .lock()
