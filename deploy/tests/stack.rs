@@ -111,6 +111,68 @@ fn the_walker_crosses_a_course_seen_only_online_and_the_plan_adapts() {
 }
 
 #[test]
+fn the_five_link_walks_on_flat_ground_and_over_the_box_course() {
+    use footfall_model::gait::starting_gait;
+    use footfall_model::poincare::Settings;
+    use footfall_model::ModelKind;
+    let (_, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
+    let step = gait.step_length_m;
+    // Level ground, 12 steps: no fall, every step forward and short of a lunge, and on average
+    // the gait's own step (the planner tracks the gait where there is nothing to avoid).
+    let flat = sim(
+        &[
+            "--model",
+            "five-link",
+            "--terrain",
+            "deploy/terrains/flat.toml",
+            "--steps",
+            "12",
+        ],
+        &run_dir("five-flat"),
+    );
+    assert_eq!(flat["falls"], 0, "{flat:#}");
+    assert_eq!(flat["ending"], "steps_done", "{flat:#}");
+    assert_eq!(flat["steps"], 12, "{flat:#}");
+    let f = footholds(&flat);
+    assert!(
+        f.windows(2)
+            .all(|w| w[1] - w[0] > 0.0 && w[1] - w[0] < 2.0 * step),
+        "{f:?}"
+    );
+    let mean = (f[f.len() - 1] - f[0]) / (f.len() - 1) as f64;
+    assert!(
+        (mean - step).abs() < 0.02 * step,
+        "mean step {mean} vs the gait's {step}: {f:?}"
+    );
+    // The box course (a 3 cm box from 1.6 to 1.9 m): it walks to the end without a fall, puts
+    // a foot on the box or beyond it, and no foot within the seeder's 3 cm edge margin of the
+    // box's faces.
+    let boxed = sim(
+        &[
+            "--model",
+            "five-link",
+            "--terrain",
+            "deploy/terrains/box.toml",
+        ],
+        &run_dir("five-box"),
+    );
+    assert_eq!(boxed["falls"], 0, "{boxed:#}");
+    assert_eq!(boxed["reached_end"], true, "{boxed:#}");
+    assert_eq!(boxed["plans_invalid"], 0, "{boxed:#}");
+    let f = footholds(&boxed);
+    assert!(f.iter().any(|&x| x > 1.9), "{f:?}");
+    for x in &f {
+        for edge in [1.6, 1.9] {
+            assert!(
+                (x - edge).abs() >= 0.03,
+                "foothold {x} at the box's edge {edge}: {f:?}"
+            );
+        }
+    }
+    assert!(boxed["distance_m"].as_f64().unwrap() > 1.9, "{boxed:#}");
+}
+
+#[test]
 fn lockstep_runs_are_deterministic() {
     let a = sim(&["--steps", "8", "--seed", "7"], &run_dir("det-a"));
     let b = sim(&["--steps", "8", "--seed", "7"], &run_dir("det-b"));
