@@ -1158,7 +1158,41 @@ mod tests {
         assert_eq!(r.capture.coefficients.len(), 5);
         assert_eq!(r.capture.coefficients[0].len(), 5);
         assert_eq!(r.equal_energy.coefficients.len(), 3);
-        assert!(r.capture.max_fit_error_m.is_finite());
+        // the fit, judged off its 9 × 9 training grid (15 coefficients on at most 81 points):
+        // at the centres of the grid's cells against the exact curve, no worse than twice its
+        // worst training error and within 5 % of the curve's span there
+        let nip = thesis_nip().unwrap();
+        let (e, z) = (r.capture.domain_e_j, r.capture.domain_dz_m);
+        let (he, hz) = ((e[1] - e[0]) / 16.0, (z[1] - z[0]) / 16.0);
+        let held = sample_curve(
+            &nip,
+            Curve::Capture,
+            (e[0] + he, e[1] - he),
+            (z[0] + hz, z[1] - hz),
+            8,
+            8,
+            &mut |_, _| {},
+        );
+        assert!(held.len() > 32, "{} held-out points", held.len());
+        let fit = &r.capture.regression;
+        let worst = held
+            .iter()
+            .map(|p| (fit.eval(p[0], p[1]) - p[2]).abs())
+            .fold(0.0, f64::max);
+        let rms = (held
+            .iter()
+            .map(|p| (fit.eval(p[0], p[1]) - p[2]).powi(2))
+            .sum::<f64>()
+            / held.len() as f64)
+            .sqrt();
+        let span = held.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max)
+            - held.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+        assert!(
+            worst <= 2.0 * r.capture.max_fit_error_m,
+            "held-out {worst} vs training {}",
+            r.capture.max_fit_error_m
+        );
+        assert!(rms < 0.05 * span, "held-out rms {rms} vs span {span}");
         // table_error samples the same grid as our own samples: the points compared agree
         assert_eq!(r.table_c1_points, r.capture.samples);
         assert_eq!(r.table_c2_points, r.equal_energy.samples);

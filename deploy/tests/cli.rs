@@ -175,6 +175,55 @@ fn step_json_from_the_starting_gait() {
 
 #[test]
 fn step_with_given_state_and_central_differences() {
+    let run = |method: &str| {
+        json(&footfall(&[
+            "step",
+            "--model",
+            "cgw",
+            "--slope",
+            "0.0523599",
+            "--state",
+            "0,0.53,-1.49,-0.31",
+            "--control",
+            "0,0.3,2,1,0.5,0.2",
+            "--method",
+            method,
+            "--json",
+        ]))
+    };
+    let (central, analytic) = (run("central"), run("analytic"));
+    // the given state and control are the ones stepped
+    assert_eq!(central["state_source"], "given");
+    assert_eq!(numbers(&central["state"]), vec![0.0, 0.53, -1.49, -0.31]);
+    assert_eq!(
+        numbers(&central["control"]),
+        vec![0.0, 0.3, 2.0, 1.0, 0.5, 0.2]
+    );
+    // the same step either way, and the new stance foot is the old swing foot: x_stance' =
+    // x_stance + step
+    let x_next = numbers(&central["x_next"]);
+    assert_eq!(x_next, numbers(&analytic["x_next"]));
+    assert!((x_next[0] - 0.53).abs() < 1e-12, "{x_next:?}");
+    // central differences of P agree with the analytic Jacobians (App. B), an independent
+    // computation, to the differences' truncation and rounding error (relative 1e-5 of the
+    // largest entry), and are not trivially zero
+    let mat = |v: &serde_json::Value| -> Vec<Vec<f64>> {
+        v.as_array().unwrap().iter().map(numbers).collect()
+    };
+    for key in ["a", "b"] {
+        let (c, a) = (mat(&central[key]), mat(&analytic[key]));
+        let scale = a.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(scale > 1e-3, "{key} = {a:?}");
+        for (rc, ra) in c.iter().zip(&a) {
+            for (x, y) in rc.iter().zip(ra) {
+                assert!(
+                    (x - y).abs() <= 1e-5 * scale,
+                    "{key}: central {x} vs analytic {y}"
+                );
+            }
+        }
+    }
+    // the human output shows the same step
     let o = footfall(&[
         "step",
         "--model",
@@ -190,10 +239,7 @@ fn step_with_given_state_and_central_differences() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
-    assert!(
-        text.contains("central differences") && text.contains("A = ") && text.contains("(given)"),
-        "{text}"
-    );
+    assert!(text.contains(&format!("{:.6}", x_next[1])), "{text}");
 }
 
 #[test]
@@ -261,6 +307,59 @@ fn temp_dir(tag: &str) -> std::path::PathBuf {
         std::env::temp_dir().join(format!("footfall-cli-{tag}-{}-{nanos}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("create a temp dir");
     dir
+}
+
+/// A `footfall curves` fit rebuilt from its JSON and compared with the NIP's exact curve on a
+/// held-out grid (the centres of a 20 × 20 grid's cells inside the fit's domain): max and RMS
+/// error and the exact curve's span there, m.
+fn held_out_errors(
+    f: &serde_json::Value,
+    curve: footfall_planner::energy::Curve,
+) -> (f64, f64, f64) {
+    use footfall_model::models::InvertedPendulum;
+    use footfall_model::Terrain;
+    use footfall_planner::energy::{sample_curve, Regression};
+    let c: Vec<Vec<f64>> = f["coefficients"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(numbers)
+        .collect();
+    let (mu, sigma) = (numbers(&f["mu"]), numbers(&f["sigma"]));
+    let r = Regression {
+        order: c.len() - 1,
+        mu_e: mu[0],
+        sigma_e: sigma[0],
+        mu_dz: mu[1],
+        sigma_dz: sigma[1],
+        c,
+    };
+    let (e, z) = (numbers(&f["domain_e_j"]), numbers(&f["domain_dz_m"]));
+    let n = 20;
+    let (he, hz) = (
+        (e[1] - e[0]) / (2 * n) as f64,
+        (z[1] - z[0]) / (2 * n) as f64,
+    );
+    let nip = InvertedPendulum::thesis(Terrain::flat()).unwrap();
+    let held = sample_curve(
+        &nip,
+        curve,
+        (e[0] + he, e[1] - he),
+        (z[0] + hz, z[1] - hz),
+        n,
+        n,
+        &mut |_, _| {},
+    );
+    assert!(held.len() > n * n / 2, "{} held-out points", held.len());
+    let d: Vec<f64> = held
+        .iter()
+        .map(|p| (r.eval(p[0], p[1]) - p[2]).abs())
+        .collect();
+    let max = d.iter().copied().fold(0.0, f64::max);
+    let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
+    let span = held.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max)
+        - held.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    (max, rms, span)
 }
 
 fn numbers(v: &serde_json::Value) -> Vec<f64> {
@@ -565,11 +664,6 @@ fn gap_json_crosses_the_default_gap() {
     assert_eq!(v["fell"], false, "{v}");
     let n = v["crossing_step"].as_u64().unwrap();
     assert!(n > 2, "crossing step {n}");
-    let after = v["energy_after_j"].as_f64().unwrap();
-    assert!(
-        (after - 10.5).abs() < 1.0,
-        "energy after the crossing {after}"
-    );
     assert_eq!(numbers(&v["gap"]), vec![3.0, 3.75]);
     let steps = v["steps"].as_array().unwrap();
     assert!(steps.len() as u64 > n);
@@ -577,6 +671,37 @@ fn gap_json_crosses_the_default_gap() {
         for key in ["step", "energy_j", "foothold_x", "phase"] {
             assert!(s.get(key).is_some(), "missing key {key} in {s}");
         }
+    }
+    // The energies, from physics rather than from a past run: the crossing step's energy minus
+    // what the crossing lost is the energy after it; the walker still has more than mgl (it
+    // vaults the next leg: a NIP below mgl falls back from any level step); and the nominal
+    // steps after the crossing approach the nominal energy monotonically (the nominal step is
+    // the steady step of that energy, a stable fixed point).
+    let energy = |k: usize| steps[k]["energy_j"].as_f64().unwrap();
+    let nominal = v["nominal_energy_j"].as_f64().unwrap();
+    let mgl = v["mgl_j"].as_f64().unwrap();
+    let after = v["energy_after_j"].as_f64().unwrap();
+    let lost = v["energy_lost_crossing_j"].as_f64().unwrap();
+    let k = n as usize - 1;
+    assert_eq!(steps[k]["phase"], "cross", "{}", steps[k]);
+    assert!(lost > 0.0, "{v}");
+    assert!(
+        (energy(k) - lost - after).abs() < 1e-6,
+        "{} - {lost} vs {after}",
+        energy(k)
+    );
+    assert!((energy(k + 1) - after).abs() < 1e-6, "{}", energy(k + 1));
+    assert!(
+        after > mgl,
+        "energy after the crossing {after} <= mgl {mgl}"
+    );
+    for j in k + 1..steps.len() - 1 {
+        assert!(
+            (energy(j + 1) - nominal).abs() < (energy(j) - nominal).abs(),
+            "step {j}: {} -> {} vs nominal {nominal}",
+            energy(j),
+            energy(j + 1)
+        );
     }
     // the crossing touchdown lands beyond the far lip, the one before it short of the near lip
     let at = |k: u64| steps[(k - 1) as usize]["foothold_x"].as_f64().unwrap();
@@ -591,19 +716,79 @@ fn gap_json_crosses_the_default_gap() {
     assert!((0.3..0.8).contains(&nominal), "nominal step {nominal}");
 }
 
+/// Renamed from `gap_human_output_has_the_steps_and_the_thesis_numbers`, which checked literals
+/// that are always printed: footfall's gap walk differs from the thesis' (10 accumulating steps
+/// vs 7, 0.85 J lost crossing vs ~4.5 J; see `footfall gap`), so what the text is checked for
+/// is that it shows this run's numbers, the JSON's, next to the thesis' in one table.
 #[test]
-fn gap_human_output_has_the_steps_and_the_thesis_numbers() {
+fn gap_human_output_tabulates_the_run_beside_the_thesis() {
     let o = footfall(&["gap"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
-    for key in [
-        "accumulate",
-        "cross",
-        "capture reach",
-        "crossed the gap at step",
-        "thesis: 7 steps of accumulation, crossing at step 9",
+    let v = json(&footfall(&["gap", "--json"]));
+    let row = |label: &str| -> Vec<f64> {
+        let line = text
+            .lines()
+            .find(|l| l.trim_start().starts_with(label))
+            .unwrap_or_else(|| panic!("no row {label:?} in\n{text}"));
+        line[line.find(label).unwrap() + label.len()..]
+            .split_whitespace()
+            .filter_map(|w| w.trim_start_matches('~').parse().ok())
+            .collect()
+    };
+    let t = &v["thesis"];
+    let f = |x: &serde_json::Value| x.as_f64().unwrap();
+    for (label, ours, thesis, tol) in [
+        (
+            "accumulating steps",
+            &v["accumulate_steps"],
+            &t["accumulate_steps"],
+            0.0,
+        ),
+        (
+            "crossing step",
+            &v["crossing_step"],
+            &t["crossing_step"],
+            0.0,
+        ),
+        (
+            "energy lost crossing",
+            &v["energy_lost_crossing_j"],
+            &t["energy_lost_crossing_j"],
+            0.005,
+        ),
+        (
+            "energy after crossing",
+            &v["energy_after_j"],
+            &t["energy_after_j"],
+            0.005,
+        ),
     ] {
-        assert!(text.contains(key), "{key} missing in\n{text}");
+        let r = row(label);
+        assert_eq!(r.len(), 2, "{label}: {r:?} in\n{text}");
+        assert!(
+            (r[0] - f(ours)).abs() <= tol,
+            "{label}: printed {} vs {}",
+            r[0],
+            f(ours)
+        );
+        assert!(
+            (r[1] - f(thesis)).abs() <= tol,
+            "{label}: printed {} vs thesis {}",
+            r[1],
+            f(thesis)
+        );
+    }
+    // one table row per step of the walk
+    let steps = v["steps"].as_array().unwrap();
+    for s in steps {
+        let (k, phase) = (s["step"].as_u64().unwrap(), s["phase"].as_str().unwrap());
+        let prefix = format!("{k} ");
+        assert!(
+            text.lines()
+                .any(|l| l.trim_start().starts_with(&prefix) && l.contains(phase)),
+            "no row for step {k} ({phase}) in\n{text}"
+        );
     }
 }
 
@@ -669,14 +854,27 @@ fn curves_nip_json_fits_and_finds_the_tables_transposed() {
     }
     assert_eq!(numbers(&v["mu"]).len(), 2);
     assert!(numbers(&v["sigma"]).iter().all(|s| *s > 0.0));
-    let fit = v["max_fit_error_m"].as_f64().unwrap();
-    assert!(fit < 0.5, "max fit error {fit}");
     let eq = &v["equal_energy"];
     for key in ["coefficients", "mu", "sigma", "max_fit_error_m"] {
         assert!(eq.get(key).is_some(), "missing equal_energy.{key} in {eq}");
     }
     assert_eq!(eq["coefficients"].as_array().unwrap().len(), 5);
-    assert!(eq["max_fit_error_m"].as_f64().unwrap() < 0.5, "{eq}");
+    // The fits, judged off their training grid against the library's exact curves: between the
+    // grid points no worse than twice the worst error at them (no overfitting), and an RMS
+    // within 2 % of how far the curve itself varies over the domain.
+    use footfall_planner::energy::Curve;
+    for (f, curve) in [(&v, Curve::Capture), (eq, Curve::EqualEnergy)] {
+        let (max, rms, span) = held_out_errors(f, curve);
+        let train = f["max_fit_error_m"].as_f64().unwrap();
+        assert!(
+            max <= 2.0 * train,
+            "{curve:?}: held-out max {max} vs training {train}"
+        );
+        assert!(
+            rms < 0.02 * span,
+            "{curve:?}: held-out rms {rms} vs span {span}"
+        );
+    }
     assert_eq!(v["parameters"]["mgl_j"].as_f64(), Some(10.0));
     assert_eq!(v["parameters"]["leg_m"].as_f64(), Some(1.0));
     let err = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"));

@@ -196,8 +196,26 @@ fn cost_is_higher_at_the_box_edges() {
         2.5,
         &DeriveParams::default(),
     );
+    // The map knows an edge to one cell, so its cost at x is the truth's cost somewhere within
+    // a cell of x: between the truth's least and greatest cost over [x - cell, x + cell], up to
+    // the 0.05 the map may differ by on flat ground (above). Near an edge that is a band as wide
+    // as the cost's slope allows, edge / edge_width × cell = 0.4; elsewhere a tight one.
+    let cell = MapConfig::default().cell_m;
     for p in &want.points {
-        assert!((cloud.at(p[0]) - p[1]).abs() < 0.5, "x = {}", p[0]);
+        let near: Vec<f64> = want
+            .points
+            .iter()
+            .filter(|q| (q[0] - p[0]).abs() <= cell + 1e-9)
+            .map(|q| q[1])
+            .collect();
+        let lo = near.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = near.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let c = cloud.at(p[0]);
+        assert!(
+            c >= lo - 0.05 && c <= hi + 0.05,
+            "x = {}: map cost {c}, truth within a cell {lo}..{hi}",
+            p[0]
+        );
     }
 }
 

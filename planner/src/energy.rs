@@ -20,7 +20,11 @@
 //! # The thesis' tables C.1 and C.2 (investigation)
 //!
 //! Numbers from `investigation_of_the_thesis_tables` in `planner/tests/energy.rs` (ignored; run
-//! with `--ignored --nocapture`). "±1σ rms" is the RMS of |table - exact| on a 21 × 21 grid over
+//! with `--ignored --nocapture`). **Unverified**: that test prints them and asserts nothing, and
+//! CI does not run it; what CI checks is `thesis_tables_match_the_exact_curves_only_transposed`
+//! (at mgl = 10 J, l = 1 m only: the transposed tables fit the exact curves, the printed ones do
+//! not, C.1 as printed falls with energy). The scans over mgl and l, "for any mgl or l" and the
+//! best fit at (10.1 J, 1.01 m) are the investigation's, unverified. "±1σ rms" is the RMS of |table - exact| on a 21 × 21 grid over
 //! μ ± 1σ; [`table_error`] is the max over μ ± 1.5σ (41 × 41 unless noted), grid points without
 //! an exact root skipped.
 //!

@@ -29,6 +29,11 @@
 //!
 //! # Table C.3 (numbers from `compare_table` in `planner/tests/energy_cgw.rs`, ignored)
 //!
+//! **Unverified**: `compare_table` prints these numbers and CI does not run it. CI checks, in
+//! `table_c3_against_the_computed_curve`, on a 5 × 5 grid over μ ± 1σ: either reading of the
+//! table is off by more RMS than the curve's whole span, only the transposed one has the
+//! physical gradient signs, and our own order-3 fit is within 2 % of the span on a held-out grid.
+//!
 //! Policy U with K_p2 = 100 s⁻², K_d2 = 20 s⁻¹, x_step^d = 0.5 m, on a 9 × 9 grid over the
 //! table's μ ± 1σ (all 81 points have a root): the exact curve spans Δx = 0.672-1.005 m and is
 //! 0.9158 m at the table's mean point, where the table (either way) gives 0.3510 m. Max / rms

@@ -264,36 +264,59 @@ fn thesis_tables_parse_with_their_shapes() {
     assert_eq!(c1.c[1][5], 0.0129);
 }
 
+/// The exact curve on a held-out grid over μ ± kσ of `r` (the centres of a 15 × 15 grid's
+/// cells), with the RMS of |r - exact| there and the exact curve's own standard deviation: the
+/// RMS error of the best constant, the scale an RMS error is judged against (R² = 1 - rms²/sd²).
+fn rms_and_spread(w: &InvertedPendulum, r: &Regression, c: Curve, k: f64) -> (f64, f64, usize) {
+    let (er, zr) = r.domain(k);
+    let n = 14;
+    let (he, hz) = (
+        (er.1 - er.0) / (2 * n) as f64,
+        (zr.1 - zr.0) / (2 * n) as f64,
+    );
+    let held = sample_curve(
+        w,
+        c,
+        (er.0 + he, er.1 - he),
+        (zr.0 + hz, zr.1 - hz),
+        n,
+        n,
+        &mut |_, _| {},
+    );
+    let m = held.len() as f64;
+    let rms = (held
+        .iter()
+        .map(|p| (r.eval(p[0], p[1]) - p[2]).powi(2))
+        .sum::<f64>()
+        / m)
+        .sqrt();
+    let mean = held.iter().map(|p| p[2]).sum::<f64>() / m;
+    let sd = (held.iter().map(|p| (p[2] - mean).powi(2)).sum::<f64>() / m).sqrt();
+    (rms, sd, held.len())
+}
+
 /// The finding of the module notes: read with rows as powers of E* (transposed), Tables C.1 and
-/// C.2 are the NIP's curves at mgl = 10 J, l = 1 m; read as printed they are not, for any walker.
+/// C.2 are the NIP's curves at mgl = 10 J, l = 1 m; read as printed they are not. Judged against
+/// the exact curve's own spread on a held-out grid, over the table's core (±1σ) and its whole
+/// domain (±1.5σ): transposed, a table explains at least 90 % of the curve's variance
+/// (rms < √0.1 sd); as printed it does worse than the curve's mean value would (rms > sd).
 #[test]
 fn thesis_tables_match_the_exact_curves_only_transposed() {
     let w = thesis_nip();
-    for (t, core_rms, full_max) in [
-        (ThesisTable::C1NipCapture, 0.06, 0.3),
-        (ThesisTable::C2NipEqualEnergy, 0.03, 0.6),
-    ] {
+    for t in [ThesisTable::C1NipCapture, ThesisTable::C2NipEqualEnergy] {
         let curve = t.nip_curve().unwrap();
         let printed = Regression::thesis_table(t);
         let table = printed.transposed();
-        let (max, count) = table_error(&w, &table, curve, 21);
-        assert!(max < full_max && count > 300, "{t:?}: {max} over {count}");
-        // the core: ±1σ
-        let (er, zr) = table.domain(1.0);
-        let s = sample_curve(&w, curve, er, zr, 11, 11, &mut |_, _| {});
-        let rms = (s
-            .iter()
-            .map(|p| (table.eval(p[0], p[1]) - p[2]).powi(2))
-            .sum::<f64>()
-            / s.len() as f64)
-            .sqrt();
-        assert!(
-            rms < core_rms && s.len() > 90,
-            "{t:?}: {rms} over {}",
-            s.len()
-        );
-        let (max, _) = table_error(&w, &printed, curve, 21);
-        assert!(max > 1.5, "{t:?} as printed: {max}");
+        for k in [1.0, 1.5] {
+            let (rms, sd, n) = rms_and_spread(&w, &table, curve, k);
+            assert!(n > 140, "{t:?} ±{k}σ: {n} points");
+            assert!(
+                rms < 0.1f64.sqrt() * sd,
+                "{t:?} transposed, ±{k}σ: rms {rms} vs sd {sd}"
+            );
+            let (rms, sd, _) = rms_and_spread(&w, &printed, curve, k);
+            assert!(rms > sd, "{t:?} as printed, ±{k}σ: rms {rms} vs sd {sd}");
+        }
     }
     // C.1 as printed falls with energy at its mean point; the curve of capture of every NIP
     // rises with energy (∂E⁺/∂E⁻ = cos²2α > 0 and E⁺ falls with Δx at the root)
@@ -327,8 +350,33 @@ fn sampling_and_table_error() {
     assert!(s
         .iter()
         .all(|p| (p[2] - curve_of_capture(&w, p[0], p[1]).unwrap()).abs() == 0.0));
-    // a regression of the exact curve, compared against it on its own domain
+    // a regression of the exact curve (15 coefficients on the 24 samples), judged between its
+    // samples, at the centres of the grid's cells: no worse than twice its worst error at them,
+    // and explaining 99 % of the curve's variance there (rms < 0.1 sd)
     let fit = Regression::fit(&s, 4).unwrap();
+    let train = s
+        .iter()
+        .map(|p| (fit.eval(p[0], p[1]) - p[2]).abs())
+        .fold(0.0, f64::max);
+    let (he, hz) = (11.0 / 10.0, 0.6 / 8.0);
+    let held = sample_curve(
+        &w,
+        Curve::Capture,
+        (9.0 + he, 20.0 - he),
+        (-0.3 + hz, 0.3 - hz),
+        5,
+        4,
+        &mut |_, _| {},
+    );
+    assert!(held.len() > 10, "{}", held.len());
+    let d: Vec<f64> = held.iter().map(|p| fit.eval(p[0], p[1]) - p[2]).collect();
+    let max = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let rms = (d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64).sqrt();
+    let mean = held.iter().map(|p| p[2]).sum::<f64>() / held.len() as f64;
+    let sd = (held.iter().map(|p| (p[2] - mean).powi(2)).sum::<f64>() / held.len() as f64).sqrt();
+    assert!(max <= 2.0 * train, "held-out {max} vs training {train}");
+    assert!(rms < 0.1 * sd, "held-out rms {rms} vs sd {sd}");
+    // table_error compares over the fit's own μ ± 1.5σ
     let (max, count) = table_error(&w, &fit, Curve::Capture, 7);
     assert!(count > 20 && max.is_finite(), "{max} {count}");
     // nothing to compare: a domain where no step exists

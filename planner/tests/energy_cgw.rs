@@ -159,7 +159,8 @@ fn energy_definition_and_pre_impact_state() {
 }
 
 /// Table C.3 is not this walker's curve under this reading of E_[n-1], printed or transposed;
-/// our own order-5 fit is. Numbers in the module notes of `energy_cgw`.
+/// our own order-3 fit is, judged on a held-out grid. (The module notes' order-5 fit on 81
+/// points is `compare_table`'s, unverified.)
 #[test]
 fn table_c3_against_the_computed_curve() {
     let w = walker(0.5);
@@ -168,16 +169,35 @@ fn table_c3_against_the_computed_curve() {
     let (er, zr) = t.domain(1.0);
     let s = sample_cgw_curve(&w, er, zr, 5, 5);
     assert_eq!(s.len(), 25, "every point of μ ± σ has a root");
-    let rms = |r: &Regression| {
-        (s.iter()
+    // held out: the centres of the training grid's cells
+    let (he, hz) = ((er.1 - er.0) / 8.0, (zr.1 - zr.0) / 8.0);
+    let held = sample_cgw_curve(&w, (er.0 + he, er.1 - he), (zr.0 + hz, zr.1 - hz), 4, 4);
+    assert_eq!(held.len(), 16);
+    let rms = |r: &Regression, pts: &[[f64; 3]]| {
+        (pts.iter()
             .map(|p| (r.eval(p[0], p[1]) - p[2]).powi(2))
             .sum::<f64>()
-            / s.len() as f64)
+            / pts.len() as f64)
             .sqrt()
     };
+    // the scale of the question: how far the curve itself varies over the domain
+    let span = s.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max)
+        - s.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    assert!(span > 0.1, "the curve spans {span} m");
+    // our fit (10 coefficients on 25 points) between its training points: within 2 % of the span
     let fit = Regression::fit(&s, 3).unwrap();
-    assert!(rms(&fit) < 5e-3, "own fit rms {}", rms(&fit));
-    assert!(rms(&t) > 0.3 && rms(&tt) > 0.3, "{} {}", rms(&t), rms(&tt));
+    assert!(
+        rms(&fit, &held) < 0.02 * span,
+        "own fit held-out rms {} vs span {span}",
+        rms(&fit, &held)
+    );
+    // the table, either way, is off by more than the curve's whole span: not this curve
+    assert!(
+        rms(&t, &s) > span && rms(&tt, &s) > span,
+        "{} {} vs span {span}",
+        rms(&t, &s),
+        rms(&tt, &s)
+    );
     // the curve rises with energy and falls with height; only the transposed table agrees in sign
     let (e0, z0) = (t.mu_e, t.mu_dz);
     let de = |r: &dyn Fn(f64, f64) -> f64| r(e0 + 1.0, z0) - r(e0 - 1.0, z0);

@@ -67,15 +67,28 @@ fn the_regression_fits_the_sampled_boundary() {
             );
         }
     }
+    // 10 coefficients on 16 points: judged between them, at the centres of the grid's cells
     let r = Regression::fit(&samples, 3).unwrap();
-    let worst = samples
+    let (he, hl) = ((er.1 - er.0) / 6.0, (lr.1 - lr.0) / 6.0);
+    let held = sample_five_link_curve(
+        &c,
+        (er.0 + he, er.1 - he),
+        (lr.0 + hl, lr.1 - hl),
+        3,
+        3,
+        &mut |_, _| {},
+    );
+    assert_eq!(held.len(), 9);
+    let worst = held
         .iter()
         .map(|s| (r.eval(s[0], s[1]) - s[2]).abs())
         .fold(0.0, f64::max);
     println!(
-        "order 3 fit: max error {worst:.5} m, μ = ({}, {}), σ = ({}, {})",
+        "order 3 fit: held-out max error {worst:.5} m, μ = ({}, {}), σ = ({}, {})",
         r.mu_e, r.mu_dz, r.sigma_e, r.sigma_dz
     );
+    // 1 cm: a third of the seeder's 3 cm edge margin, so a foothold placed against the fit
+    // keeps most of its margin
     assert!(worst < 0.01, "{worst}");
     assert!((r.mu_dz - 0.92).abs() < 1e-9);
 }

@@ -108,15 +108,23 @@ fn an_empty_file_says_so() {
     );
     let bytes = std::fs::read(&p).unwrap();
     std::fs::write(&p, &bytes[..8 + 9 + 4 + 4]).unwrap();
-    let r = read_recording(&p);
-    match r {
-        Ok(rec) => {
-            assert!(rec.messages.is_empty() && !rec.complete);
-            let e = replay_file(&p).unwrap_err().to_string();
-            assert!(e.contains("holds no messages"), "{e}");
-        }
-        Err(e) => assert!(e.to_string().contains("empty.mcap"), "{e}"),
-    }
+    // cut inside the header record: an unfinished file, which reads as one (no messages, not
+    // complete, the truncation named), not an error
+    let rec = read_recording(&p).unwrap();
+    assert!(
+        rec.messages.is_empty() && !rec.complete,
+        "{}",
+        rec.describe()
+    );
+    assert!(
+        rec.truncation
+            .as_deref()
+            .is_some_and(|t| t.contains("ends inside")),
+        "{:?}",
+        rec.truncation
+    );
+    let e = replay_file(&p).unwrap_err().to_string();
+    assert!(e.contains("holds no messages"), "{e}");
 }
 
 #[test]
