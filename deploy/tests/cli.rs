@@ -309,16 +309,15 @@ fn temp_dir(tag: &str) -> std::path::PathBuf {
     dir
 }
 
-/// A `footfall curves` fit rebuilt from its JSON and compared with the NIP's exact curve on a
-/// held-out grid (the centres of a 20 × 20 grid's cells inside the fit's domain): max and RMS
-/// error and the exact curve's span there, m.
+/// A `footfall curves` fit rebuilt from its JSON and compared with the exact curve `exact`
+/// (None where it has no root) on a held-out grid, the centres of an n × n grid's cells inside
+/// the fit's domain: max and RMS error and the exact curve's span there, m.
 fn held_out_errors(
     f: &serde_json::Value,
-    curve: footfall_planner::energy::Curve,
+    n: usize,
+    exact: impl Fn(f64, f64) -> Option<f64>,
 ) -> (f64, f64, f64) {
-    use footfall_model::models::InvertedPendulum;
-    use footfall_model::Terrain;
-    use footfall_planner::energy::{sample_curve, Regression};
+    use footfall_planner::energy::Regression;
     let c: Vec<Vec<f64>> = f["coefficients"]
         .as_array()
         .unwrap()
@@ -335,22 +334,19 @@ fn held_out_errors(
         c,
     };
     let (e, z) = (numbers(&f["domain_e_j"]), numbers(&f["domain_dz_m"]));
-    let n = 20;
-    let (he, hz) = (
-        (e[1] - e[0]) / (2 * n) as f64,
-        (z[1] - z[0]) / (2 * n) as f64,
+    let at = |lo: f64, hi: f64, i: usize| lo + (hi - lo) * (i as f64 + 0.5) / n as f64;
+    let held: Vec<[f64; 3]> = (0..n * n)
+        .filter_map(|k| {
+            let (x, y) = (at(e[0], e[1], k / n), at(z[0], z[1], k % n));
+            exact(x, y).map(|d| [x, y, d])
+        })
+        .collect();
+    assert!(
+        held.len() * 2 > n * n,
+        "{} held-out points of {}",
+        held.len(),
+        n * n
     );
-    let nip = InvertedPendulum::thesis(Terrain::flat()).unwrap();
-    let held = sample_curve(
-        &nip,
-        curve,
-        (e[0] + he, e[1] - he),
-        (z[0] + hz, z[1] - hz),
-        n,
-        n,
-        &mut |_, _| {},
-    );
-    assert!(held.len() > n * n / 2, "{} held-out points", held.len());
     let d: Vec<f64> = held
         .iter()
         .map(|p| (r.eval(p[0], p[1]) - p[2]).abs())
@@ -862,17 +858,20 @@ fn curves_nip_json_fits_and_finds_the_tables_transposed() {
     // The fits, judged off their training grid against the library's exact curves: between the
     // grid points no worse than twice the worst error at them (no overfitting), and an RMS
     // within 2 % of how far the curve itself varies over the domain.
-    use footfall_planner::energy::Curve;
-    for (f, curve) in [(&v, Curve::Capture), (eq, Curve::EqualEnergy)] {
-        let (max, rms, span) = held_out_errors(f, curve);
+    use footfall_model::models::InvertedPendulum;
+    use footfall_model::Terrain;
+    use footfall_planner::energy::{curve, Curve};
+    let nip = InvertedPendulum::thesis(Terrain::flat()).unwrap();
+    for (f, c) in [(&v, Curve::Capture), (eq, Curve::EqualEnergy)] {
+        let (max, rms, span) = held_out_errors(f, 20, |e, z| curve(&nip, c, e, z).ok());
         let train = f["max_fit_error_m"].as_f64().unwrap();
         assert!(
             max <= 2.0 * train,
-            "{curve:?}: held-out max {max} vs training {train}"
+            "{c:?}: held-out max {max} vs training {train}"
         );
         assert!(
             rms < 0.02 * span,
-            "{curve:?}: held-out rms {rms} vs span {span}"
+            "{c:?}: held-out rms {rms} vs span {span}"
         );
     }
     assert_eq!(v["parameters"]["mgl_j"].as_f64(), Some(10.0));
@@ -927,8 +926,26 @@ fn curves_cgw_json_fits_the_curve_of_capture_under_policy_u() {
         assert!(!v[key].is_null(), "{key} missing in {v}");
     }
     assert_eq!(v["coefficients"].as_array().unwrap().len(), 4);
-    let fit = v["max_fit_error_m"].as_f64().unwrap();
-    assert!(fit < 0.05, "max fit error {fit}");
+    // the fit (10 coefficients on 25 points) between its training points, against the exact
+    // curve under the reported policy: within 2 % of the curve's span there
+    use footfall_model::models::cgw::PolicyU;
+    use footfall_model::models::CompassGait;
+    use footfall_model::Terrain;
+    let policy = PolicyU {
+        kp2: v["policy"]["kp2"].as_f64().unwrap(),
+        kd2: v["policy"]["kd2"].as_f64().unwrap(),
+        step_target: v["policy"]["step_target"].as_f64().unwrap(),
+    };
+    let w = CompassGait::thesis(Terrain::flat())
+        .unwrap()
+        .with_policy_u(policy);
+    let (max, rms, span) = held_out_errors(&v, 4, |e, z| {
+        footfall_planner::energy_cgw::cgw_curve_of_capture(&w, e, z).ok()
+    });
+    assert!(
+        rms < 0.02 * span,
+        "held-out rms {rms} (max {max}) vs span {span}"
+    );
     for key in ["kp2", "kd2", "step_target"] {
         assert!(v["policy"][key].as_f64().is_some(), "policy.{key} in {v}");
     }
@@ -1023,7 +1040,13 @@ fn curves_five_link_json_fits_the_boundary_over_energy_and_leg_length() {
         assert!(!v[key].is_null(), "{key} missing in {v}");
     }
     assert_eq!(v["coefficients"].as_array().unwrap().len(), 3);
-    assert!(v["max_fit_error_m"].as_f64().unwrap() < 0.01);
+    // the fit (6 coefficients on 9 points) between its training points: within 1 cm, a third
+    // of the seeder's 3 cm edge margin
+    let c = footfall_planner::energy_five_link::FiveLinkCapture::thesis().unwrap();
+    let (max, _, _) = held_out_errors(&v, 2, |e, l| {
+        footfall_planner::energy_five_link::five_link_curve_of_capture(&c, e, l).ok()
+    });
+    assert!(max < 0.01, "held-out max {max}");
     // the second input is the swing-leg length fraction, sampled over 0.85 .. 0.99
     let mu_l = v["mu"][1].as_f64().unwrap();
     assert!((mu_l - 0.92).abs() < 1e-9, "{mu_l}");
