@@ -2,6 +2,10 @@
 
 use std::process::{Command, Output};
 
+/// The planner tests' checks of a plan apart from the solver (objective, projected gradient).
+#[path = "../../planner/tests/common/mod.rs"]
+mod plan_checks;
+
 fn footfall(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_footfall"))
         .args(args)
@@ -171,6 +175,55 @@ fn step_json_from_the_starting_gait() {
 
 #[test]
 fn step_with_given_state_and_central_differences() {
+    let run = |method: &str| {
+        json(&footfall(&[
+            "step",
+            "--model",
+            "cgw",
+            "--slope",
+            "0.0523599",
+            "--state",
+            "0,0.53,-1.49,-0.31",
+            "--control",
+            "0,0.3,2,1,0.5,0.2",
+            "--method",
+            method,
+            "--json",
+        ]))
+    };
+    let (central, analytic) = (run("central"), run("analytic"));
+    // the given state and control are the ones stepped
+    assert_eq!(central["state_source"], "given");
+    assert_eq!(numbers(&central["state"]), vec![0.0, 0.53, -1.49, -0.31]);
+    assert_eq!(
+        numbers(&central["control"]),
+        vec![0.0, 0.3, 2.0, 1.0, 0.5, 0.2]
+    );
+    // the same step either way, and the new stance foot is the old swing foot: x_stance' =
+    // x_stance + step
+    let x_next = numbers(&central["x_next"]);
+    assert_eq!(x_next, numbers(&analytic["x_next"]));
+    assert!((x_next[0] - 0.53).abs() < 1e-12, "{x_next:?}");
+    // central differences of P agree with the analytic Jacobians (App. B), an independent
+    // computation, to the differences' truncation and rounding error (relative 1e-5 of the
+    // largest entry), and are not trivially zero
+    let mat = |v: &serde_json::Value| -> Vec<Vec<f64>> {
+        v.as_array().unwrap().iter().map(numbers).collect()
+    };
+    for key in ["a", "b"] {
+        let (c, a) = (mat(&central[key]), mat(&analytic[key]));
+        let scale = a.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(scale > 1e-3, "{key} = {a:?}");
+        for (rc, ra) in c.iter().zip(&a) {
+            for (x, y) in rc.iter().zip(ra) {
+                assert!(
+                    (x - y).abs() <= 1e-5 * scale,
+                    "{key}: central {x} vs analytic {y}"
+                );
+            }
+        }
+    }
+    // the human output shows the same step
     let o = footfall(&[
         "step",
         "--model",
@@ -186,10 +239,7 @@ fn step_with_given_state_and_central_differences() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
-    assert!(
-        text.contains("central differences") && text.contains("A = ") && text.contains("(given)"),
-        "{text}"
-    );
+    assert!(text.contains(&format!("{:.6}", x_next[1])), "{text}");
 }
 
 #[test]
@@ -257,6 +307,55 @@ fn temp_dir(tag: &str) -> std::path::PathBuf {
         std::env::temp_dir().join(format!("footfall-cli-{tag}-{}-{nanos}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("create a temp dir");
     dir
+}
+
+/// A `footfall curves` fit rebuilt from its JSON and compared with the exact curve `exact`
+/// (None where it has no root) on a held-out grid, the centres of an n × n grid's cells inside
+/// the fit's domain: max and RMS error and the exact curve's span there, m.
+fn held_out_errors(
+    f: &serde_json::Value,
+    n: usize,
+    exact: impl Fn(f64, f64) -> Option<f64>,
+) -> (f64, f64, f64) {
+    use footfall_planner::energy::Regression;
+    let c: Vec<Vec<f64>> = f["coefficients"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(numbers)
+        .collect();
+    let (mu, sigma) = (numbers(&f["mu"]), numbers(&f["sigma"]));
+    let r = Regression {
+        order: c.len() - 1,
+        mu_e: mu[0],
+        sigma_e: sigma[0],
+        mu_dz: mu[1],
+        sigma_dz: sigma[1],
+        c,
+    };
+    let (e, z) = (numbers(&f["domain_e_j"]), numbers(&f["domain_dz_m"]));
+    let at = |lo: f64, hi: f64, i: usize| lo + (hi - lo) * (i as f64 + 0.5) / n as f64;
+    let held: Vec<[f64; 3]> = (0..n * n)
+        .filter_map(|k| {
+            let (x, y) = (at(e[0], e[1], k / n), at(z[0], z[1], k % n));
+            exact(x, y).map(|d| [x, y, d])
+        })
+        .collect();
+    assert!(
+        held.len() * 2 > n * n,
+        "{} held-out points of {}",
+        held.len(),
+        n * n
+    );
+    let d: Vec<f64> = held
+        .iter()
+        .map(|p| (r.eval(p[0], p[1]) - p[2]).abs())
+        .collect();
+    let max = d.iter().copied().fold(0.0, f64::max);
+    let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
+    let span = held.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max)
+        - held.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    (max, rms, span)
 }
 
 fn numbers(v: &serde_json::Value) -> Vec<f64> {
@@ -419,6 +518,12 @@ fn plan_rejects_bad_steps_and_start() {
 
 #[test]
 fn plan_five_link_over_the_box() {
+    use footfall_model::gait::starting_gait;
+    use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
+    use footfall_model::{ModelKind, Terrain};
+    use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
+    use footfall_planner::walk::{walk_problem, WalkSettings};
+    use nalgebra::DVector;
     let boxed = terrain_file("box.toml");
     let v = json(&footfall(&[
         "plan",
@@ -430,12 +535,68 @@ fn plan_five_link_over_the_box() {
         "4",
         "--json",
     ]));
-    assert!(
-        matches!(v["status"].as_str(), Some("converged" | "max_iterations")),
-        "{v}"
-    );
-    assert_eq!(numbers(&v["footholds_x"]).len(), 4);
+    assert_eq!(v["status"], "converged", "{v}");
     assert_eq!(v["control_names"].as_array().unwrap().len(), 6);
+    let footholds = numbers(&v["footholds_x"]);
+    assert_eq!(footholds.len(), 4);
+    // The reported plan is what its controls do: stepping the model here from the reported x_0
+    // with the reported controls gives the reported states (to the integrator's tolerance).
+    let text = std::fs::read_to_string(&boxed).unwrap();
+    let terrain = Terrain::from_toml_str(&text).unwrap();
+    let (w, gait) =
+        starting_gait(ModelKind::FiveLink, terrain.slope, &Settings::default()).unwrap();
+    let w = w.on(terrain.clone());
+    let states: Vec<Vec<f64>> = v["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(numbers)
+        .collect();
+    let controls: Vec<Vec<f64>> = v["controls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(numbers)
+        .collect();
+    let mut d = StepData::new(&w);
+    let mut x = states[0].clone();
+    for (k, u) in controls.iter().enumerate() {
+        step(&w, &mut d, &x, u, None, &Settings::default()).unwrap();
+        x.copy_from_slice(&d.x_next);
+        let err = x
+            .iter()
+            .zip(&states[k + 1])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-6, "step {k}: {x:?} vs {:?}", states[k + 1]);
+        assert!((x[0] + x[1] - footholds[k]).abs() < 1e-6);
+    }
+    // SLQ did the work, checked apart from it: the same problem as `plan_cmd::setup` builds
+    // (its cost recomputed from the reported controls is the reported cost), the gait's controls
+    // are not stationary in it and the reported controls are, to first order (projected
+    // gradient by central differences at most a tenth of the seed's)
+    let cloud = CostCloud::from_terrain_in(&terrain, -1.0, 8.0, &DeriveParams::default());
+    let ws = WalkSettings::for_model(ModelKind::FiveLink, 4, 0.0);
+    let mut p = walk_problem(w, &gait, &cloud, &ws, JacobianMethod::Analytic).unwrap();
+    let u: Vec<DVector<f64>> = controls
+        .iter()
+        .map(|c| DVector::from_column_slice(c))
+        .collect();
+    let cost = v["cost"].as_f64().unwrap();
+    let recomputed = plan_checks::objective(&mut p, &u).unwrap();
+    assert!(
+        (recomputed - cost).abs() <= 1e-9 * cost.abs().max(1.0),
+        "{recomputed} vs {cost}"
+    );
+    let seed = p.seed.clone();
+    let g_seed = plan_checks::projected_gradient(&mut p, &seed);
+    let g_plan = plan_checks::projected_gradient(&mut p, &u);
+    assert!(
+        g_seed > 1e-2 && g_plan < 0.1 * g_seed,
+        "gradient {g_seed} -> {g_plan}"
+    );
+    let costs = numbers(&v["cost_per_iteration"]);
+    assert!(costs[costs.len() - 1] < costs[0], "{costs:?}");
 }
 
 #[test]
@@ -499,11 +660,6 @@ fn gap_json_crosses_the_default_gap() {
     assert_eq!(v["fell"], false, "{v}");
     let n = v["crossing_step"].as_u64().unwrap();
     assert!(n > 2, "crossing step {n}");
-    let after = v["energy_after_j"].as_f64().unwrap();
-    assert!(
-        (after - 10.5).abs() < 1.0,
-        "energy after the crossing {after}"
-    );
     assert_eq!(numbers(&v["gap"]), vec![3.0, 3.75]);
     let steps = v["steps"].as_array().unwrap();
     assert!(steps.len() as u64 > n);
@@ -511,6 +667,37 @@ fn gap_json_crosses_the_default_gap() {
         for key in ["step", "energy_j", "foothold_x", "phase"] {
             assert!(s.get(key).is_some(), "missing key {key} in {s}");
         }
+    }
+    // The energies, from physics rather than from a past run: the crossing step's energy minus
+    // what the crossing lost is the energy after it; the walker still has more than mgl (it
+    // vaults the next leg: a NIP below mgl falls back from any level step); and the nominal
+    // steps after the crossing approach the nominal energy monotonically (the nominal step is
+    // the steady step of that energy, a stable fixed point).
+    let energy = |k: usize| steps[k]["energy_j"].as_f64().unwrap();
+    let nominal = v["nominal_energy_j"].as_f64().unwrap();
+    let mgl = v["mgl_j"].as_f64().unwrap();
+    let after = v["energy_after_j"].as_f64().unwrap();
+    let lost = v["energy_lost_crossing_j"].as_f64().unwrap();
+    let k = n as usize - 1;
+    assert_eq!(steps[k]["phase"], "cross", "{}", steps[k]);
+    assert!(lost > 0.0, "{v}");
+    assert!(
+        (energy(k) - lost - after).abs() < 1e-6,
+        "{} - {lost} vs {after}",
+        energy(k)
+    );
+    assert!((energy(k + 1) - after).abs() < 1e-6, "{}", energy(k + 1));
+    assert!(
+        after > mgl,
+        "energy after the crossing {after} <= mgl {mgl}"
+    );
+    for j in k + 1..steps.len() - 1 {
+        assert!(
+            (energy(j + 1) - nominal).abs() < (energy(j) - nominal).abs(),
+            "step {j}: {} -> {} vs nominal {nominal}",
+            energy(j),
+            energy(j + 1)
+        );
     }
     // the crossing touchdown lands beyond the far lip, the one before it short of the near lip
     let at = |k: u64| steps[(k - 1) as usize]["foothold_x"].as_f64().unwrap();
@@ -525,19 +712,79 @@ fn gap_json_crosses_the_default_gap() {
     assert!((0.3..0.8).contains(&nominal), "nominal step {nominal}");
 }
 
+/// Renamed from `gap_human_output_has_the_steps_and_the_thesis_numbers`, which checked literals
+/// that are always printed: footfall's gap walk differs from the thesis' (10 accumulating steps
+/// vs 7, 0.85 J lost crossing vs ~4.5 J; see `footfall gap`), so what the text is checked for
+/// is that it shows this run's numbers, the JSON's, next to the thesis' in one table.
 #[test]
-fn gap_human_output_has_the_steps_and_the_thesis_numbers() {
+fn gap_human_output_tabulates_the_run_beside_the_thesis() {
     let o = footfall(&["gap"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
-    for key in [
-        "accumulate",
-        "cross",
-        "capture reach",
-        "crossed the gap at step",
-        "thesis: 7 steps of accumulation, crossing at step 9",
+    let v = json(&footfall(&["gap", "--json"]));
+    let row = |label: &str| -> Vec<f64> {
+        let line = text
+            .lines()
+            .find(|l| l.trim_start().starts_with(label))
+            .unwrap_or_else(|| panic!("no row {label:?} in\n{text}"));
+        line[line.find(label).unwrap() + label.len()..]
+            .split_whitespace()
+            .filter_map(|w| w.trim_start_matches('~').parse().ok())
+            .collect()
+    };
+    let t = &v["thesis"];
+    let f = |x: &serde_json::Value| x.as_f64().unwrap();
+    for (label, ours, thesis, tol) in [
+        (
+            "accumulating steps",
+            &v["accumulate_steps"],
+            &t["accumulate_steps"],
+            0.0,
+        ),
+        (
+            "crossing step",
+            &v["crossing_step"],
+            &t["crossing_step"],
+            0.0,
+        ),
+        (
+            "energy lost crossing",
+            &v["energy_lost_crossing_j"],
+            &t["energy_lost_crossing_j"],
+            0.005,
+        ),
+        (
+            "energy after crossing",
+            &v["energy_after_j"],
+            &t["energy_after_j"],
+            0.005,
+        ),
     ] {
-        assert!(text.contains(key), "{key} missing in\n{text}");
+        let r = row(label);
+        assert_eq!(r.len(), 2, "{label}: {r:?} in\n{text}");
+        assert!(
+            (r[0] - f(ours)).abs() <= tol,
+            "{label}: printed {} vs {}",
+            r[0],
+            f(ours)
+        );
+        assert!(
+            (r[1] - f(thesis)).abs() <= tol,
+            "{label}: printed {} vs thesis {}",
+            r[1],
+            f(thesis)
+        );
+    }
+    // one table row per step of the walk
+    let steps = v["steps"].as_array().unwrap();
+    for s in steps {
+        let (k, phase) = (s["step"].as_u64().unwrap(), s["phase"].as_str().unwrap());
+        let prefix = format!("{k} ");
+        assert!(
+            text.lines()
+                .any(|l| l.trim_start().starts_with(&prefix) && l.contains(phase)),
+            "no row for step {k} ({phase}) in\n{text}"
+        );
     }
 }
 
@@ -603,14 +850,30 @@ fn curves_nip_json_fits_and_finds_the_tables_transposed() {
     }
     assert_eq!(numbers(&v["mu"]).len(), 2);
     assert!(numbers(&v["sigma"]).iter().all(|s| *s > 0.0));
-    let fit = v["max_fit_error_m"].as_f64().unwrap();
-    assert!(fit < 0.5, "max fit error {fit}");
     let eq = &v["equal_energy"];
     for key in ["coefficients", "mu", "sigma", "max_fit_error_m"] {
         assert!(eq.get(key).is_some(), "missing equal_energy.{key} in {eq}");
     }
     assert_eq!(eq["coefficients"].as_array().unwrap().len(), 5);
-    assert!(eq["max_fit_error_m"].as_f64().unwrap() < 0.5, "{eq}");
+    // The fits, judged off their training grid against the library's exact curves: between the
+    // grid points no worse than twice the worst error at them (no overfitting), and an RMS
+    // within 2 % of how far the curve itself varies over the domain.
+    use footfall_model::models::InvertedPendulum;
+    use footfall_model::Terrain;
+    use footfall_planner::energy::{curve, Curve};
+    let nip = InvertedPendulum::thesis(Terrain::flat()).unwrap();
+    for (f, c) in [(&v, Curve::Capture), (eq, Curve::EqualEnergy)] {
+        let (max, rms, span) = held_out_errors(f, 20, |e, z| curve(&nip, c, e, z).ok());
+        let train = f["max_fit_error_m"].as_f64().unwrap();
+        assert!(
+            max <= 2.0 * train,
+            "{c:?}: held-out max {max} vs training {train}"
+        );
+        assert!(
+            rms < 0.02 * span,
+            "{c:?}: held-out rms {rms} vs span {span}"
+        );
+    }
     assert_eq!(v["parameters"]["mgl_j"].as_f64(), Some(10.0));
     assert_eq!(v["parameters"]["leg_m"].as_f64(), Some(1.0));
     let err = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"));
@@ -663,8 +926,26 @@ fn curves_cgw_json_fits_the_curve_of_capture_under_policy_u() {
         assert!(!v[key].is_null(), "{key} missing in {v}");
     }
     assert_eq!(v["coefficients"].as_array().unwrap().len(), 4);
-    let fit = v["max_fit_error_m"].as_f64().unwrap();
-    assert!(fit < 0.05, "max fit error {fit}");
+    // the fit (10 coefficients on 25 points) between its training points, against the exact
+    // curve under the reported policy: within 2 % of the curve's span there
+    use footfall_model::models::cgw::PolicyU;
+    use footfall_model::models::CompassGait;
+    use footfall_model::Terrain;
+    let policy = PolicyU {
+        kp2: v["policy"]["kp2"].as_f64().unwrap(),
+        kd2: v["policy"]["kd2"].as_f64().unwrap(),
+        step_target: v["policy"]["step_target"].as_f64().unwrap(),
+    };
+    let w = CompassGait::thesis(Terrain::flat())
+        .unwrap()
+        .with_policy_u(policy);
+    let (max, rms, span) = held_out_errors(&v, 4, |e, z| {
+        footfall_planner::energy_cgw::cgw_curve_of_capture(&w, e, z).ok()
+    });
+    assert!(
+        rms < 0.02 * span,
+        "held-out rms {rms} (max {max}) vs span {span}"
+    );
     for key in ["kp2", "kd2", "step_target"] {
         assert!(v["policy"][key].as_f64().is_some(), "policy.{key} in {v}");
     }
@@ -759,7 +1040,13 @@ fn curves_five_link_json_fits_the_boundary_over_energy_and_leg_length() {
         assert!(!v[key].is_null(), "{key} missing in {v}");
     }
     assert_eq!(v["coefficients"].as_array().unwrap().len(), 3);
-    assert!(v["max_fit_error_m"].as_f64().unwrap() < 0.01);
+    // the fit (6 coefficients on 9 points) between its training points: within 1 cm, a third
+    // of the seeder's 3 cm edge margin
+    let c = footfall_planner::energy_five_link::FiveLinkCapture::thesis().unwrap();
+    let (max, _, _) = held_out_errors(&v, 2, |e, l| {
+        footfall_planner::energy_five_link::five_link_curve_of_capture(&c, e, l).ok()
+    });
+    assert!(max < 0.01, "held-out max {max}");
     // the second input is the swing-leg length fraction, sampled over 0.85 .. 0.99
     let mu_l = v["mu"][1].as_f64().unwrap();
     assert!((mu_l - 0.92).abs() < 1e-9, "{mu_l}");
