@@ -4,17 +4,27 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use footfall_controller::{Controller, ControllerConfig};
 use footfall_model::ModelKind;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Allocations made by this thread only: libtest's own threads allocate now and then while
+    /// a test runs (seen as 4 stray allocations on a loaded machine), and they are not the code
+    /// under test.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -34,7 +44,7 @@ fn tick_allocates_nothing() {
         let mut m = common::exact_measurement(&q, 0.0, [true, false]);
         let mut force = vec![0.0; q.n];
         let ticks = 2000;
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = allocs();
         let start = std::time::Instant::now();
         for i in 0..ticks {
             m.t = 0.001 * (i + 1) as f64;
@@ -42,7 +52,7 @@ fn tick_allocates_nothing() {
             c.tick(&m, &mut force);
         }
         let elapsed = start.elapsed();
-        let n = ALLOCS.load(Ordering::SeqCst) - before;
+        let n = allocs() - before;
         assert_eq!(n, 0, "{kind:?}: {n} allocations in {ticks} ticks");
         assert!(force.iter().all(|f| f.is_finite()));
         eprintln!(

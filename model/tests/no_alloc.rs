@@ -3,17 +3,27 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
 use footfall_model::ModelKind;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Allocations made by this thread only: libtest's own threads allocate now and then while
+    /// a test runs (seen as 4 stray allocations on a loaded machine), and they are not the code
+    /// under test.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -29,10 +39,10 @@ fn poincare_map_allocates_nothing_once_warmed_up() {
     for kind in [ModelKind::Cgw, ModelKind::Nip, ModelKind::FiveLink] {
         let (w, gait) = common::gait(kind);
         let s = Settings::default();
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = allocs();
         let mut d = StepData::new(&w);
         assert!(
-            ALLOCS.load(Ordering::SeqCst) > before,
+            allocs() > before,
             "the counter sees allocations"
         );
         for jac in [
@@ -42,11 +52,11 @@ fn poincare_map_allocates_nothing_once_warmed_up() {
             Some(JacobianMethod::Central),
         ] {
             step(&w, &mut d, &gait.x, &gait.u, jac, &s).unwrap();
-            let before = ALLOCS.load(Ordering::SeqCst);
+            let before = allocs();
             for _ in 0..5 {
                 step(&w, &mut d, &gait.x, &gait.u, jac, &s).unwrap();
             }
-            let n = ALLOCS.load(Ordering::SeqCst) - before;
+            let n = allocs() - before;
             assert_eq!(n, 0, "{kind:?} {jac:?}: {n} allocations in 5 steps");
         }
     }
