@@ -1,5 +1,7 @@
 //! `footfall bench`: the Jacobian, planner, stack and recorder benchmarks.
 
+use std::path::Path;
+
 use anyhow::Result;
 use clap::{Args, Subcommand};
 
@@ -49,7 +51,15 @@ pub fn run(c: BenchCommand) -> Result<()> {
         BenchCommand::Plan(a) => crate::plan_bench::run(a),
         BenchCommand::Record(a) => crate::sim_cmd::pass_through("bench", &a.args),
         BenchCommand::Stack(a) => {
-            let report = crate::stack_bench::run(a.messages, a.sim_seconds, !a.no_walk)?;
+            let dir = std::env::temp_dir().join(format!("footfall-bench-{}", std::process::id()));
+            let course = match a.no_walk {
+                true => None,
+                false => Some(crate::examples::terrain_file(
+                    Path::new("course.toml"),
+                    &dir,
+                )?),
+            };
+            let report = footfall_launch::bench::run(a.messages, a.sim_seconds, course.as_deref())?;
             if a.json {
                 print_json(&report)
             } else {

@@ -31,7 +31,7 @@ pub fn replay(a: PassArgs) -> Result<()> {
     let [file] = files.as_slice() else {
         bail!("--check-planner takes one recording: footfall replay FILE --check-planner [--json]");
     };
-    let report = replay_check::run(std::path::Path::new(file.as_str()))?;
+    let report = footfall_launch::replay_check::run(std::path::Path::new(file.as_str()))?;
     if a.args.iter().any(|x| x == "--json") {
         print_json(&report)?;
     } else {

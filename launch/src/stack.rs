@@ -1,0 +1,441 @@
+//! The whole stack on one machine. The simulated robot, perception and the planner run as
+//! separate processes on zenoh in peer mode on loopback (multicast off, no router, a free port
+//! each, every node connected to every other); [`run`] watches the topics, reports each step to
+//! its caller as an [`Event`] and returns the summary of the walk.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use footfall_msgs::config::NetConfig;
+use footfall_msgs::net::{free_port, Node};
+use footfall_msgs::{Clock, Impact, PlannerStatus, SimTruth, Topic};
+use footfall_perception_node::PerceptionConfig;
+use footfall_planner_node::PlannerConfig;
+use footfall_sim::node::SimConfig;
+use serde::Serialize;
+
+/// What `footfall sim` was asked to run.
+#[derive(Debug, Clone)]
+pub struct SimRequest {
+    pub model: String,
+    pub terrain: PathBuf,
+    pub steps: u64,
+    pub realtime: bool,
+    pub seed: u64,
+    /// Planner horizon, steps.
+    pub horizon: usize,
+    /// Where the node logs and configs go.
+    pub run_dir: PathBuf,
+    /// Pushes at the hip: [time s, horizontal impulse N s].
+    pub pushes: Vec<[f64; 2]>,
+    /// An extra zenoh endpoint every node connects to (an outside monitor or recorder).
+    pub peer: Option<String>,
+    /// Fault injection: SIGKILL the planner when touchdown N is reported...
+    pub kill_planner_at: Option<u64>,
+    /// ... and start it again at touchdown M.
+    pub restart_planner_at: Option<u64>,
+    /// Record every topic to this MCAP file (None: no recording).
+    pub record: Option<PathBuf>,
+}
+
+/// The summary of a run (`--json` prints this).
+#[derive(Debug, Clone, Serialize)]
+pub struct SimReport {
+    pub model: String,
+    pub terrain: String,
+    pub steps: u64,
+    pub distance_m: f64,
+    pub falls: u64,
+    pub fall_reason: Option<String>,
+    pub ending: String,
+    pub reached_end: bool,
+    pub plans: usize,
+    /// Plans the robot dropped as invalid on receipt.
+    pub plans_invalid: u64,
+    pub plan_time_p50_s: f64,
+    pub plan_time_p99_s: f64,
+    pub deadline_misses: u64,
+    pub sim_time_s: f64,
+    pub wall_time_s: f64,
+    pub real_time_factor: f64,
+    pub footholds: Vec<f64>,
+    pub step_sources: Vec<String>,
+    /// Faults injected during the run.
+    pub faults: Vec<String>,
+    /// Where the session was recorded.
+    pub recording: Option<RecordingSummary>,
+    pub run_dir: PathBuf,
+}
+
+/// The session's MCAP recording.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordingSummary {
+    pub files: Vec<PathBuf>,
+    pub messages: u64,
+    /// Messages missing by the publishers' sequence numbers.
+    pub missing: u64,
+}
+
+/// A child process that is interrupted (then killed) when dropped.
+pub struct NodeProcess {
+    pub name: &'static str,
+    child: Child,
+}
+
+impl NodeProcess {
+    pub fn spawn(
+        name: &'static str,
+        exe: &Path,
+        args: &[String],
+        log: &Path,
+    ) -> Result<NodeProcess> {
+        let out =
+            std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+        let child = Command::new(exe)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(out.try_clone()?)
+            .stderr(out)
+            .spawn()
+            .with_context(|| format!("starting {}", exe.display()))?;
+        Ok(NodeProcess { name, child })
+    }
+
+    /// Whether it has exited (and how).
+    pub fn exited(&mut self) -> Option<std::process::ExitStatus> {
+        self.child.try_wait().ok().flatten()
+    }
+
+    /// SIGINT, then SIGKILL if it does not exit within `grace`.
+    pub fn stop(&mut self, grace: Duration) -> Option<std::process::ExitStatus> {
+        if let Some(s) = self.exited() {
+            return Some(s);
+        }
+        let _ = Command::new("kill")
+            .args(["-INT", &self.child.id().to_string()])
+            .status();
+        let end = Instant::now() + grace;
+        while Instant::now() < end {
+            if let Some(s) = self.exited() {
+                return Some(s);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.child.kill();
+        self.child.wait().ok()
+    }
+
+    /// SIGKILL at once (fault injection).
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for NodeProcess {
+    fn drop(&mut self) {
+        self.stop(Duration::from_secs(3));
+    }
+}
+
+/// The node binaries sit next to `footfall` (one `cargo build --release` builds them all).
+pub fn node_exe(name: &str) -> Result<PathBuf> {
+    let me = std::env::current_exe().context("locating the footfall executable")?;
+    let dir = me
+        .parent()
+        .context("the footfall executable has no directory")?;
+    let exe = dir.join(name);
+    if !exe.exists() {
+        bail!(
+            "{name} not found next to footfall in {}: build the whole workspace with `cargo build --release`",
+            dir.display()
+        );
+    }
+    Ok(exe)
+}
+
+/// Ports of one all-in-sim run.
+#[derive(Debug, Clone, Copy)]
+pub struct Ports {
+    pub monitor: u16,
+    pub recorder: u16,
+    pub planner: u16,
+    pub perception: u16,
+    pub sim: u16,
+}
+
+impl Ports {
+    pub fn free() -> Result<Ports> {
+        Ok(Ports {
+            monitor: free_port()?,
+            recorder: free_port()?,
+            planner: free_port()?,
+            perception: free_port()?,
+            sim: free_port()?,
+        })
+    }
+    fn all(&self) -> [u16; 5] {
+        [
+            self.monitor,
+            self.recorder,
+            self.planner,
+            self.perception,
+            self.sim,
+        ]
+    }
+    /// Listen on `own`, connect to every other node (and to `peer`).
+    pub fn net(&self, robot: &str, own: u16, peer: Option<&str>) -> NetConfig {
+        let others: Vec<u16> = self.all().into_iter().filter(|p| *p != own).collect();
+        let mut n = NetConfig::loopback(robot, own, &others);
+        n.connect.extend(peer.map(str::to_string));
+        n
+    }
+}
+
+/// The three nodes' configurations of a run: every default from the nodes' own `Config`s.
+pub fn node_configs(
+    req: &SimRequest,
+    ports: &Ports,
+    robot: &str,
+) -> Result<(SimConfig, PlannerConfig, PerceptionConfig)> {
+    let clock = if req.realtime {
+        Clock::Realtime
+    } else {
+        Clock::Lockstep
+    };
+    let terrain = std::fs::canonicalize(&req.terrain)
+        .with_context(|| format!("terrain file {}", req.terrain.display()))?;
+    let sim = SimConfig {
+        model: req.model.clone(),
+        terrain: Some(terrain),
+        steps: req.steps,
+        clock,
+        seed: req.seed,
+        summary: Some(req.run_dir.join("sim-summary.json")),
+        pushes: req.pushes.clone(),
+        net: ports.net(robot, ports.sim, req.peer.as_deref()),
+        ..SimConfig::default()
+    };
+    let planner = PlannerConfig {
+        model: req.model.clone(),
+        steps: req.horizon,
+        clock,
+        net: ports.net(robot, ports.planner, req.peer.as_deref()),
+        ..PlannerConfig::default()
+    };
+    let perception = PerceptionConfig {
+        clock,
+        net: ports.net(robot, ports.perception, req.peer.as_deref()),
+        ..PerceptionConfig::default()
+    };
+    Ok((sim, planner, perception))
+}
+
+/// Write the three nodes' configs into the run directory; returns their paths.
+pub fn write_configs(req: &SimRequest, ports: &Ports, robot: &str) -> Result<[PathBuf; 3]> {
+    std::fs::create_dir_all(&req.run_dir)
+        .with_context(|| format!("creating {}", req.run_dir.display()))?;
+    let (sim, planner, perception) = node_configs(req, ports, robot)?;
+    let paths = [
+        req.run_dir.join("sim.json5"),
+        req.run_dir.join("planner.json5"),
+        req.run_dir.join("perception.json5"),
+    ];
+    let texts = [
+        serde_json::to_string_pretty(&sim)?,
+        serde_json::to_string_pretty(&planner)?,
+        serde_json::to_string_pretty(&perception)?,
+    ];
+    for (p, text) in paths.iter().zip(texts) {
+        std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(paths)
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
+    sorted[i.min(sorted.len() - 1)]
+}
+
+/// What [`run`] reports while the walk goes on.
+#[derive(Debug, Clone, Copy)]
+pub enum Event<'a> {
+    /// Every node is started; the walk begins.
+    Started,
+    /// Touchdown `step` at `foothold_m`, with the energy last reported by the sim and the
+    /// planner's latest status.
+    Step {
+        step: u64,
+        foothold_m: f64,
+        energy_j: f64,
+        plan: Option<&'a PlannerStatus>,
+    },
+    /// A fault was injected.
+    Fault(&'a str),
+}
+
+/// Run the stack until the sim ends, reporting each touchdown to `on_event`.
+pub fn run(req: &SimRequest, on_event: &mut dyn FnMut(Event<'_>)) -> Result<SimReport> {
+    let robot = "sim";
+    let sim_exe = node_exe("footfall-sim")?;
+    let planner_exe = node_exe("footfall-planner")?;
+    let perception_exe = node_exe("footfall-perception")?;
+    if !req.terrain.exists() {
+        bail!("terrain file {} does not exist", req.terrain.display());
+    }
+    let ports = Ports::free()?;
+    let [sim_cfg, planner_cfg, perception_cfg] = write_configs(req, &ports, robot)?;
+    let monitor = Node::open(
+        "monitor",
+        &ports.net(robot, ports.monitor, req.peer.as_deref()),
+    )?;
+    // the recorder subscribes before any node publishes, so the file holds the whole session
+    let recorder = match &req.record {
+        Some(out) => Some(
+            footfall_recorder::Recorder::start(&footfall_recorder::RecordOptions::new(
+                ports.net(robot, ports.recorder, req.peer.as_deref()),
+                out.clone(),
+            ))
+            .with_context(|| format!("starting the recorder on {}", out.display()))?,
+        ),
+        None => None,
+    };
+    let sub_impact = monitor.subscriber::<Impact>(Topic::Impact)?;
+    let sub_status = monitor.subscriber::<PlannerStatus>(Topic::PlannerStatus)?;
+    let sub_truth = monitor.subscriber::<SimTruth>(Topic::Truth)?;
+    let arg = |p: &Path| vec!["--config".to_string(), p.display().to_string()];
+    let mut planner = NodeProcess::spawn(
+        "planner",
+        &planner_exe,
+        &arg(&planner_cfg),
+        &req.run_dir.join("planner.log"),
+    )?;
+    let mut perception = NodeProcess::spawn(
+        "perception",
+        &perception_exe,
+        &arg(&perception_cfg),
+        &req.run_dir.join("perception.log"),
+    )?;
+    let mut sim = NodeProcess::spawn(
+        "sim",
+        &sim_exe,
+        &arg(&sim_cfg),
+        &req.run_dir.join("sim.log"),
+    )?;
+    on_event(Event::Started);
+    let mut statuses: Vec<PlannerStatus> = Vec::new();
+    let mut faults: Vec<String> = Vec::new();
+    let mut energy = f64::NAN;
+    let start = Instant::now();
+    let sim_status = loop {
+        while let Some(t) = sub_truth.try_recv() {
+            energy = t.energy_j;
+        }
+        while let Some(s) = sub_status.try_recv() {
+            statuses.push(s);
+        }
+        while let Some(i) = sub_impact.try_recv() {
+            if req.kill_planner_at == Some(i.step) {
+                planner.kill();
+                faults.push(format!("planner killed at touchdown {}", i.step));
+                on_event(Event::Fault(faults.last().unwrap()));
+            }
+            if req.restart_planner_at == Some(i.step) {
+                planner = NodeProcess::spawn(
+                    "planner",
+                    &planner_exe,
+                    &arg(&planner_cfg),
+                    &req.run_dir.join("planner-restarted.log"),
+                )?;
+                faults.push(format!("planner restarted at touchdown {}", i.step));
+                on_event(Event::Fault(faults.last().unwrap()));
+            }
+            if i.step > 0 {
+                on_event(Event::Step {
+                    step: i.step,
+                    foothold_m: i.x[0] + i.x.get(1).copied().unwrap_or(0.0),
+                    energy_j: energy,
+                    plan: statuses.last(),
+                });
+            }
+        }
+        if let Some(s) = sim.exited() {
+            break s;
+        }
+        for p in [&mut planner, &mut perception] {
+            if let Some(s) = p.exited() {
+                tracing::warn!(node = p.name, status = %s, "node exited early");
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    std::thread::sleep(Duration::from_millis(200));
+    while let Some(s) = sub_status.try_recv() {
+        statuses.push(s);
+    }
+    planner.stop(Duration::from_secs(5));
+    perception.stop(Duration::from_secs(5));
+    let _ = monitor.close();
+    let recording = match recorder {
+        Some(r) => {
+            let rep = r.stop().context("finishing the recording")?;
+            Some(RecordingSummary {
+                files: rep.files.clone(),
+                messages: rep.written,
+                missing: rep.missing(),
+            })
+        }
+        None => None,
+    };
+    if !sim_status.success() {
+        bail!(
+            "the sim exited with {sim_status}; see {}",
+            req.run_dir.join("sim.log").display()
+        );
+    }
+    let summary_path = req.run_dir.join("sim-summary.json");
+    let text = std::fs::read_to_string(&summary_path)
+        .with_context(|| format!("reading the sim's summary {}", summary_path.display()))?;
+    let s: serde_json::Value = serde_json::from_str(&text).context("the sim's summary")?;
+    let mut times: Vec<f64> = statuses.iter().map(|s| s.solve_time_s).collect();
+    times.sort_by(f64::total_cmp);
+    let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+    Ok(SimReport {
+        model: req.model.clone(),
+        terrain: req.terrain.display().to_string(),
+        steps: s["steps"].as_u64().unwrap_or(0),
+        distance_m: f("distance_m"),
+        falls: s["falls"].as_u64().unwrap_or(0),
+        fall_reason: s["fall_reason"].as_str().map(str::to_string),
+        ending: s["ending"].as_str().unwrap_or("unknown").to_string(),
+        reached_end: s["reached_end"].as_bool().unwrap_or(false),
+        plans: statuses.len(),
+        plans_invalid: s["plans_invalid"].as_u64().unwrap_or(0),
+        plan_time_p50_s: percentile(&times, 0.5),
+        plan_time_p99_s: percentile(&times, 0.99),
+        deadline_misses: statuses.iter().filter(|s| s.deadline_missed).count() as u64,
+        sim_time_s: f("sim_time_s"),
+        wall_time_s: start.elapsed().as_secs_f64(),
+        real_time_factor: f("real_time_factor"),
+        footholds: s["footholds"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
+            .unwrap_or_default(),
+        step_sources: s["step_sources"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|v| v.as_str().map(str::to_string))
+                    .collect()
+            })
+            .unwrap_or_default(),
+        faults,
+        recording,
+        run_dir: req.run_dir.clone(),
+    })
+}
