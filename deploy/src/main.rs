@@ -14,6 +14,7 @@ mod examples;
 mod figures;
 mod gait_cmd;
 mod gap_cmd;
+mod node_cmd;
 mod output;
 mod plan_bench;
 mod plan_cmd;
@@ -98,6 +99,10 @@ enum Command {
                       footfall bench stack"
     )]
     Bench(bench_cmd::BenchCommand),
+    /// One node of the stack in this process (what `footfall sim` starts when the node binaries
+    /// are not installed next to `footfall`).
+    #[command(hide = true)]
+    Node(node_cmd::NodeArgsCmd),
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -112,6 +117,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Replay(a) => recorder_cmd::replay(a),
         Command::Report(a) => recorder_cmd::report(a),
         Command::Bench(c) => bench_cmd::run(c),
+        Command::Node(a) => node_cmd::run(a),
     }
 }
 

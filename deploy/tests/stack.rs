@@ -478,3 +478,32 @@ fn a_recorded_sim_session_replays_byte_for_byte() {
     }
     assert!(ka.values().map(Vec::len).sum::<usize>() > 1000);
 }
+
+#[test]
+fn an_installed_footfall_alone_runs_the_stack() {
+    // what `cargo install --path deploy` gives: the footfall binary and no node binaries beside
+    // it; footfall sim then starts each node as `footfall node <name>`
+    let dir = run_dir("installed");
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let exe = bin.join("footfall");
+    std::fs::copy(env!("CARGO_BIN_EXE_footfall"), &exe).unwrap();
+    let out = Command::new(&exe)
+        .current_dir(&dir)
+        .args(["sim", "--steps", "3", "--json", "--no-record", "--run-dir"])
+        .arg(dir.join("run"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        std::fs::read_to_string(dir.join("run/planner.log")).unwrap_or_default()
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["steps"], 3, "{v:#}");
+    assert_eq!(v["falls"], 0, "{v:#}");
+    assert!(v["plans"].as_u64().unwrap() >= 2, "the planner ran: {v:#}");
+    let log = std::fs::read_to_string(dir.join("run/planner.log")).unwrap();
+    assert!(log.contains("planner up"), "{log}");
+}

@@ -8,6 +8,7 @@
 //!   the walk's [`stack::SimReport`].
 //! - [`replay_check`]: a recording's planner inputs fed to a fresh planner with the recorded
 //!   planner configuration, its plans compared bit for bit with the recorded ones.
+//! - [`nodes`]: every node in-process (`footfall node <name>`).
 //! - [`bench`]: plan delivery latency over loopback, the simulated robot's real-time factor and
 //!   the replan time of a walk.
 //!
@@ -16,5 +17,6 @@
 //! reasons are for a person to read.
 
 pub mod bench;
+pub mod nodes;
 pub mod replay_check;
 pub mod stack;

@@ -87,13 +87,15 @@ pub struct NodeProcess {
 impl NodeProcess {
     pub fn spawn(
         name: &'static str,
-        exe: &Path,
+        cmd: &NodeCommand,
         args: &[String],
         log: &Path,
     ) -> Result<NodeProcess> {
+        let exe = &cmd.exe;
         let out =
             std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
         let child = Command::new(exe)
+            .args(&cmd.args)
             .args(args)
             .stdin(Stdio::null())
             .stdout(out.try_clone()?)
@@ -154,6 +156,32 @@ pub fn node_exe(name: &str) -> Result<PathBuf> {
         );
     }
     Ok(exe)
+}
+
+/// How to start a node process: its own binary `footfall-<node>` when it sits next to the
+/// running executable (a workspace build), else the running executable itself with `node <node>`
+/// (`footfall` runs every node in-process, so `cargo install --path deploy` alone runs the
+/// stack).
+#[derive(Debug, Clone)]
+pub struct NodeCommand {
+    pub exe: PathBuf,
+    pub args: Vec<String>,
+}
+
+pub fn node_command(node: &str) -> Result<NodeCommand> {
+    let me = std::env::current_exe().context("locating the footfall executable")?;
+    let own = me.with_file_name(format!("footfall-{node}"));
+    Ok(if own.exists() {
+        NodeCommand {
+            exe: own,
+            args: Vec::new(),
+        }
+    } else {
+        NodeCommand {
+            exe: me,
+            args: vec!["node".into(), node.into()],
+        }
+    })
 }
 
 /// Ports of one all-in-sim run.
@@ -282,9 +310,9 @@ pub enum Event<'a> {
 /// Run the stack until the sim ends, reporting each touchdown to `on_event`.
 pub fn run(req: &SimRequest, on_event: &mut dyn FnMut(Event<'_>)) -> Result<SimReport> {
     let robot = "sim";
-    let sim_exe = node_exe("footfall-sim")?;
-    let planner_exe = node_exe("footfall-planner")?;
-    let perception_exe = node_exe("footfall-perception")?;
+    let sim_exe = node_command("sim")?;
+    let planner_exe = node_command("planner")?;
+    let perception_exe = node_command("perception")?;
     if !req.terrain.exists() {
         bail!("terrain file {} does not exist", req.terrain.display());
     }
@@ -358,7 +386,9 @@ pub fn run(req: &SimRequest, on_event: &mut dyn FnMut(Event<'_>)) -> Result<SimR
             if i.step > 0 {
                 on_event(Event::Step {
                     step: i.step,
-                    foothold_m: i.x[0] + i.x.get(1).copied().unwrap_or(0.0),
+                    // a garbage impact may carry no state: never index the network's data
+                    foothold_m: i.x.first().copied().unwrap_or(f64::NAN)
+                        + i.x.get(1).copied().unwrap_or(0.0),
                     energy_j: energy,
                     plan: statuses.last(),
                 });
