@@ -39,6 +39,3 @@ pub struct ExecutablePlan {
     pub u_min: Vec<f64>,
     pub u_max: Vec<f64>,
 }
-
-/// The old name of [`ExecutablePlan`], until the bridge and the tests use the new one.
-pub use self::ExecutablePlan as Plan;

@@ -4,7 +4,8 @@
 mod common;
 
 use footfall_controller::{
-    execute_step, Controller, ControllerConfig, ControllerError, Mode, Plan, StepPlan, StepSource,
+    execute_step, Controller, ControllerConfig, ControllerError, ExecutablePlan, Mode, StepPlan,
+    StepSource,
 };
 use footfall_model::models::{FullState, Walker};
 use footfall_model::{AnyWalker, ModelKind};
@@ -18,11 +19,17 @@ fn cgw() -> (AnyWalker, footfall_model::gait::Gait, Controller) {
 
 /// A plan of `len` steps from `first`, each nominal u* = gait u + `offset`, x* = the gait's x, and
 /// gain K with K[0][3] = `k03`.
-fn plan(g: &footfall_model::gait::Gait, first: u64, len: usize, offset: f64, k03: f64) -> Plan {
+fn plan(
+    g: &footfall_model::gait::Gait,
+    first: u64,
+    len: usize,
+    offset: f64,
+    k03: f64,
+) -> ExecutablePlan {
     let (nx, nu) = (g.x.len(), g.u.len());
     let mut k = vec![0.0; nu * nx];
     k[3] = k03;
-    Plan {
+    ExecutablePlan {
         first_step: first,
         steps: (0..len)
             .map(|i| StepPlan {
@@ -49,7 +56,7 @@ fn touch(c: &mut Controller, w: &AnyWalker, x: &[f64], t: f64) -> footfall_contr
 
 #[test]
 fn execute_step_is_u_star_plus_k_dx_clipped() {
-    let p = Plan {
+    let p = ExecutablePlan {
         first_step: 5,
         steps: vec![
             StepPlan {

@@ -521,8 +521,8 @@ fn plan_five_link_over_the_box() {
     use footfall_model::gait::starting_gait;
     use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
     use footfall_model::{ModelKind, Terrain};
+    use footfall_planner::foothold_problem::{foothold_problem, FootholdSettings};
     use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
-    use footfall_planner::walk::{walk_problem, WalkSettings};
     use nalgebra::DVector;
     let boxed = terrain_file("box.toml");
     let v = json(&footfall(&[
@@ -576,8 +576,8 @@ fn plan_five_link_over_the_box() {
     // are not stationary in it and the reported controls are, to first order (projected
     // gradient by central differences at most a tenth of the seed's)
     let cloud = CostCloud::from_terrain_in(&terrain, -1.0, 8.0, &DeriveParams::default());
-    let ws = WalkSettings::for_model(ModelKind::FiveLink, 4, 0.0);
-    let mut p = walk_problem(w, &gait, &cloud, &ws, JacobianMethod::Analytic).unwrap();
+    let ws = FootholdSettings::for_model(ModelKind::FiveLink, 4, 0.0);
+    let mut p = foothold_problem(w, &gait, &cloud, &ws, JacobianMethod::Analytic).unwrap();
     let u: Vec<DVector<f64>> = controls
         .iter()
         .map(|c| DVector::from_column_slice(c))

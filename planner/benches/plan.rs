@@ -12,14 +12,14 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::{JacobianMethod, Settings};
 use footfall_model::{ModelKind, Terrain};
+use footfall_planner::foothold_problem::{foothold_problem, FootholdProblem, FootholdSettings};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
-use footfall_planner::walk::{walk_problem, WalkProblem, WalkSettings};
-use footfall_planner::{solve, solve_warm, Plan};
+use footfall_planner::{solve, solve_warm, SlqSolution};
 
 const BAND: &str = include_str!("../../deploy/terrains/cgw-cost-band.toml");
 const STEPS: usize = 10;
 
-fn problem(method: JacobianMethod) -> WalkProblem {
+fn problem(method: JacobianMethod) -> FootholdProblem {
     let terrain = Terrain::from_toml_str(BAND).expect("the cost-band terrain");
     let (w, gait) = starting_gait(ModelKind::Cgw, terrain.slope, &Settings::default())
         .expect("the CGW's passive 3° gait");
@@ -30,11 +30,11 @@ fn problem(method: JacobianMethod) -> WalkProblem {
         start_x + (STEPS + 2) as f64 + 2.0,
         &DeriveParams::default(),
     );
-    let s = WalkSettings::for_model(ModelKind::Cgw, STEPS, start_x);
-    walk_problem(w.on(terrain), &gait, &cloud, &s, method).expect("the walk problem")
+    let s = FootholdSettings::for_model(ModelKind::Cgw, STEPS, start_x);
+    foothold_problem(w.on(terrain), &gait, &cloud, &s, method).expect("the walk problem")
 }
 
-fn cold(p: &mut WalkProblem) -> Plan {
+fn cold(p: &mut FootholdProblem) -> SlqSolution {
     solve(
         &mut p.model,
         black_box(&p.cost),

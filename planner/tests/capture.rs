@@ -6,8 +6,8 @@ use footfall_model::poincare::{JacobianMethod, Settings};
 use footfall_model::{AnyWalker, FullState, ModelKind, Terrain};
 use footfall_planner::capture::CaptureConstraint;
 use footfall_planner::energy::{curve_of_capture, pre_impact_state};
+use footfall_planner::foothold_problem::{foothold_problem, FootholdSettings};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
-use footfall_planner::walk::{walk_problem, WalkSettings};
 use footfall_planner::{solve, solve_constrained, SectionConstraint};
 use nalgebra::DVector;
 
@@ -89,10 +89,10 @@ fn slq_keeps_every_step_left_of_the_curve_of_capture() {
         unreachable!()
     };
     let cloud = CostCloud::from_terrain_in(&terrain, -1.0, 5.0, &DeriveParams::default());
-    let mut s = WalkSettings::for_model(ModelKind::Nip, 6, 0.0);
+    let mut s = FootholdSettings::for_model(ModelKind::Nip, 6, 0.0);
     s.weights.terrain = 50.0;
     let setup = || {
-        walk_problem(
+        foothold_problem(
             AnyWalker::Nip(nip.clone()),
             &gait,
             &cloud,

@@ -5,9 +5,9 @@
 use footfall_model::gait::{starting_gait, Gait};
 use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
 use footfall_model::{AnyWalker, ModelKind, Terrain, Walker};
+use footfall_planner::foothold_problem::{foothold_problem, FootholdSettings};
 use footfall_planner::seed::{seed_horizon, Seed, SeedError, SeedPhase, SeedSettings};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
-use footfall_planner::walk::{walk_problem, WalkSettings};
 use footfall_planner::{solve, Status};
 use nalgebra::DVector;
 
@@ -215,8 +215,8 @@ fn slq_from_the_seed_does_not_raise_the_cost() {
         let s = SeedSettings::for_gait(&w, &gait);
         let seed = seed_horizon(&w, &gait.x, &[], n, &s).unwrap();
         let cloud = CostCloud::from_terrain_in(&terrain, -1.0, 10.0, &DeriveParams::default());
-        let ws = WalkSettings::for_model(kind, n, 0.0);
-        let mut p = walk_problem(w, &gait, &cloud, &ws, JacobianMethod::Analytic).unwrap();
+        let ws = FootholdSettings::for_model(kind, n, 0.0);
+        let mut p = foothold_problem(w, &gait, &cloud, &ws, JacobianMethod::Analytic).unwrap();
         let u0: Vec<DVector<f64>> = seed.controls();
         let plan = solve(&mut p.model, &p.cost, &p.x0, &u0, &p.options).unwrap();
         assert_eq!(plan.status, Status::Converged, "{kind:?}: {:?}", plan.log);

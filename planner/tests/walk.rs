@@ -3,9 +3,9 @@
 use footfall_model::gait::{starting_gait, Gait};
 use footfall_model::poincare::{JacobianMethod, Settings};
 use footfall_model::{AnyWalker, ModelKind, Terrain};
+use footfall_planner::foothold_problem::{foothold_problem, FootholdProblem, FootholdSettings};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
-use footfall_planner::walk::{walk_problem, WalkProblem, WalkSettings};
-use footfall_planner::{solve, Plan, Status};
+use footfall_planner::{solve, SlqSolution, Status};
 
 mod common;
 use common::{objective, projected_gradient};
@@ -18,7 +18,7 @@ fn problem(
     text: &str,
     steps: usize,
     start_x: f64,
-) -> (WalkProblem, Gait, CostCloud) {
+) -> (FootholdProblem, Gait, CostCloud) {
     let terrain = Terrain::from_toml_str(text).unwrap();
     let (w, gait): (AnyWalker, Gait) =
         starting_gait(kind, terrain.slope, &Settings::default()).unwrap();
@@ -29,15 +29,15 @@ fn problem(
         start_x + 10.0,
         &DeriveParams::default(),
     );
-    let s = WalkSettings::for_model(kind, steps, start_x);
+    let s = FootholdSettings::for_model(kind, steps, start_x);
     (
-        walk_problem(w, &gait, &cloud, &s, JacobianMethod::Analytic).unwrap(),
+        foothold_problem(w, &gait, &cloud, &s, JacobianMethod::Analytic).unwrap(),
         gait,
         cloud,
     )
 }
 
-fn plan(p: &mut WalkProblem) -> Plan {
+fn plan(p: &mut FootholdProblem) -> SlqSolution {
     solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).unwrap()
 }
 
@@ -120,8 +120,9 @@ fn an_unreachable_terrain_is_infeasible_not_a_panic() {
     let terrain = Terrain::from_toml_str(text).unwrap();
     let (w, gait) = starting_gait(ModelKind::Cgw, terrain.slope, &Settings::default()).unwrap();
     let cloud = CostCloud::from_terrain_in(&terrain, -1.0, 10.0, &DeriveParams::default());
-    let s = WalkSettings::for_model(ModelKind::Cgw, 5, 0.0);
-    let mut p = walk_problem(w.on(terrain), &gait, &cloud, &s, JacobianMethod::Analytic).unwrap();
+    let s = FootholdSettings::for_model(ModelKind::Cgw, 5, 0.0);
+    let mut p =
+        foothold_problem(w.on(terrain), &gait, &cloud, &s, JacobianMethod::Analytic).unwrap();
     let plan = plan(&mut p);
     match &plan.status {
         Status::Infeasible(reason) => assert!(reason.contains("gap"), "{reason}"),
@@ -199,7 +200,7 @@ fn five_link_plans_over_flat_ground_and_a_box() {
 
 #[test]
 fn step_length_limits_hold_as_section_constraints() {
-    use footfall_planner::walk::StepLength;
+    use footfall_planner::foothold_problem::StepLength;
     let (mut p, _, _) = problem(ModelKind::Cgw, BAND, 10, 0.0);
     let free = plan(&mut p);
     let longest = free.x.iter().skip(1).map(|x| x[1]).fold(0.0, f64::max);

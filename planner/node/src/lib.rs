@@ -21,8 +21,8 @@ use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{NetError, Node};
 use footfall_msgs::node::NodeConfig;
 use footfall_msgs::{Clock, Impact, PlanMsg, PlannerStatus, TerrainCost, TerrainMap, Topic};
+use footfall_planner::foothold_problem::FootholdSettings;
 use footfall_planner::mpc::{Mpc, MpcSettings};
-use footfall_planner::walk::WalkSettings;
 use footfall_planner::Bounds;
 use serde::{Deserialize, Serialize};
 
@@ -127,7 +127,7 @@ impl PlannerNode {
                 }
             })?;
         let period_s = gait.period_s;
-        let bounds = WalkSettings::for_model(kind, 1, 0.0).bounds;
+        let bounds = FootholdSettings::for_model(kind, 1, 0.0).bounds;
         let mpc = Mpc::new(
             walker,
             gait,

@@ -2,13 +2,13 @@
 //! first-order optimality by central differences of it.
 #![allow(dead_code)]
 
-use footfall_planner::walk::WalkProblem;
+use footfall_planner::foothold_problem::FootholdProblem;
 use footfall_planner::{StepEval, StepModel};
 use nalgebra::DVector;
 
 /// The SLQ objective of the controls `u` from `p.x0`, computed here by stepping the model and
 /// summing the cost; None when the rollout falls.
-pub fn objective(p: &mut WalkProblem, u: &[DVector<f64>]) -> Option<f64> {
+pub fn objective(p: &mut FootholdProblem, u: &[DVector<f64>]) -> Option<f64> {
     let mut eval = StepEval::new(p.model.nx(), p.model.nu());
     let mut x = vec![p.x0.clone()];
     for ui in u {
@@ -22,7 +22,7 @@ pub fn objective(p: &mut WalkProblem, u: &[DVector<f64>]) -> Option<f64> {
 /// onto the control bounds (a component that pushes out of the box at a bound counts as 0) and
 /// scaled by the bound's width: the first-order optimality measure of a box-constrained
 /// minimum, independent of SLQ's own linearization. 0 at a stationary point.
-pub fn projected_gradient(p: &mut WalkProblem, u: &[DVector<f64>]) -> f64 {
+pub fn projected_gradient(p: &mut FootholdProblem, u: &[DVector<f64>]) -> f64 {
     let b = p.options.bounds.clone().expect("walk problems have bounds");
     let mut worst: f64 = 0.0;
     for n in 0..u.len() {
