@@ -101,7 +101,6 @@ pub fn pass_through(sub: &str, args: &[String]) -> Result<()> {
 
 // ---- the command line: `footfall sim` ----
 
-/// The arguments of `footfall sim`.
 /// Run the whole stack in simulation: the simulated robot, perception and the planner as
 /// separate processes on zenoh (loopback, peer mode), with a line per step and a summary.
 #[derive(Debug, clap::Args)]
