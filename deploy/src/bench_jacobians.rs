@@ -3,7 +3,6 @@
 
 use std::fmt::Write as _;
 use std::hint::black_box;
-use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
 use footfall_model::gait::starting_gait;
@@ -11,11 +10,12 @@ use footfall_model::jacobian_accuracy::{
     jacobian_accuracy, TightErrors, ACCURACY_TICKS, REFERENCE_FD_STEP, REFERENCE_RTOL,
 };
 use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
-use footfall_model::{AnyWalker, ModelKind, Walker};
+use footfall_model::{ModelKind, Walker};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
 use crate::output::{describe_slope, name_values};
+use crate::timing::{median, timed};
 
 use crate::args::{check_slope, ModelArg};
 use crate::output::{print_json, progress_bar};
@@ -146,61 +146,6 @@ pub struct BenchReport {
     pub t_c: f64,
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
-struct Point<'a> {
-    w: &'a AnyWalker,
-    x: &'a [f64],
-    u: &'a [f64],
-}
-
-impl Point<'_> {
-    fn eval(&self, d: &mut StepData, m: Option<JacobianMethod>, s: &Settings) -> Result<()> {
-        step(self.w, d, self.x, self.u, m, s)?;
-        Ok(())
-    }
-
-    /// Median wall time of one evaluation over `n` runs after `WARMUP` untimed ones.
-    fn time(
-        &self,
-        d: &mut StepData,
-        m: Option<JacobianMethod>,
-        s: &Settings,
-        n: usize,
-        pb: &ProgressBar,
-    ) -> Result<f64> {
-        for _ in 0..WARMUP {
-            self.eval(d, m, s)?;
-            pb.inc(1);
-        }
-        let mut t = Vec::with_capacity(n);
-        for _ in 0..n {
-            let start = Instant::now();
-            step(
-                self.w,
-                black_box(&mut *d),
-                black_box(self.x),
-                black_box(self.u),
-                m,
-                s,
-            )?;
-            t.push(start.elapsed().as_secs_f64());
-            pb.inc(1);
-        }
-        Ok(median(&mut t))
-    }
-}
-
 /// Total progress ticks of a run with `n` samples.
 pub fn total_ticks(n: usize) -> u64 {
     (ACCURACY_TICKS + 4 * (WARMUP + n)) as u64
@@ -225,13 +170,23 @@ pub fn compute(req: &BenchRequest, pb: &ProgressBar) -> Result<BenchReport> {
     if req.kind == ModelKind::Cgw {
         u.copy_from_slice(&CGW_BENCH_CONTROLS);
     }
-    let p = Point {
-        w: &w,
-        x: &x,
-        u: &u,
-    };
     let np = w.nx() + w.nu();
     let mut d = StepData::new(&w);
+    let n = req.samples;
+    // the median wall time of one evaluation of P after WARMUP untimed ones
+    let time = |d: &mut StepData, m: Option<JacobianMethod>, s: &Settings| -> Result<f64> {
+        let (t, _) = timed(WARMUP, n, pb, || {
+            Ok(step(
+                &w,
+                black_box(&mut *d),
+                black_box(&x),
+                black_box(&u),
+                m,
+                s,
+            )?)
+        })?;
+        Ok(median(&t))
+    };
     let ctx = || {
         format!(
             "stepping {} from {} under {}",
@@ -252,31 +207,24 @@ pub fn compute(req: &BenchRequest, pb: &ProgressBar) -> Result<BenchReport> {
         .with_context(ctx)?
         .map_err(|why| anyhow!(why))?;
     let (forward_step, central_step) = (acc.forward.best_step, acc.central.best_step);
-    let n = req.samples;
     pb.set_message("timing the plain rollout");
-    let rollout_s = p.time(&mut d, None, &settings, n, pb).with_context(ctx)?;
+    let rollout_s = time(&mut d, None, &settings).with_context(ctx)?;
     let stats = d.stats;
     let t_c = d.t_c;
     pb.set_message("timing analytic Jacobians");
-    let analytic_s = p
-        .time(&mut d, Some(JacobianMethod::Analytic), &settings, n, pb)
-        .with_context(ctx)?;
+    let analytic_s = time(&mut d, Some(JacobianMethod::Analytic), &settings).with_context(ctx)?;
     pb.set_message("timing forward differences");
     let fs = Settings {
         fd_step: forward_step,
         ..settings
     };
-    let forward_s = p
-        .time(&mut d, Some(JacobianMethod::Forward), &fs, n, pb)
-        .with_context(ctx)?;
+    let forward_s = time(&mut d, Some(JacobianMethod::Forward), &fs).with_context(ctx)?;
     pb.set_message("timing central differences");
     let cs = Settings {
         fd_step: central_step,
         ..settings
     };
-    let central_s = p
-        .time(&mut d, Some(JacobianMethod::Central), &cs, n, pb)
-        .with_context(ctx)?;
+    let central_s = time(&mut d, Some(JacobianMethod::Central), &cs).with_context(ctx)?;
     pb.set_message("done");
 
     Ok(BenchReport {
@@ -430,13 +378,6 @@ pub fn render(r: &BenchReport) -> String {
 mod tests {
     use super::*;
     use footfall_model::jacobian_accuracy::FD_STEPS;
-
-    #[test]
-    fn median_of_odd_and_even() {
-        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
-        assert!(median(&mut []).is_nan());
-    }
 
     #[test]
     fn small_run_is_consistent() {

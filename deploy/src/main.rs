@@ -22,6 +22,7 @@ mod replay_check;
 mod sim_cmd;
 mod stack_bench;
 mod step_cmd;
+mod timing;
 
 use std::process::ExitCode;
 

@@ -6,18 +6,18 @@
 //! directory.
 
 use std::fmt::Write as _;
-use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use footfall_model::poincare::JacobianMethod;
 use footfall_model::{ModelKind, Terrain};
-use footfall_planner::{solve, solve_warm, Plan};
+use footfall_planner::{solve, solve_warm};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
 use crate::args::ModelArg;
 use crate::output::{print_json, progress_bar};
-use crate::plan_cmd::{setup, status_parts};
+use crate::plan_cmd::setup;
+use crate::timing::{median, timed};
 use clap::Args;
 
 /// Time a 10-step SLQ plan: cold, warm-started one step later, and with finite differences.
@@ -148,41 +148,9 @@ pub struct PlanBenchReport {
     pub fd_samples_s: Vec<f64>,
 }
 
-fn median(v: &[f64]) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// Total progress ticks of a run with `n` samples.
 pub fn total_ticks(n: usize) -> u64 {
     (2 + 3 * n) as u64
-}
-
-/// `n` timed solves; the wall times and the last plan.
-fn timed(
-    n: usize,
-    pb: &ProgressBar,
-    mut f: impl FnMut() -> Result<Plan>,
-) -> Result<(Vec<f64>, Plan)> {
-    let mut times = Vec::with_capacity(n);
-    let mut last = None;
-    for _ in 0..n {
-        let start = Instant::now();
-        let plan = f()?;
-        times.push(start.elapsed().as_secs_f64());
-        last = Some(plan);
-        pb.inc(1);
-    }
-    let plan = last.context("no samples")?;
-    Ok((times, plan))
 }
 
 /// Run the benchmark. Progress goes to `pb` (use `ProgressBar::hidden()` for none).
@@ -214,11 +182,11 @@ pub fn compute(req: &PlanBenchRequest, pb: &ProgressBar) -> Result<PlanBenchRepo
 
     pb.set_message("cold solves (analytic Jacobians)");
     let p = &mut s.problem;
-    let (solve_samples_s, plan) = timed(n, pb, || {
+    let (solve_samples_s, plan) = timed(0, n, pb, || {
         solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).context("cold solve")
     })?;
 
-    if let (_, Some(why)) = status_parts(&plan.status) {
+    if let Some(why) = plan.status.reason() {
         bail!(
             "the cold {steps}-step plan from x = {start_x} m is infeasible, nothing to time: {why} \
              (try another --start-x)"
@@ -233,13 +201,13 @@ pub fn compute(req: &PlanBenchRequest, pb: &ProgressBar) -> Result<PlanBenchRepo
     }
     // solve_warm starts from x_1 with the shifted controls and reuses the cold plan's
     // linearization of the N-1 steps the shift leaves unchanged
-    let (warm_samples_s, warm) = timed(n, pb, || {
+    let (warm_samples_s, warm) = timed(0, n, pb, || {
         solve_warm(&mut p.model, &shifted, &plan, &p.options, &[]).context("warm solve")
     })?;
 
     pb.set_message("cold solves (forward differences)");
     let q = &mut fd.problem;
-    let (fd_samples_s, fd_plan) = timed(n, pb, || {
+    let (fd_samples_s, fd_plan) = timed(0, n, pb, || {
         solve(&mut q.model, &q.cost, &q.x0, &q.seed, &q.options).context("cold solve (FD)")
     })?;
     pb.set_message("done");
@@ -264,18 +232,18 @@ pub fn compute(req: &PlanBenchRequest, pb: &ProgressBar) -> Result<PlanBenchRepo
         solve_s,
         iteration_s: solve_s / iterations.max(1) as f64,
         iterations,
-        status: status_parts(&plan.status).0,
+        status: plan.status.tag().to_string(),
         step_period_s,
         warm_solve_s,
         warm_iterations: warm.iterations(),
-        warm_status: status_parts(&warm.status).0,
+        warm_status: warm.status.tag().to_string(),
         warm_fraction_of_step,
         warm_target_fraction: target,
         warm_within_target: warm_fraction_of_step < target,
         cold_fraction_of_step: solve_s / step_period_s,
         fd_solve_s,
         fd_iterations: fd_plan.iterations(),
-        fd_status: status_parts(&fd_plan.status).0,
+        fd_status: fd_plan.status.tag().to_string(),
         fd_over_analytic: fd_solve_s / solve_s,
         solve_samples_s,
         warm_samples_s,
@@ -345,13 +313,6 @@ pub fn render(r: &PlanBenchReport) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn median_of_odd_and_even() {
-        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
-        assert!(median(&[]).is_nan());
-    }
 
     #[test]
     fn the_built_in_terrains_parse() {
