@@ -8,13 +8,14 @@
 use std::fmt::Write as _;
 
 use anyhow::{bail, Context, Result};
-use footfall_model::gait::{starting_gait, Gait};
+use footfall_model::gait::starting_gait;
 use footfall_model::poincare::{JacobianMethod, Settings};
-use footfall_model::{ModelKind, Terrain, Walker};
-use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
+use footfall_model::{ModelKind, Terrain};
+use footfall_planner::plan_report::{horizon_cloud, plan_report, seed_energies};
+pub use footfall_planner::plan_report::{PlanReport, PlanSetup};
+use footfall_planner::terrain_cost::CostCloud;
 use footfall_planner::walk::{walk_problem, WalkProblem, WalkSettings};
-use footfall_planner::{solve, Plan, Status};
-use serde::Serialize;
+use footfall_planner::{solve, Plan};
 
 use crate::args::{MethodArg, ModelArg};
 use crate::examples::read_terrain;
@@ -135,17 +136,6 @@ pub fn check_start_x(start_x: f64) -> Result<()> {
     Ok(())
 }
 
-/// A walker's plan, set up and ready to solve.
-pub struct PlanSetup {
-    pub kind: ModelKind,
-    pub terrain: Terrain,
-    pub gait: Gait,
-    /// The terrain-cost cloud over the horizon (what the local fits were made on).
-    pub cloud: CostCloud,
-    pub problem: WalkProblem,
-    pub method: JacobianMethod,
-}
-
 /// Find the starting gait on the terrain's slope, derive the cost cloud over the horizon and
 /// set up the `steps`-step problem from the stance foot at `start_x`.
 pub fn setup(
@@ -174,14 +164,7 @@ pub fn setup(
         )
     })?;
     let walker = walker.on(terrain.clone());
-    // the horizon and a margin on either side (a metre per step covers every model's step)
-    let reach = (steps + 2) as f64 * gait.step_length_m.abs().max(1.0) + 2.0;
-    let cloud = CostCloud::from_terrain_in(
-        &terrain,
-        start_x - 1.0,
-        start_x + reach,
-        &DeriveParams::default(),
-    );
+    let cloud = horizon_cloud(&terrain, &gait, steps, start_x);
     let ws = WalkSettings::for_model(kind, steps, start_x);
     let problem = walk_problem(walker, &gait, &cloud, &ws, method).with_context(|| {
         let span = match (cloud.points.first(), cloud.points.last()) {
@@ -208,93 +191,6 @@ pub fn solve_problem(p: &mut WalkProblem) -> Result<Plan> {
     solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).context("solving the plan")
 }
 
-/// The energies J at x_1..N of the problem's seed, as the solver's iteration 0 sees them.
-pub fn seed_energies(p: &mut WalkProblem) -> Vec<f64> {
-    footfall_planner::rollout::seed_energies(
-        &mut p.model,
-        &p.x0,
-        &p.seed,
-        p.options.bounds.as_ref(),
-    )
-}
-
-/// A status as its JSON tag and, when infeasible, the reason.
-pub fn status_parts(s: &Status) -> (String, Option<String>) {
-    let v = serde_json::to_value(s).unwrap_or_default();
-    let tag = v["status"].as_str().unwrap_or("unknown").to_string();
-    let reason = v["reason"].as_str().map(str::to_string);
-    (tag, reason)
-}
-
-/// One line of the solver's log, for the report.
-#[derive(Debug, Clone, Serialize)]
-pub struct IterationLine {
-    pub iteration: usize,
-    pub cost: f64,
-    /// max_n ‖u_ff,n‖ of the backward pass that led to this iterate (0 for the seed).
-    pub uff_norm: f64,
-    /// Accepted line-search step (0 for the seed).
-    pub alpha: f64,
-    pub mu: f64,
-    /// Time since the start of the solve, s.
-    pub time_s: f64,
-}
-
-/// Everything `footfall plan` reports. The JSON keys are the field names.
-#[derive(Debug, Clone, Serialize)]
-pub struct PlanReport {
-    pub model: &'static str,
-    pub terrain_file: String,
-    pub terrain_name: String,
-    pub slope_rad: f64,
-    pub method: JacobianMethod,
-    pub steps: usize,
-    pub start_x_m: f64,
-    /// "converged", "max_iterations", "line_search_failed" or "infeasible".
-    pub status: String,
-    /// Why the plan is infeasible (only then).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub status_reason: Option<String>,
-    /// Accepted SLQ iterations.
-    pub iterations: usize,
-    /// Final cost J.
-    pub cost: f64,
-    /// J of the seed and of every accepted iterate.
-    pub cost_per_iteration: Vec<f64>,
-    /// Planned footholds x_stance + step of x_1..N, m.
-    pub footholds_x: Vec<f64>,
-    /// The gait's footholds the terrain polynomials were fitted around, m.
-    pub nominal_footholds_x: Vec<f64>,
-    /// Terrain cost (the cloud, interpolated) at the planned and at the nominal footholds.
-    pub footstep_cost: Vec<f64>,
-    pub nominal_footstep_cost: Vec<f64>,
-    pub solve_time_s: f64,
-    /// Mean predicted step period, s.
-    pub step_period_s: f64,
-    /// Period and step length of the starting gait the plan tracks.
-    pub gait_period_s: f64,
-    pub gait_step_length_m: f64,
-    /// Predicted period of every step, s.
-    pub step_periods_s: Vec<f64>,
-    /// Predicted mechanical energy at x_1..N, J.
-    pub energy_j: Vec<f64>,
-    /// The same under the seed (the gait's controls), J.
-    pub seed_energy_j: Vec<f64>,
-    /// energy_j - seed_energy_j, J.
-    pub energy_deviation_j: Vec<f64>,
-    pub control_names: Vec<&'static str>,
-    /// u*_0..N-1 (u_n drives the step that ends at foothold n + 1).
-    pub controls: Vec<Vec<f64>>,
-    pub state_names: Vec<&'static str>,
-    /// x*_0..N.
-    pub states: Vec<Vec<f64>>,
-    /// The gait's states x_d,0..N the plan tracks.
-    pub nominal_states: Vec<Vec<f64>>,
-    /// Footholds of the seed and of every accepted iterate.
-    pub iteration_footholds: Vec<Vec<f64>>,
-    pub iteration_log: Vec<IterationLine>,
-}
-
 /// What the user asked for.
 #[derive(Debug, Clone)]
 pub struct PlanRequest {
@@ -313,86 +209,13 @@ pub fn compute(req: &PlanRequest) -> Result<(PlanReport, CostCloud)> {
     let mut s = setup(req.kind, terrain, req.steps, req.start_x, req.method)?;
     let seed_energy_j = seed_energies(&mut s.problem);
     let plan = solve_problem(&mut s.problem)?;
-    let report = report(
+    let report = plan_report(
         &s,
         &plan,
         seed_energy_j,
         &req.terrain_path.display().to_string(),
     );
     Ok((report, s.cloud))
-}
-
-fn vecs(v: &[nalgebra::DVector<f64>]) -> Vec<Vec<f64>> {
-    v.iter().map(|x| x.iter().copied().collect()).collect()
-}
-
-/// The report of a solved plan.
-pub fn report(
-    s: &PlanSetup,
-    plan: &Plan,
-    seed_energy_j: Vec<f64>,
-    terrain_file: &str,
-) -> PlanReport {
-    let p = &s.problem;
-    let cloud = &s.cloud;
-    let (status, status_reason) = status_parts(&plan.status);
-    let mean = |v: &[f64]| {
-        if v.is_empty() {
-            f64::NAN
-        } else {
-            v.iter().sum::<f64>() / v.len() as f64
-        }
-    };
-    let energy_deviation_j = plan
-        .energy
-        .iter()
-        .zip(&seed_energy_j)
-        .map(|(e, e0)| e - e0)
-        .collect();
-    PlanReport {
-        model: s.kind.name(),
-        terrain_file: terrain_file.to_string(),
-        terrain_name: s.terrain.name.clone(),
-        slope_rad: s.terrain.slope,
-        method: s.method,
-        steps: p.seed.len(),
-        start_x_m: p.x0[0],
-        status,
-        status_reason,
-        iterations: plan.iterations(),
-        cost: plan.cost,
-        cost_per_iteration: plan.log.iter().map(|l| l.cost).collect(),
-        footholds_x: plan.footholds.clone(),
-        nominal_footholds_x: p.nominal_footholds.clone(),
-        footstep_cost: plan.footholds.iter().map(|&f| cloud.at(f)).collect(),
-        nominal_footstep_cost: p.nominal_footholds.iter().map(|&f| cloud.at(f)).collect(),
-        solve_time_s: plan.solve_time_s,
-        step_period_s: mean(&plan.step_period),
-        gait_period_s: s.gait.period_s,
-        gait_step_length_m: s.gait.step_length_m,
-        step_periods_s: plan.step_period.clone(),
-        energy_j: plan.energy.clone(),
-        seed_energy_j,
-        energy_deviation_j,
-        control_names: p.model.walker.control_names().to_vec(),
-        controls: vecs(&plan.u),
-        state_names: p.model.walker.state_names().to_vec(),
-        states: vecs(&plan.x),
-        nominal_states: vecs(&p.cost.x_des),
-        iteration_footholds: plan.log.iter().map(|l| l.footholds.clone()).collect(),
-        iteration_log: plan
-            .log
-            .iter()
-            .map(|l| IterationLine {
-                iteration: l.iteration,
-                cost: l.cost,
-                uff_norm: l.uff_norm,
-                alpha: l.alpha,
-                mu: l.mu,
-                time_s: l.time_s,
-            })
-            .collect(),
-    }
 }
 
 fn sci(v: f64) -> String {
@@ -533,8 +356,6 @@ pub fn render(r: &PlanReport) -> String {
 mod tests {
     use super::*;
 
-    const BAND: &str = include_str!("../terrains/cgw-cost-band.toml");
-
     #[test]
     fn limits_are_checked() {
         assert!(check_steps(0).is_err());
@@ -542,48 +363,6 @@ mod tests {
         assert!(check_steps(50).is_ok());
         let e = check_start_x(f64::NAN).unwrap_err().to_string();
         assert!(e.contains("--start-x"), "{e}");
-    }
-
-    #[test]
-    fn seed_energies_are_the_iteration_zero_rollout() {
-        let terrain = Terrain::from_toml_str(BAND).unwrap();
-        let mut s = setup(ModelKind::Cgw, terrain, 4, 0.0, JacobianMethod::Analytic).unwrap();
-        let e0 = seed_energies(&mut s.problem);
-        let p = &mut s.problem;
-        let opts = footfall_planner::SlqOptions {
-            max_iterations: 0,
-            ..p.options.clone()
-        };
-        let plan0 = solve(&mut p.model, &p.cost, &p.x0, &p.seed, &opts).unwrap();
-        assert_eq!(e0, plan0.energy);
-        let plan = solve_problem(&mut s.problem).unwrap();
-        let r = report(&s, &plan, e0, "band");
-        assert_eq!(r.status, "converged");
-        assert_eq!(r.footholds_x.len(), 4);
-        assert_eq!(r.energy_deviation_j.len(), 4);
-        assert_eq!(r.iteration_footholds.len(), r.iterations + 1);
-        let text = render(&r);
-        for key in ["converged", "foothold (m)", "u_i1 (N s)", "|u_ff|"] {
-            assert!(text.contains(key), "{key} missing in\n{text}");
-        }
-    }
-
-    #[test]
-    fn tiny_edge_tails_do_not_break_the_fits() {
-        // 10 five-link steps over the box: nominal footholds 3.26 m and 3.62 m see only the
-        // ~1e-12 tails of the box's edge cost
-        let terrain = Terrain::from_toml_str(include_str!("../terrains/box.toml")).unwrap();
-        let s = setup(
-            ModelKind::FiveLink,
-            terrain,
-            10,
-            0.0,
-            JacobianMethod::Analytic,
-        )
-        .unwrap();
-        // the setup (whose fits used to fail here) succeeded, on a cloud that has such tails
-        assert!(s.cloud.points.iter().any(|p| p[1] > 0.0 && p[1] < 1e-9));
-        assert_eq!(s.problem.cost.terrain.len(), 10);
     }
 
     #[test]

@@ -16,6 +16,7 @@ pub mod energy_five_link;
 pub mod foothold_problem;
 pub mod gap;
 pub mod mpc;
+pub mod plan_report;
 pub mod problem;
 pub mod qp;
 pub mod rollout;
