@@ -26,7 +26,7 @@ use footfall_plot::{
     palette, ramp, range, Axis, Color, Figure, Legend, Mark, Panel, RGBColor, Series, BLACK, RED,
 };
 
-use crate::gap_cmd::{outcome, phase_name, GapReport};
+use crate::gap_cmd::{outcome, GapReport};
 use crate::plan_cmd::PlanReport;
 
 const WHOLE: [f64; 4] = [0.0, 0.0, 1.0, 1.0];
@@ -393,12 +393,7 @@ pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
     let of = |p: Phase| r.steps.iter().filter(move |s| s.phase == p);
     for p in PHASES {
         let bars = of(p).map(|s| (s.step as f64, s.energy_j)).collect();
-        a.push(Series::new(
-            phase_name(p),
-            bars,
-            Mark::Bars,
-            phase_colour(p),
-        ));
+        a.push(Series::new(p.name(), bars, Mark::Bars, phase_colour(p)));
     }
     let across = |e: f64| vec![(0.4, e), (n + 0.6, e)];
     a.push(Series::new("", across(r.nominal_energy_j), Mark::Dashed, BLACK).size(1));
@@ -408,7 +403,7 @@ pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
         a.push(Series::new(&name, vec![(k as f64, e)], Mark::Crosses, BLACK).size(7));
     }
 
-    let terrain = crate::gap_cmd::terrain(r.slope_rad, r.gap)?;
+    let terrain = footfall_planner::gap::gap_terrain(r.slope_rad, r.gap)?;
     let xs = r
         .steps
         .iter()
@@ -476,7 +471,7 @@ pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
     ground.push(Series::new(&name, gap, Mark::Bands, RED.mix(0.25)));
     for p in PHASES {
         let feet = of(p).map(|s| (s.foothold_x, terrain.height(s.foothold_x)));
-        let name = format!("{} footholds", phase_name(p));
+        let name = format!("{} footholds", p.name());
         ground.push(Series::new(&name, feet.collect(), Mark::Dots, phase_colour(p)).size(5));
     }
     Figure::new(&title, (1400, 1000))

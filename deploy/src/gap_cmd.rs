@@ -4,11 +4,10 @@
 
 use std::fmt::Write as _;
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{bail, Context, Result};
 use footfall_model::models::InvertedPendulum;
-use footfall_model::Terrain;
-use footfall_planner::gap::{cross_gap, nominal_step, GapCrossing, GapSettings, Phase};
-use serde::Serialize;
+use footfall_planner::gap::{cross_gap, gap_report, gap_terrain, nominal_step, GapSettings};
+pub use footfall_planner::gap::{GapReport, DEFAULT_ENERGY, DEFAULT_GAP, PROFILE, START_X};
 
 use crate::args::{check_slope, parse_values, NIP_DEFAULT_SLOPE};
 use crate::output::{check_plot_path, print_json, wrote_plot};
@@ -86,70 +85,6 @@ pub fn run(a: GapArgs) -> Result<()> {
     Ok(())
 }
 
-/// The default gap of Fig 7.4, m.
-pub const DEFAULT_GAP: [f64; 2] = [3.0, 3.75];
-/// The default nominal pre-impact energy, J.
-pub const DEFAULT_ENERGY: f64 = 10.5;
-/// The terrain's profile runs from x = -5 to x = 30 m; the walk starts with the stance foot at 0.
-pub const PROFILE: [[f64; 2]; 2] = [[-5.0, 0.0], [30.0, 0.0]];
-pub const START_X: f64 = 0.0;
-
-/// The thesis' Fig 7.4 numbers.
-#[derive(Debug, Clone, Serialize)]
-pub struct ThesisNumbers {
-    pub accumulate_steps: usize,
-    pub crossing_step: usize,
-    pub energy_lost_crossing_j: f64,
-    pub energy_after_j: f64,
-}
-
-pub const THESIS: ThesisNumbers = ThesisNumbers {
-    accumulate_steps: 7,
-    crossing_step: 9,
-    energy_lost_crossing_j: 4.5,
-    energy_after_j: 10.05,
-};
-
-/// One touchdown.
-#[derive(Debug, Clone, Serialize)]
-pub struct StepLine {
-    pub step: usize,
-    /// The phase the step was taken in: nominal, accumulate, cross, shed.
-    pub phase: Phase,
-    /// Pre-impact local energy of this touchdown, J.
-    pub energy_j: f64,
-    /// Where the foot touched down, m.
-    pub foothold_x: f64,
-    /// The step that led here, m.
-    pub step_m: f64,
-    /// The curve of capture from this foothold at its post-impact energy (the longest safe next
-    /// step), m; null where the planner did not compute it (the last touchdown).
-    pub capture_dx: Option<f64>,
-}
-
-/// Everything `footfall gap` reports. The JSON keys are the field names.
-#[derive(Debug, Clone, Serialize)]
-pub struct GapReport {
-    pub slope_rad: f64,
-    pub gap: [f64; 2],
-    pub nominal_energy_j: f64,
-    pub nominal_step_m: f64,
-    pub start_x_m: f64,
-    pub mgl_j: f64,
-    pub leg_m: f64,
-    pub steps: Vec<StepLine>,
-    pub crossed: bool,
-    pub fell: bool,
-    pub reason: Option<String>,
-    pub crossing_step: Option<usize>,
-    pub energy_after_j: Option<f64>,
-    pub energy_lost_crossing_j: Option<f64>,
-    pub accumulate_steps: usize,
-    pub shed_steps: usize,
-    pub settings: GapSettings,
-    pub thesis: ThesisNumbers,
-}
-
 /// Parse `--gap X0,X1`: two finite numbers, X0 < X1, ahead of the start and on the profile.
 pub fn parse_gap(text: &str) -> Result<[f64; 2]> {
     let v = parse_values("--gap", text)?;
@@ -179,20 +114,11 @@ pub fn check_gap([x0, x1]: [f64; 2]) -> Result<()> {
     Ok(())
 }
 
-/// The terrain of Fig 7.4: flat profile plus the slope, with one gap.
-pub fn terrain(slope: f64, gap: [f64; 2]) -> Result<Terrain> {
-    let text = format!(
-        "name = \"gap\"\nprofile = [[{:?}, {:?}], [{:?}, {:?}]]\nslope = {slope:?}\ngaps = [[{:?}, {:?}]]\n",
-        PROFILE[0][0], PROFILE[0][1], PROFILE[1][0], PROFILE[1][1], gap[0], gap[1]
-    );
-    Terrain::from_toml_str(&text).map_err(|e| anyhow!("building the gap terrain: {e}"))
-}
-
 /// Walk the thesis NIP over the gap.
 pub fn compute(slope: f64, gap: [f64; 2], energy: f64) -> Result<GapReport> {
     check_slope(slope)?;
     check_gap(gap)?;
-    let t = terrain(slope, gap)?;
+    let t = gap_terrain(slope, gap).context("building the gap terrain")?;
     let nip = InvertedPendulum::thesis(t).context("building the thesis NIP")?;
     if !energy.is_finite() || energy <= nip.mgl() {
         bail!(
@@ -229,64 +155,7 @@ pub fn compute(slope: f64, gap: [f64; 2], energy: f64) -> Result<GapReport> {
             fmt_num(gap[1])
         )
     })?;
-    Ok(report(&nip, slope, energy, nominal, settings, r))
-}
-
-fn report(
-    nip: &InvertedPendulum,
-    slope: f64,
-    energy: f64,
-    nominal: f64,
-    settings: GapSettings,
-    r: GapCrossing,
-) -> GapReport {
-    let mut prev = START_X;
-    let steps: Vec<StepLine> = r
-        .steps
-        .iter()
-        .map(|s| {
-            let line = StepLine {
-                step: s.step,
-                phase: s.phase,
-                energy_j: s.energy_j,
-                foothold_x: s.foothold_x,
-                step_m: s.foothold_x - prev,
-                capture_dx: s.capture_dx.is_finite().then_some(s.capture_dx),
-            };
-            prev = s.foothold_x;
-            line
-        })
-        .collect();
-    let count = |p: Phase| steps.iter().filter(|s| s.phase == p).count();
-    GapReport {
-        slope_rad: slope,
-        gap: r.gap,
-        nominal_energy_j: energy,
-        nominal_step_m: nominal,
-        start_x_m: START_X,
-        mgl_j: nip.mgl(),
-        leg_m: nip.leg,
-        accumulate_steps: count(Phase::Accumulate),
-        shed_steps: count(Phase::Shed),
-        steps,
-        crossed: r.crossed,
-        fell: r.fell,
-        reason: r.reason,
-        crossing_step: r.crossing_step,
-        energy_after_j: r.energy_after_j,
-        energy_lost_crossing_j: r.energy_lost_crossing_j,
-        settings,
-        thesis: THESIS,
-    }
-}
-
-pub fn phase_name(p: Phase) -> &'static str {
-    match p {
-        Phase::Nominal => "nominal",
-        Phase::Accumulate => "accumulate",
-        Phase::Cross => "cross",
-        Phase::Shed => "shed",
-    }
+    Ok(gap_report(&nip, slope, energy, nominal, settings, r))
 }
 
 /// One sentence on the outcome.
@@ -345,7 +214,7 @@ pub fn render(r: &GapReport) -> String {
             s,
             "{:>4}  {:10}  {:>6.3}  {:>12.4}  {:>8.4}  {:>20}  {:>19}",
             l.step,
-            phase_name(l.phase),
+            l.phase.name(),
             l.energy_j,
             l.foothold_x,
             l.step_m,
@@ -414,9 +283,6 @@ mod tests {
     #[test]
     fn the_default_gap_is_crossed() {
         let r = compute(NIP_DEFAULT_SLOPE, DEFAULT_GAP, DEFAULT_ENERGY).unwrap();
-        assert!(r.crossed && !r.fell, "{:?}", r.reason);
-        assert!(r.accumulate_steps >= 2);
-        assert!(r.steps.last().unwrap().capture_dx.is_none());
         let text = render(&r);
         for key in ["crossed the gap", "thesis", "accumulate", "capture reach"] {
             assert!(text.contains(key), "{key} missing in\n{text}");

@@ -245,3 +245,141 @@ pub fn cross_gap(
     }
     Ok(out)
 }
+
+/// The default gap of Fig 7.4, m.
+pub const DEFAULT_GAP: [f64; 2] = [3.0, 3.75];
+/// The default nominal pre-impact energy, J.
+pub const DEFAULT_ENERGY: f64 = 10.5;
+/// The terrain's profile runs from x = -5 to x = 30 m; the walk starts with the stance foot at 0.
+pub const PROFILE: [[f64; 2]; 2] = [[-5.0, 0.0], [30.0, 0.0]];
+pub const START_X: f64 = 0.0;
+
+/// The thesis' Fig 7.4 numbers.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ThesisNumbers {
+    pub accumulate_steps: usize,
+    pub crossing_step: usize,
+    pub energy_lost_crossing_j: f64,
+    pub energy_after_j: f64,
+}
+
+pub const THESIS: ThesisNumbers = ThesisNumbers {
+    accumulate_steps: 7,
+    crossing_step: 9,
+    energy_lost_crossing_j: 4.5,
+    energy_after_j: 10.05,
+};
+
+impl Phase {
+    /// The phase's tag, as serialized.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Nominal => "nominal",
+            Phase::Accumulate => "accumulate",
+            Phase::Cross => "cross",
+            Phase::Shed => "shed",
+        }
+    }
+}
+
+/// One touchdown of the report.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct StepLine {
+    pub step: usize,
+    /// The phase the step was taken in: nominal, accumulate, cross, shed.
+    pub phase: Phase,
+    /// Pre-impact local energy of this touchdown, J.
+    pub energy_j: f64,
+    /// Where the foot touched down, m.
+    pub foothold_x: f64,
+    /// The step that led here, m.
+    pub step_m: f64,
+    /// The curve of capture from this foothold at its post-impact energy (the longest safe next
+    /// step), m; null where the planner did not compute it (the last touchdown).
+    pub capture_dx: Option<f64>,
+}
+
+/// Everything a gap crossing of Fig 7.4 reports. The JSON keys are the field names.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct GapReport {
+    pub slope_rad: f64,
+    pub gap: [f64; 2],
+    pub nominal_energy_j: f64,
+    pub nominal_step_m: f64,
+    pub start_x_m: f64,
+    pub mgl_j: f64,
+    pub leg_m: f64,
+    pub steps: Vec<StepLine>,
+    pub crossed: bool,
+    pub fell: bool,
+    pub reason: Option<String>,
+    pub crossing_step: Option<usize>,
+    pub energy_after_j: Option<f64>,
+    pub energy_lost_crossing_j: Option<f64>,
+    pub accumulate_steps: usize,
+    pub shed_steps: usize,
+    pub settings: GapSettings,
+    pub thesis: ThesisNumbers,
+}
+
+/// The terrain of Fig 7.4: the flat [`PROFILE`] plus the slope, with one gap.
+pub fn gap_terrain(
+    slope: f64,
+    gap: [f64; 2],
+) -> Result<Terrain, footfall_model::terrain::TerrainError> {
+    let text = format!(
+        "name = \"gap\"\nprofile = [[{:?}, {:?}], [{:?}, {:?}]]\nslope = {slope:?}\ngaps = [[{:?}, {:?}]]\n",
+        PROFILE[0][0], PROFILE[0][1], PROFILE[1][0], PROFILE[1][1], gap[0], gap[1]
+    );
+    Terrain::from_toml_str(&text)
+}
+
+/// The report of a walk `r` of `nip` from [`START_X`] at the nominal `energy` (steady step
+/// `nominal`, m) on `slope`.
+pub fn gap_report(
+    nip: &InvertedPendulum,
+    slope: f64,
+    energy: f64,
+    nominal: f64,
+    settings: GapSettings,
+    r: GapCrossing,
+) -> GapReport {
+    let mut prev = START_X;
+    let steps: Vec<StepLine> = r
+        .steps
+        .iter()
+        .map(|s| {
+            let line = StepLine {
+                step: s.step,
+                phase: s.phase,
+                energy_j: s.energy_j,
+                foothold_x: s.foothold_x,
+                step_m: s.foothold_x - prev,
+                capture_dx: s.capture_dx.is_finite().then_some(s.capture_dx),
+            };
+            prev = s.foothold_x;
+            line
+        })
+        .collect();
+    let count = |p: Phase| steps.iter().filter(|s| s.phase == p).count();
+    GapReport {
+        slope_rad: slope,
+        gap: r.gap,
+        nominal_energy_j: energy,
+        nominal_step_m: nominal,
+        start_x_m: START_X,
+        mgl_j: nip.mgl(),
+        leg_m: nip.leg,
+        accumulate_steps: count(Phase::Accumulate),
+        shed_steps: count(Phase::Shed),
+        steps,
+        crossed: r.crossed,
+        fell: r.fell,
+        reason: r.reason,
+        crossing_step: r.crossing_step,
+        energy_after_j: r.energy_after_j,
+        energy_lost_crossing_j: r.energy_lost_crossing_j,
+        settings,
+        thesis: THESIS,
+    }
+}

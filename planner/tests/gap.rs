@@ -80,3 +80,23 @@ fn the_nominal_step_is_steady() {
     let e = footfall_planner::energy::post_impact_energy(&w, 10.5, step, dz).unwrap();
     assert!((e - 10.5).abs() < 1e-9);
 }
+
+#[test]
+fn the_report_of_the_default_gap() {
+    use footfall_planner::gap::{gap_report, gap_terrain, DEFAULT_ENERGY, DEFAULT_GAP, START_X};
+    let slope = 3f64.to_radians();
+    let w = InvertedPendulum::thesis(gap_terrain(slope, DEFAULT_GAP).unwrap()).unwrap();
+    let nominal = nominal_step(&w, DEFAULT_ENERGY).unwrap();
+    let s = GapSettings {
+        nominal_energy: DEFAULT_ENERGY,
+        ..Default::default()
+    };
+    let walk = cross_gap(&w, START_X, &s).unwrap();
+    let r = gap_report(&w, slope, DEFAULT_ENERGY, nominal, s, walk);
+    assert!(r.crossed && !r.fell, "{:?}", r.reason);
+    assert!(r.accumulate_steps >= 2);
+    assert!(r.steps.last().unwrap().capture_dx.is_none());
+    assert_eq!(r.steps[0].step_m, r.steps[0].foothold_x - START_X);
+    assert_eq!(r.steps[0].phase.name(), "nominal");
+    assert_eq!(r.mgl_j, w.mgl());
+}
