@@ -4,14 +4,14 @@ use std::fmt::Write as _;
 
 use anyhow::{Context, Result};
 use footfall_model::gait::starting_gait;
-use footfall_model::models::direction_angle;
-use footfall_model::poincare::{step, Settings, StepData};
-use footfall_model::{ModelKind, Walker};
-use serde::Serialize;
+use footfall_model::poincare::Settings;
+use footfall_model::report::gait_report;
+pub use footfall_model::report::GaitReport;
+use footfall_model::ModelKind;
 
 use crate::args::{resolve_slope, ModelArg};
 use crate::output::print_json;
-use crate::output::{describe_slope, fmt_num, link_names, name_values, unit_of, wrap_angle};
+use crate::output::{describe_slope, fmt_num, name_values, unit_of};
 use clap::Args;
 
 /// Find the model's starting period-one gait and its stability.
@@ -43,49 +43,22 @@ pub struct GaitArgs {
 pub fn run(a: GaitArgs) -> Result<()> {
     let kind = ModelKind::from(a.model);
     let (slope, note) = resolve_slope(kind, a.slope)?;
-    let report = compute(kind, slope, note)?;
+    let (report, note) = compute(kind, slope, note)?;
     if a.json {
         print_json(&report)
     } else {
-        print!("{}", render(&report));
+        print!("{}", render(&report, note.as_deref()));
         Ok(())
     }
 }
 
-/// Everything `footfall gait` reports. The JSON keys are the field names.
-#[derive(Debug, Clone, Serialize)]
-pub struct GaitReport {
-    pub model: &'static str,
-    pub slope_rad: f64,
-    pub section_names: Vec<&'static str>,
-    /// The pre-impact fixed point x, stance foot at x = 0.
-    pub section: Vec<f64>,
-    pub link_names: Vec<String>,
-    /// Absolute link angles from the vertical at the pre-impact state, wrapped to (-π, π].
-    pub absolute_angles_rad: Vec<f64>,
-    /// Absolute leg angles from the vertical at the pre-impact state: the line from each foot to
-    /// the hip, [stance, swing] (φ = 0 up, positive leaning back).
-    pub leg_angles_rad: [f64; 2],
-    /// Eigenvalues of A without the translation coordinate, as [re, im].
-    pub eigenvalues: Vec<[f64; 2]>,
-    pub eigenvalue_magnitudes: Vec<f64>,
-    pub spectral_radius: f64,
-    pub stable: bool,
-    pub period_s: f64,
-    pub step_length_m: f64,
-    pub speed_mps: f64,
-    pub control_names: Vec<&'static str>,
-    pub controls: Vec<f64>,
-    /// Newton's final periodicity residual (max-norm) and its iterations.
-    pub residual: f64,
-    pub iterations: usize,
-    /// Set when the slope was defaulted (not part of the JSON).
-    #[serde(skip)]
-    pub note: Option<String>,
-}
-
 /// Find the starting gait of `kind` on `slope` and collect the report.
-pub fn compute(kind: ModelKind, slope: f64, note: Option<String>) -> Result<GaitReport> {
+/// The note (a defaulted slope) comes back with the report, for the human output.
+pub fn compute(
+    kind: ModelKind,
+    slope: f64,
+    note: Option<String>,
+) -> Result<(GaitReport, Option<String>)> {
     let settings = Settings::default();
     let (walker, gait) = starting_gait(kind, slope, &settings).with_context(|| {
         format!(
@@ -94,47 +67,17 @@ pub fn compute(kind: ModelKind, slope: f64, note: Option<String>) -> Result<Gait
             describe_slope(slope)
         )
     })?;
-    // one step at the gait rebuilds the full pre-impact state D⁻¹(x)
-    let mut data = StepData::new(&walker);
-    step(&walker, &mut data, &gait.x, &gait.u, None, &settings).context("stepping at the gait")?;
-    let q = data.q_minus;
-    let absolute_angles_rad: Vec<f64> = q.phi[..q.n].iter().map(|&a| wrap_angle(a)).collect();
-    let ch = walker.chain();
-    let hip = ch.joint(q.base, &q.phi[..q.n], walker.hip_joint());
-    let swing_foot = ch.end_effector(q.base, &q.phi[..q.n]);
-    let leg = |foot: [f64; 2]| direction_angle([hip[0] - foot[0], hip[1] - foot[1]]);
-    let leg_angles_rad = [leg(q.base), leg(swing_foot)];
-    let eigenvalues: Vec<[f64; 2]> = gait.eigenvalues.iter().map(|e| [e.re, e.im]).collect();
-    let eigenvalue_magnitudes: Vec<f64> = gait.eigenvalues.iter().map(|e| e.norm()).collect();
-    Ok(GaitReport {
-        model: kind.name(),
-        slope_rad: slope,
-        section_names: walker.state_names().to_vec(),
-        section: gait.x.clone(),
-        link_names: link_names(kind, q.n),
-        absolute_angles_rad,
-        leg_angles_rad,
-        eigenvalues,
-        eigenvalue_magnitudes,
-        spectral_radius: gait.spectral_radius(),
-        stable: gait.is_stable(),
-        period_s: gait.period_s,
-        step_length_m: gait.step_length_m,
-        speed_mps: gait.speed_mps,
-        control_names: walker.control_names().to_vec(),
-        controls: gait.u.clone(),
-        residual: gait.residual,
-        iterations: gait.iterations,
-        note,
-    })
+    let report =
+        gait_report(kind, slope, &walker, &gait, &settings).context("stepping at the gait")?;
+    Ok((report, note))
 }
 
 /// The human-readable report.
-pub fn render(r: &GaitReport) -> String {
+pub fn render(r: &GaitReport, note: Option<&str>) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "model        {}", r.model);
     let _ = writeln!(s, "terrain      {}", describe_slope(r.slope_rad));
-    if let Some(note) = &r.note {
+    if let Some(note) = note {
         let _ = writeln!(s, "note         {note}");
     }
     let _ = writeln!(
@@ -213,37 +156,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn cgw_gait_on_three_degrees() {
-        let r = compute(ModelKind::Cgw, 3f64.to_radians(), None).unwrap();
-        assert_eq!(r.section.len(), 4);
-        assert_eq!(r.absolute_angles_rad.len(), 2);
-        assert!(r.stable);
-        assert!(
-            r.step_length_m > 0.3 && r.step_length_m < 0.8,
-            "{}",
-            r.step_length_m
-        );
-        // at touchdown the stance leg leans forward (negative) and the swing leg points from the
-        // hip down and forward: between -180° and -90°
-        let (stance, swing) = (r.absolute_angles_rad[0], r.absolute_angles_rad[1]);
-        assert!(
-            stance < 0.0 && swing > -std::f64::consts::PI && swing < -std::f64::consts::FRAC_PI_2,
-            "{:?}",
-            r.absolute_angles_rad
-        );
-        let text = render(&r);
+    fn renders_the_cgw_gait() {
+        let (r, _) = compute(ModelKind::Cgw, 3f64.to_radians(), None).unwrap();
+        let text = render(&r, None);
         for key in ["pre-impact", "step length", "stable", "φ = 0 up", "dtheta1"] {
             assert!(text.contains(key), "{key} missing in\n{text}");
         }
-        // on a slope the legs straddle the hip: stance leaning forward, swing leaning back
-        assert!(
-            r.leg_angles_rad[0] < 0.0 && r.leg_angles_rad[1] > 0.0,
-            "{:?}",
-            r.leg_angles_rad
-        );
-        let json = serde_json::to_value(&r).unwrap();
-        assert!(json.get("note").is_none());
-        assert_eq!(json["eigenvalues"].as_array().unwrap().len(), 3);
     }
 
     #[test]

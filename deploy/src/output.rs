@@ -5,7 +5,6 @@ use std::io::IsTerminal as _;
 use std::path::Path;
 
 use anyhow::{bail, Result};
-use footfall_model::ModelKind;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nalgebra::DMatrix;
 use serde::Serialize;
@@ -36,43 +35,6 @@ pub fn unit_of(name: &str) -> &'static str {
         n if n.starts_with("dtheta") => "rad/s",
         _ => "",
     }
-}
-
-/// Names of the links of a model's chain, stance foot first.
-pub fn link_names(kind: ModelKind, n: usize) -> Vec<String> {
-    let known: &[&str] = match kind {
-        ModelKind::Nip | ModelKind::Cgw => &["stance leg", "swing leg"],
-        ModelKind::FiveLink => &[
-            "stance calf",
-            "stance thigh",
-            "torso",
-            "swing thigh",
-            "swing calf",
-        ],
-    };
-    (0..n)
-        .map(|i| match known.get(i) {
-            Some(name) => format!("link {} ({name})", i + 1),
-            None => format!("link {}", i + 1),
-        })
-        .collect()
-}
-
-/// An angle wrapped to (-π, π].
-pub fn wrap_angle(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    let mut w = a.rem_euclid(tau); // [0, 2π)
-    if w > std::f64::consts::PI {
-        w -= tau;
-    }
-    w
-}
-
-/// Rows of a matrix as nested vectors (row-major), for JSON.
-pub fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows())
-        .map(|i| m.row(i).iter().copied().collect())
-        .collect()
 }
 
 /// A matrix as a text table with row and column names.
@@ -188,28 +150,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn wraps_angles_to_half_open_interval() {
-        use std::f64::consts::PI;
-        assert!((wrap_angle(PI) - PI).abs() < 1e-15);
-        assert!((wrap_angle(-PI) - PI).abs() < 1e-15);
-        assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
-        assert!((wrap_angle(-0.3) + 0.3).abs() < 1e-15);
-        assert!((wrap_angle(0.3 + 4.0 * PI) - 0.3).abs() < 1e-12);
-    }
-
-    #[test]
     fn tables_and_numbers() {
         let m = DMatrix::from_row_slice(2, 2, &[1.0, -2.5, 0.0, 1e-9]);
         let t = matrix_table(&m, &["r1".into(), "row2".into()], &["a", "b"]);
         assert_eq!(t.lines().count(), 3);
         assert!(t.contains("-2.500000e0") && t.contains("row2"));
-        assert_eq!(rows(&m), vec![vec![1.0, -2.5], vec![0.0, 1e-9]]);
         assert_eq!(name_values(&["a", "b"], &[0.0, 0.25]), "a=0 b=0.25");
-        assert_eq!(
-            link_names(ModelKind::Cgw, 2),
-            vec!["link 1 (stance leg)", "link 2 (swing leg)"]
-        );
-        assert_eq!(link_names(ModelKind::FiveLink, 5).len(), 5);
         assert_eq!(unit_of("dtheta3"), "rad/s");
     }
 }

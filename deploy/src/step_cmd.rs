@@ -4,15 +4,16 @@ use std::fmt::Write as _;
 
 use anyhow::{Context, Result};
 use footfall_model::gait::starting_gait;
-use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
+use footfall_model::poincare::{JacobianMethod, Settings};
+pub use footfall_model::report::StepReport;
+use footfall_model::report::{step_report, Source};
 use footfall_model::terrain::Terrain;
 use footfall_model::{AnyWalker, ModelKind, Walker};
-use serde::Serialize;
 
 use crate::args::{check_len, parse_values};
 use crate::args::{resolve_slope, MethodArg, ModelArg};
 use crate::output::print_json;
-use crate::output::{describe_slope, matrix_table, name_values, rows, unit_of};
+use crate::output::{describe_slope, matrix_table, name_values, unit_of};
 use clap::Args;
 
 /// Take one step of the Poincaré map P and print A = ∂P/∂x, B = ∂P/∂u.
@@ -63,17 +64,17 @@ pub fn run(a: StepArgs) -> Result<()> {
         control: a.control,
         method: a.method.into(),
     };
-    let mut report = compute(&req)?;
+    let (report, mut notes) = compute(&req)?;
     if a.json {
-        for n in &report.notes {
+        for n in &notes {
             eprintln!("warning: {n}");
         }
         print_json(&report)
     } else {
         if let Some(n) = note {
-            report.notes.insert(0, n);
+            notes.insert(0, n);
         }
-        print!("{}", render(&report));
+        print!("{}", render(&report, &notes));
         Ok(())
     }
 }
@@ -88,45 +89,6 @@ pub struct StepRequest {
     /// Comma-separated controls, or `None` for the starting gait's.
     pub control: Option<String>,
     pub method: JacobianMethod,
-}
-
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct StepStats {
-    pub accepted_steps: usize,
-    pub rejected_steps: usize,
-    pub rhs_evals: usize,
-}
-
-/// Everything `footfall step` reports. The JSON keys are the field names.
-#[derive(Debug, Clone, Serialize)]
-pub struct StepReport {
-    pub model: &'static str,
-    pub slope_rad: f64,
-    pub method: JacobianMethod,
-    pub state_names: Vec<&'static str>,
-    pub control_names: Vec<&'static str>,
-    pub state: Vec<f64>,
-    pub control: Vec<f64>,
-    /// Where state and control came from: "given" or "starting gait".
-    pub state_source: &'static str,
-    pub control_source: &'static str,
-    pub x_next: Vec<f64>,
-    pub t_c: f64,
-    /// A = ∂P/∂x, row-major.
-    pub a: Vec<Vec<f64>>,
-    /// B = ∂P/∂u, row-major.
-    pub b: Vec<Vec<f64>>,
-    /// Total mechanical energy at the pre-impact state D⁻¹(x), J (potential from z = 0).
-    pub energy_before_j: f64,
-    /// Just after the impact and impulses, J.
-    pub energy_after_impact_j: f64,
-    /// At the next touchdown (the state x_next describes), J.
-    pub energy_after_j: f64,
-    /// Integrator statistics of the nominal rollout.
-    pub stats: StepStats,
-    /// Warnings to show with the human output (not part of the JSON).
-    #[serde(skip)]
-    pub notes: Vec<String>,
 }
 
 fn parse_opt(option: &str, text: &Option<String>, names: &[&str]) -> Result<Option<Vec<f64>>> {
@@ -148,8 +110,8 @@ fn terrain(slope: f64) -> Terrain {
     }
 }
 
-/// Evaluate one step.
-pub fn compute(req: &StepRequest) -> Result<StepReport> {
+/// Evaluate one step; the report and the warnings to show with the human output.
+pub fn compute(req: &StepRequest) -> Result<(StepReport, Vec<String>)> {
     let settings = Settings::default();
     // the names, to validate the inputs before the (slower) gait search
     let bare = AnyWalker::new(req.kind, terrain(req.slope))?;
@@ -184,47 +146,21 @@ pub fn compute(req: &StepRequest) -> Result<StepReport> {
         }
     };
 
-    let mut data = StepData::new(&walker);
-    let out = step(&walker, &mut data, &x, &u, Some(req.method), &settings).with_context(|| {
-        format!(
-            "stepping {} from {} under {}",
-            req.kind.name(),
-            name_values(walker.state_names(), &x),
-            name_values(walker.control_names(), &u)
-        )
-    })?;
-    Ok(StepReport {
-        model: req.kind.name(),
-        slope_rad: req.slope,
-        method: req.method,
-        state_names: walker.state_names().to_vec(),
-        control_names: walker.control_names().to_vec(),
-        state_source: if state.is_some() {
-            "given"
-        } else {
-            "starting gait"
-        },
-        control_source: if control.is_some() {
-            "given"
-        } else {
-            "starting gait"
-        },
-        state: x,
-        control: u,
-        x_next: data.x_next.clone(),
-        t_c: out.t_c,
-        a: rows(&data.a),
-        b: rows(&data.b),
-        energy_before_j: walker.energy(&data.q_minus),
-        energy_after_impact_j: walker.energy(&data.q_plus),
-        energy_after_j: walker.energy(&data.q_end),
-        stats: StepStats {
-            accepted_steps: out.stats.accepted,
-            rejected_steps: out.stats.rejected,
-            rhs_evals: out.stats.rhs_evals,
-        },
-        notes,
-    })
+    let sources = [&state, &control].map(|v| match v {
+        Some(_) => Source::Given,
+        None => Source::StartingGait,
+    });
+    let what = format!(
+        "stepping {} from {} under {}",
+        req.kind.name(),
+        name_values(walker.state_names(), &x),
+        name_values(walker.control_names(), &u)
+    );
+    let report = step_report(
+        req.kind, req.slope, &walker, x, u, sources, req.method, &settings,
+    )
+    .context(what)?;
+    Ok((report, notes))
 }
 
 fn method_name(m: JacobianMethod) -> &'static str {
@@ -236,10 +172,10 @@ fn method_name(m: JacobianMethod) -> &'static str {
 }
 
 /// The human-readable report.
-pub fn render(r: &StepReport) -> String {
+pub fn render(r: &StepReport, notes: &[String]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "model    {} on {}", r.model, describe_slope(r.slope_rad));
-    for n in &r.notes {
+    for n in notes {
         let _ = writeln!(s, "note     {n}");
     }
     let _ = writeln!(
@@ -304,28 +240,10 @@ mod tests {
     }
 
     #[test]
-    fn steps_from_the_starting_gait() {
-        let r = compute(&req(None, None)).unwrap();
-        assert_eq!(r.a.len(), 4);
-        assert!(r.a.iter().all(|row| row.len() == 4));
-        assert_eq!(r.b.len(), 4);
-        assert!(r.b.iter().all(|row| row.len() == 6));
-        // a period-one gait: the next state is the same, one step further
-        assert!((r.x_next[0] - r.state[1]).abs() < 1e-8);
-        for i in 1..4 {
-            assert!(
-                (r.x_next[i] - r.state[i]).abs() < 1e-8,
-                "{:?} vs {:?}",
-                r.x_next,
-                r.state
-            );
-        }
-        // passive walker downhill: what the impact takes, the slope gives back
-        assert!(r.energy_after_impact_j < r.energy_before_j);
-        assert!(
-            (r.energy_after_j - r.energy_after_impact_j).abs() < 1e-6 * r.energy_before_j.abs()
-        );
-        let text = render(&r);
+    fn renders_the_step_from_the_starting_gait() {
+        let (r, notes) = compute(&req(None, None)).unwrap();
+        assert_eq!(r.state_source, "starting gait");
+        let text = render(&r, &notes);
         assert!(text.contains("A = ") && text.contains("dtheta2'") && text.contains("kd2"));
     }
 

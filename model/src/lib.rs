@@ -36,6 +36,7 @@ pub mod integrate;
 pub mod jacobian_accuracy;
 pub mod models;
 pub mod poincare;
+pub mod report;
 pub mod terrain;
 pub mod terrain_cost;
 

@@ -1,0 +1,235 @@
+//! What `footfall gait` and `footfall step` report: a model's starting gait with its fixed point,
+//! link angles and stability (thesis 3.3), and one evaluation of the Poincaré map P with its
+//! Jacobians A, B and the energies around the impact (B.9-B.15). Plain data, ready to print.
+
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+use crate::gait::Gait;
+use crate::models::direction_angle;
+use crate::poincare::{step, JacobianMethod, Settings, StepData};
+use crate::{ModelError, ModelKind, Walker};
+
+/// Names of the links of a model's chain, stance foot first.
+pub fn link_names(kind: ModelKind, n: usize) -> Vec<String> {
+    let known: &[&str] = match kind {
+        ModelKind::Nip | ModelKind::Cgw => &["stance leg", "swing leg"],
+        ModelKind::FiveLink => &[
+            "stance calf",
+            "stance thigh",
+            "torso",
+            "swing thigh",
+            "swing calf",
+        ],
+    };
+    (0..n)
+        .map(|i| match known.get(i) {
+            Some(name) => format!("link {} ({name})", i + 1),
+            None => format!("link {}", i + 1),
+        })
+        .collect()
+}
+
+/// An angle wrapped to (-π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let mut w = a.rem_euclid(tau); // [0, 2π)
+    if w > std::f64::consts::PI {
+        w -= tau;
+    }
+    w
+}
+
+/// Rows of a matrix as nested vectors (row-major), for JSON.
+pub fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
+}
+
+/// A starting gait, its fixed point and stability. The JSON keys are the field names.
+#[derive(Debug, Clone, Serialize)]
+pub struct GaitReport {
+    pub model: &'static str,
+    pub slope_rad: f64,
+    pub section_names: Vec<&'static str>,
+    /// The pre-impact fixed point x, stance foot at x = 0.
+    pub section: Vec<f64>,
+    pub link_names: Vec<String>,
+    /// Absolute link angles from the vertical at the pre-impact state, wrapped to (-π, π].
+    pub absolute_angles_rad: Vec<f64>,
+    /// Absolute leg angles from the vertical at the pre-impact state: the line from each foot to
+    /// the hip, [stance, swing] (φ = 0 up, positive leaning back).
+    pub leg_angles_rad: [f64; 2],
+    /// Eigenvalues of A without the translation coordinate, as [re, im].
+    pub eigenvalues: Vec<[f64; 2]>,
+    pub eigenvalue_magnitudes: Vec<f64>,
+    pub spectral_radius: f64,
+    pub stable: bool,
+    pub period_s: f64,
+    pub step_length_m: f64,
+    pub speed_mps: f64,
+    pub control_names: Vec<&'static str>,
+    pub controls: Vec<f64>,
+    /// Newton's final periodicity residual (max-norm) and its iterations.
+    pub residual: f64,
+    pub iterations: usize,
+}
+
+/// The report of `walker`'s `gait` (of model `kind` on `slope`): one step at the gait rebuilds
+/// the full pre-impact state D⁻¹(x) the link and leg angles are read from.
+pub fn gait_report<W: Walker>(
+    kind: ModelKind,
+    slope: f64,
+    walker: &W,
+    gait: &Gait,
+    settings: &Settings,
+) -> Result<GaitReport, ModelError> {
+    let mut data = StepData::new(walker);
+    step(walker, &mut data, &gait.x, &gait.u, None, settings)?;
+    let q = data.q_minus;
+    let absolute_angles_rad: Vec<f64> = q.phi[..q.n].iter().map(|&a| wrap_angle(a)).collect();
+    let ch = walker.chain();
+    let hip = ch.joint(q.base, &q.phi[..q.n], walker.hip_joint());
+    let swing_foot = ch.end_effector(q.base, &q.phi[..q.n]);
+    let leg = |foot: [f64; 2]| direction_angle([hip[0] - foot[0], hip[1] - foot[1]]);
+    Ok(GaitReport {
+        model: kind.name(),
+        slope_rad: slope,
+        section_names: walker.state_names().to_vec(),
+        section: gait.x.clone(),
+        link_names: link_names(kind, q.n),
+        absolute_angles_rad,
+        leg_angles_rad: [leg(q.base), leg(swing_foot)],
+        eigenvalues: gait.eigenvalues.iter().map(|e| [e.re, e.im]).collect(),
+        eigenvalue_magnitudes: gait.eigenvalues.iter().map(|e| e.norm()).collect(),
+        spectral_radius: gait.spectral_radius(),
+        stable: gait.is_stable(),
+        period_s: gait.period_s,
+        step_length_m: gait.step_length_m,
+        speed_mps: gait.speed_mps,
+        control_names: walker.control_names().to_vec(),
+        controls: gait.u.clone(),
+        residual: gait.residual,
+        iterations: gait.iterations,
+    })
+}
+
+/// Integrator statistics of a step's nominal rollout.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct StepStats {
+    pub accepted_steps: usize,
+    pub rejected_steps: usize,
+    pub rhs_evals: usize,
+}
+
+/// One step of P from x under u. The JSON keys are the field names.
+#[derive(Debug, Clone, Serialize)]
+pub struct StepReport {
+    pub model: &'static str,
+    pub slope_rad: f64,
+    pub method: JacobianMethod,
+    pub state_names: Vec<&'static str>,
+    pub control_names: Vec<&'static str>,
+    pub state: Vec<f64>,
+    pub control: Vec<f64>,
+    /// Where state and control came from: "given" or "starting gait".
+    pub state_source: &'static str,
+    pub control_source: &'static str,
+    pub x_next: Vec<f64>,
+    pub t_c: f64,
+    /// A = ∂P/∂x, row-major.
+    pub a: Vec<Vec<f64>>,
+    /// B = ∂P/∂u, row-major.
+    pub b: Vec<Vec<f64>>,
+    /// Total mechanical energy at the pre-impact state D⁻¹(x), J (potential from z = 0).
+    pub energy_before_j: f64,
+    /// Just after the impact and impulses, J.
+    pub energy_after_impact_j: f64,
+    /// At the next touchdown (the state x_next describes), J.
+    pub energy_after_j: f64,
+    /// Integrator statistics of the nominal rollout.
+    pub stats: StepStats,
+}
+
+/// Where a step's state or controls came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    Given,
+    StartingGait,
+}
+
+impl Source {
+    fn name(self) -> &'static str {
+        match self {
+            Source::Given => "given",
+            Source::StartingGait => "starting gait",
+        }
+    }
+}
+
+/// Step `walker` (of model `kind` on `slope`) once from `x` under `u`, with the Jacobians by
+/// `method`; `sources` says where x and u came from.
+#[allow(clippy::too_many_arguments)]
+pub fn step_report<W: Walker>(
+    kind: ModelKind,
+    slope: f64,
+    walker: &W,
+    x: Vec<f64>,
+    u: Vec<f64>,
+    sources: [Source; 2],
+    method: JacobianMethod,
+    settings: &Settings,
+) -> Result<StepReport, ModelError> {
+    let mut data = StepData::new(walker);
+    let out = step(walker, &mut data, &x, &u, Some(method), settings)?;
+    Ok(StepReport {
+        model: kind.name(),
+        slope_rad: slope,
+        method,
+        state_names: walker.state_names().to_vec(),
+        control_names: walker.control_names().to_vec(),
+        state_source: sources[0].name(),
+        control_source: sources[1].name(),
+        state: x,
+        control: u,
+        x_next: data.x_next.clone(),
+        t_c: out.t_c,
+        a: rows(&data.a),
+        b: rows(&data.b),
+        energy_before_j: walker.energy(&data.q_minus),
+        energy_after_impact_j: walker.energy(&data.q_plus),
+        energy_after_j: walker.energy(&data.q_end),
+        stats: StepStats {
+            accepted_steps: out.stats.accepted,
+            rejected_steps: out.stats.rejected,
+            rhs_evals: out.stats.rhs_evals,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wraps_angles_to_half_open_interval() {
+        use std::f64::consts::PI;
+        assert!((wrap_angle(PI) - PI).abs() < 1e-15);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-15);
+        assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
+        assert!((wrap_angle(-0.3) + 0.3).abs() < 1e-15);
+        assert!((wrap_angle(0.3 + 4.0 * PI) - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn names_and_rows() {
+        let m = DMatrix::from_row_slice(2, 2, &[1.0, -2.5, 0.0, 1e-9]);
+        assert_eq!(rows(&m), vec![vec![1.0, -2.5], vec![0.0, 1e-9]]);
+        assert_eq!(
+            link_names(ModelKind::Cgw, 2),
+            vec!["link 1 (stance leg)", "link 2 (swing leg)"]
+        );
+        assert_eq!(link_names(ModelKind::FiveLink, 5).len(), 5);
+    }
+}
