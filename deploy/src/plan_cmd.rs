@@ -3,7 +3,7 @@
 //!
 //! The setup is the planner's own (`planner/tests/walk.rs`): the starting gait on the terrain's
 //! slope, the terrain-cost cloud over the horizon, the local convex fits around the nominal
-//! footholds ([`walk_problem`]) and one [`solve`] from the gait's controls.
+//! footholds ([`foothold_problem`]) and one [`solve`] from the gait's controls.
 
 use std::fmt::Write as _;
 
@@ -11,11 +11,11 @@ use anyhow::{bail, Context, Result};
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::{JacobianMethod, Settings};
 use footfall_model::{ModelKind, Terrain};
+use footfall_planner::foothold_problem::{foothold_problem, FootholdProblem, FootholdSettings};
 use footfall_planner::plan_report::{horizon_cloud, plan_report, seed_energies};
 pub use footfall_planner::plan_report::{PlanReport, PlanSetup};
 use footfall_planner::terrain_cost::CostCloud;
-use footfall_planner::walk::{walk_problem, WalkProblem, WalkSettings};
-use footfall_planner::{solve, Plan};
+use footfall_planner::{solve, SlqSolution};
 
 use crate::args::{MethodArg, ModelArg};
 use crate::examples::read_terrain;
@@ -165,8 +165,8 @@ pub fn setup(
     })?;
     let walker = walker.on(terrain.clone());
     let cloud = horizon_cloud(&terrain, &gait, steps, start_x);
-    let ws = WalkSettings::for_model(kind, steps, start_x);
-    let problem = walk_problem(walker, &gait, &cloud, &ws, method).with_context(|| {
+    let ws = FootholdSettings::for_model(kind, steps, start_x);
+    let problem = foothold_problem(walker, &gait, &cloud, &ws, method).with_context(|| {
         let span = match (cloud.points.first(), cloud.points.last()) {
             (Some(a), Some(b)) => format!("the terrain cost covers x = {} .. {} m", a[0], b[0]),
             _ => "the terrain has no cost points near the walk".to_string(),
@@ -187,7 +187,7 @@ pub fn setup(
 }
 
 /// Solve the problem from its seed.
-pub fn solve_problem(p: &mut WalkProblem) -> Result<Plan> {
+pub fn solve_problem(p: &mut FootholdProblem) -> Result<SlqSolution> {
     solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).context("solving the plan")
 }
 

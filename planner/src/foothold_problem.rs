@@ -164,12 +164,6 @@ pub fn foothold_problem(
     })
 }
 
-/// The old names, until the planner node and `footfall` use the new ones.
-pub use self::{
-    foothold_problem as walk_problem, FootholdProblem as WalkProblem,
-    FootholdSettings as WalkSettings,
-};
-
 /// Step-length limits as section constraints (App. A.1) for walkers whose step is a state, not
 /// a control (the CGW): step ≤ max, or step ≥ min, on x_1..N.
 #[derive(Debug, Clone, Copy, PartialEq)]

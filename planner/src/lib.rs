@@ -23,12 +23,8 @@ pub mod rollout;
 pub mod seed;
 pub mod slq;
 pub mod terrain_cost;
-/// The old name of [`foothold_problem`], until the node and `footfall` use the new one.
-pub use foothold_problem as walk;
 
 pub use problem::{Cost, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights};
-/// The old name of [`SlqSolution`], until the planner node and `footfall` use the new one.
-pub use slq::SlqSolution as Plan;
 pub use slq::{
     solve, solve_constrained, solve_warm, Bounds, IterationLog, SectionConstraint, SlqOptions,
     SlqSolution, Status,

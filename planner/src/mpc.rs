@@ -239,8 +239,3 @@ pub fn widen_gaps(mut t: Terrain, margin: f64) -> Terrain {
     t.gaps = out;
     t
 }
-
-/// A short name of a solve's outcome, for messages: the [`Status`]'s `Display`.
-pub fn status_text(s: &Status) -> String {
-    s.to_string()
-}

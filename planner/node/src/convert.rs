@@ -6,7 +6,7 @@ use footfall_model::terrain::Terrain;
 use footfall_model::Walker;
 use footfall_msgs::{PlanMsg, TerrainCost, TerrainMap};
 
-use footfall_planner::mpc::{status_text, Replan};
+use footfall_planner::mpc::Replan;
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
 use footfall_planner::{Bounds, Status};
 
@@ -121,7 +121,7 @@ pub fn plan_msg(
         status: match &p.status {
             // an infeasible plan still goes out: it is the seed, with no feedback
             Status::Infeasible(_) => "seed".into(),
-            s => status_text(s),
+            s => s.to_string(),
         },
         step_period_s: p.step_period.first().copied().unwrap_or(0.0),
         ..Default::default()
