@@ -113,9 +113,19 @@ fn control_path_keeps_the_newest_messages() {
         )
         .unwrap();
     }
-    // time for the last of them to arrive on a loaded 2-core machine (500 ms was seen to fall
-    // short while other builds ran)
-    std::thread::sleep(Duration::from_millis(1500));
+    // the control path drops rather than queues under congestion, so on a loaded machine the
+    // burst's last few may never leave the publisher (CI saw step 87 as the newest); one more
+    // after the burst has drained always goes out, and must be what the ring ends with
+    std::thread::sleep(Duration::from_millis(500));
+    publ.publish(
+        &mut Impact {
+            step: 100,
+            ..Default::default()
+        },
+        100,
+    )
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
     let mut steps = Vec::new();
     while let Some(m) = sub.try_recv() {
         steps.push(m.step);
@@ -124,7 +134,12 @@ fn control_path_keeps_the_newest_messages() {
         !steps.is_empty() && steps.len() <= net::CONTROL_DEPTH,
         "{steps:?}"
     );
-    assert_eq!(*steps.last().unwrap(), 99, "the newest survives");
+    assert!(steps.windows(2).all(|w| w[0] < w[1]), "in order: {steps:?}");
+    assert_eq!(
+        *steps.last().unwrap(),
+        100,
+        "the newest survives: {steps:?}"
+    );
 }
 
 #[test]
