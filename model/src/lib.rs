@@ -18,6 +18,7 @@
 //! - [`poincare`]: the map P (4.7) and its Jacobians A = ∂P/∂x, B = ∂P/∂u, either analytic from
 //!   one forward integration of the sensitivities plus the impact-time gradient (B.12)-(B.15), or
 //!   by forward / central differences for comparison.
+//! - [`course`]: random courses within a model's declared obstacle envelope, for the campaign.
 //! - [`gait`]: Newton's method on P for period-one gaits and their eigenvalues.
 //!
 //! The crate does no I/O and starts no threads: every function is a deterministic function of
@@ -31,6 +32,7 @@
 pub mod ad;
 pub mod camera;
 pub mod chain;
+pub mod course;
 pub mod gait;
 pub mod integrate;
 pub mod jacobian_accuracy;
@@ -108,6 +110,8 @@ pub enum ModelError {
     NoGait(String),
     #[error(transparent)]
     Terrain(#[from] terrain::TerrainError),
+    #[error("no course envelope for the {0} model (it has no controller to walk a course)")]
+    NoEnvelope(&'static str),
 }
 
 /// Reject non-finite entries of a vector that came from outside, naming the offending entry.
