@@ -46,7 +46,10 @@ pub fn run(a: CourseArgs) -> Result<()> {
         None => bail!("--model cgw|five-link is needed (or --envelope)"),
     };
     if a.envelope {
-        let envs: Vec<Envelope> = models.iter().filter_map(|m| Envelope::for_model(*m)).collect();
+        let envs: Vec<Envelope> = models
+            .iter()
+            .filter_map(|m| Envelope::for_model(*m))
+            .collect();
         if a.json {
             return crate::output::print_json(&envs);
         }

@@ -9,6 +9,8 @@
 mod args;
 mod bench_cmd;
 mod bench_jacobians;
+mod campaign_cmd;
+mod course_cmd;
 mod curves_cmd;
 mod examples;
 mod figures;
@@ -61,6 +63,8 @@ enum Command {
     Curves(curves_cmd::CurvesArgs),
     Gap(gap_cmd::GapArgs),
     Sim(sim_cmd::SimArgs),
+    Course(course_cmd::CourseArgs),
+    Campaign(campaign_cmd::CampaignArgs),
     /// Record footfall's topics to MCAP (runs `footfall-recorder record`; --help for its options).
     #[command(
         disable_help_flag = true,
@@ -108,6 +112,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Curves(a) => curves_cmd::run(a),
         Command::Gap(a) => gap_cmd::run(a),
         Command::Sim(a) => sim_cmd::main(a),
+        Command::Course(a) => course_cmd::run(a),
+        Command::Campaign(a) => campaign_cmd::run(a),
         Command::Record(a) => recorder_cmd::record(a),
         Command::Replay(a) => recorder_cmd::replay(a),
         Command::Report(a) => recorder_cmd::report(a),

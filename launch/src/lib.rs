@@ -6,6 +6,8 @@
 //!   footfall-planner as separate processes on zenoh (loopback, peer mode, free ports), optionally
 //!   recorded to MCAP; [`stack::run`] reports each touchdown as an [`stack::Event`] and returns
 //!   the walk's [`stack::SimReport`].
+//! - [`campaign`]: many generated courses walked in the stack, `jobs` at a time, and the
+//!   statistics of how they ended (success rate with its Wilson interval, by obstacle kind and size).
 //! - [`replay_check`]: a recording's planner inputs fed to a fresh planner with the recorded
 //!   planner configuration, its plans compared bit for bit with the recorded ones.
 //! - [`bench`]: plan delivery latency over loopback, the simulated robot's real-time factor and
@@ -16,5 +18,6 @@
 //! reasons are for a person to read.
 
 pub mod bench;
+pub mod campaign;
 pub mod replay_check;
 pub mod stack;

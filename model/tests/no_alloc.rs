@@ -41,10 +41,7 @@ fn poincare_map_allocates_nothing_once_warmed_up() {
         let s = Settings::default();
         let before = allocs();
         let mut d = StepData::new(&w);
-        assert!(
-            allocs() > before,
-            "the counter sees allocations"
-        );
+        assert!(allocs() > before, "the counter sees allocations");
         for jac in [
             None,
             Some(JacobianMethod::Analytic),

@@ -22,8 +22,8 @@ fn the_first_scan_of_a_generated_course_sees_no_obstacle() {
         for seed in 0..20 {
             let course = generate(model, seed).unwrap();
             // the sim's start state (footfall_sim::node::run)
-            let (walker, gait) = starting_gait(model, course.terrain.slope, &Settings::default())
-                .unwrap();
+            let (walker, gait) =
+                starting_gait(model, course.terrain.slope, &Settings::default()).unwrap();
             let mut x0 = gait.x.clone();
             x0[0] = cfg.start_x;
             let world = World::new(walker.on(course.terrain.clone()), &x0, &gait.u).unwrap();

@@ -1,0 +1,239 @@
+//! `footfall campaign`: walk N generated courses in the full stack and print how they ended
+//! (`footfall_launch::campaign`), with a progress bar, a table and a plot.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+use footfall_launch::campaign::{self, CampaignReport, CampaignSpec, Rate, Walk};
+use footfall_model::ModelKind;
+use footfall_plot::{palette, Axis, Figure, Mark, Panel, Series};
+
+use crate::output::{check_plot_path, print_json, progress_bar, wrote_plot};
+
+/// Walk many generated courses in the full stack and count what happened.
+#[derive(Debug, clap::Args)]
+#[command(
+    long_about = "Generate N courses (seeds S .. S+N-1, as `footfall course` draws them within the model's \
+                  envelope) and walk each in the full stack, as `footfall sim` does: footfall-sim, \
+                  footfall-perception and footfall-planner as separate processes on zenoh, lockstep unless \
+                  --realtime, --jobs walks at a time. Ends with a table: crossed / stood (the safe stop) / \
+                  fell / out of steps / error, the success rate with its 95 % Wilson interval, obstacles \
+                  passed by kind and size, plan times and deadline misses. Every walk that did not cross \
+                  keeps its course file, logs and MCAP recording in --out, for `footfall report FILE --terrain \
+                  COURSE` and `footfall replay`.\n\n\
+                  Examples:\n  \
+                  footfall campaign --model cgw --courses 30\n  \
+                  footfall campaign --model five-link --courses 10 --seed 100 --jobs 1 --plot five.png\n  \
+                  footfall campaign --model cgw --courses 30 --realtime --json"
+)]
+pub struct CampaignArgs {
+    /// Walking model (cgw or five-link).
+    #[arg(long, value_enum)]
+    pub model: crate::args::ModelArg,
+    /// How many courses.
+    #[arg(long, default_value_t = 10)]
+    pub courses: u64,
+    /// The first course's seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Run on the wall clock (the planner gets a deadline) instead of lockstep.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Walks at a time [default: the number of cores].
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Plot the rate of obstacles passed by obstacle size (.svg or .png).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+    /// Where failed walks keep their run directories, and campaign.json [default: a new folder
+    /// under the system temp dir].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(a: CampaignArgs) -> Result<()> {
+    let model = ModelKind::from(a.model);
+    if model == ModelKind::Nip {
+        bail!("--model nip: the NIP has no controller to walk a course");
+    }
+    if let Some(p) = &a.plot {
+        check_plot_path(p)?;
+    }
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let out = a.out.clone().unwrap_or_else(|| {
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        std::env::temp_dir().join(format!("footfall-campaign-{}-{t}", model.name()))
+    });
+    let spec = CampaignSpec {
+        model,
+        courses: a.courses,
+        seed: a.seed,
+        realtime: a.realtime,
+        jobs,
+        out,
+    };
+    let pb = progress_bar(a.courses);
+    let report = campaign::run(&spec, campaign::walk_in_stack, |w, t| {
+        let line = walk_line(w);
+        if pb.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            pb.println(line);
+        }
+        pb.set_position(t.done);
+        pb.set_message(format!(
+            "crossed {}/{} ({:.0} %), fell {}",
+            t.crossed,
+            t.done,
+            100.0 * t.crossed as f64 / t.done as f64,
+            t.fell
+        ));
+    })?;
+    pb.finish_and_clear();
+    if let Some(p) = &a.plot {
+        plot(&report).write(p)?;
+        wrote_plot(p, a.json);
+    }
+    if a.json {
+        print_json(&report)
+    } else {
+        print_table(&report);
+        Ok(())
+    }
+}
+
+fn walk_line(w: &Walk) -> String {
+    format!(
+        "  seed {:>4}  {:<12} {}",
+        w.seed,
+        w.outcome.name(),
+        w.reason
+    )
+}
+
+fn pct(r: &Rate) -> String {
+    if r.trials == 0 {
+        return "-".into();
+    }
+    format!(
+        "{:>3}/{:<3} {:5.1} % [{:5.1}, {:5.1}]",
+        r.successes,
+        r.trials,
+        100.0 * r.rate,
+        100.0 * r.lo,
+        100.0 * r.hi
+    )
+}
+
+fn print_table(r: &CampaignReport) {
+    let s = &r.spec;
+    println!(
+        "footfall campaign: {} courses of {} from seed {} ({}, {} jobs), {:.0} s",
+        s.courses,
+        s.model.name(),
+        s.seed,
+        if s.realtime { "real time" } else { "lockstep" },
+        s.jobs,
+        r.wall_time_s
+    );
+    let counts: Vec<String> = r
+        .outcomes
+        .iter()
+        .map(|(o, n)| format!("{} {n}", o.name()))
+        .collect();
+    println!("  walks            {}", counts.join(", "));
+    println!("  crossed          {}  (95 % Wilson)", pct(&r.success));
+    println!(
+        "  plan time        p50 {:.1} ms (median of walks), p99 {:.1} ms (worst walk)",
+        r.plan_time_p50_s * 1e3,
+        r.plan_time_p99_s * 1e3
+    );
+    println!("  deadline misses  {}", r.deadline_misses);
+    println!("  continued_plan   {} steps", r.continued_plan_steps);
+    println!("  obstacles passed of those attempted, by kind and size:");
+    for k in &r.by_kind {
+        let (what, unit, f) = k.kind.size_display();
+        println!(
+            "    {:<10} {}   ({} not reached)",
+            k.kind.name(),
+            pct(&k.passed),
+            k.not_reached
+        );
+        for b in &k.bins {
+            println!(
+                "      {what} {:>5.2}-{:<5.2} {unit:<3} {}",
+                b.size[0] * f,
+                b.size[1] * f,
+                pct(&b.passed)
+            );
+        }
+    }
+    let failed: Vec<&Walk> = r.walks.iter().filter(|w| w.kept.is_some()).collect();
+    if !failed.is_empty() {
+        println!("  walks that did not cross (course, logs and recording kept):");
+        for w in failed {
+            println!("{}", walk_line(w));
+            if let Some(d) = &w.kept {
+                println!("              {}", d.display());
+            }
+        }
+    }
+    println!(
+        "  report           {}",
+        s.out.join("campaign.json").display()
+    );
+}
+
+/// One panel per obstacle kind: the rate passed per size bin with its interval.
+fn plot(r: &CampaignReport) -> Figure {
+    let n = r.by_kind.len().max(1) as f64;
+    let mut fig = Figure::new(
+        &format!(
+            "{}: obstacles passed by size, {} courses (crossed {:.0} %)",
+            r.spec.model.name(),
+            r.spec.courses,
+            100.0 * r.success.rate
+        ),
+        (360 * r.by_kind.len().max(1) as u32, 360),
+    );
+    for (i, k) in r.by_kind.iter().enumerate() {
+        let (what, unit, f) = k.kind.size_display();
+        let mid = |b: &campaign::Bin| 0.5 * (b.size[0] + b.size[1]) * f;
+        let mut p = Panel::new(
+            k.kind.name(),
+            Axis::new(&format!("{what} ({unit})")).range(
+                k.bins.first().map_or(0.0, |b| b.size[0] * f),
+                k.bins.last().map_or(1.0, |b| b.size[1] * f),
+            ),
+            Axis::new("passed (%)").range(0.0, 105.0),
+        );
+        let rated: Vec<&campaign::Bin> = k.bins.iter().filter(|b| b.passed.trials > 0).collect();
+        p.push(Series::new(
+            "passed",
+            rated
+                .iter()
+                .map(|b| (mid(b), 100.0 * b.passed.rate))
+                .collect(),
+            Mark::LineDots,
+            palette(0),
+        ));
+        p.push(Series::new(
+            "95 % interval",
+            rated
+                .iter()
+                .flat_map(|b| [(mid(b), 100.0 * b.passed.lo), (mid(b), 100.0 * b.passed.hi)])
+                .collect(),
+            Mark::Segments,
+            palette(1),
+        ));
+        fig = fig.add([i as f64 / n, 0.0, (i + 1) as f64 / n, 1.0], p);
+    }
+    fig
+}
