@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use footfall_launch::campaign::{self, CampaignReport, CampaignSpec, Rate, Walk};
 use footfall_model::ModelKind;
-use footfall_plot::{palette, Axis, Figure, Mark, Panel, Series};
+use footfall_plot::{palette, Axis, Figure, Legend, Mark, Panel, Series};
 
 use crate::output::{check_plot_path, print_json, progress_bar, wrote_plot};
 
@@ -208,12 +208,18 @@ fn plot(r: &CampaignReport) -> Figure {
         let mid = |b: &campaign::Bin| 0.5 * (b.size[0] + b.size[1]) * f;
         let mut p = Panel::new(
             k.kind.name(),
-            Axis::new(&format!("{what} ({unit})")).range(
+            Axis::new(&if unit.is_empty() {
+                what.to_string()
+            } else {
+                format!("{what} ({unit})")
+            })
+            .range(
                 k.bins.first().map_or(0.0, |b| b.size[0] * f),
                 k.bins.last().map_or(1.0, |b| b.size[1] * f),
             ),
             Axis::new("passed (%)").range(0.0, 105.0),
-        );
+        )
+        .legend(Legend::LowerLeft);
         let rated: Vec<&campaign::Bin> = k.bins.iter().filter(|b| b.passed.trials > 0).collect();
         p.push(Series::new(
             "passed",

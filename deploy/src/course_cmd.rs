@@ -92,14 +92,16 @@ fn print_envelope(e: &Envelope) {
         };
         println!("  {:<10} {:>22} {:>16}", r.kind.name(), size, length);
     }
+    let bumps = match e.cost_bumps {
+        [0, 0] => String::new(),
+        [lo, hi] => format!(" and {lo}-{hi} cost bumps"),
+    };
     println!(
-        "  {}-{} obstacles and {}-{} cost bumps per course; the first at x >= {} m (beyond the \
+        "  {}-{} obstacles{bumps} per course; the first at x >= {} m (beyond the \
          camera's first view), {}-{} nominal steps ({} m) of flat ground between, {} steps of \
          run-out, the end {} m before the terrain's last point",
         e.obstacles[0],
         e.obstacles[1],
-        e.cost_bumps[0],
-        e.cost_bumps[1],
         e.first_obstacle_x_m,
         e.spacing_steps[0],
         e.spacing_steps[1],

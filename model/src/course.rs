@@ -522,6 +522,11 @@ fn to_toml(terrain: &Terrain, obstacles: &[Obstacle], model: ModelKind, seed: u6
     let _ = writeln!(s, "# Obstacles (x0 .. x1 m, size):");
     for o in obstacles {
         let (what, unit, k) = o.kind.size_display();
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
         let length = if o.length > 0.0 {
             format!(", length {:.3} m", o.length)
         } else {
@@ -529,7 +534,7 @@ fn to_toml(terrain: &Terrain, obstacles: &[Obstacle], model: ModelKind, seed: u6
         };
         let _ = writeln!(
             s,
-            "#   {:<9} {:>7.3} .. {:>7.3}  {what} {:.2} {unit}{length}",
+            "#   {:<9} {:>7.3} .. {:>7.3}  {what} {:.2}{unit}{length}",
             o.kind.name(),
             o.x0_m,
             o.x1_m,
