@@ -179,8 +179,17 @@ impl Rate {
             successes,
             trials,
             rate: p,
-            lo: (centre - half).max(0.0),
-            hi: (centre + half).min(1.0),
+            // exact at the ends, where rounding would leave 1 - 1e-16
+            lo: if successes == 0 {
+                0.0
+            } else {
+                (centre - half).max(0.0)
+            },
+            hi: if successes >= trials {
+                1.0
+            } else {
+                (centre + half).min(1.0)
+            },
         }
     }
 }
