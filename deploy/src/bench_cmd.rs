@@ -49,7 +49,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
     match c {
         BenchCommand::Jacobians(a) => crate::bench_jacobians::run(a),
         BenchCommand::Plan(a) => crate::plan_bench::run(a),
-        BenchCommand::Record(a) => crate::sim_cmd::pass_through("bench", &a.args),
+        BenchCommand::Record(a) => crate::recorder_cmd::pass_through("bench", &a.args),
         BenchCommand::Stack(a) => {
             let dir = std::env::temp_dir().join(format!("footfall-bench-{}", std::process::id()));
             let course = match a.no_walk {

@@ -1,12 +1,13 @@
 //! `footfall campaign`: walk N generated courses in the full stack and print how they ended
-//! (`footfall_launch::campaign`), with a progress bar, a table and a plot.
+//! (`footfall_launch::campaign`), with a progress bar, a table and a plot
+//! (`footfall_launch::campaign_figure`).
 
 use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 use footfall_launch::campaign::{self, CampaignReport, CampaignSpec, Rate, Walk};
+use footfall_launch::campaign_figure::campaign_figure;
 use footfall_model::ModelKind;
-use footfall_plot::{palette, Axis, Figure, Legend, Mark, Panel, Series};
 
 use crate::output::{check_plot_path, print_json, progress_bar, wrote_plot};
 
@@ -98,7 +99,7 @@ pub fn run(a: CampaignArgs) -> Result<()> {
     })?;
     pb.finish_and_clear();
     if let Some(p) = &a.plot {
-        plot(&report).write(p)?;
+        campaign_figure(&report).write(p)?;
         wrote_plot(p, a.json);
     }
     if a.json {
@@ -189,57 +190,4 @@ fn print_table(r: &CampaignReport) {
         "  report           {}",
         s.out.join("campaign.json").display()
     );
-}
-
-/// One panel per obstacle kind: the rate passed per size bin with its interval.
-fn plot(r: &CampaignReport) -> Figure {
-    let n = r.by_kind.len().max(1) as f64;
-    let mut fig = Figure::new(
-        &format!(
-            "{}: obstacles passed by size, {} courses (crossed {:.0} %)",
-            r.spec.model.name(),
-            r.spec.courses,
-            100.0 * r.success.rate
-        ),
-        (360 * r.by_kind.len().max(1) as u32, 360),
-    );
-    for (i, k) in r.by_kind.iter().enumerate() {
-        let (what, unit, f) = k.kind.size_display();
-        let mid = |b: &campaign::Bin| 0.5 * (b.size[0] + b.size[1]) * f;
-        let mut p = Panel::new(
-            k.kind.name(),
-            Axis::new(&if unit.is_empty() {
-                what.to_string()
-            } else {
-                format!("{what} ({unit})")
-            })
-            .range(
-                k.bins.first().map_or(0.0, |b| b.size[0] * f),
-                k.bins.last().map_or(1.0, |b| b.size[1] * f),
-            ),
-            Axis::new("passed (%)").range(0.0, 105.0),
-        )
-        .legend(Legend::LowerLeft);
-        let rated: Vec<&campaign::Bin> = k.bins.iter().filter(|b| b.passed.trials > 0).collect();
-        p.push(Series::new(
-            "passed",
-            rated
-                .iter()
-                .map(|b| (mid(b), 100.0 * b.passed.rate))
-                .collect(),
-            Mark::LineDots,
-            palette(0),
-        ));
-        p.push(Series::new(
-            "95 % interval",
-            rated
-                .iter()
-                .flat_map(|b| [(mid(b), 100.0 * b.passed.lo), (mid(b), 100.0 * b.passed.hi)])
-                .collect(),
-            Mark::Segments,
-            palette(1),
-        ));
-        fig = fig.add([i as f64 / n, 0.0, (i + 1) as f64 / n, 1.0], p);
-    }
-    fig
 }

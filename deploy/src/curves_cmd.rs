@@ -4,19 +4,21 @@
 //! over two threads, prints the report and hands the data to the figures.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Result};
 use clap::Args;
+use footfall_launch::grid::threaded_map;
 use footfall_planner::curves::cgw::{self, CgwCurvesReport};
 use footfall_planner::curves::five_link::{self, FiveLinkCurvesReport};
 use footfall_planner::curves::nip::{self, CurvesReport, CurvesRequest};
-use footfall_planner::curves::{FitReport, PointFn, Progress};
+use footfall_planner::curves::{check_order_and_grid, CurvesError, FitReport, PointFn};
 use indicatif::ProgressBar;
+use serde::Serialize;
 
 use crate::args::ModelArg;
-use crate::output::{check_plot_path, print_json, progress_bar, wrote_plot};
+use crate::output::{check_plot_path, on_progress, print_json, progress_bar, wrote_plot};
 
 /// Curves of capture (NIP, CGW under policy U, 5-link over the swing-leg length), their App. C regressions and the thesis tables' error.
 #[derive(Debug, Args)]
@@ -84,41 +86,7 @@ pub struct CurvesArgs {
 /// Evaluate a grid on (up to) two threads, ticking `pb` per point: the command's choice of
 /// parallelism for the planner's [`footfall_planner::curves::GridMap`].
 fn two_threads(pb: &ProgressBar) -> impl Fn(&[(f64, f64)], PointFn) -> Vec<Option<f64>> + '_ {
-    move |points, f| {
-        let threads = std::thread::available_parallelism()
-            .map(|t| t.get())
-            .unwrap_or(1)
-            .clamp(1, 2);
-        let chunk = points.len().div_ceil(threads).max(1);
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = points
-                .chunks(chunk)
-                .map(|part| {
-                    scope.spawn(move || {
-                        part.iter()
-                            .map(|&(a, b)| {
-                                let r = f(a, b);
-                                pb.inc(1);
-                                r
-                            })
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().unwrap_or_default())
-                .collect()
-        })
-    }
-}
-
-/// The progress sink for the planner: stages as the bar's message, work as its position.
-fn on_progress(pb: &ProgressBar) -> impl Fn(Progress) + Sync + '_ {
-    move |p| match p {
-        Progress::Stage(m) => pb.set_message(m.to_string()),
-        Progress::Advance(n) => pb.inc(n),
-    }
+    threaded_map(2, move || pb.inc(1))
 }
 
 pub fn run(a: CurvesArgs) -> Result<()> {
@@ -133,78 +101,113 @@ pub fn run(a: CurvesArgs) -> Result<()> {
     if let Some(path) = &a.plot {
         check_plot_path(path)?;
     }
-    let t0 = Instant::now();
+    let (order, grid) = (a.order, a.grid);
     match a.model {
         ModelArg::FiveLink => {
-            let order = a.order.unwrap_or(five_link::FIVE_LINK_DEFAULT_ORDER);
-            let grid = a.grid.unwrap_or(five_link::FIVE_LINK_DEFAULT_GRID);
-            footfall_planner::curves::check_order_and_grid(order, grid)?;
-            let pb = progress_bar(five_link::five_link_total_ticks(grid));
-            let report =
-                five_link::five_link_curves(order, grid, &two_threads(&pb), &on_progress(&pb));
-            pb.finish_and_clear();
-            let mut report = report?;
-            report.elapsed_s = t0.elapsed().as_secs_f64();
-            if a.json {
-                print_json(&report)?;
-            } else {
-                print!("{}", render_five_link(&report));
-            }
-            if let Some(path) = &a.plot {
-                crate::figures::five_link_curves_figure(path, &report)?;
-                wrote_plot(path, a.json);
-            }
+            let order = order.unwrap_or(five_link::FIVE_LINK_DEFAULT_ORDER);
+            let grid = grid.unwrap_or(five_link::FIVE_LINK_DEFAULT_GRID);
+            check_order_and_grid(order, grid)?;
+            let run = |pb: &ProgressBar| {
+                five_link::five_link_curves(order, grid, &two_threads(pb), &on_progress(pb))
+            };
+            let plot = |path: &Path, r: &FiveLinkCurvesReport| {
+                Ok(footfall_figures::five_link_curves_figure(path, r)?)
+            };
+            let ticks = five_link::five_link_total_ticks(grid);
+            show(&a, ticks, run, |r| &mut r.elapsed_s, render_five_link, plot)
         }
         ModelArg::Cgw => {
-            let order = a.order.unwrap_or(cgw::CGW_DEFAULT_ORDER);
-            let grid = a.grid.unwrap_or(cgw::CGW_DEFAULT_GRID);
-            footfall_planner::curves::check_order_and_grid(order, grid)?;
-            let pb = progress_bar(cgw::cgw_total_ticks(grid));
-            let report = cgw::cgw_curves(order, grid, &two_threads(&pb), &on_progress(&pb));
-            pb.finish_and_clear();
-            let mut report = report?;
-            report.elapsed_s = t0.elapsed().as_secs_f64();
-            if a.json {
-                print_json(&report)?;
-            } else {
-                print!("{}", render_cgw(&report));
-            }
-            if let Some(path) = &a.plot {
-                let lines = cgw::cgw_curve_lines(&report, &two_threads(&ProgressBar::hidden()))?;
-                crate::figures::cgw_curves_figure(path, &report, &lines)?;
-                wrote_plot(path, a.json);
-            }
+            let order = order.unwrap_or(cgw::CGW_DEFAULT_ORDER);
+            let grid = grid.unwrap_or(cgw::CGW_DEFAULT_GRID);
+            check_order_and_grid(order, grid)?;
+            let run =
+                |pb: &ProgressBar| cgw::cgw_curves(order, grid, &two_threads(pb), &on_progress(pb));
+            let plot = |path: &Path, r: &CgwCurvesReport| {
+                let lines = cgw::cgw_curve_lines(r, &two_threads(&ProgressBar::hidden()))?;
+                Ok(footfall_figures::cgw_curves_figure(path, r, &lines)?)
+            };
+            show(
+                &a,
+                cgw::cgw_total_ticks(grid),
+                run,
+                |r| &mut r.elapsed_s,
+                render_cgw,
+                plot,
+            )
         }
         ModelArg::Nip => {
-            let order = a.order.unwrap_or(nip::DEFAULT_ORDER);
+            let order = order.unwrap_or(nip::DEFAULT_ORDER);
             let req = CurvesRequest {
                 order,
                 order_equal: a.order_equal.unwrap_or(order.saturating_sub(2).max(1)),
-                grid: a.grid.unwrap_or(nip::DEFAULT_GRID),
+                grid: grid.unwrap_or(nip::DEFAULT_GRID),
             };
             nip::check_request(&req)?;
-            let pb = progress_bar(nip::total_ticks(req.grid));
-            let report = nip::nip_curves(&req, &on_progress(&pb));
-            pb.finish_and_clear();
-            let mut report = report?;
-            report.elapsed_s = t0.elapsed().as_secs_f64();
-            if a.json {
-                print_json(&report)?;
-            } else {
-                print!("{}", render(&report));
-            }
-            if let Some(path) = &a.plot {
-                let data = nip::nip_figure(&report)?;
-                crate::figures::curves_figure(path, &report, &data)?;
-                wrote_plot(path, a.json);
-            }
+            let run = |pb: &ProgressBar| nip::nip_curves(&req, &on_progress(pb));
+            let plot = |path: &Path, r: &CurvesReport| {
+                Ok(footfall_figures::curves_figure(
+                    path,
+                    r,
+                    &nip::nip_figure(r)?,
+                )?)
+            };
+            show(
+                &a,
+                nip::total_ticks(req.grid),
+                run,
+                |r| &mut r.elapsed_s,
+                render,
+                plot,
+            )
         }
+    }
+}
+
+/// Compute a report under a progress bar of `ticks`, time it, print it (JSON or `render`) and
+/// draw it with `plot` when --plot asks.
+fn show<R: Serialize>(
+    a: &CurvesArgs,
+    ticks: u64,
+    compute: impl FnOnce(&ProgressBar) -> Result<R, CurvesError>,
+    elapsed_s: impl FnOnce(&mut R) -> &mut f64,
+    render: fn(&R) -> String,
+    plot: impl FnOnce(&Path, &R) -> Result<()>,
+) -> Result<()> {
+    let t0 = Instant::now();
+    let pb = progress_bar(ticks);
+    let report = compute(&pb);
+    pb.finish_and_clear();
+    let mut report = report?;
+    *elapsed_s(&mut report) = t0.elapsed().as_secs_f64();
+    if a.json {
+        print_json(&report)?;
+    } else {
+        print!("{}", render(&report));
+    }
+    if let Some(path) = &a.plot {
+        plot(path, &report)?;
+        wrote_plot(path, a.json);
     }
     Ok(())
 }
 
-/// A regression's coefficients in the App. C layout, with μ and σ.
-fn coefficient_table(s: &mut String, f: &FitReport) {
+/// A regression over E and a second input `var` (`Δz`, m, or `l`, no unit): μ, σ, its error
+/// and its coefficients in the App. C layout (row n = power of the second input).
+fn fit_body(s: &mut String, f: &FitReport, var: &str, unit: &str) {
+    let _ = writeln!(
+        s,
+        "  order {} regression: μ_E = {:.4} J, σ_E = {:.4} J, μ_{var} = {:.4}{unit}, σ_{var} = {:.4}{unit}",
+        f.order, f.mu[0], f.sigma[0], f.mu[1], f.sigma[1]
+    );
+    let _ = writeln!(
+        s,
+        "  max fit error {:.4} m, rms {:.4} m over the samples",
+        f.max_fit_error_m, f.rms_fit_error_m
+    );
+    let _ = writeln!(
+        s,
+        "  coefficients c[n][m] of Δx = Σ c[n][m] E*^m {var}*^n (App. C layout: row n = power of {var}*):"
+    );
     let order = f.coefficients.len().saturating_sub(1);
     let _ = write!(s, "    {:7}", "");
     for m in 0..=order {
@@ -212,7 +215,7 @@ fn coefficient_table(s: &mut String, f: &FitReport) {
     }
     let _ = writeln!(s);
     for (n, row) in f.coefficients.iter().enumerate() {
-        let _ = write!(s, "    {:7}", format!("Δz*^{n}"));
+        let _ = write!(s, "    {:7}", format!("{var}*^{n}"));
         for c in row {
             let _ = write!(s, " {c:>9.4}");
         }
@@ -233,21 +236,7 @@ fn fit_section(s: &mut String, f: &FitReport, grid: usize) {
         f.samples,
         grid * grid
     );
-    let _ = writeln!(
-        s,
-        "  order {} regression: μ_E = {:.4} J, σ_E = {:.4} J, μ_Δz = {:.4} m, σ_Δz = {:.4} m",
-        f.order, f.mu[0], f.sigma[0], f.mu[1], f.sigma[1]
-    );
-    let _ = writeln!(
-        s,
-        "  max fit error {:.4} m, rms {:.4} m over the samples",
-        f.max_fit_error_m, f.rms_fit_error_m
-    );
-    let _ = writeln!(
-        s,
-        "  coefficients c[n][m] of Δx = Σ c[n][m] E*^m Δz*^n (App. C layout: row n = power of Δz*):"
-    );
-    coefficient_table(s, f);
+    fit_body(s, f, "Δz", " m");
 }
 
 /// The human-readable report.
@@ -359,33 +348,7 @@ pub fn render_five_link(r: &FiveLinkCurvesReport) -> String {
         f.samples,
         r.grid * r.grid
     );
-    let _ = writeln!(
-        s,
-        "  order {} regression: μ_E = {:.4} J, σ_E = {:.4} J, μ_l = {:.4}, σ_l = {:.4}",
-        f.order, f.mu[0], f.sigma[0], f.mu[1], f.sigma[1]
-    );
-    let _ = writeln!(
-        s,
-        "  max fit error {:.4} m, rms {:.4} m over the samples",
-        f.max_fit_error_m, f.rms_fit_error_m
-    );
-    let _ = writeln!(
-        s,
-        "  coefficients c[n][m] of Δx = Σ c[n][m] E*^m l*^n (App. C layout: row n = power of l*):"
-    );
-    let order = f.coefficients.len().saturating_sub(1);
-    let _ = write!(s, "    {:7}", "");
-    for m in 0..=order {
-        let _ = write!(s, " {:>9}", format!("E*^{m}"));
-    }
-    let _ = writeln!(s);
-    for (n, row) in f.coefficients.iter().enumerate() {
-        let _ = write!(s, "    {:7}", format!("l*^{n}"));
-        for c in row {
-            let _ = write!(s, " {c:>9.4}");
-        }
-        let _ = writeln!(s);
-    }
+    fit_body(&mut s, f, "l", "");
     let _ = writeln!(s);
     let _ = writeln!(s, "  {}", r.finding);
     s

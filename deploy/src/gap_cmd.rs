@@ -1,13 +1,12 @@
 //! `footfall gap`: the NIP crossing a gap by energy management (thesis 5.1, 5.2, 7.2, Fig 7.4),
-//! with the planner's [`cross_gap`] on the real model: short steps to gain energy, one long step
+//! with the planner's [`walk_gap`] on the real model: short steps to gain energy, one long step
 //! over the gap, long steps to shed the surplus.
 
 use std::fmt::Write as _;
 
-use anyhow::{bail, Context, Result};
-use footfall_model::models::InvertedPendulum;
-use footfall_planner::gap::{cross_gap, gap_report, gap_terrain, nominal_step, GapSettings};
-pub use footfall_planner::gap::{GapReport, DEFAULT_ENERGY, DEFAULT_GAP, PROFILE, START_X};
+use anyhow::{bail, Result};
+use footfall_planner::gap::{check_gap, walk_gap};
+pub use footfall_planner::gap::{GapReport, DEFAULT_ENERGY, DEFAULT_GAP};
 
 use crate::args::{check_slope, parse_values, NIP_DEFAULT_SLOPE};
 use crate::output::{check_plot_path, print_json, wrote_plot};
@@ -72,14 +71,14 @@ pub fn run(a: GapArgs) -> Result<()> {
     let report = compute(a.slope, gap, a.energy)?;
     if a.json {
         print_json(&report)?;
-        if !report.crossed {
-            eprintln!("warning: {}", outcome(&report));
+        if !report.crossing.crossed {
+            eprintln!("warning: {}", report.outcome());
         }
     } else {
         print!("{}", render(&report));
     }
     if let Some(path) = &a.plot {
-        crate::figures::gap_figure(path, &report)?;
+        footfall_figures::gap_figure(path, &report)?;
         wrote_plot(path, a.json);
     }
     Ok(())
@@ -98,83 +97,10 @@ pub fn parse_gap(text: &str) -> Result<[f64; 2]> {
     Ok([x0, x1])
 }
 
-/// A gap the walk can meet: x0 < x1, ahead of the stance foot at the start, before the end of
-/// the terrain profile.
-pub fn check_gap([x0, x1]: [f64; 2]) -> Result<()> {
-    if x0 >= x1 {
-        bail!("--gap {x0},{x1}: the near lip x0 must be less than the far lip x1 (m)");
-    }
-    let end = PROFILE[1][0];
-    if x0 <= START_X || x1 >= end {
-        bail!(
-            "--gap {x0},{x1}: the gap must lie ahead of the walker's start (x = {START_X} m) and before \
-             the end of the terrain (x = {end} m)"
-        );
-    }
-    Ok(())
-}
-
 /// Walk the thesis NIP over the gap.
 pub fn compute(slope: f64, gap: [f64; 2], energy: f64) -> Result<GapReport> {
     check_slope(slope)?;
-    check_gap(gap)?;
-    let t = gap_terrain(slope, gap).context("building the gap terrain")?;
-    let nip = InvertedPendulum::thesis(t).context("building the thesis NIP")?;
-    if !energy.is_finite() || energy <= nip.mgl() {
-        bail!(
-            "--energy must be a number of joules above mgl = {} J (below it the NIP cannot vault over \
-             its stance foot), got {energy}",
-            nip.mgl()
-        );
-    }
-    let nominal = nominal_step(&nip, energy).with_context(|| {
-        format!(
-            "finding the steady step at {energy} J on {}",
-            describe_slope(slope)
-        )
-    })?;
-    let settings = GapSettings {
-        nominal_energy: energy,
-        ..Default::default()
-    };
-    // the walk starts touching down a steady step ahead of the start: that foothold must be solid
-    let first = START_X + nominal;
-    if gap[0] <= first + settings.lip_margin {
-        bail!(
-            "--gap {},{}: the walker's first touchdown is at x = {first:.3} m (a steady {nominal:.3} m step \
-             from x = {START_X} m at {energy} J); the near lip must lie beyond {:.3} m",
-            fmt_num(gap[0]),
-            fmt_num(gap[1]),
-            first + settings.lip_margin
-        );
-    }
-    let r = cross_gap(&nip, START_X, &settings).with_context(|| {
-        format!(
-            "walking over the gap [{}, {}] m at {energy} J",
-            fmt_num(gap[0]),
-            fmt_num(gap[1])
-        )
-    })?;
-    Ok(gap_report(&nip, slope, energy, nominal, settings, r))
-}
-
-/// One sentence on the outcome.
-pub fn outcome(r: &GapReport) -> String {
-    match (r.crossed, r.fell, &r.reason) {
-        (true, false, _) => format!(
-            "crossed the gap at step {}",
-            r.crossing_step
-                .map_or_else(|| "?".into(), |n| n.to_string())
-        ),
-        (_, true, Some(why)) => format!("fell: {why}"),
-        (_, true, None) => "fell".to_string(),
-        (false, false, Some(why)) => format!("did not cross: {why}"),
-        (false, false, None) => format!(
-            "did not cross: the walk stopped after {} steps (the rule's limit is {})",
-            r.steps.len(),
-            r.settings.max_steps
-        ),
-    }
+    Ok(walk_gap(slope, gap, energy)?)
 }
 
 fn opt(v: Option<f64>, unit: &str) -> String {
@@ -183,7 +109,7 @@ fn opt(v: Option<f64>, unit: &str) -> String {
 
 /// The human-readable report.
 pub fn render(r: &GapReport) -> String {
-    let mut s = String::new();
+    let (mut s, c) = (String::new(), &r.crossing);
     let _ = writeln!(
         s,
         "NIP gap crossing by energy management (thesis Fig 7.4): mgl = {} J, l = {} m",
@@ -194,8 +120,8 @@ pub fn render(r: &GapReport) -> String {
         s,
         "terrain: {}, gap [{}, {}] m; nominal E⁻ = {} J, steady step {:.4} m, stance foot at x = {} m",
         describe_slope(r.slope_rad),
-        fmt_num(r.gap[0]),
-        fmt_num(r.gap[1]),
+        fmt_num(c.gap[0]),
+        fmt_num(c.gap[1]),
         fmt_num(r.nominal_energy_j),
         r.nominal_step_m,
         fmt_num(r.start_x_m)
@@ -205,7 +131,7 @@ pub fn render(r: &GapReport) -> String {
         s,
         "step  phase       E⁻ (J)  foothold (m)  step (m)  capture reach Δx (m)  farthest safe x (m)"
     );
-    for l in &r.steps {
+    for l in &c.steps {
         let (reach, far) = match l.capture_dx {
             Some(c) => (format!("{c:.4}"), format!("{:.4}", l.foothold_x + c)),
             None => ("-".into(), "-".into()),
@@ -223,7 +149,7 @@ pub fn render(r: &GapReport) -> String {
         );
     }
     let _ = writeln!(s);
-    let _ = writeln!(s, "result: {}", outcome(r));
+    let _ = writeln!(s, "result: {}", r.outcome());
     let _ = writeln!(s, "                          footfall   thesis");
     let t = &r.thesis;
     let _ = writeln!(
@@ -234,20 +160,20 @@ pub fn render(r: &GapReport) -> String {
     let _ = writeln!(
         s,
         "  crossing step           {:>8}   {:>6}",
-        r.crossing_step
+        c.crossing_step
             .map_or_else(|| "-".into(), |n| n.to_string()),
         t.crossing_step
     );
     let _ = writeln!(
         s,
         "  energy lost crossing    {:>8}   {:>6}",
-        opt(r.energy_lost_crossing_j, "J"),
+        opt(c.energy_lost_crossing_j, "J"),
         format!("~{} J", t.energy_lost_crossing_j)
     );
     let _ = writeln!(
         s,
         "  energy after crossing   {:>8}   {:>6}",
-        opt(r.energy_after_j, "J"),
+        opt(c.energy_after_j, "J"),
         format!("{} J", t.energy_after_j)
     );
     let _ = writeln!(
@@ -289,15 +215,5 @@ mod tests {
         }
         let v = serde_json::to_value(&r).unwrap();
         assert_eq!(v["steps"][0]["phase"], "nominal");
-    }
-
-    #[test]
-    fn low_energy_and_flat_ground_are_errors() {
-        let e = compute(0.05, DEFAULT_GAP, 9.0).unwrap_err();
-        assert!(format!("{e:#}").contains("mgl"), "{e:#}");
-        let e = compute(0.0, DEFAULT_GAP, DEFAULT_ENERGY).unwrap_err();
-        assert!(format!("{e:#}").contains("steady step"), "{e:#}");
-        let e = compute(0.05, [0.3, 0.6], DEFAULT_ENERGY).unwrap_err();
-        assert!(format!("{e:#}").contains("first touchdown"), "{e:#}");
     }
 }

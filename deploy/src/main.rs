@@ -13,7 +13,6 @@ mod campaign_cmd;
 mod course_cmd;
 mod curves_cmd;
 mod examples;
-mod figures;
 mod gait_cmd;
 mod gap_cmd;
 mod node_cmd;
@@ -25,7 +24,6 @@ mod replay_check;
 mod sim_cmd;
 mod stack_bench;
 mod step_cmd;
-mod timing;
 
 use std::process::ExitCode;
 

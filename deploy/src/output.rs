@@ -1,100 +1,15 @@
-//! What the subcommands share on the way out: units and names of coordinates, numbers, slopes
-//! and matrices as text, JSON, progress bars and where a plot went.
+//! What the subcommands share on the way out: tables, JSON, progress bars and where a plot went;
+//! numbers, slopes, matrices and the units of named coordinates come from `footfall_model::text`.
 
 use std::io::IsTerminal as _;
 use std::path::Path;
 
 use anyhow::{bail, Result};
+use footfall_planner::curves::Progress;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use nalgebra::DMatrix;
 use serde::Serialize;
 
-/// A human description of a terrain slope.
-pub fn describe_slope(slope: f64) -> String {
-    if slope == 0.0 {
-        "flat ground".to_string()
-    } else {
-        let dir = if slope > 0.0 { "downhill" } else { "uphill" };
-        format!(
-            "slope {slope:.5} rad ({:.2}°, {dir} in +x)",
-            slope.to_degrees()
-        )
-    }
-}
-
-/// The unit of a section coordinate or control, from its name (empty when dimensionless or
-/// unknown).
-pub fn unit_of(name: &str) -> &'static str {
-    match name {
-        "x_stance" | "step" | "next_step" | "l_step" => "m",
-        "knee_stance" | "knee_swing" | "torso" => "rad",
-        "u_i1" | "u_i2" => "N s",
-        "kp1" | "kp2" | "kp3" | "kp4" => "N m/rad",
-        "kd1" | "kd2" | "kd3" | "kd4" => "N m s/rad",
-        "l_swing" => "of leg length",
-        n if n.starts_with("dtheta") => "rad/s",
-        _ => "",
-    }
-}
-
-/// A matrix as a text table with row and column names.
-pub fn matrix_table(m: &DMatrix<f64>, row_names: &[String], col_names: &[&str]) -> String {
-    let cells: Vec<Vec<String>> = (0..m.nrows())
-        .map(|i| {
-            (0..m.ncols())
-                .map(|j| format!("{:.6e}", m[(i, j)]))
-                .collect()
-        })
-        .collect();
-    let rw = row_names
-        .iter()
-        .map(|s| s.chars().count())
-        .max()
-        .unwrap_or(0);
-    let widths: Vec<usize> = (0..m.ncols())
-        .map(|j| {
-            let cw = cells.iter().map(|r| r[j].len()).max().unwrap_or(0);
-            cw.max(col_names.get(j).map_or(0, |s| s.chars().count()))
-        })
-        .collect();
-    let mut out = format!("  {:rw$}", "");
-    for (j, w) in widths.iter().enumerate() {
-        out.push_str(&format!(
-            "  {:>w$}",
-            col_names.get(j).copied().unwrap_or("")
-        ));
-    }
-    out.push('\n');
-    for (i, row) in cells.iter().enumerate() {
-        let name = row_names.get(i).map_or("", String::as_str);
-        out.push_str(&format!("  {name:rw$}"));
-        for (cell, w) in row.iter().zip(&widths) {
-            out.push_str(&format!("  {cell:>w$}"));
-        }
-        out.push('\n');
-    }
-    out
-}
-
-/// `name=value` pairs, space-separated.
-pub fn name_values(names: &[&str], values: &[f64]) -> String {
-    names
-        .iter()
-        .zip(values)
-        .map(|(n, v)| format!("{n}={}", fmt_num(*v)))
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// A compact number: integers without decimals, others with up to 6 significant decimals.
-pub fn fmt_num(v: f64) -> String {
-    if v == v.trunc() && v.abs() < 1e9 {
-        format!("{v:.0}")
-    } else {
-        let s = format!("{v:.6}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    }
-}
+pub use footfall_model::text::{describe_slope, fmt_num, matrix_table, name_values, unit_of};
 
 /// Print `v` as pretty JSON on stdout.
 pub fn print_json<T: Serialize>(v: &T) -> Result<()> {
@@ -113,6 +28,66 @@ pub fn progress_bar(total: u64) -> ProgressBar {
             .unwrap_or_else(|_| ProgressStyle::default_bar());
     pb.set_style(style);
     pb
+}
+
+/// The progress sink of a library computation: stages as the bar's message, work as its
+/// position.
+pub fn on_progress(pb: &ProgressBar) -> impl Fn(Progress) + Sync + '_ {
+    move |p| match p {
+        Progress::Stage(m) => pb.set_message(m.to_string()),
+        Progress::Advance(n) => pb.inc(n),
+    }
+}
+
+/// One column of a [`table`]: the text before it, its header, its width and its alignment.
+#[derive(Debug, Clone, Copy)]
+pub struct Column {
+    pub before: &'static str,
+    pub header: &'static str,
+    pub width: usize,
+    pub left: bool,
+}
+
+impl Column {
+    pub const fn left(before: &'static str, header: &'static str, width: usize) -> Column {
+        Column {
+            before,
+            header,
+            width,
+            left: true,
+        }
+    }
+
+    pub const fn right(before: &'static str, header: &'static str, width: usize) -> Column {
+        Column {
+            before,
+            header,
+            width,
+            left: false,
+        }
+    }
+}
+
+/// A table indented by two spaces: the header line, then a line per row of cells (a row
+/// shorter than the columns ends early).
+pub fn table(cols: &[Column], rows: &[Vec<String>]) -> String {
+    let line = |cells: &mut dyn Iterator<Item = &str>| {
+        let mut s = String::from("  ");
+        for (c, cell) in cols.iter().zip(cells) {
+            s.push_str(c.before);
+            match c.left {
+                true => s.push_str(&format!("{cell:<w$}", w = c.width)),
+                false => s.push_str(&format!("{cell:>w$}", w = c.width)),
+            }
+        }
+        s.push('\n');
+        s
+    };
+    let mut out = line(&mut cols.iter().map(|c| c.header));
+    for r in rows {
+        out.push_str(&line(&mut r.iter().map(String::as_str)));
+    }
+    out
 }
 
 /// Say where the plot went: on stdout with text output, on stderr with --json.
@@ -150,12 +125,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn tables_and_numbers() {
-        let m = DMatrix::from_row_slice(2, 2, &[1.0, -2.5, 0.0, 1e-9]);
-        let t = matrix_table(&m, &["r1".into(), "row2".into()], &["a", "b"]);
-        assert_eq!(t.lines().count(), 3);
-        assert!(t.contains("-2.500000e0") && t.contains("row2"));
-        assert_eq!(name_values(&["a", "b"], &[0.0, 0.25]), "a=0 b=0.25");
-        assert_eq!(unit_of("dtheta3"), "rad/s");
+    fn tables() {
+        let cols = [Column::left("", "name", 5), Column::right(" | ", "v", 4)];
+        let t = table(
+            &cols,
+            &[vec!["a".into(), "1.5".into()], vec!["long name".into()]],
+        );
+        assert_eq!(t, "  name  |    v\n  a     |  1.5\n  long name\n");
     }
 }

@@ -1,21 +1,17 @@
 //! `footfall plan`: an N-step SLQ plan of a walker over a terrain file (thesis 4.2, 7.1): the
 //! footholds, the motion between them and the feedback gains, with the solver's iteration log.
 //!
-//! The setup is the planner's own (`planner/tests/walk.rs`): the starting gait on the terrain's
-//! slope, the terrain-cost cloud over the horizon, the local convex fits around the nominal
-//! footholds ([`foothold_problem`]) and one [`solve`] from the gait's controls.
+//! The setup and the solve are the planner's ([`PlanSetup::new`], `footfall_planner::plan_setup`):
+//! this module reads the terrain file, prints the report and draws the figure.
 
 use std::fmt::Write as _;
 
-use anyhow::{bail, Context, Result};
-use footfall_model::gait::starting_gait;
-use footfall_model::poincare::{JacobianMethod, Settings};
-use footfall_model::{ModelKind, Terrain};
-use footfall_planner::foothold_problem::{foothold_problem, FootholdProblem, FootholdSettings};
-use footfall_planner::plan_report::{horizon_cloud, plan_report, seed_energies};
+use anyhow::Result;
+use footfall_model::poincare::JacobianMethod;
+use footfall_model::ModelKind;
 pub use footfall_planner::plan_report::{PlanReport, PlanSetup};
+use footfall_planner::plan_setup::check_horizon;
 use footfall_planner::terrain_cost::CostCloud;
-use footfall_planner::{solve, SlqSolution};
 
 use crate::args::{MethodArg, ModelArg};
 use crate::examples::read_terrain;
@@ -111,84 +107,10 @@ pub fn run(a: PlanArgs) -> Result<()> {
             );
             return Ok(());
         }
-        crate::figures::plan_figure(path, &report, &cloud)?;
+        footfall_figures::plan_figure(path, &report, &cloud)?;
         wrote_plot(path, a.json);
     }
     Ok(())
-}
-
-/// Longest horizon `footfall plan` accepts.
-pub const MAX_STEPS: usize = 50;
-
-/// Reject a horizon of no steps or more than [`MAX_STEPS`].
-pub fn check_steps(steps: usize) -> Result<()> {
-    if steps == 0 || steps > MAX_STEPS {
-        bail!("--steps must be between 1 and {MAX_STEPS}, got {steps}");
-    }
-    Ok(())
-}
-
-/// Reject a start position that is not a finite number.
-pub fn check_start_x(start_x: f64) -> Result<()> {
-    if !start_x.is_finite() {
-        bail!("--start-x must be a finite number of metres, got {start_x}");
-    }
-    Ok(())
-}
-
-/// Find the starting gait on the terrain's slope, derive the cost cloud over the horizon and
-/// set up the `steps`-step problem from the stance foot at `start_x`.
-pub fn setup(
-    kind: ModelKind,
-    terrain: Terrain,
-    steps: usize,
-    start_x: f64,
-    method: JacobianMethod,
-) -> Result<PlanSetup> {
-    check_steps(steps)?;
-    check_start_x(start_x)?;
-    if kind == ModelKind::Nip && terrain.slope <= 0.0 {
-        bail!(
-            "the NIP is passive: on level or uphill ground it has no period-one gait to plan from; \
-             give it a terrain with a downhill `slope` > 0 (this terrain: {}), or plan the cgw or \
-             five-link",
-            describe_slope(terrain.slope)
-        );
-    }
-    let settings = Settings::default();
-    let (walker, gait) = starting_gait(kind, terrain.slope, &settings).with_context(|| {
-        format!(
-            "finding the {} gait on {}",
-            kind.name(),
-            describe_slope(terrain.slope)
-        )
-    })?;
-    let walker = walker.on(terrain.clone());
-    let cloud = horizon_cloud(&terrain, &gait, steps, start_x);
-    let ws = FootholdSettings::for_model(kind, steps, start_x);
-    let problem = foothold_problem(walker, &gait, &cloud, &ws, method).with_context(|| {
-        let span = match (cloud.points.first(), cloud.points.last()) {
-            (Some(a), Some(b)) => format!("the terrain cost covers x = {} .. {} m", a[0], b[0]),
-            _ => "the terrain has no cost points near the walk".to_string(),
-        };
-        format!(
-            "setting up the {steps}-step {} plan from x = {start_x} m ({span})",
-            kind.name()
-        )
-    })?;
-    Ok(PlanSetup {
-        kind,
-        terrain,
-        gait,
-        cloud,
-        problem,
-        method,
-    })
-}
-
-/// Solve the problem from its seed.
-pub fn solve_problem(p: &mut FootholdProblem) -> Result<SlqSolution> {
-    solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).context("solving the plan")
 }
 
 /// What the user asked for.
@@ -201,20 +123,13 @@ pub struct PlanRequest {
     pub method: JacobianMethod,
 }
 
-/// Set up and solve a plan; the report and the cost cloud (for the plot).
+/// Set up and solve a plan (the limits checked before the terrain file is read); the report
+/// and the cost cloud (for the plot).
 pub fn compute(req: &PlanRequest) -> Result<(PlanReport, CostCloud)> {
-    check_steps(req.steps)?;
-    check_start_x(req.start_x)?;
+    check_horizon(req.steps, req.start_x)?;
     let terrain = read_terrain(&req.terrain_path)?;
-    let mut s = setup(req.kind, terrain, req.steps, req.start_x, req.method)?;
-    let seed_energy_j = seed_energies(&mut s.problem);
-    let plan = solve_problem(&mut s.problem)?;
-    let report = plan_report(
-        &s,
-        &plan,
-        seed_energy_j,
-        &req.terrain_path.display().to_string(),
-    );
+    let mut s = PlanSetup::new(req.kind, terrain, req.steps, req.start_x, req.method)?;
+    let report = s.solve_report(&req.terrain_path.display().to_string())?;
     Ok((report, s.cloud))
 }
 
@@ -350,33 +265,4 @@ pub fn render(r: &PlanReport) -> String {
          at the foothold; energy is at the pre-impact state x_n"
     );
     s
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn limits_are_checked() {
-        assert!(check_steps(0).is_err());
-        assert!(check_steps(51).is_err());
-        assert!(check_steps(50).is_ok());
-        let e = check_start_x(f64::NAN).unwrap_err().to_string();
-        assert!(e.contains("--start-x"), "{e}");
-    }
-
-    #[test]
-    fn the_nip_on_flat_ground_is_a_clear_error() {
-        let e = setup(
-            ModelKind::Nip,
-            Terrain::flat(),
-            4,
-            0.0,
-            JacobianMethod::Analytic,
-        )
-        .err()
-        .unwrap();
-        let msg = format!("{e:#}");
-        assert!(msg.contains("NIP") && msg.contains("slope"), "{msg}");
-    }
 }

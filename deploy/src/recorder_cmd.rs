@@ -2,11 +2,14 @@
 //! `footfall replay FILE --check-planner`, which re-plans the recorded planner inputs here, and a
 //! report's `--terrain` that names a built-in terrain (written to the temp dir for the recorder).
 
-use anyhow::{bail, Result};
+use std::process::Command;
+
+use anyhow::{bail, Context, Result};
 use clap::Args;
+use footfall_launch::stack::node_exe;
 
 use crate::output::print_json;
-use crate::{examples, replay_check, sim_cmd};
+use crate::{examples, replay_check};
 
 /// Arguments handed to footfall-recorder as they are.
 #[derive(Debug, Args)]
@@ -20,12 +23,12 @@ pub struct PassArgs {
 }
 
 pub fn record(a: PassArgs) -> Result<()> {
-    sim_cmd::pass_through("record", &a.args)
+    pass_through("record", &a.args)
 }
 
 pub fn replay(a: PassArgs) -> Result<()> {
     if !a.args.iter().any(|x| x == "--check-planner") {
-        return sim_cmd::pass_through("replay", &a.args);
+        return pass_through("replay", &a.args);
     }
     let files: Vec<&String> = a.args.iter().filter(|x| !x.starts_with("--")).collect();
     let [file] = files.as_slice() else {
@@ -52,5 +55,19 @@ pub fn report(a: PassArgs) -> Result<()> {
             args[i + 1] = path.display().to_string();
         }
     }
-    sim_cmd::pass_through("report", &args)
+    pass_through("report", &args)
+}
+
+/// Run `footfall-recorder <sub> <args>` in the foreground and exit with its status.
+pub fn pass_through(sub: &str, args: &[String]) -> Result<()> {
+    let exe = node_exe("footfall-recorder")?;
+    let status = Command::new(&exe)
+        .arg(sub)
+        .args(args)
+        .status()
+        .with_context(|| format!("running {}", exe.display()))?;
+    if !status.success() {
+        std::process::exit(status.code().unwrap_or(1));
+    }
+    Ok(())
 }

@@ -1,10 +1,9 @@
 //! `footfall sim`: the whole stack in simulation on one machine (`footfall_launch::stack`),
 //! with a line per step and a summary.
 
-use anyhow::{bail, Context, Result};
-use footfall_launch::stack::{self, node_exe, Event, SimReport, SimRequest};
+use anyhow::{bail, Result};
+use footfall_launch::stack::{self, Event, SimReport, SimRequest};
 use std::path::PathBuf;
-use std::process::Command;
 
 /// A line per touchdown (and the header before the first), on stderr.
 fn print_event(req: &SimRequest, e: Event<'_>) {
@@ -83,20 +82,6 @@ pub fn print_report(r: &SimReport) {
         }
     }
     println!("  logs             {}", r.run_dir.display());
-}
-
-/// Run `footfall-recorder <sub> <args>` in the foreground and exit with its status.
-pub fn pass_through(sub: &str, args: &[String]) -> Result<()> {
-    let exe = node_exe("footfall-recorder")?;
-    let status = Command::new(&exe)
-        .arg(sub)
-        .args(args)
-        .status()
-        .with_context(|| format!("running {}", exe.display()))?;
-    if !status.success() {
-        std::process::exit(status.code().unwrap_or(1));
-    }
-    Ok(())
 }
 
 // ---- the command line: `footfall sim` ----

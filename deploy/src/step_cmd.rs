@@ -1,12 +1,12 @@
-//! `footfall step`: one evaluation of the Poincaré map P and its Jacobians A, B.
+//! `footfall step`: one evaluation of the Poincaré map P and its Jacobians A, B
+//! (`footfall_model::report::step_from`).
 
 use std::fmt::Write as _;
 
-use anyhow::{Context, Result};
-use footfall_model::gait::starting_gait;
-use footfall_model::poincare::{JacobianMethod, Settings};
+use anyhow::Result;
+use footfall_model::poincare::JacobianMethod;
+use footfall_model::report::step_from;
 pub use footfall_model::report::StepReport;
-use footfall_model::report::{step_report, Source};
 use footfall_model::terrain::Terrain;
 use footfall_model::{AnyWalker, ModelKind, Walker};
 
@@ -112,55 +112,12 @@ fn terrain(slope: f64) -> Terrain {
 
 /// Evaluate one step; the report and the warnings to show with the human output.
 pub fn compute(req: &StepRequest) -> Result<(StepReport, Vec<String>)> {
-    let settings = Settings::default();
     // the names, to validate the inputs before the (slower) gait search
     let bare = AnyWalker::new(req.kind, terrain(req.slope))?;
     let state = parse_opt("--state", &req.state, bare.state_names())?;
     let control = parse_opt("--control", &req.control, bare.control_names())?;
-    let mut notes = Vec::new();
-
-    // The starting gait gives the defaults and, for the CGW, the reference its hip PD acts about.
-    let (walker, x, u) = match (
-        starting_gait(req.kind, req.slope, &settings),
-        state.clone(),
-        control.clone(),
-    ) {
-        (Ok((w, g)), s, c) => (w, s.unwrap_or(g.x), c.unwrap_or(g.u)),
-        (Err(e), Some(s), Some(c)) => {
-            if req.kind == ModelKind::Cgw {
-                notes.push(format!(
-                    "no starting gait on {} ({e}); the hip PD has no reference trajectory and its torque is zero \
-                     whatever the gains; the library's analytic A, B still differentiate the gains, so with \
-                     nonzero gains prefer --method central",
-                    describe_slope(req.slope)
-                ));
-            }
-            (bare, s, c)
-        }
-        (Err(e), _, _) => {
-            return Err(anyhow::Error::new(e).context(format!(
-            "finding the {} starting gait on {} (needed because --state or --control was omitted)",
-            req.kind.name(),
-            describe_slope(req.slope)
-        )))
-        }
-    };
-
-    let sources = [&state, &control].map(|v| match v {
-        Some(_) => Source::Given,
-        None => Source::StartingGait,
-    });
-    let what = format!(
-        "stepping {} from {} under {}",
-        req.kind.name(),
-        name_values(walker.state_names(), &x),
-        name_values(walker.control_names(), &u)
-    );
-    let report = step_report(
-        req.kind, req.slope, &walker, x, u, sources, req.method, &settings,
-    )
-    .context(what)?;
-    Ok((report, notes))
+    let (report, note) = step_from(req.kind, req.slope, bare, state, control, req.method)?;
+    Ok((report, note.into_iter().collect()))
 }
 
 fn method_name(m: JacobianMethod) -> &'static str {
@@ -216,12 +173,10 @@ pub fn render(r: &StepReport, notes: &[String]) -> String {
     let _ = writeln!(s, "  after (next touchdown) {:>12.6} J", r.energy_after_j);
     let _ = writeln!(s);
     let row_names: Vec<String> = r.state_names.iter().map(|n| format!("{n}'")).collect();
-    let a = nalgebra::DMatrix::from_fn(r.a.len(), r.state_names.len(), |i, j| r.a[i][j]);
-    let b = nalgebra::DMatrix::from_fn(r.b.len(), r.control_names.len(), |i, j| r.b[i][j]);
     let _ = writeln!(s, "A = ∂x_next/∂x (rows: x_next, columns: x):");
-    s.push_str(&matrix_table(&a, &row_names, &r.state_names));
+    s.push_str(&matrix_table(&r.a, &row_names, &r.state_names));
     let _ = writeln!(s, "B = ∂x_next/∂u (rows: x_next, columns: u):");
-    s.push_str(&matrix_table(&b, &row_names, &r.control_names));
+    s.push_str(&matrix_table(&r.b, &row_names, &r.control_names));
     s
 }
 

@@ -20,6 +20,7 @@
 //!   by forward / central differences for comparison.
 //! - [`course`]: random courses within a model's declared obstacle envelope, for the campaign.
 //! - [`gait`]: Newton's method on P for period-one gaits and their eigenvalues.
+//! - [`text`]: numbers, slopes and the walkers' named coordinates (with their units) as text.
 //!
 //! The crate does no I/O and starts no threads: every function is a deterministic function of
 //! its inputs (the camera's range noise draws from an RNG the caller passes in). Models are immutable; the scratch buffers of an evaluation live in a separate
@@ -41,6 +42,7 @@ pub mod poincare;
 pub mod report;
 pub mod terrain;
 pub mod terrain_cost;
+pub mod text;
 
 pub use chain::{Chain, DhLink};
 pub use models::{AnyWalker, FullState, ModelKind, Walker};

@@ -5,10 +5,11 @@
 use nalgebra::DMatrix;
 use serde::Serialize;
 
-use crate::gait::Gait;
+use crate::gait::{starting_gait, Gait};
 use crate::models::direction_angle;
 use crate::poincare::{step, JacobianMethod, Settings, StepData};
-use crate::{ModelError, ModelKind, Walker};
+use crate::text::{describe_slope, name_values};
+use crate::{AnyWalker, ModelError, ModelKind, Walker};
 
 /// Names of the links of a model's chain, stance foot first.
 pub fn link_names(kind: ModelKind, n: usize) -> Vec<String> {
@@ -208,6 +209,79 @@ pub fn step_report<W: Walker>(
     })
 }
 
+/// Why [`step_from`] did not step. The messages name the `footfall step` options.
+#[derive(Debug, thiserror::Error)]
+pub enum StepFromError {
+    #[error(
+        "finding the {} starting gait on {} (needed because --state or --control was omitted)",
+        .kind.name(),
+        describe_slope(*.slope)
+    )]
+    NoGait {
+        kind: ModelKind,
+        slope: f64,
+        #[source]
+        source: ModelError,
+    },
+    /// `what` names the model, the state and the controls.
+    #[error("{what}")]
+    Step {
+        what: String,
+        #[source]
+        source: ModelError,
+    },
+}
+
+/// One step of `kind` on `slope` as `footfall step` takes it: from `state` under `control`,
+/// each the starting gait's when `None`. The starting gait is sought in any case (the CGW's hip
+/// PD acts about its swing trajectory); without one, `bare` (the model on the same terrain)
+/// steps the given values, and for the CGW a note says what that means for its gains.
+pub fn step_from(
+    kind: ModelKind,
+    slope: f64,
+    bare: AnyWalker,
+    state: Option<Vec<f64>>,
+    control: Option<Vec<f64>>,
+    method: JacobianMethod,
+) -> Result<(StepReport, Option<String>), StepFromError> {
+    let settings = Settings::default();
+    let sources = [&state, &control].map(|v| match v {
+        Some(_) => Source::Given,
+        None => Source::StartingGait,
+    });
+    let mut note = None;
+    let (walker, x, u) = match (starting_gait(kind, slope, &settings), state, control) {
+        (Ok((w, g)), s, c) => (w, s.unwrap_or(g.x), c.unwrap_or(g.u)),
+        (Err(e), Some(s), Some(c)) => {
+            if kind == ModelKind::Cgw {
+                note = Some(format!(
+                    "no starting gait on {} ({e}); the hip PD has no reference trajectory and its torque is zero \
+                     whatever the gains; the library's analytic A, B still differentiate the gains, so with \
+                     nonzero gains prefer --method central",
+                    describe_slope(slope)
+                ));
+            }
+            (bare, s, c)
+        }
+        (Err(source), _, _) => {
+            return Err(StepFromError::NoGait {
+                kind,
+                slope,
+                source,
+            })
+        }
+    };
+    let what = format!(
+        "stepping {} from {} under {}",
+        kind.name(),
+        name_values(walker.state_names(), &x),
+        name_values(walker.control_names(), &u)
+    );
+    let report = step_report(kind, slope, &walker, x, u, sources, method, &settings)
+        .map_err(|source| StepFromError::Step { what, source })?;
+    Ok((report, note))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -231,5 +305,35 @@ mod tests {
             vec!["link 1 (stance leg)", "link 2 (swing leg)"]
         );
         assert_eq!(link_names(ModelKind::FiveLink, 5).len(), 5);
+    }
+
+    #[test]
+    fn steps_from_the_starting_gait_or_from_what_is_given() {
+        use crate::Terrain;
+        let slope = 3f64.to_radians();
+        let bare = || AnyWalker::new(ModelKind::Cgw, Terrain::sloped(slope)).unwrap();
+        let m = JacobianMethod::Analytic;
+        let (r, note) = step_from(ModelKind::Cgw, slope, bare(), None, None, m).unwrap();
+        assert_eq!(
+            (r.state_source, r.control_source),
+            ("starting gait", "starting gait")
+        );
+        assert!(note.is_none() && r.t_c > 0.0);
+        let x = vec![0.0, 2.5, -1.0, 1.0];
+        let e = step_from(
+            ModelKind::Cgw,
+            slope,
+            bare(),
+            Some(x),
+            Some(vec![0.0; 6]),
+            m,
+        );
+        let e = e.unwrap_err();
+        assert!(matches!(e, StepFromError::Step { .. }), "{e}");
+        assert!(e.to_string().contains("x_stance=0 step=2.5"), "{e}");
+        // no NIP gait on flat ground: the defaults are missing
+        let bare = AnyWalker::new(ModelKind::Nip, Terrain::flat()).unwrap();
+        let e = step_from(ModelKind::Nip, 0.0, bare, None, None, m).unwrap_err();
+        assert!(matches!(e, StepFromError::NoGait { .. }), "{e}");
     }
 }

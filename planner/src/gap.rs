@@ -10,10 +10,14 @@
 //! The footholds are chosen from the exact curves ([`crate::energy`]) and every step is then
 //! taken on the real model (the Poincaré map of the NIP on the terrain with the gap), so a fall
 //! is a fall of the simulated walker, not of the decision rule.
+//!
+//! [`walk_gap`] is Fig 7.4 whole, as `footfall gap` runs it: it checks the gap and the energy,
+//! builds the terrain and the thesis NIP, walks and reports ([`GapReport`]).
 
 use footfall_model::models::InvertedPendulum;
 use footfall_model::poincare::{step, Settings, StepData};
-use footfall_model::terrain::Ground;
+use footfall_model::terrain::{Ground, TerrainError};
+use footfall_model::text::{describe_slope, fmt_num};
 use footfall_model::{FullState, ModelError, Terrain, Walker};
 
 use crate::energy::{curve_of_capture, curve_of_equal_energy, post_impact_energy, EnergyError};
@@ -45,18 +49,21 @@ impl Default for GapSettings {
     }
 }
 
-/// One step of the walk.
+/// One touchdown of the walk.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct GapStep {
     pub step: usize,
+    /// The phase the step was taken in: nominal, accumulate, cross, shed.
+    pub phase: Phase,
     /// Pre-impact local energy of this touchdown, J.
     pub energy_j: f64,
     /// Where the foot touched down, m.
     pub foothold_x: f64,
-    /// The curve of capture from this foothold at this energy (the longest safe next step), m.
-    pub capture_dx: f64,
-    /// Accumulating, crossing, shedding or nominal.
-    pub phase: Phase,
+    /// The step that led here, m.
+    pub step_m: f64,
+    /// The curve of capture from this foothold at its post-impact energy (the longest safe next
+    /// step), m; null where the walk did not compute it (the last touchdown).
+    pub capture_dx: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -68,7 +75,7 @@ pub enum Phase {
     Shed,
 }
 
-/// The walk over the gap.
+/// The walk over the gap. The JSON keys are the field names.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct GapCrossing {
     pub steps: Vec<GapStep>,
@@ -152,6 +159,7 @@ pub fn cross_gap(
         gap,
     };
     let mut phase = Phase::Nominal;
+    let mut prev = start_x;
     for n in 1..=s.max_steps {
         let e_minus = local_energy(w, &x)?;
         let foothold = x[0] + x[1];
@@ -161,11 +169,13 @@ pub fn cross_gap(
         let capture = curve_of_capture(w, e_plus, rise(&t, foothold, 0.5 * w.leg)).unwrap_or(0.0);
         out.steps.push(GapStep {
             step: n,
+            phase,
             energy_j: e_minus,
             foothold_x: foothold,
-            capture_dx: capture,
-            phase,
+            step_m: foothold - prev,
+            capture_dx: Some(capture).filter(|c| c.is_finite()),
         });
+        prev = foothold;
         if phase == Phase::Cross {
             out.crossed = true;
             out.crossing_step = Some(n);
@@ -232,10 +242,11 @@ pub fn cross_gap(
             let e = local_energy(w, &x)?;
             out.steps.push(GapStep {
                 step: n + 1,
+                phase,
                 energy_j: e,
                 foothold_x: x[0] + x[1],
-                capture_dx: f64::NAN,
-                phase,
+                step_m: x[0] + x[1] - prev,
+                capture_dx: None,
             });
             break;
         }
@@ -282,44 +293,44 @@ impl Phase {
     }
 }
 
-/// One touchdown of the report.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct StepLine {
-    pub step: usize,
-    /// The phase the step was taken in: nominal, accumulate, cross, shed.
-    pub phase: Phase,
-    /// Pre-impact local energy of this touchdown, J.
-    pub energy_j: f64,
-    /// Where the foot touched down, m.
-    pub foothold_x: f64,
-    /// The step that led here, m.
-    pub step_m: f64,
-    /// The curve of capture from this foothold at its post-impact energy (the longest safe next
-    /// step), m; null where the planner did not compute it (the last touchdown).
-    pub capture_dx: Option<f64>,
-}
-
-/// Everything a gap crossing of Fig 7.4 reports. The JSON keys are the field names.
+/// Everything a gap crossing of Fig 7.4 reports: the walk ([`GapCrossing`], its keys inline)
+/// and its setting. The JSON keys are the field names.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct GapReport {
     pub slope_rad: f64,
-    pub gap: [f64; 2],
     pub nominal_energy_j: f64,
     pub nominal_step_m: f64,
     pub start_x_m: f64,
     pub mgl_j: f64,
     pub leg_m: f64,
-    pub steps: Vec<StepLine>,
-    pub crossed: bool,
-    pub fell: bool,
-    pub reason: Option<String>,
-    pub crossing_step: Option<usize>,
-    pub energy_after_j: Option<f64>,
-    pub energy_lost_crossing_j: Option<f64>,
+    #[serde(flatten)]
+    pub crossing: GapCrossing,
     pub accumulate_steps: usize,
     pub shed_steps: usize,
     pub settings: GapSettings,
     pub thesis: ThesisNumbers,
+}
+
+impl GapReport {
+    /// One sentence on the outcome.
+    pub fn outcome(&self) -> String {
+        let r = &self.crossing;
+        match (r.crossed, r.fell, &r.reason) {
+            (true, false, _) => format!(
+                "crossed the gap at step {}",
+                r.crossing_step
+                    .map_or_else(|| "?".into(), |n| n.to_string())
+            ),
+            (_, true, Some(why)) => format!("fell: {why}"),
+            (_, true, None) => "fell".to_string(),
+            (false, false, Some(why)) => format!("did not cross: {why}"),
+            (false, false, None) => format!(
+                "did not cross: the walk stopped after {} steps (the rule's limit is {})",
+                r.steps.len(),
+                self.settings.max_steps
+            ),
+        }
+    }
 }
 
 /// The terrain of Fig 7.4: the flat [`PROFILE`] plus the slope, with one gap.
@@ -344,27 +355,9 @@ pub fn gap_report(
     settings: GapSettings,
     r: GapCrossing,
 ) -> GapReport {
-    let mut prev = START_X;
-    let steps: Vec<StepLine> = r
-        .steps
-        .iter()
-        .map(|s| {
-            let line = StepLine {
-                step: s.step,
-                phase: s.phase,
-                energy_j: s.energy_j,
-                foothold_x: s.foothold_x,
-                step_m: s.foothold_x - prev,
-                capture_dx: s.capture_dx.is_finite().then_some(s.capture_dx),
-            };
-            prev = s.foothold_x;
-            line
-        })
-        .collect();
-    let count = |p: Phase| steps.iter().filter(|s| s.phase == p).count();
+    let count = |p: Phase| r.steps.iter().filter(|s| s.phase == p).count();
     GapReport {
         slope_rad: slope,
-        gap: r.gap,
         nominal_energy_j: energy,
         nominal_step_m: nominal,
         start_x_m: START_X,
@@ -372,14 +365,111 @@ pub fn gap_report(
         leg_m: nip.leg,
         accumulate_steps: count(Phase::Accumulate),
         shed_steps: count(Phase::Shed),
-        steps,
-        crossed: r.crossed,
-        fell: r.fell,
-        reason: r.reason,
-        crossing_step: r.crossing_step,
-        energy_after_j: r.energy_after_j,
-        energy_lost_crossing_j: r.energy_lost_crossing_j,
+        crossing: r,
         settings,
         thesis: THESIS,
     }
+}
+
+/// Why a walk over a gap could not be set up or run. Not crossing, or falling, is a result
+/// ([`GapCrossing`]), not an error. The messages name the `footfall gap` options the values come
+/// from.
+#[derive(Debug, thiserror::Error)]
+pub enum GapError {
+    #[error("--gap {0},{1}: the near lip x0 must be less than the far lip x1 (m)")]
+    Order(f64, f64),
+    #[error(
+        "--gap {0},{1}: the gap must lie ahead of the walker's start (x = {START_X} m) and before \
+         the end of the terrain (x = {end} m)",
+        end = PROFILE[1][0]
+    )]
+    Outside(f64, f64),
+    #[error("building the gap terrain")]
+    Terrain(#[source] TerrainError),
+    #[error("building the thesis NIP")]
+    Model(#[source] ModelError),
+    #[error(
+        "--energy must be a number of joules above mgl = {mgl} J (below it the NIP cannot vault over \
+         its stance foot), got {energy}"
+    )]
+    Energy { energy: f64, mgl: f64 },
+    #[error("finding the steady step at {energy} J on {}", describe_slope(*.slope))]
+    Nominal {
+        energy: f64,
+        slope: f64,
+        #[source]
+        source: EnergyError,
+    },
+    #[error(
+        "--gap {},{}: the walker's first touchdown is at x = {first:.3} m (a steady {nominal:.3} m step \
+         from x = {START_X} m at {energy} J); the near lip must lie beyond {beyond:.3} m",
+        fmt_num(.gap[0]),
+        fmt_num(.gap[1])
+    )]
+    FirstTouchdown {
+        gap: [f64; 2],
+        first: f64,
+        nominal: f64,
+        energy: f64,
+        beyond: f64,
+    },
+    #[error("walking over the gap [{}, {}] m at {energy} J", fmt_num(.gap[0]), fmt_num(.gap[1]))]
+    Walk {
+        gap: [f64; 2],
+        energy: f64,
+        #[source]
+        source: EnergyError,
+    },
+}
+
+/// A gap the walk can meet: x0 < x1, ahead of the stance foot at the start, before the end of
+/// the terrain profile.
+pub fn check_gap([x0, x1]: [f64; 2]) -> Result<(), GapError> {
+    if x0 >= x1 {
+        return Err(GapError::Order(x0, x1));
+    }
+    if x0 <= START_X || x1 >= PROFILE[1][0] {
+        return Err(GapError::Outside(x0, x1));
+    }
+    Ok(())
+}
+
+/// Fig 7.4: the thesis NIP walks from [`START_X`] at the nominal pre-impact `energy`, J, down
+/// `slope` (rad) towards `gap` and crosses it by energy management, if it can. The gap must be
+/// one the walk can meet ([`check_gap`]) beyond the first steady touchdown, and the energy above
+/// mgl.
+pub fn walk_gap(slope: f64, gap: [f64; 2], energy: f64) -> Result<GapReport, GapError> {
+    check_gap(gap)?;
+    let t = gap_terrain(slope, gap).map_err(GapError::Terrain)?;
+    let nip = InvertedPendulum::thesis(t).map_err(GapError::Model)?;
+    if !energy.is_finite() || energy <= nip.mgl() {
+        let mgl = nip.mgl();
+        return Err(GapError::Energy { energy, mgl });
+    }
+    let nominal = nominal_step(&nip, energy).map_err(|source| GapError::Nominal {
+        energy,
+        slope,
+        source,
+    })?;
+    let settings = GapSettings {
+        nominal_energy: energy,
+        ..Default::default()
+    };
+    // the walk starts touching down a steady step ahead of the start: that foothold must be solid
+    let first = START_X + nominal;
+    if gap[0] <= first + settings.lip_margin {
+        return Err(GapError::FirstTouchdown {
+            gap,
+            first,
+            nominal,
+            energy,
+            beyond: first + settings.lip_margin,
+        });
+    }
+    let r = cross_gap(&nip, START_X, &settings).map_err(|source| GapError::Walk {
+        gap,
+        energy,
+        source,
+    })?;
+    Ok(gap_report(&nip, slope, energy, nominal, settings, r))
 }

@@ -17,6 +17,7 @@ pub mod foothold_problem;
 pub mod gap;
 pub mod mpc;
 pub mod plan_report;
+pub mod plan_setup;
 pub mod problem;
 pub mod qp;
 pub mod rollout;

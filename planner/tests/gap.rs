@@ -93,10 +93,59 @@ fn the_report_of_the_default_gap() {
     };
     let walk = cross_gap(&w, START_X, &s).unwrap();
     let r = gap_report(&w, slope, DEFAULT_ENERGY, nominal, s, walk);
-    assert!(r.crossed && !r.fell, "{:?}", r.reason);
+    let c = &r.crossing;
+    assert!(c.crossed && !c.fell, "{:?}", c.reason);
     assert!(r.accumulate_steps >= 2);
-    assert!(r.steps.last().unwrap().capture_dx.is_none());
-    assert_eq!(r.steps[0].step_m, r.steps[0].foothold_x - START_X);
-    assert_eq!(r.steps[0].phase.name(), "nominal");
+    assert!(c.steps.last().unwrap().capture_dx.is_none());
+    assert_eq!(c.steps[0].step_m, c.steps[0].foothold_x - START_X);
+    assert_eq!(c.steps[0].phase.name(), "nominal");
     assert_eq!(r.mgl_j, w.mgl());
+    assert!(
+        r.outcome().starts_with("crossed the gap at step"),
+        "{}",
+        r.outcome()
+    );
+    // the walk's keys sit beside the report's own
+    let v = serde_json::to_value(&r).unwrap();
+    for key in [
+        "steps",
+        "crossed",
+        "crossing_step",
+        "gap",
+        "nominal_step_m",
+        "thesis",
+    ] {
+        assert!(v.get(key).is_some(), "{key} missing in {v}");
+    }
+    assert_eq!(v["steps"][0]["phase"], "nominal");
+}
+
+#[test]
+fn walk_gap_checks_its_inputs_and_walks_the_default_gap() {
+    use footfall_planner::gap::{walk_gap, GapError, DEFAULT_ENERGY, DEFAULT_GAP};
+    let slope = 3f64.to_radians();
+    let r = walk_gap(slope, DEFAULT_GAP, DEFAULT_ENERGY).unwrap();
+    assert!(r.crossing.crossed, "{}", r.outcome());
+    for (gap, energy, slope) in [
+        ([3.0, 2.0], DEFAULT_ENERGY, slope),
+        ([-1.0, 0.5], DEFAULT_ENERGY, slope),
+        ([3.0, 31.0], DEFAULT_ENERGY, slope),
+        (DEFAULT_GAP, 9.0, slope),
+        (DEFAULT_GAP, f64::NAN, slope),
+        (DEFAULT_GAP, DEFAULT_ENERGY, 0.0),
+        ([0.3, 0.6], DEFAULT_ENERGY, slope),
+    ] {
+        let e = walk_gap(slope, gap, energy).unwrap_err();
+        let want = match e {
+            GapError::Order(..) => gap[0] >= gap[1],
+            GapError::Outside(..) => gap[0] <= 0.0 || gap[1] >= 30.0,
+            GapError::Energy { mgl, .. } => mgl == 10.0 && !(energy > 10.0),
+            GapError::Nominal { .. } => slope == 0.0,
+            GapError::FirstTouchdown { first, .. } => first > 0.3,
+            _ => false,
+        };
+        assert!(want, "{gap:?} at {energy} J on {slope}: {e}");
+    }
+    let e = walk_gap(slope, [0.3, 0.6], DEFAULT_ENERGY).unwrap_err();
+    assert!(e.to_string().contains("first touchdown"), "{e}");
 }

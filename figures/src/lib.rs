@@ -1,5 +1,5 @@
-//! The figures of `footfall plan`, `curves` and `gap`, built from what the libraries returned and
-//! drawn by `footfall-plot`; nothing here computes physics.
+//! The thesis' figures that `footfall plan`, `curves` and `gap` draw, built from the reports the
+//! planner returns and drawn by `footfall-plot`; nothing here computes physics.
 //!
 //! Plan (after the thesis' Fig 7.2 / 7.3): (a) the footholds of every SLQ iteration over the
 //! terrain cost, (b) the cost per iteration, (c) the state deviation from the nominal gait per
@@ -15,21 +15,36 @@
 
 use std::path::Path;
 
-use anyhow::Result;
+use footfall_model::terrain::TerrainError;
 use footfall_planner::curves::cgw::CgwCurvesReport;
 use footfall_planner::curves::five_link::FiveLinkCurvesReport;
 use footfall_planner::curves::nip::{CurvesReport, NipFigure, LEVELS, THETA_MAX};
 use footfall_planner::curves::{CurveLine, FitReport};
-use footfall_planner::gap::Phase;
+use footfall_planner::gap::{GapReport, Phase};
+use footfall_planner::plan_report::PlanReport;
 use footfall_planner::terrain_cost::CostCloud;
 use footfall_plot::{
-    palette, ramp, range, Axis, Color, Figure, Legend, Mark, Panel, RGBColor, Series, BLACK, RED,
+    palette, ramp, range, Axis, Color, Figure, Legend, Mark, Panel, PlotError, RGBColor, Series,
+    BLACK, RED,
 };
 
-use crate::gap_cmd::{outcome, GapReport};
-use crate::plan_cmd::PlanReport;
+/// Why a figure was not written.
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error(transparent)]
+    Terrain(#[from] TerrainError),
+}
 
-const WHOLE: [f64; 4] = [0.0, 0.0, 1.0, 1.0];
+pub type Result<T> = std::result::Result<T, FigureError>;
+
+/// A figure of one panel over the whole page, written to `path`.
+fn one_panel(path: &Path, title: &str, p: Panel) -> Result<()> {
+    Ok(Figure::new(title, (1000, 700))
+        .add([0.0, 0.0, 1.0, 1.0], p)
+        .write(path)?)
+}
 
 /// Write the figure of a plan to `path`.
 pub fn plan_figure(path: &Path, r: &PlanReport, cloud: &CostCloud) -> Result<()> {
@@ -307,8 +322,7 @@ pub fn cgw_curves_figure(path: &Path, r: &CgwCurvesReport, lines: &[CurveLine]) 
         &r.capture,
         lines,
     );
-    Figure::new(&title, (1000, 700)).add(WHOLE, p).write(path)?;
-    Ok(())
+    one_panel(path, &title, p)
 }
 
 /// Write the 5-link figure: Δx_cp over E_[n-1], one colour per sampled swing-leg length, the
@@ -349,8 +363,7 @@ pub fn five_link_curves_figure(path: &Path, r: &FiveLinkCurvesReport) -> Result<
             ramp(t),
         ));
     }
-    Figure::new(&title, (1000, 700)).add(WHOLE, p).write(path)?;
-    Ok(())
+    one_panel(path, &title, p)
 }
 
 fn phase_colour(p: Phase) -> RGBColor {
@@ -366,20 +379,21 @@ const PHASES: [Phase; 4] = [Phase::Nominal, Phase::Accumulate, Phase::Cross, Pha
 
 /// Write the gap figure to `path`.
 pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
+    let c = &r.crossing;
     let title = format!(
         "footfall gap: NIP over the gap [{}, {}] m at {} J nominal, slope {:.2}° — {}",
-        r.gap[0],
-        r.gap[1],
+        c.gap[0],
+        c.gap[1],
         r.nominal_energy_j,
         r.slope_rad.to_degrees(),
-        outcome(r)
+        r.outcome()
     );
-    let n = r.steps.len().max(1) as f64;
-    let energies = r.steps.iter().map(|s| s.energy_j);
+    let n = c.steps.len().max(1) as f64;
+    let energies = c.steps.iter().map(|s| s.energy_j);
     let (_, y1) = range(
         energies
             .clone()
-            .chain(r.energy_after_j)
+            .chain(c.energy_after_j)
             .chain([r.nominal_energy_j, r.mgl_j]),
         false,
     );
@@ -390,7 +404,7 @@ pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
         Axis::new("E⁻ (J)").range(y0, y1),
     )
     .legend(Legend::UpperLeft);
-    let of = |p: Phase| r.steps.iter().filter(move |s| s.phase == p);
+    let of = |p: Phase| c.steps.iter().filter(move |s| s.phase == p);
     for p in PHASES {
         let bars = of(p).map(|s| (s.step as f64, s.energy_j)).collect();
         a.push(Series::new(p.name(), bars, Mark::Bars, phase_colour(p)));
@@ -398,17 +412,17 @@ pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
     let across = |e: f64| vec![(0.4, e), (n + 0.6, e)];
     a.push(Series::new("", across(r.nominal_energy_j), Mark::Dashed, BLACK).size(1));
     a.push(Series::new("", across(r.mgl_j), Mark::Thin, BLACK));
-    if let (Some(k), Some(e)) = (r.crossing_step, r.energy_after_j) {
+    if let (Some(k), Some(e)) = (c.crossing_step, c.energy_after_j) {
         let name = format!("E⁺ after the crossing, {e:.2} J");
         a.push(Series::new(&name, vec![(k as f64, e)], Mark::Crosses, BLACK).size(7));
     }
 
-    let terrain = footfall_planner::gap::gap_terrain(r.slope_rad, r.gap)?;
-    let xs = r
+    let terrain = footfall_planner::gap::gap_terrain(r.slope_rad, c.gap)?;
+    let xs = c
         .steps
         .iter()
         .flat_map(|s| [s.foothold_x, s.foothold_x + s.capture_dx.unwrap_or(0.0)])
-        .chain([r.start_x_m, r.gap[0], r.gap[1]]);
+        .chain([r.start_x_m, c.gap[0], c.gap[1]]);
     let (x0, x1) = range(xs, false);
     let mut b = Panel::new(
         "(b) footholds per step and the curve-of-capture reach from each (the longest safe next step)",
@@ -416,7 +430,7 @@ pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
         Axis::new("step n").range(0.4, n + 0.6).integers(),
     )
     .legend(Legend::None);
-    let gap = vec![(r.gap[0], 0.0), (r.gap[1], 0.0)];
+    let gap = vec![(c.gap[0], 0.0), (c.gap[1], 0.0)];
     b.push(Series::new("", gap.clone(), Mark::Bands, RED.mix(0.12)));
     for p in PHASES {
         let colour = phase_colour(p);
@@ -457,17 +471,17 @@ pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
     };
     ground.push(Series::new(
         "ground",
-        line(x0, r.gap[0].max(x0)),
+        line(x0, c.gap[0].max(x0)),
         Mark::Line,
         BLACK,
     ));
     ground.push(Series::new(
         "",
-        line(r.gap[1].min(x1), x1),
+        line(c.gap[1].min(x1), x1),
         Mark::Line,
         BLACK,
     ));
-    let name = format!("gap [{}, {}] m", r.gap[0], r.gap[1]);
+    let name = format!("gap [{}, {}] m", c.gap[0], c.gap[1]);
     ground.push(Series::new(&name, gap, Mark::Bands, RED.mix(0.25)));
     for p in PHASES {
         let feet = of(p).map(|s| (s.foothold_x, terrain.height(s.foothold_x)));
@@ -480,4 +494,84 @@ pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
         .add([0.0, 0.78, 1.0, 1.0], ground)
         .write(path)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use footfall_model::poincare::JacobianMethod;
+    use footfall_model::{ModelKind, Terrain};
+    use footfall_planner::curves::{cgw, five_link, nip, serial_map};
+    use footfall_planner::plan_report::PlanSetup;
+
+    fn svg(name: &str, write: impl FnOnce(&Path) -> Result<()>) -> String {
+        let dir = std::env::temp_dir().join(format!("footfall-figures-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        write(&path).unwrap();
+        std::fs::read_to_string(&path).unwrap()
+    }
+
+    fn has_panels(text: &str, panels: &[&str]) {
+        assert!(text.contains("<svg"), "{text:.200}");
+        for p in panels {
+            assert!(text.contains(p), "panel {p} missing");
+        }
+    }
+
+    #[test]
+    fn a_plan_is_drawn_in_four_panels() {
+        let mut s = PlanSetup::new(
+            ModelKind::Cgw,
+            Terrain::flat(),
+            3,
+            0.0,
+            JacobianMethod::Analytic,
+        )
+        .unwrap();
+        let r = s.solve_report("flat").unwrap();
+        let text = svg("plan.svg", |p| plan_figure(p, &r, &s.cloud));
+        has_panels(
+            &text,
+            &["(a) footholds", "(b) cost", "(c) state", "(d) energy"],
+        );
+    }
+
+    #[test]
+    fn the_gap_crossing_is_drawn_by_phase() {
+        let r = footfall_planner::gap::walk_gap(
+            3f64.to_radians(),
+            footfall_planner::gap::DEFAULT_GAP,
+            footfall_planner::gap::DEFAULT_ENERGY,
+        )
+        .unwrap();
+        let text = svg("gap.svg", |p| gap_figure(p, &r));
+        has_panels(
+            &text,
+            &["(a) pre-impact energy", "(b) footholds", "accumulate"],
+        );
+    }
+
+    #[test]
+    fn the_curves_of_the_three_models_are_drawn() {
+        let req = nip::CurvesRequest {
+            order: 4,
+            order_equal: 2,
+            grid: 9,
+        };
+        let r = nip::nip_curves(&req, &|_| {}).unwrap();
+        let d = nip::nip_figure(&r).unwrap();
+        let text = svg("nip.svg", |p| curves_figure(p, &r, &d));
+        has_panels(
+            &text,
+            &["(a) curve of capture", "(b) curve of equal", "(c) phase"],
+        );
+        let r = cgw::cgw_curves(3, 5, &serial_map, &|_| {}).unwrap();
+        let lines = cgw::cgw_curve_lines(&r, &serial_map).unwrap();
+        let text = svg("cgw.svg", |p| cgw_curves_figure(p, &r, &lines));
+        has_panels(&text, &["policy U", "curve of capture"]);
+        let r = five_link::five_link_curves(2, 3, &serial_map, &|_| {}).unwrap();
+        let text = svg("five.svg", |p| five_link_curves_figure(p, &r));
+        has_panels(&text, &["Fig 6.5", "l_swing = "]);
+    }
 }
