@@ -4,6 +4,7 @@
 use anyhow::{bail, Result};
 use clap::ValueEnum;
 use footfall_model::poincare::JacobianMethod;
+use footfall_model::terrain::MAX_SLOPE;
 use footfall_model::ModelKind;
 
 /// The walking models.
@@ -51,9 +52,6 @@ impl From<MethodArg> for JacobianMethod {
 
 /// The slope the NIP uses when none is given: it has no gait on level ground. 3° in rad.
 pub const NIP_DEFAULT_SLOPE: f64 = 0.052_359_877_559_829_89;
-
-/// Largest |slope| the terrain accepts, rad (exclusive).
-pub const MAX_SLOPE: f64 = 1.0;
 
 /// The slope to use, and a note to print when it was defaulted to something that is not flat.
 pub fn resolve_slope(kind: ModelKind, slope: Option<f64>) -> Result<(f64, Option<String>)> {

@@ -67,10 +67,7 @@ pub fn run(a: CampaignArgs) -> Result<()> {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let out = a.out.clone().unwrap_or_else(|| {
-        let t = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
-        std::env::temp_dir().join(format!("footfall-campaign-{}-{t}", model.name()))
+        footfall_launch::stack::temp_run_dir(&format!("footfall-campaign-{}", model.name()))
     });
     let spec = CampaignSpec {
         model,

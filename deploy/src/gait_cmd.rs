@@ -1,11 +1,10 @@
-//! `footfall gait`: the model's starting period-one gait, its fixed point and stability.
+//! `footfall gait`: the model's starting period-one gait, its fixed point and stability
+//! (`footfall_model::report::starting_gait_report`).
 
 use std::fmt::Write as _;
 
-use anyhow::{Context, Result};
-use footfall_model::gait::starting_gait;
-use footfall_model::poincare::Settings;
-use footfall_model::report::gait_report;
+use anyhow::Result;
+use footfall_model::report::starting_gait_report;
 pub use footfall_model::report::GaitReport;
 use footfall_model::ModelKind;
 
@@ -43,33 +42,13 @@ pub struct GaitArgs {
 pub fn run(a: GaitArgs) -> Result<()> {
     let kind = ModelKind::from(a.model);
     let (slope, note) = resolve_slope(kind, a.slope)?;
-    let (report, note) = compute(kind, slope, note)?;
+    let report = starting_gait_report(kind, slope)?;
     if a.json {
         print_json(&report)
     } else {
         print!("{}", render(&report, note.as_deref()));
         Ok(())
     }
-}
-
-/// Find the starting gait of `kind` on `slope` and collect the report.
-/// The note (a defaulted slope) comes back with the report, for the human output.
-pub fn compute(
-    kind: ModelKind,
-    slope: f64,
-    note: Option<String>,
-) -> Result<(GaitReport, Option<String>)> {
-    let settings = Settings::default();
-    let (walker, gait) = starting_gait(kind, slope, &settings).with_context(|| {
-        format!(
-            "finding the {} gait on {}",
-            kind.name(),
-            describe_slope(slope)
-        )
-    })?;
-    let report =
-        gait_report(kind, slope, &walker, &gait, &settings).context("stepping at the gait")?;
-    Ok((report, note))
 }
 
 /// The human-readable report.
@@ -157,7 +136,7 @@ mod tests {
 
     #[test]
     fn renders_the_cgw_gait() {
-        let (r, _) = compute(ModelKind::Cgw, 3f64.to_radians(), None).unwrap();
+        let r = starting_gait_report(ModelKind::Cgw, 3f64.to_radians()).unwrap();
         let text = render(&r, None);
         for key in ["pre-impact", "step length", "stable", "φ = 0 up", "dtheta1"] {
             assert!(text.contains(key), "{key} missing in\n{text}");
@@ -166,7 +145,7 @@ mod tests {
 
     #[test]
     fn nip_on_level_ground_explains_the_slope() {
-        let e = compute(ModelKind::Nip, 0.0, None).unwrap_err();
+        let e = anyhow::Error::from(starting_gait_report(ModelKind::Nip, 0.0).unwrap_err());
         let msg = format!("{e:#}");
         assert!(msg.contains("slope"), "{msg}");
     }

@@ -68,7 +68,8 @@ pub fn run(a: GapArgs) -> Result<()> {
     if let Some(path) = &a.plot {
         check_plot_path(path)?;
     }
-    let report = compute(a.slope, gap, a.energy)?;
+    check_slope(a.slope)?;
+    let report = walk_gap(a.slope, gap, a.energy)?;
     if a.json {
         print_json(&report)?;
         if !report.crossing.crossed {
@@ -95,12 +96,6 @@ pub fn parse_gap(text: &str) -> Result<[f64; 2]> {
     };
     check_gap([x0, x1])?;
     Ok([x0, x1])
-}
-
-/// Walk the thesis NIP over the gap.
-pub fn compute(slope: f64, gap: [f64; 2], energy: f64) -> Result<GapReport> {
-    check_slope(slope)?;
-    Ok(walk_gap(slope, gap, energy)?)
 }
 
 fn opt(v: Option<f64>, unit: &str) -> String {
@@ -208,7 +203,7 @@ mod tests {
 
     #[test]
     fn the_default_gap_is_crossed() {
-        let r = compute(NIP_DEFAULT_SLOPE, DEFAULT_GAP, DEFAULT_ENERGY).unwrap();
+        let r = walk_gap(NIP_DEFAULT_SLOPE, DEFAULT_GAP, DEFAULT_ENERGY).unwrap();
         let text = render(&r);
         for key in ["crossed the gap", "thesis", "accumulate", "capture reach"] {
             assert!(text.contains(key), "{key} missing in\n{text}");

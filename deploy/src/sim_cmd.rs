@@ -2,7 +2,7 @@
 //! with a line per step and a summary.
 
 use anyhow::{bail, Result};
-use footfall_launch::stack::{self, Event, SimReport, SimRequest};
+use footfall_launch::stack::{self, default_recording, Event, SimReport, SimRequest};
 use std::path::PathBuf;
 
 /// A line per touchdown (and the header before the first), on stderr.
@@ -166,23 +166,17 @@ pub fn main(a: SimArgs) -> Result<()> {
         }
         pushes.push([v[0], v[1]]);
     }
-    let now = || {
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs())
-            .unwrap_or(0)
-    };
-    let run_dir = a.run_dir.clone().unwrap_or_else(|| {
-        std::env::temp_dir().join(format!("footfall-sim-{}-{}", std::process::id(), now()))
-    });
-    let record = if a.no_record {
-        None
-    } else {
-        Some(
+    let run_dir = a
+        .run_dir
+        .clone()
+        .unwrap_or_else(|| stack::temp_run_dir(&format!("footfall-sim-{}", std::process::id())));
+    let record = match a.no_record {
+        true => None,
+        false => Some(
             a.record
                 .clone()
-                .unwrap_or_else(|| run_dir.join(format!("footfall-sim-{}.mcap", now()))),
-        )
+                .unwrap_or_else(|| default_recording(&run_dir)),
+        ),
     };
     let req = SimRequest {
         record,

@@ -40,6 +40,24 @@ pub struct SimRequest {
     pub record: Option<PathBuf>,
 }
 
+/// Seconds since the Unix epoch (0 if the clock is before it), to name runs by.
+pub fn unix_time_s() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+}
+
+/// Where a run keeps its node configs, logs and recording when no directory is given: a new
+/// `<prefix>-<time>` folder under the system temp dir.
+pub fn temp_run_dir(prefix: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("{prefix}-{}", unix_time_s()))
+}
+
+/// The recording of a run in `run_dir` when no file is given: `footfall-sim-<time>.mcap`.
+pub fn default_recording(run_dir: &Path) -> PathBuf {
+    run_dir.join(format!("footfall-sim-{}.mcap", unix_time_s()))
+}
+
 /// The summary of a run (`--json` prints this).
 #[derive(Debug, Clone, Serialize)]
 pub struct SimReport {
@@ -468,4 +486,31 @@ pub fn run(req: &SimRequest, on_event: &mut dyn FnMut(Event<'_>)) -> Result<SimR
         recording,
         run_dir: req.run_dir.clone(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_are_named_by_prefix_and_time() {
+        let t = unix_time_s();
+        assert!(t > 1_600_000_000, "{t}");
+        let dir = temp_run_dir("footfall-sim-7");
+        assert_eq!(dir.parent(), Some(std::env::temp_dir().as_path()));
+        let name = dir.file_name().unwrap().to_str().unwrap();
+        let time: u64 = name
+            .strip_prefix("footfall-sim-7-")
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(time >= t);
+        let rec = default_recording(&dir);
+        assert_eq!(rec.parent(), Some(dir.as_path()));
+        assert!(
+            rec.extension().is_some_and(|e| e == "mcap"),
+            "{}",
+            rec.display()
+        );
+    }
 }

@@ -209,6 +209,32 @@ pub fn step_report<W: Walker>(
     })
 }
 
+/// Why [`starting_gait_report`] has no report.
+#[derive(Debug, thiserror::Error)]
+pub enum GaitReportError {
+    #[error("finding the {} gait on {}", .kind.name(), describe_slope(*.slope))]
+    NoGait {
+        kind: ModelKind,
+        slope: f64,
+        #[source]
+        source: ModelError,
+    },
+    #[error("stepping at the gait")]
+    Step(#[source] ModelError),
+}
+
+/// The starting gait of `kind` on `slope` and its report, as `footfall gait` shows it.
+pub fn starting_gait_report(kind: ModelKind, slope: f64) -> Result<GaitReport, GaitReportError> {
+    let settings = Settings::default();
+    let (walker, gait) =
+        starting_gait(kind, slope, &settings).map_err(|source| GaitReportError::NoGait {
+            kind,
+            slope,
+            source,
+        })?;
+    gait_report(kind, slope, &walker, &gait, &settings).map_err(GaitReportError::Step)
+}
+
 /// Why [`step_from`] did not step. The messages name the `footfall step` options.
 #[derive(Debug, thiserror::Error)]
 pub enum StepFromError {
@@ -305,6 +331,15 @@ mod tests {
             vec!["link 1 (stance leg)", "link 2 (swing leg)"]
         );
         assert_eq!(link_names(ModelKind::FiveLink, 5).len(), 5);
+    }
+
+    #[test]
+    fn the_starting_gait_is_reported_or_its_absence_explained() {
+        let r = starting_gait_report(ModelKind::Cgw, 3f64.to_radians()).unwrap();
+        assert!(r.period_s > 0.0 && !r.eigenvalues.is_empty(), "{r:?}");
+        let e = starting_gait_report(ModelKind::Nip, 0.0).unwrap_err();
+        assert!(matches!(e, GaitReportError::NoGait { .. }), "{e}");
+        assert!(e.to_string().contains("nip gait on flat ground"), "{e}");
     }
 
     #[test]

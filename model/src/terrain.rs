@@ -41,7 +41,7 @@ use serde::Deserialize;
 const KEYS: [&str; 5] = ["name", "profile", "gaps", "slope", "cost"];
 
 /// Largest accepted |slope| in radians (exclusive): steeper is almost surely a unit mistake.
-const MAX_SLOPE: f64 = 1.0;
+pub const MAX_SLOPE: f64 = 1.0;
 
 /// Why a terrain file was rejected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

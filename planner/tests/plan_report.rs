@@ -1,10 +1,8 @@
 //! The report of a solved plan, and the setup `footfall plan` makes (moved from `deploy`).
 
-use footfall_model::gait::starting_gait;
-use footfall_model::poincare::{JacobianMethod, Settings};
+use footfall_model::poincare::JacobianMethod;
 use footfall_model::{ModelKind, Terrain};
-use footfall_planner::foothold_problem::{foothold_problem, FootholdSettings};
-use footfall_planner::plan_report::{horizon_cloud, plan_report, seed_energies, PlanSetup};
+use footfall_planner::plan_report::{plan_report, seed_energies, PlanSetup};
 use footfall_planner::{solve, SlqOptions};
 
 const BAND: &str = include_str!("../../deploy/terrains/cgw-cost-band.toml");
@@ -12,20 +10,7 @@ const BOX: &str = include_str!("../../deploy/terrains/box.toml");
 
 fn setup(kind: ModelKind, text: &str, steps: usize) -> PlanSetup {
     let terrain = Terrain::from_toml_str(text).unwrap();
-    let (walker, gait) = starting_gait(kind, terrain.slope, &Settings::default()).unwrap();
-    let walker = walker.on(terrain.clone());
-    let cloud = horizon_cloud(&terrain, &gait, steps, 0.0);
-    let settings = FootholdSettings::for_model(kind, steps, 0.0);
-    let method = JacobianMethod::Analytic;
-    let problem = foothold_problem(walker, &gait, &cloud, &settings, method).unwrap();
-    PlanSetup {
-        kind,
-        terrain,
-        gait,
-        cloud,
-        problem,
-        method,
-    }
+    PlanSetup::new(kind, terrain, steps, 0.0, JacobianMethod::Analytic).unwrap()
 }
 
 #[test]
