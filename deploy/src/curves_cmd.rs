@@ -13,7 +13,7 @@ use footfall_launch::grid::threaded_map;
 use footfall_planner::curves::cgw::{self, CgwCurvesReport};
 use footfall_planner::curves::five_link::{self, FiveLinkCurvesReport};
 use footfall_planner::curves::nip::{self, CurvesReport, CurvesRequest};
-use footfall_planner::curves::{check_order_and_grid, CurvesError, FitReport, PointFn};
+use footfall_planner::curves::{check_order_and_grid, FitReport, PointFn};
 use indicatif::ProgressBar;
 use serde::Serialize;
 
@@ -108,7 +108,12 @@ pub fn run(a: CurvesArgs) -> Result<()> {
             let grid = grid.unwrap_or(five_link::FIVE_LINK_DEFAULT_GRID);
             check_order_and_grid(order, grid)?;
             let run = |pb: &ProgressBar| {
-                five_link::five_link_curves(order, grid, &two_threads(pb), &on_progress(pb))
+                Ok(five_link::five_link_curves(
+                    order,
+                    grid,
+                    &two_threads(pb),
+                    &on_progress(pb),
+                )?)
             };
             let plot = |path: &Path, r: &FiveLinkCurvesReport| {
                 Ok(footfall_figures::five_link_curves_figure(path, r)?)
@@ -120,8 +125,14 @@ pub fn run(a: CurvesArgs) -> Result<()> {
             let order = order.unwrap_or(cgw::CGW_DEFAULT_ORDER);
             let grid = grid.unwrap_or(cgw::CGW_DEFAULT_GRID);
             check_order_and_grid(order, grid)?;
-            let run =
-                |pb: &ProgressBar| cgw::cgw_curves(order, grid, &two_threads(pb), &on_progress(pb));
+            let run = |pb: &ProgressBar| {
+                Ok(cgw::cgw_curves(
+                    order,
+                    grid,
+                    &two_threads(pb),
+                    &on_progress(pb),
+                )?)
+            };
             let plot = |path: &Path, r: &CgwCurvesReport| {
                 let lines = cgw::cgw_curve_lines(r, &two_threads(&ProgressBar::hidden()))?;
                 Ok(footfall_figures::cgw_curves_figure(path, r, &lines)?)
@@ -143,7 +154,7 @@ pub fn run(a: CurvesArgs) -> Result<()> {
                 grid: grid.unwrap_or(nip::DEFAULT_GRID),
             };
             nip::check_request(&req)?;
-            let run = |pb: &ProgressBar| nip::nip_curves(&req, &on_progress(pb));
+            let run = |pb: &ProgressBar| Ok(nip::nip_curves(&req, &on_progress(pb))?);
             let plot = |path: &Path, r: &CurvesReport| {
                 Ok(footfall_figures::curves_figure(
                     path,
@@ -168,7 +179,7 @@ pub fn run(a: CurvesArgs) -> Result<()> {
 fn show<R: Serialize>(
     a: &CurvesArgs,
     ticks: u64,
-    compute: impl FnOnce(&ProgressBar) -> Result<R, CurvesError>,
+    compute: impl FnOnce(&ProgressBar) -> Result<R>,
     elapsed_s: impl FnOnce(&mut R) -> &mut f64,
     render: fn(&R) -> String,
     plot: impl FnOnce(&Path, &R) -> Result<()>,

@@ -4,12 +4,13 @@
 use std::io::IsTerminal as _;
 use std::path::Path;
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use footfall_planner::curves::Progress;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
 pub use footfall_model::text::{describe_slope, fmt_num, matrix_table, name_values, unit_of};
+pub use footfall_plot::check_target as check_plot_path;
 
 /// Print `v` as pretty JSON on stdout.
 pub fn print_json<T: Serialize>(v: &T) -> Result<()> {
@@ -98,26 +99,6 @@ pub fn wrote_plot(path: &Path, json: bool) {
     } else {
         println!("{msg}");
     }
-}
-
-/// Check before computing that a plot can be written where asked: its folder must exist.
-pub fn check_plot_path(path: &Path) -> Result<()> {
-    if path.as_os_str().is_empty() {
-        bail!("--plot needs a file name");
-    }
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            bail!(
-                "--plot {}: the folder {} does not exist",
-                path.display(),
-                dir.display()
-            );
-        }
-    }
-    if path.is_dir() {
-        bail!("--plot {} is a folder, not a file", path.display());
-    }
-    Ok(())
 }
 
 #[cfg(test)]

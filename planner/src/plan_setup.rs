@@ -48,10 +48,10 @@ pub enum PlanSetupError {
         /// What the cost cloud covers, as text.
         span: String,
         #[source]
-        source: PlanError,
+        source: Box<PlanError>,
     },
     #[error("solving the plan")]
-    Solve(#[source] PlanError),
+    Solve(#[source] Box<PlanError>),
 }
 
 /// Reject a horizon of no steps or more than [`MAX_STEPS`], and a start that is not a finite
@@ -101,7 +101,7 @@ impl PlanSetup {
                 steps,
                 start_x,
                 span,
-                source,
+                source: Box::new(source),
             }
         })?;
         Ok(PlanSetup {
@@ -117,7 +117,8 @@ impl PlanSetup {
     /// Solve the problem from its seed.
     pub fn solve(&mut self) -> Result<SlqSolution, PlanSetupError> {
         let p = &mut self.problem;
-        solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options).map_err(PlanSetupError::Solve)
+        solve(&mut p.model, &p.cost, &p.x0, &p.seed, &p.options)
+            .map_err(|e| PlanSetupError::Solve(Box::new(e)))
     }
 
     /// Solve from the seed and report the plan beside the seed's energies; `terrain_file` only

@@ -139,7 +139,7 @@ fn walk_gap_checks_its_inputs_and_walks_the_default_gap() {
         let want = match e {
             GapError::Order(..) => gap[0] >= gap[1],
             GapError::Outside(..) => gap[0] <= 0.0 || gap[1] >= 30.0,
-            GapError::Energy { mgl, .. } => mgl == 10.0 && !(energy > 10.0),
+            GapError::Energy { mgl, .. } => mgl == 10.0 && (energy.is_nan() || energy <= 10.0),
             GapError::Nominal { .. } => slope == 0.0,
             GapError::FirstTouchdown { first, .. } => first > 0.3,
             _ => false,

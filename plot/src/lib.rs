@@ -469,6 +469,36 @@ where
     Ok(())
 }
 
+/// Why a figure cannot be written where asked, found before it is drawn. The messages name the
+/// `--plot` option the commands take the path from.
+#[derive(Debug, thiserror::Error)]
+pub enum TargetError {
+    #[error("--plot needs a file name")]
+    NoName,
+    #[error("--plot {}: the folder {} does not exist", .path.display(), .dir.display())]
+    NoFolder { path: PathBuf, dir: PathBuf },
+    #[error("--plot {} is a folder, not a file", .0.display())]
+    Folder(PathBuf),
+}
+
+/// Check, before computing what to draw, that a figure can be written at `path`: a file name
+/// whose folder exists.
+pub fn check_target(path: &Path) -> Result<(), TargetError> {
+    if path.as_os_str().is_empty() {
+        return Err(TargetError::NoName);
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            let (path, dir) = (path.to_owned(), dir.to_owned());
+            return Err(TargetError::NoFolder { path, dir });
+        }
+    }
+    if path.is_dir() {
+        return Err(TargetError::Folder(path.to_owned()));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -511,5 +541,20 @@ mod tests {
         let png = std::fs::read(&files[1]).unwrap();
         assert_eq!(&png[..4], b"\x89PNG");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn targets_are_checked_before_drawing() {
+        let dir = std::env::temp_dir();
+        assert!(check_target(&dir.join("plot.svg")).is_ok());
+        assert!(check_target(Path::new("plot.svg")).is_ok());
+        assert!(matches!(
+            check_target(Path::new("")),
+            Err(TargetError::NoName)
+        ));
+        let e = check_target(&dir.join("no-such-folder-of-footfall").join("p.svg")).unwrap_err();
+        assert!(matches!(e, TargetError::NoFolder { .. }), "{e}");
+        assert!(e.to_string().contains("does not exist"), "{e}");
+        assert!(matches!(check_target(&dir), Err(TargetError::Folder(_))));
     }
 }
