@@ -571,7 +571,7 @@ fn plan_five_link_over_the_box() {
         assert!(err < 1e-6, "step {k}: {x:?} vs {:?}", states[k + 1]);
         assert!((x[0] + x[1] - footholds[k]).abs() < 1e-6);
     }
-    // SLQ did the work, checked apart from it: the same problem as `plan_cmd::setup` builds
+    // SLQ did the work, checked apart from it: the same problem as `PlanSetup::new` builds
     // (its cost recomputed from the reported controls is the reported cost), the gait's controls
     // are not stationary in it and the reported controls are, to first order (projected
     // gradient by central differences at most a tenth of the seed's)

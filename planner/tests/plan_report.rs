@@ -1,4 +1,4 @@
-//! The report of a solved plan, and the setup `footfall plan` makes (moved from `deploy`).
+//! The report of a solved plan, and the setup `footfall plan` makes (`PlanSetup::new`).
 
 use footfall_model::poincare::JacobianMethod;
 use footfall_model::{ModelKind, Terrain};
