@@ -2,8 +2,8 @@
 //! footholds, the motion between them and the feedback gains, with the solver's iteration log.
 //!
 //! The setup is the planner's own (`planner/tests/walk.rs`): the starting gait on the terrain's
-//! slope, the terrain-cost cloud over the horizon, the local convex fits around the nominal
-//! footholds ([`foothold_problem`]) and one [`solve`] from the gait's controls.
+//! slope, the terrain-cost cloud over the horizon, fitted by local quadratics around the iterate's
+//! footholds as they move ([`foothold_problem`]) and one [`solve`] from the gait's controls.
 
 use std::fmt::Write as _;
 
@@ -33,8 +33,9 @@ use std::path::PathBuf;
                   gains. The walk starts from the model's starting gait on the terrain's slope (see `footfall \
                   gait`) with the stance foot at --start-x; the terrain cost is the file's `cost` cloud or, \
                   without one, derived from its profile (corners, faces, height changes and gaps cost more), and \
-                  is fitted by a convex quadratic around each nominal foothold (costs below \
-                  1e-9 count as 0). The cost tracks the gait, pushes the footholds off costly terrain and \
+                  is fitted by a quadratic (of any curvature) around each foothold of the current iterate, \
+                  refitted as the footholds move (costs below 1e-9 count as 0); the line search takes the \
+                  step of least cost. The cost tracks the gait, pushes the footholds off costly terrain and \
                   weights the last step heavily so that the gait returns.\n\n\
                   Prints the status, the iteration log (cost, max ‖u_ff‖, line-search step α, regularization μ, \
                   time) and per step the planned and nominal foothold, the terrain cost at both, the predicted \

@@ -1,7 +1,9 @@
-//! A walker's N-step foothold problem (thesis 4.2, 7.1): start from a period-one gait, fit the
-//! local terrain-cost polynomials around the gait's nominal footholds, and set up the cost that
-//! tracks the gait, pushes footholds off costly terrain, and weights the last step heavily so
-//! that the walker regains its gait (4.2.1).
+//! A walker's N-step foothold problem (thesis 4.2, 7.1): start from a period-one gait, hand the
+//! solver the terrain-cost cloud to fit its local polynomials around the iterate's footholds, and
+//! set up the cost that tracks the gait, pushes footholds off costly terrain, and weights the
+//! last step heavily so that the walker regains its gait (4.2.1).
+
+use std::sync::Arc;
 
 use footfall_model::gait::Gait;
 use footfall_model::poincare::{JacobianMethod, Settings};
@@ -10,7 +12,7 @@ use nalgebra::DVector;
 
 use crate::problem::{Cost, FootholdCost, PoincareModel, Weights};
 use crate::slq::{Bounds, SlqOptions};
-use crate::terrain_cost::{fit_local, CostCloud, CostError, FitParams};
+use crate::terrain_cost::{fit_free, CostCloud, CostError, FitParams, IterateFit};
 use crate::PlanError;
 
 /// Everything that defines a walker's plan, besides the walker and its gait.
@@ -69,13 +71,9 @@ impl FootholdSettings {
                 },
             ),
         };
-        // The curvature floor of the terrain polynomials doubles as a trust region: a fitted
-        // quadratic is only valid near the footholds it was fitted around, and a floor of
-        // 10 cost/m² keeps its minimum within about a window of them instead of metres away.
-        let fit = FitParams {
-            eps: 10.0,
-            ..FitParams::default()
-        };
+        // The terrain polynomials are fitted around the iterate's footholds with any curvature
+        // (`fit_free`); `eps` only matters to the convex `fit_local`.
+        let fit = FitParams::default();
         FootholdSettings {
             steps,
             start_x,
@@ -94,7 +92,8 @@ pub struct FootholdProblem {
     /// The seed: the gait's controls at every step.
     pub seed: Vec<DVector<f64>>,
     pub options: SlqOptions,
-    /// The nominal footholds the polynomials were fitted around.
+    /// The gait's nominal footholds (`cost.terrain` holds the fits around them; the solver
+    /// refits around its iterate's footholds through `cost.terrain_fit`).
     pub nominal_footholds: Vec<f64>,
 }
 
@@ -120,13 +119,14 @@ pub fn foothold_problem(
     let nominal_footholds: Vec<f64> = (1..=n)
         .map(|i| settings.start_x + (i + 1) as f64 * step)
         .collect();
+    let half_window = settings.fit.window_fraction * step.abs();
     let mut terrain = Vec::with_capacity(n);
     for &f in &nominal_footholds {
         // beyond the known terrain cost there is nothing to push the foothold with
-        match fit_local(cloud, f, step, &settings.fit) {
-            Ok(p) => terrain.push(Some(FootholdCost {
-                center: p.center,
-                c: p.c,
+        match fit_free(cloud, f, half_window, settings.fit.min_points) {
+            Ok(m) => terrain.push(Some(FootholdCost {
+                center: m.poly.center,
+                c: m.poly.c,
             })),
             Err(CostError::TooFewPoints { .. }) => terrain.push(None),
             Err(e) => return Err(e.into()),
@@ -149,6 +149,11 @@ pub fn foothold_problem(
         u_des: vec![u.clone(); n],
         foothold,
         terrain,
+        terrain_fit: Some(IterateFit {
+            cloud: Arc::new(cloud.clone()),
+            half_window,
+            min_points: settings.fit.min_points,
+        }),
     };
     let options = SlqOptions {
         bounds: Some(settings.bounds.clone()),

@@ -77,7 +77,8 @@ pub struct PlanReport {
     pub cost_per_iteration: Vec<f64>,
     /// Planned footholds x_stance + step of x_1..N, m.
     pub footholds_x: Vec<f64>,
-    /// The gait's footholds the terrain polynomials were fitted around, m.
+    /// The gait's nominal footholds, m (the plan starts from them; the terrain polynomials
+    /// are fitted around the footholds of every iterate).
     pub nominal_footholds_x: Vec<f64>,
     /// Terrain cost (the cloud, interpolated) at the planned and at the nominal footholds.
     pub footstep_cost: Vec<f64>,

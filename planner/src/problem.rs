@@ -8,6 +8,7 @@ use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
 use footfall_model::{FullState, Walker};
 use nalgebra::{DMatrix, DVector};
 
+use crate::terrain_cost::IterateFit;
 use crate::PlanError;
 
 /// One evaluation of a step model.
@@ -147,8 +148,8 @@ impl StepModel for LinearModel {
     }
 }
 
-/// A convex quadratic terrain cost on the foothold coordinate f (4.23), (4.24):
-/// p(f) = c0 + c1 (f - center) + c2 (f - center)².
+/// A quadratic terrain cost on the foothold coordinate f (4.23), (4.24):
+/// p(f) = c0 + c1 (f - center) + c2 (f - center)², of any curvature.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct FootholdCost {
     pub center: f64,
@@ -194,8 +195,14 @@ pub struct Cost {
     pub u_des: Vec<DVector<f64>>,
     /// Foothold selector s (f = sᵀ x); zero for no terrain cost.
     pub foothold: DVector<f64>,
-    /// Terrain polynomial of each pre-impact state x_1..x_N (index n-1), if any.
+    /// Fixed terrain polynomial of each pre-impact state x_1..x_N (index n-1), if any; used
+    /// only when `terrain_fit` is `None`.
     pub terrain: Vec<Option<FootholdCost>>,
+    /// The terrain-cost cloud fitted around each state's own foothold (thesis 4.2): the terrain
+    /// term of x_n is then p(f(x_n)) for the polynomial p fitted around f(x_n), and its
+    /// derivatives are that polynomial's, so SLQ's quadratic model is refitted around the
+    /// current iterate at every backward pass. Overrides `terrain`.
+    pub terrain_fit: Option<IterateFit>,
 }
 
 /// Derivatives of one stage's cost.
@@ -213,17 +220,26 @@ impl Cost {
         self.u_des.len()
     }
 
-    fn terrain_at(&self, n: usize) -> Option<&FootholdCost> {
-        if n == 0 {
-            None
-        } else {
-            self.terrain.get(n - 1).and_then(|t| t.as_ref())
+    /// The terrain polynomial of state n at x: the fit around x's foothold with `terrain_fit`,
+    /// else the fixed one of step n. None for x_0 (given, a constant) and where there is none.
+    pub fn terrain_at(&self, n: usize, x: &DVector<f64>) -> Option<FootholdCost> {
+        if n == 0 || n > self.horizon() {
+            return None;
+        }
+        match &self.terrain_fit {
+            // the fit around x's own foothold, as a polynomial whose value and slope at that
+            // foothold are the fitted cost and its exact derivative along the foothold
+            Some(fit) => fit.at(self.foothold.dot(x)).map(|m| FootholdCost {
+                center: m.poly.center,
+                c: [m.poly.c[0], m.value_gradient, m.poly.c[2]],
+            }),
+            None => self.terrain.get(n - 1).copied().flatten(),
         }
     }
 
     /// The terrain term of state n alone (for reporting the footstep cost).
     pub fn terrain_value(&self, n: usize, x: &DVector<f64>) -> f64 {
-        self.terrain_at(n).map_or(0.0, |p| {
+        self.terrain_at(n, x).map_or(0.0, |p| {
             self.weights.terrain * p.value(self.foothold.dot(x))
         })
     }
@@ -257,7 +273,7 @@ impl Cost {
         lx: &mut DVector<f64>,
         lxx: &mut DMatrix<f64>,
     ) {
-        if let Some(p) = self.terrain_at(n) {
+        if let Some(p) = self.terrain_at(n, x) {
             let w = self.weights.terrain;
             let f = self.foothold.dot(x);
             *lx += &self.foothold * (w * p.gradient(f));

@@ -22,6 +22,8 @@ use crate::problem::{Cost, StepEval, StepModel};
 use crate::PlanError;
 
 mod backward;
+#[cfg(test)]
+mod tests;
 
 use backward::backward_pass;
 
@@ -236,6 +238,7 @@ struct Gains {
 ///     u_des: vec![DVector::zeros(1); n],
 ///     foothold: DVector::zeros(2),
 ///     terrain: vec![None; n],
+///     terrain_fit: None,
 /// };
 /// let plan = solve(&mut model, &cost, &DVector::zeros(2), &vec![DVector::zeros(1); n], &SlqOptions::default()).unwrap();
 /// assert_eq!(plan.status, Status::Converged);
@@ -342,6 +345,9 @@ fn solve_from<M: StepModel>(
     let mut mu = opts.mu_init;
     let mut status = Status::MaxIterations;
     let mut last_gains: Option<Gains> = None;
+    // Whether the line search has rejected every step since the last accepted one: μ then grows
+    // until u_ff is tiny, which is not convergence.
+    let mut rejected = false;
     for it in 1..=opts.max_iterations {
         if opts.deadline.is_some_and(|d| Instant::now() >= d) {
             status = Status::Deadline;
@@ -363,12 +369,17 @@ fn solve_from<M: StepModel>(
         let predicted = -gains.expected / cur.cost.abs().max(1.0);
         if gains.uff_norm < opts.tol_uff || predicted < 0.1 * opts.tol_cost {
             last_gains = Some(gains);
-            status = Status::Converged;
+            status = if rejected {
+                Status::LineSearchFailed
+            } else {
+                Status::Converged
+            };
             break;
         }
         // steps 5-6
         match line_search(model, cost, x0, &cur, &gains, opts, constraints, &mut eval)? {
             Some((next, alpha)) => {
+                rejected = false;
                 let improvement = (cur.cost - next.cost) / cur.cost.abs().max(1.0);
                 cur = next;
                 mu = (mu / opts.mu_factor).max(opts.mu_min);
@@ -387,6 +398,7 @@ fn solve_from<M: StepModel>(
                 }
             }
             None if mu < opts.mu_max => {
+                rejected = true;
                 mu = (mu * opts.mu_factor).max(opts.mu_min);
                 last_gains = Some(gains);
             }
@@ -662,8 +674,10 @@ fn linearize<M: StepModel>(
     Ok(())
 }
 
-/// Steps 5-6: try α = 1, ½, … and keep the first that lowers the cost without worsening the
-/// worst section-constraint violation. Never accepts a cost increase.
+/// Steps 5-6: try α = 1, ½, … and keep the trial of least cost (thesis 4.2.1, step 6), among
+/// those that lower the cost without worsening the worst section-constraint violation. The
+/// trials stop once the cost rises again past an acceptable one (the minimum over α has been
+/// passed) or the α run out. Never accepts a cost increase.
 #[allow(clippy::too_many_arguments)]
 fn line_search<M: StepModel>(
     model: &mut M,
@@ -676,8 +690,9 @@ fn line_search<M: StepModel>(
     eval: &mut StepEval,
 ) -> Result<Option<(Rollout, f64)>, PlanError> {
     let allowed = violation(constraints, &cur.x).max(1e-6);
-    // The full step is usually taken: linearize along it right away. Shorter trials roll out
-    // without Jacobians and the accepted one is linearized afterwards.
+    // The full step is usually the best: linearize along it right away. Shorter trials roll out
+    // without Jacobians and the chosen one is linearized afterwards.
+    let mut best: Option<(Rollout, f64, bool)> = None;
     for (trial, &alpha) in opts.alphas.iter().enumerate() {
         let jac = trial == 0;
         match rollout(
@@ -691,19 +706,32 @@ fn line_search<M: StepModel>(
             jac,
             eval,
         ) {
-            Ok(mut next)
+            Ok(next) => {
+                // past an acceptable trial, a costlier one means the minimum over α is behind us
+                if best
+                    .as_ref()
+                    .is_some_and(|(b, _, _)| next.cost.is_finite() && next.cost >= b.cost)
+                {
+                    break;
+                }
                 if next.cost.is_finite()
                     && next.cost < cur.cost
-                    && violation(constraints, &next.x) <= allowed =>
-            {
-                if !jac {
-                    linearize(model, &mut next, eval)?;
+                    && violation(constraints, &next.x) <= allowed
+                {
+                    best = Some((next, alpha, jac));
                 }
-                return Ok(Some((next, alpha)));
             }
-            Ok(_) | Err(PlanError::Model(_)) => continue,
+            Err(PlanError::Model(_)) => continue,
             Err(e) => return Err(e),
         }
     }
-    Ok(None)
+    match best {
+        Some((mut next, alpha, linearized)) => {
+            if !linearized {
+                linearize(model, &mut next, eval)?;
+            }
+            Ok(Some((next, alpha)))
+        }
+        None => Ok(None),
+    }
 }

@@ -1,15 +1,19 @@
-//! Terrain cost as the optimizer sees it: the local convex quadratic around each nominal foothold
-//! (thesis §4.2, Fig 4.6, §7.3.2), fitted to the terrain-cost point cloud.
+//! Terrain cost as the optimizer sees it: local quadratics fitted to the terrain-cost point cloud
+//! (thesis §4.2, Fig 4.6, §7.3.2).
 //!
 //! * The cloud itself ([`CostCloud`], [`DeriveParams`]) depends on the terrain alone and lives in
 //!   [`footfall_model::terrain_cost`]; it is re-exported here.
-//! * [`fit_local`] fits, around a nominal foothold, a local polynomial to the cloud points within
-//!   ± `window_fraction` (20 %) of the nominal step (Fig 4.6). The polynomial is quadratic and
-//!   convex with curvature at least a small ε — a constrained least-squares problem solved with
-//!   clarabel through [`crate::qp`] — so the terrain cost never vanishes from the Hessian of the
-//!   foothold cost.
+//! * [`fit_free`] fits, around a foothold, the second-order polynomial of least squares to the
+//!   cloud points within ± `window_fraction` (20 %) of the nominal step (Fig 4.6). It may be
+//!   non-convex: on a bump's peak it curves down and its slope points off the peak. SLQ fits it
+//!   around the current iterate's footholds ([`IterateFit`]), so the polynomials move with the
+//!   footholds; SLQ's regularization μ keeps its H positive definite.
+//! * [`fit_local`] is the convex variant (curvature at least ε, a constrained least-squares
+//!   problem solved with clarabel through [`crate::qp`]), for callers that need a convex model.
 
 pub use footfall_model::terrain_cost::{CloudError, CostCloud, DeriveParams, MAX_DERIVED_SAMPLES};
+use std::sync::Arc;
+
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Vector2, Vector3};
 
 use crate::qp::{self, QpError};
@@ -176,6 +180,144 @@ pub fn fit_local(
         c: [sigma * b[0], sigma * b[1] / h, c2],
         half_window: h,
     })
+}
+
+/// Weight of a point at scaled offset s = (x - center) / half_window in [`fit_free`]: (1 - s²)²
+/// inside the window, 0 outside. It vanishes with its slope at the window's edges, so a point
+/// enters or leaves the fit without a jump as the fit's center moves.
+fn kernel(s: f64) -> (f64, f64) {
+    if s.abs() >= 1.0 {
+        return (0.0, 0.0);
+    }
+    let t = 1.0 - s * s;
+    (t * t, -4.0 * s * t)
+}
+
+/// A local fit around a foothold and how its value there changes as the foothold moves.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MovingFit {
+    /// The quadratic fitted around `poly.center`.
+    pub poly: LocalPoly,
+    /// d c0 / d center: the derivative of the terrain cost p_f(f) = c0(f) of a foothold f whose
+    /// polynomial is fitted around f itself (the fit's own slope c1 is close to it but not equal).
+    pub value_gradient: f64,
+}
+
+/// Weighted least squares (no constraint): the quadratic p(x) = c0 + c1 (x - center) + c2 (x -
+/// center)² that best fits the cloud points within center ± `half_window`, each weighted by
+/// (1 - s²)² for its scaled offset s (thesis §4.2: a second-order polynomial fitted to the data
+/// around the foothold, any curvature: it curves down on a bump's peak). The weights make c0 a
+/// smooth function of the center, whose derivative is returned with the fit.
+///
+/// Conditioned like [`fit_local`] (abscissae scaled by the half-window, costs by their largest
+/// magnitude, the same tiny ridge, which only decides the fit when fewer than three distinct
+/// abscissae carry weight); the 3×3 normal equations are solved directly.
+///
+/// Errors: [`CostError::TooFewPoints`] when fewer than `min_points` points (or none) lie strictly
+/// inside the window; [`CostError::Qp`] with [`QpError::Data`] for a non-finite center or a
+/// half-window that is not positive and finite.
+pub fn fit_free(
+    cloud: &CostCloud,
+    center: f64,
+    half_window: f64,
+    min_points: usize,
+) -> Result<MovingFit, CostError> {
+    let h = half_window;
+    if !center.is_finite() {
+        return Err(QpError::Data(format!("fit center must be finite, got {center}")).into());
+    }
+    if !(h.is_finite() && h > 0.0) {
+        return Err(QpError::Data(format!(
+            "fit window half-width must be positive and finite, got {h}"
+        ))
+        .into());
+    }
+    let pts: Vec<[f64; 2]> = cloud
+        .window(center - h, center + h)
+        .iter()
+        .filter(|p| ((p[0] - center) / h).abs() < 1.0)
+        .copied()
+        .collect();
+    if pts.len() < min_points || pts.is_empty() {
+        return Err(CostError::TooFewPoints {
+            center,
+            found: pts.len(),
+        });
+    }
+    let sigma = pts.iter().fold(0.0_f64, |m, p| m.max(p[1].abs()));
+    if sigma == 0.0 || !sigma.is_finite() {
+        // a window of zero cost: the zero polynomial, exactly
+        return Ok(MovingFit {
+            poly: LocalPoly {
+                center,
+                c: [0.0; 3],
+                half_window: h,
+            },
+            value_gradient: 0.0,
+        });
+    }
+    let n = pts.len() as f64;
+    let mut m = Matrix3::<f64>::zeros();
+    let mut r = Vector3::<f64>::zeros();
+    for p in &pts {
+        let s = (p[0] - center) / h;
+        let a = Vector3::new(1.0, s, s * s);
+        let (k, _) = kernel(s);
+        m += a * a.transpose() * (k / n);
+        r += a * (k * p[1] / sigma / n);
+    }
+    m += Matrix3::identity() * RIDGE;
+    let chol = m
+        .cholesky()
+        .ok_or_else(|| QpError::Data(format!("terrain-cost fit at x = {center}: singular")))?;
+    let b = chol.solve(&r);
+    // d/d center of the normal equations M b = r: M db = dr - dM b, with ds/dcenter = -1/h
+    let mut dm = Matrix3::<f64>::zeros();
+    let mut dr = Vector3::<f64>::zeros();
+    for p in &pts {
+        let s = (p[0] - center) / h;
+        let a = Vector3::new(1.0, s, s * s);
+        let da = Vector3::new(0.0, -1.0 / h, -2.0 * s / h);
+        let (k, dk) = kernel(s);
+        let dk = -dk / h;
+        dm += (a * a.transpose() * dk + (da * a.transpose() + a * da.transpose()) * k) / n;
+        dr += (a * dk + da * k) * (p[1] / sigma / n);
+    }
+    let db = chol.solve(&(dr - dm * b));
+    if !(b.iter().chain(db.iter()).all(|v| v.is_finite())) {
+        return Err(QpError::Data(format!("terrain-cost fit at x = {center}: not finite")).into());
+    }
+    Ok(MovingFit {
+        poly: LocalPoly {
+            center,
+            c: [sigma * b[0], sigma * b[1] / h, sigma * b[2] / (h * h)],
+            half_window: h,
+        },
+        value_gradient: sigma * db[0],
+    })
+}
+
+/// The terrain cost as SLQ sees it (thesis §4.2): the cloud, fitted by [`fit_free`] around
+/// whatever foothold the iterate has, so that the polynomials follow the footholds as they move.
+/// The cost of a foothold f is the value there of the fit around f, c0(f); its gradient is
+/// d c0 / df ([`MovingFit::value_gradient`], exact, so the line search and the backward pass see
+/// the same function) and its curvature the fit's 2 c2.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IterateFit {
+    /// Shared: every copy of a cost refers to the same cloud.
+    pub cloud: Arc<CostCloud>,
+    /// Half-width of the fit window, m (`window_fraction` × |nominal step|).
+    pub half_window: f64,
+    /// Fewest cloud points a window must hold for a fit (fewer: no terrain cost there).
+    pub min_points: usize,
+}
+
+impl IterateFit {
+    /// The fit around foothold `f`; `None` where the window holds too few points (beyond the
+    /// known terrain: nothing to push the foothold with) or `f` is not finite.
+    pub fn at(&self, f: f64) -> Option<MovingFit> {
+        fit_free(&self.cloud, f, self.half_window, self.min_points).ok()
+    }
 }
 
 /// Exact solution of min bᵀ M b - 2 rᵀ b s.t. b2 >= beta by the active set: the unconstrained

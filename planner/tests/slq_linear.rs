@@ -37,6 +37,7 @@ fn setup(n: usize) -> (LinearModel, Cost, DVector<f64>, Vec<DVector<f64>>) {
         u_des,
         foothold: DVector::from_vec(vec![1.0, 1.0, 0.0]),
         terrain,
+        terrain_fit: None,
     };
     let x0 = DVector::from_vec(vec![0.0, 0.5, -0.3]);
     let u0 = vec![DVector::from_vec(vec![0.4, -0.2]); n];
