@@ -412,6 +412,67 @@ fn plan_cgw_over_the_cost_band_moves_the_footholds_off_it() {
 }
 
 #[test]
+fn plan_moves_a_foothold_off_the_peak_of_a_narrow_cost_band() {
+    // issue 11: a Gaussian band (peak 1, σ = 7 cm) centred, to the centimetre, on the fourth
+    // nominal foothold of the CGW on its 3° slope; the plan leaves the band (|x - centre| > 2σ)
+    // and the terrain cost at the footholds falls below 10 % of the nominal footholds'
+    use footfall_model::gait::starting_gait;
+    use footfall_model::poincare::Settings;
+    use footfall_model::ModelKind;
+    let slope = 3f64.to_radians();
+    let (_, gait) = starting_gait(ModelKind::Cgw, slope, &Settings::default()).unwrap();
+    let centre = (5.0 * gait.step_length_m * 100.0).round() / 100.0;
+    let sigma = 0.07;
+    let points: Vec<String> = (-100..=1200)
+        .map(|i| {
+            let x = i as f64 * 0.01;
+            let c = (-(x - centre).powi(2) / (2.0 * sigma * sigma)).exp();
+            format!("[{x:.2}, {c:.9}]")
+        })
+        .collect();
+    let dir = temp_dir("narrow-band");
+    let path = dir.join("band.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"narrow band\"\nprofile = [[-5.0, 0.0], [30.0, 0.0]]\nslope = {slope}\n\
+             cost = [{}]\n",
+            points.join(", ")
+        ),
+    )
+    .unwrap();
+    let v = json(&footfall(&[
+        "plan",
+        "--model",
+        "cgw",
+        "--terrain",
+        path.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_ne!(v["status"], "infeasible", "{v}");
+    let nominal = numbers(&v["nominal_footholds_x"]);
+    assert!(
+        (nominal[3] - centre).abs() < 0.005,
+        "{nominal:?} vs {centre}"
+    );
+    for f in numbers(&v["footholds_x"]) {
+        assert!(
+            (f - centre).abs() > 2.0 * sigma,
+            "a foothold at {f} is in the band around {centre}: {}",
+            v["footholds_x"]
+        );
+    }
+    let planned: f64 = numbers(&v["footstep_cost"]).iter().sum();
+    let before: f64 = numbers(&v["nominal_footstep_cost"]).iter().sum();
+    assert!(before > 0.9, "{before}");
+    assert!(
+        planned < 0.1 * before,
+        "terrain cost at the footholds {before} -> {planned}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn plan_human_output_has_both_tables() {
     let band = terrain_file("cgw-cost-band.toml");
     let o = footfall(&["plan", "--model", "cgw", "--terrain", &band, "--steps", "5"]);

@@ -109,9 +109,9 @@ fn the_walker_crosses_a_course_seen_only_online_and_the_plan_adapts() {
     );
     assert!(course["plans"].as_u64().unwrap() > 5);
 
-    // the same walk as before the crates were restructured (issue 10): footholds recorded at
-    // 9f33709 with the same command, bit for bit (the sim's integrator moved to model, the
-    // planner and perception to their node packages; none of it may change a number)
+    // the same walk as recorded in the fixture with the same command, bit for bit: first at
+    // 9f33709 before the issue-10 restructuring (which could not change a number), re-recorded
+    // when the SLQ terrain cost changed the plans (issue 11; the walk still crosses, no fall)
     let before: Value =
         serde_json::from_str(include_str!("fixtures/course-footholds.json")).unwrap();
     let b = footholds(&before);
@@ -119,7 +119,7 @@ fn the_walker_crosses_a_course_seen_only_online_and_the_plan_adapts() {
     for (i, (now, was)) in f.iter().zip(&b).enumerate() {
         assert!(
             now.to_bits() == was.to_bits(),
-            "foothold {i}: {now} now, {was} before the restructuring\nnow {f:?}\nbefore {b:?}"
+            "foothold {i}: {now} now, {was} in the fixture\nnow {f:?}\nfixture {b:?}"
         );
     }
     assert_eq!(course["step_sources"], before["step_sources"]);
