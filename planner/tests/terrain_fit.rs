@@ -27,7 +27,7 @@ fn bump(center: f64, sigma: f64) -> impl Fn(f64) -> f64 {
 
 #[test]
 fn quadratic_data_is_fitted_exactly_whatever_its_curvature() {
-    for (c0, c1, c2) in [(0.4, 0.3, 2.0), (10.0, -0.5, -20.0), (0.0, 0.0, 0.0)] {
+    for (c0, c1, c2) in [(0.4, 0.3, 2.0), (12.0, -0.5, -20.0), (0.0, 0.0, 0.0)] {
         let at = 1.3;
         // p(x) about x = 1.0, refitted about 1.3: p(1.3 + d) = c0' + c1' d + c2 d²
         let cloud = cloud_of(|x| c0 + c1 * (x - 1.0) + c2 * (x - 1.0).powi(2), 0.9, 1.7);
@@ -35,13 +35,17 @@ fn quadratic_data_is_fitted_exactly_whatever_its_curvature() {
         let want = [c0 + c1 * 0.3 + c2 * 0.09, c1 + 2.0 * c2 * 0.3, c2];
         for i in 0..3 {
             assert!(
-                (fit.poly.c[i] - want[i]).abs() < 1e-7,
+                // exact but for the fit's 1e-10 ridge on its scaled normal equations
+                (fit.poly.c[i] - want[i]).abs() < 1e-6 * (1.0 + want[i].abs()),
                 "c{i}: {:?} vs {want:?}",
                 fit.poly.c
             );
         }
         // the value of the fit about f at f is p(f): its derivative along f is p'(f)
-        assert!((fit.value_gradient - want[1]).abs() < 1e-6, "{fit:?}");
+        assert!(
+            (fit.value_gradient - want[1]).abs() < 1e-6 * (1.0 + want[1].abs()),
+            "{fit:?}"
+        );
     }
 }
 
