@@ -354,6 +354,7 @@ fn solve_from<M: StepModel>(
             break;
         }
         // step 4, with the regularization schedule when H is not positive definite
+        let mu_before = mu;
         let gains = loop {
             match backward_pass(cost, &cur, mu, opts, constraints)? {
                 Some(g) => break Some(g),
@@ -367,7 +368,11 @@ fn solve_from<M: StepModel>(
         };
         // step 7, and its cheaper twin: the backward pass already predicts too small a gain
         let predicted = -gains.expected / cur.cost.abs().max(1.0);
-        if gains.uff_norm < opts.tol_uff || predicted < 0.1 * opts.tol_cost {
+        // A small step is convergence only when the regularization did not make it small: after
+        // a rejected line search it is a failure; after μ was raised to make H positive definite
+        // (a non-convex terrain term) the small step is tried like any other.
+        let small = gains.uff_norm < opts.tol_uff || predicted < 0.1 * opts.tol_cost;
+        if small && (rejected || mu <= mu_before) {
             last_gains = Some(gains);
             status = if rejected {
                 Status::LineSearchFailed
