@@ -1,7 +1,7 @@
 //! Setting up and solving a walker's N-step foothold plan over a terrain (thesis 4.2, 7.1), as
 //! `footfall plan` and `footfall bench plan` do: the starting gait on the terrain's slope, the
-//! terrain-cost cloud over the horizon, the local convex fits around the nominal footholds
-//! ([`foothold_problem`]) and one [`solve`] from the gait's controls.
+//! terrain-cost cloud over the horizon, fitted by local quadratics around the iterate's footholds
+//! as they move ([`foothold_problem`]), and one [`solve`] from the gait's controls.
 //!
 //! The errors' messages name the `footfall` options the values come from (`--steps`,
 //! `--start-x`), since that is where they are shown.
