@@ -18,6 +18,7 @@ use std::sync::mpsc;
 use anyhow::{Context, Result};
 use footfall_model::course::{Course, Envelope, Obstacle, ObstacleKind};
 use footfall_model::{ModelError, ModelKind};
+use footfall_sim::node::ContinuedStep;
 use serde::Serialize;
 
 use crate::stack::{self, SimRequest};
@@ -66,6 +67,10 @@ pub struct WalkReport {
     pub footholds: Vec<f64>,
     /// Where each touchdown's controls came from: plan, continued_plan, nominal, capture_step.
     pub step_sources: Vec<String>,
+    /// Why each `continued_plan` step had no new plan (the sim summary's).
+    pub continued_plan_reasons: Vec<ContinuedStep>,
+    /// Why the controller took its capture step, if it did.
+    pub stop_reason: Option<String>,
     pub plans: usize,
     pub plans_invalid: u64,
     pub plans_rejected: u64,
@@ -319,6 +324,9 @@ pub fn walk_in_stack(ws: &WalkSpec) -> Result<WalkReport> {
         fall_reason: r.fall_reason,
         footholds: r.footholds,
         step_sources: r.step_sources,
+        continued_plan_reasons: serde_json::from_value(s["continued_plan_reasons"].clone())
+            .unwrap_or_default(),
+        stop_reason: s["stop_reason"].as_str().map(str::to_string),
         plans: r.plans,
         plans_invalid: r.plans_invalid,
         plans_rejected: s["plans_rejected"].as_u64().unwrap_or(0),
@@ -414,10 +422,15 @@ pub fn classify(course: &Course, result: Result<WalkReport>) -> Walk {
     let reason = match outcome {
         Outcome::Crossed => format!("reached the end at {final_x:.2} m"),
         Outcome::Fell => format!(
-            "fell{at} ({}), last foothold {final_x:.2} m",
-            report.fall_reason.as_deref().unwrap_or("no reason given")
+            "fell{at} ({}), last foothold {final_x:.2} m{}",
+            report.fall_reason.as_deref().unwrap_or("no reason given"),
+            last_continued(&report)
         ),
-        Outcome::Stood => format!("stood{at}, last foothold {final_x:.2} m; {sources}"),
+        Outcome::Stood => format!(
+            "stood{at}, last foothold {final_x:.2} m; {sources}; stop: {}{}",
+            report.stop_reason.as_deref().unwrap_or("no reason given"),
+            last_continued(&report)
+        ),
         Outcome::OutOfSteps => format!(
             "{} steps ran out at {final_x:.2} m of {:.2} m",
             report.footholds.len(),
@@ -434,6 +447,24 @@ pub fn classify(course: &Course, result: Result<WalkReport>) -> Walk {
         obstacles,
         report: Some(report),
         kept: None,
+    }
+}
+
+/// The last `continued_plan` step of a walk and its reason, shortened, for the walk's line.
+fn last_continued(report: &WalkReport) -> String {
+    match report.continued_plan_reasons.last() {
+        Some(c) => {
+            let mut why: String = c.reason.chars().take(240).collect();
+            if why.len() < c.reason.len() {
+                why.push('…');
+            }
+            format!(
+                "; {} continued_plan steps, the last (touchdown {}): {why}",
+                report.continued_plan_reasons.len(),
+                c.step
+            )
+        }
+        None => String::new(),
     }
 }
 

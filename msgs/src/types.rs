@@ -338,6 +338,10 @@ message! {
         solve_time_s: f64 = "float64",
         /// The solver's status (`converged`, `deadline`, `seed`, ...).
         status: String = "string",
+        /// Empty for a new plan. Non-empty when this message sends again an older plan (its
+        /// `first_step` is before `based_on_impact + 1`, so the robot continues it): why no new
+        /// plan was made.
+        continued_reason: String = "string",
     }
     validate(m) {
         let (nx, nu) = (m.nx as usize, m.nu as usize);
@@ -374,6 +378,9 @@ message! {
         deadline_missed: bool = "bool",
         status: String = "string",
         warnings: Vec<String> = "string[]",
+        /// Empty when this cycle published a plan starting at the next touchdown. Otherwise why
+        /// not (the robot continues an older plan, or stops when it has none left).
+        continued_reason: String = "string",
     }
     validate(_m) {
         Ok(())

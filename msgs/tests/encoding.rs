@@ -31,6 +31,7 @@ fn plan() -> PlanMsg {
         cost: 1.25,
         solve_time_s: 0.031,
         status: "converged".into(),
+        continued_reason: String::new(),
     }
 }
 
@@ -121,6 +122,7 @@ fn cases() -> Vec<serde_json::Value> {
             deadline_missed: false,
             status: "converged".into(),
             warnings: vec!["map stale".into(), "seeded 1 step".into()],
+            continued_reason: "no feasible plan".into(),
         }),
         case(SimTruth {
             header: h(8),

@@ -59,6 +59,10 @@ pub struct Replan {
     pub stitched_steps: usize,
     /// What the robot should know about this plan (a fallback seed, a stale map, ...).
     pub warnings: Vec<String>,
+    /// `None` for a new plan starting at the next touchdown. Otherwise why not: `plan` is the
+    /// previous plan kept (the robot continues it), or it has no steps at all (no plan walks in
+    /// the planner's model: the robot stops rather than execute a seed that falls).
+    pub continued_reason: Option<String>,
 }
 
 impl Replan {
@@ -177,39 +181,57 @@ impl Mpc {
         // 3. SLQ from x_{n+1}
         let mut ws = FootholdSettings::for_model(walker.kind(), n_steps, x1[0]);
         ws.steps = n_steps;
+        let gaps = walker.terrain().gaps.clone();
         let mut problem = foothold_problem(walker, &self.gait, cloud, &ws, self.settings.method)?;
         problem.x0 = x1.clone();
         problem.options.max_iterations = self.settings.max_iterations;
         problem.options.deadline = deadline;
         debug_assert!(seed.iter().all(|u| u.len() == nu));
-        let plan = slq::solve(
+        let mut plan = slq::solve(
             &mut problem.model,
             &problem.cost,
             &problem.x0,
             &seed,
             &problem.options,
         )?;
+        // the step after the horizon is not rolled out: a last foothold just past a gap would
+        // drop that swing into it, too late to replan (the seeder keeps its footholds clear)
+        if !matches!(plan.status, Status::Infeasible(_)) {
+            if let Some(why) = swing_over_gap(&plan.x, &gaps, ss.swing_margin) {
+                plan.status = Status::Infeasible(why);
+            }
+        }
         if let Status::Infeasible(why) = &plan.status {
             // keep the last plan that walked: the robot goes on with its remaining steps, and
             // the next touchdown gets another try
             if let Some((f, prev)) = &self.last {
                 if *f + prev.u.len() as u64 > first {
-                    warnings.push(format!(
+                    let reason = format!(
                         "no feasible plan ({why}); the robot keeps the plan made for touchdown {f}"
-                    ));
+                    );
+                    warnings.push(reason.clone());
                     return Ok(Replan {
                         first_step: *f,
                         plan: prev.clone(),
                         stitched_steps: 0,
+                        continued_reason: Some(with_seed_warnings(reason, &warnings)),
                         warnings,
                     });
                 }
             }
-            warnings.push(format!("no feasible plan: {why}"));
+            // nothing left that walks: no steps at all, so the robot takes its capture step
+            // instead of a seed that falls in the planner's own model
+            let reason = format!("no feasible plan ({why}) and no previous plan left: stop");
+            warnings.push(reason.clone());
+            let mut stop = plan;
+            stop.u.clear();
+            stop.k_fb.clear();
+            stop.x.truncate(1);
             return Ok(Replan {
                 first_step: first,
-                plan,
-                stitched_steps: stitched,
+                plan: stop,
+                stitched_steps: 0,
+                continued_reason: Some(with_seed_warnings(reason, &warnings)),
                 warnings,
             });
         }
@@ -219,7 +241,42 @@ impl Mpc {
             plan,
             stitched_steps: stitched,
             warnings,
+            continued_reason: None,
         })
+    }
+}
+
+/// Why a planned touchdown (after the first, which is already on its way) leaves the next swing
+/// over a gap: its foothold within `margin` of one (see [`SeedSettings::swing_margin`]).
+fn swing_over_gap(x: &[DVector<f64>], gaps: &[[f64; 2]], margin: f64) -> Option<String> {
+    if margin <= 0.0 {
+        return None;
+    }
+    x.iter().skip(1).find_map(|xk| {
+        let f = xk[0] + xk[1];
+        gaps.iter()
+            .find(|g| f > g[0] - margin && f < g[1] + margin)
+            .map(|g| {
+                format!(
+                    "the planned foothold {f:.3} m is within {margin} m of the gap [{:.3}, {:.3}]: \
+                     the next swing would pass its foot over it",
+                    g[0], g[1]
+                )
+            })
+    })
+}
+
+/// The reason, with why the seeder could not help (its warnings this cycle) first.
+fn with_seed_warnings(reason: String, warnings: &[String]) -> String {
+    let seeding: Vec<&str> = warnings
+        .iter()
+        .filter(|w| w.contains("reseeded") || w.contains("seeded with the gait"))
+        .map(|w| w.as_str())
+        .collect();
+    if seeding.is_empty() {
+        reason
+    } else {
+        format!("{reason} [{}]", seeding.join("; "))
     }
 }
 

@@ -65,6 +65,11 @@ pub struct SeedSettings {
     pub capture_margin_j: f64,
     /// Keep footholds this far from gap lips, m.
     pub lip_margin: f64,
+    /// Keep gaps this far from a foothold on either side, m: the next swing passes its foot
+    /// lowest under the hip, right over the foothold (the straight-legged CGW's foot is within
+    /// about 5 mm of the ground over ±0.12 m of it), so a foothold just past a gap drops the
+    /// next swing into it. 0 for walkers whose knee lifts the foot.
+    pub swing_margin: f64,
     /// Keep footholds this far from vertical faces and slope breaks, m.
     pub edge_margin: f64,
     /// How far ahead of a foothold obstacles raise the energy target, m.
@@ -87,6 +92,7 @@ impl Default for SeedSettings {
             lookahead: 2,
             capture_margin_j: 0.0,
             lip_margin: 0.03,
+            swing_margin: 0.0,
             edge_margin: 0.03,
             obstacle_range_m: 1.2,
             accumulate_j: 1.0,
@@ -104,10 +110,18 @@ impl SeedSettings {
         SeedSettings {
             nominal_u: Some(gait.u.clone()),
             nominal_energy: local_energy(w, &gait.x).ok(),
+            swing_margin: if w.kind() == ModelKind::Cgw {
+                CGW_SWING_MARGIN_M
+            } else {
+                0.0
+            },
             ..SeedSettings::default()
         }
     }
 }
+
+/// The CGW's [`SeedSettings::swing_margin`], m.
+pub const CGW_SWING_MARGIN_M: f64 = 0.0;
 
 /// How a new step manages energy relative to the curve of equal energy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -219,12 +233,28 @@ pub fn capture_margin<W: Walker>(w: &W, x: &[f64], u: &[f64]) -> Result<f64, Mod
 /// nominal energy, plus M g h for the highest rise h within `obstacle_range_m` ahead, plus
 /// `accumulate_j` when a gap or a rise of more than 5 mm lies in that range.
 pub fn energy_target<W: Walker>(w: &W, foothold: f64, nominal: f64, s: &SeedSettings) -> f64 {
+    energy_target_from(w, None, foothold, nominal, s)
+}
+
+/// [`energy_target`] for a touchdown at `foothold` from the stance foot at `stance` (when
+/// known): a landing Δz lower than its stance gains M g Δz when the next step's potential is
+/// measured from the new foot, so the touchdown aims that much lower, M g Δz shed ahead of the
+/// drop (the mirror of the M g h raised ahead of a rise).
+pub fn energy_target_from<W: Walker>(
+    w: &W,
+    stance: Option<f64>,
+    foothold: f64,
+    nominal: f64,
+    s: &SeedSettings,
+) -> f64 {
     let t = w.terrain();
     let (a, b) = (foothold, foothold + s.obstacle_range_m);
     let gap_ahead = t.gaps.iter().any(|g| g[1] > a && g[0] < b);
     let rise = max_rise(t, a, b);
     let ch = w.chain();
-    let mut target = nominal + ch.total_mass() * ch.gravity() * rise.max(0.0);
+    let mg = ch.total_mass() * ch.gravity();
+    let drop = stance.map_or(0.0, |st| profile(t, st) - profile(t, foothold));
+    let mut target = nominal + mg * rise.max(0.0) - mg * drop.max(0.0);
     if gap_ahead || rise > 0.005 {
         target += s.accumulate_j;
     }
@@ -234,14 +264,18 @@ pub fn energy_target<W: Walker>(w: &W, foothold: f64, nominal: f64, s: &SeedSett
 /// The highest point of the profile over (a, b] above the profile at a, m (the slope term
 /// excluded: walking down a slope is not an obstacle).
 fn max_rise(t: &Terrain, a: f64, b: f64) -> f64 {
-    let profile = |x: f64| t.height(x) + x * t.slope.tan();
-    let base = profile(a);
+    let base = profile(t, a);
     t.profile
         .iter()
         .filter(|p| p[0] > a && p[0] <= b)
         .map(|p| p[1])
-        .chain(std::iter::once(profile(b)))
+        .chain(std::iter::once(profile(t, b)))
         .fold(0.0f64, |m, z| m.max(z - base))
+}
+
+/// The terrain's height at x without the slope term.
+fn profile(t: &Terrain, x: f64) -> f64 {
+    t.height(x) + x * t.slope.tan()
 }
 
 /// Why a foothold is not acceptable, if it is not.
@@ -249,11 +283,12 @@ fn foothold_problem(t: &Terrain, f: f64, s: &SeedSettings) -> Option<String> {
     if let Ground::Gap { x0, x1, .. } = t.ground(f) {
         return Some(format!("foothold {f:.3} m in the gap [{x0}, {x1}]"));
     }
+    let margin = s.lip_margin.max(s.swing_margin);
     for g in &t.gaps {
-        if f > g[0] - s.lip_margin && f < g[1] + s.lip_margin {
+        if f > g[0] - margin && f < g[1] + margin {
             return Some(format!(
-                "foothold {f:.3} m within {} m of the gap [{}, {}]",
-                s.lip_margin, g[0], g[1]
+                "foothold {f:.3} m within {margin} m of the gap [{}, {}]",
+                g[0], g[1]
             ));
         }
     }
@@ -273,8 +308,11 @@ fn foothold_problem(t: &Terrain, f: f64, s: &SeedSettings) -> Option<String> {
 ///
 /// - CGW, u = [u_I1, u_I2, kp1, kp2, kd1, kd2]: knob η ∈ [-1, 0.5]; η < 0 brakes with the
 ///   front-toe impulse u_I1 = -1.5 η N s (sheds), η > 0 scales the rear-toe push
-///   u_I2 (1 + 0.4 η) (adds; an absolute 2 η N s when the nominal push is zero), times hip-PD
-///   stiffness kp1 = kp2 ∈ {nominal, 30, 100}, kd = kp / 10.
+///   u_I2 (1 + 0.4 η) (adds; an absolute 2 η N s when the nominal push is zero); then a
+///   stronger shedding family s ∈ {0.6, 1, 1.5} that brakes u_I1 = 1.5 s and pushes less,
+///   u_I2 (1 - 0.4 s) (after a step down, or on a ramp down, the walker must lose the M g Δz it
+///   gains, more than braking alone removes); all times hip-PD stiffness
+///   kp1 = kp2 ∈ {nominal, 30, 100}, kd = kp / 10.
 /// - 5-link, u = [Kp3, Kp4, Kd3, Kd4, l_step, l_swing]: l_step nominal ± 0.03 / 0.06 / 0.1 m,
 ///   times l_swing ∈ {nominal, nominal - 0.02}, times Kp3 ∈ {nominal, 1.5 nominal}.
 /// - NIP, u = [next_step]: the step scaled by 0.5 .. 1.4.
@@ -282,12 +320,21 @@ pub fn candidates(kind: ModelKind, u_nom: &[f64]) -> Vec<Vec<f64>> {
     let mut out = Vec::new();
     match kind {
         ModelKind::Cgw if u_nom.len() == 6 => {
-            let knobs = [0.0, -0.15, 0.1, -0.35, 0.25, -0.6, 0.5, -1.0];
+            // η ≤ -10: shed -η - 10 of the brake-and-push-less family
+            let knobs = [
+                0.0, -0.15, 0.1, -0.35, 0.25, -0.6, 0.5, -1.0, -10.6, -11.0, -11.5,
+            ];
             let stiff = [None, Some(30.0), Some(100.0)];
             for k in stiff {
                 for &eta in &knobs {
                     let mut u = u_nom.to_vec();
-                    if eta < 0.0 {
+                    if eta <= -10.0 {
+                        // shed: brake the front toe and push less with the rear one (after a
+                        // step down the surplus M g h is more than braking alone removes)
+                        let shed = -eta - 10.0;
+                        u[0] = u_nom[0] + 1.5 * shed;
+                        u[1] = u_nom[1] * (1.0 - 0.4 * shed);
+                    } else if eta < 0.0 {
                         u[0] = u_nom[0] - 1.5 * eta;
                     } else if u_nom[1] > 0.0 {
                         u[1] = u_nom[1] * (1.0 + 0.4 * eta);
@@ -402,7 +449,7 @@ impl<W: Walker> Search<'_, W> {
                 );
                 continue;
             }
-            let target = energy_target(self.w, f, self.e_nom, self.s);
+            let target = energy_target_from(self.w, Some(x_next[0]), f, self.e_nom, self.s);
             let score =
                 (energy - target).abs() + self.s.control_weight * control_distance(&u, &self.u_nom);
             cands.push(Candidate {
@@ -429,6 +476,14 @@ impl<W: Walker> Search<'_, W> {
         for k in 0..self.s.lookahead {
             match self.roll(&x, &u) {
                 Ok(v) => x = v,
+                // the swing foot dropped near its stance foot: the path, not the landing, is
+                // over the gap, and no later choice changes that
+                Err(e @ ModelError::Fell(Fall::FootInGap { x: at }))
+                    if self.s.swing_margin > 0.0
+                        && (at - (x[0] + x[1])).abs() < self.s.swing_margin =>
+                {
+                    return Err(format!("{k} nominal steps later: {e}"))
+                }
                 Err(ModelError::Fell(Fall::FootInGap { .. })) => return Ok(()),
                 Err(e) => return Err(format!("{k} nominal steps later: {e}")),
             }

@@ -145,10 +145,83 @@ pub struct SimSummary {
     pub footholds: Vec<f64>,
     /// Where each touchdown's controls came from: plan, continued_plan, nominal, capture_step.
     pub step_sources: Vec<String>,
+    /// Why each `continued_plan` step ran on an older plan, in step order.
+    pub continued_plan_reasons: Vec<ContinuedStep>,
+    /// Why the controller took its capture step (the safe stop), if it did.
+    pub stop_reason: Option<String>,
     pub plans_received: u64,
     pub plans_invalid: u64,
     pub plans_rejected: u64,
     pub plan_waits_timed_out: u64,
+}
+
+/// A touchdown that ran on an older plan, and why no newer plan covered it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContinuedStep {
+    pub step: u64,
+    pub reason: String,
+}
+
+/// What the sim knows of the plans made from each touchdown: the planner's reason when the plan
+/// it sent was not a new one (an older plan sent again, or a stop), or why the controller
+/// refused it.
+#[derive(Debug, Default)]
+struct PlanLog {
+    /// based_on_impact → (the planner's `continued_reason`, the controller's refusal).
+    made_from: std::collections::BTreeMap<u64, (String, Option<String>)>,
+    /// The newest impact a received plan was made from.
+    newest: Option<u64>,
+}
+
+impl PlanLog {
+    /// Why touchdown `n`, run on an older plan (`continued_plan`) or on the capture step, had no
+    /// new plan: the plan for it is made from touchdown n - 1.
+    fn reason(&self, n: u64) -> String {
+        let from = n.saturating_sub(1);
+        match self.made_from.get(&from) {
+            Some((why, _)) if !why.is_empty() => why.clone(),
+            Some((_, Some(e))) => format!("the plan made from touchdown {from} was refused: {e}"),
+            Some(_) => format!(
+                "the plan made from touchdown {from} does not cover touchdown {n} from the \
+                 measured state"
+            ),
+            None => match self.made_from.keys().next_back() {
+                Some(k) => format!(
+                    "no plan made from touchdown {from} had arrived (the newest was made from \
+                     touchdown {k})"
+                ),
+                None => format!("no plan had arrived by touchdown {n}"),
+            },
+        }
+    }
+}
+
+/// Hand a received plan to the controller and note what became of it. A plan without steps is
+/// the planner's stop: the controller keeps what it has, which no longer covers the next
+/// touchdown, and takes its capture step there.
+fn deliver(p: &PlanMsg, ctl: &mut Controller, summary: &mut SimSummary, log: &mut PlanLog) {
+    log.newest = log.newest.max(Some(p.based_on_impact));
+    let refused = if p.steps() == 0 {
+        summary.plans_received += 1;
+        None
+    } else {
+        match ctl.set_plan(plan_from_msg(p)) {
+            Ok(()) => {
+                summary.plans_received += 1;
+                None
+            }
+            Err(e) => {
+                summary.plans_rejected += 1;
+                tracing::warn!(reason = %e, "plan rejected by the controller");
+                Some(e.to_string())
+            }
+        }
+    };
+    log.made_from
+        .insert(p.based_on_impact, (p.continued_reason.clone(), refused));
+    if log.made_from.len() > 64 {
+        log.made_from.pop_first();
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -303,6 +376,8 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
         real_time_factor: 0.0,
         footholds: Vec::new(),
         step_sources: Vec::new(),
+        continued_plan_reasons: Vec::new(),
+        stop_reason: None,
         plans_received: 0,
         plans_invalid: 0,
         plans_rejected: 0,
@@ -335,22 +410,14 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
     impact.last_scan_seq = last_scan_seq;
     pub_impact.publish(&mut impact, 0)?;
     let mut tick: u64 = 0;
-    // the newest impact a received plan was made from
-    let mut newest_based_on: Option<u64> = None;
+    let mut plan_log = PlanLog::default();
     let ending = loop {
         if stop.load(Ordering::Relaxed) {
             break Ending::Interrupted;
         }
         // plans and the planner's liveliness
         while let Some(p) = sub_plan.try_recv() {
-            newest_based_on = newest_based_on.max(Some(p.based_on_impact));
-            match robot.controller_mut().set_plan(plan_from_msg(&p)) {
-                Ok(()) => summary.plans_received += 1,
-                Err(e) => {
-                    summary.plans_rejected += 1;
-                    tracing::warn!(reason = %e, "plan rejected by the controller");
-                }
-            }
+            deliver(&p, robot.controller_mut(), &mut summary, &mut plan_log);
         }
         robot.controller_mut().set_planner_alive(planner.alive());
         let advance = robot.tick(dt, |r| {
@@ -390,7 +457,7 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
                     && planner.alive()
                     && robot.controller().mode() == Mode::Walking
                 {
-                    let waited = newest_based_on.is_some_and(|b| b >= last_impact)
+                    let waited = plan_log.newest.is_some_and(|b| b >= last_impact)
                         || wait_plan(
                             &sub_plan,
                             robot.controller_mut(),
@@ -398,7 +465,7 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
                             last_impact,
                             cfg,
                             &mut summary,
-                            &mut newest_based_on,
+                            &mut plan_log,
                         );
                     if !waited {
                         summary.plan_waits_timed_out += 1;
@@ -416,6 +483,24 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
                 summary.steps = td.step;
                 summary.footholds.push(world.stance_foot()[0]);
                 summary.step_sources.push(source_name(td.source).into());
+                match td.source {
+                    StepSource::ContinuedPlan => {
+                        let reason = plan_log.reason(td.step);
+                        tracing::info!(step = td.step, %reason, "continued plan");
+                        summary.continued_plan_reasons.push(ContinuedStep {
+                            step: td.step,
+                            reason,
+                        });
+                    }
+                    StepSource::CaptureStep if summary.stop_reason.is_none() => {
+                        summary.stop_reason = Some(if planner.alive() {
+                            plan_log.reason(td.step)
+                        } else {
+                            "the planner is gone".into()
+                        });
+                    }
+                    _ => {}
+                }
                 last_impact = td.step;
                 let mut imp = Impact {
                     step: td.step,
@@ -483,20 +568,13 @@ fn wait_plan(
     based_on: u64,
     cfg: &SimConfig,
     summary: &mut SimSummary,
-    newest_based_on: &mut Option<u64>,
+    log: &mut PlanLog,
 ) -> bool {
     let end = Instant::now() + Duration::from_secs_f64(cfg.plan_timeout_s.max(0.0));
     while Instant::now() < end {
         if let Some(p) = sub.recv_timeout(Duration::from_millis(50)) {
             let fresh = p.based_on_impact >= based_on;
-            *newest_based_on = (*newest_based_on).max(Some(p.based_on_impact));
-            match ctl.set_plan(plan_from_msg(&p)) {
-                Ok(()) => summary.plans_received += 1,
-                Err(e) => {
-                    summary.plans_rejected += 1;
-                    tracing::warn!(reason = %e, "plan rejected by the controller");
-                }
-            }
+            deliver(&p, ctl, summary, log);
             if fresh {
                 return true;
             }

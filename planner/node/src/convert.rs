@@ -94,7 +94,8 @@ pub fn perceived(
     (terrain, cloud)
 }
 
-/// The `plan` message of a receding-horizon update made from touchdown `based_on`.
+/// The `plan` message of a receding-horizon update made from touchdown `based_on`; `walker` on
+/// the terrain the plan was made on (the energies are measured on it).
 pub fn plan_msg(
     r: &Replan,
     walker: &footfall_model::AnyWalker,
@@ -119,10 +120,13 @@ pub fn plan_msg(
         cost: if p.cost.is_finite() { p.cost } else { 0.0 },
         solve_time_s: solve,
         status: match &p.status {
+            // no steps: nothing walks, the robot stops
+            _ if n == 0 => "stop".into(),
             // an infeasible plan still goes out: it is the seed, with no feedback
             Status::Infeasible(_) => "seed".into(),
             s => s.to_string(),
         },
+        continued_reason: r.continued_reason.clone().unwrap_or_default(),
         step_period_s: p.step_period.first().copied().unwrap_or(0.0),
         ..Default::default()
     };

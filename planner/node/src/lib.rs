@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::{JacobianMethod, Settings};
-use footfall_model::ModelKind;
+use footfall_model::{ModelKind, Walker};
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{NetError, Node};
 use footfall_msgs::node::NodeConfig;
@@ -95,7 +95,8 @@ pub enum NodeError {
 /// What one planning cycle produced.
 #[derive(Debug, Clone)]
 pub struct Cycle {
-    /// The new plan, if any (none when the seed could not be built at all).
+    /// The plan message to publish. One without steps (status `stop`) when nothing walks in the
+    /// planner's model or planning failed: the robot stops instead of executing a falling seed.
     pub plan: Option<PlanMsg>,
     pub status: PlannerStatus,
 }
@@ -180,6 +181,7 @@ impl PlannerNode {
         let (terrain, cloud) = perceived(map, cost, self.cfg.slope, &mut warnings);
         let started = Instant::now();
         let deadline = self.deadline();
+        let on_terrain = self.mpc.walker().on(terrain.clone());
         let result = self.mpc.replan(
             impact.step,
             &impact.x,
@@ -200,16 +202,30 @@ impl PlannerNode {
         let plan = match result {
             Ok(r) => {
                 warnings.extend(r.warnings.iter().cloned());
-                let msg = plan_msg(&r, self.mpc.walker(), impact.step, &self.bounds, solve);
+                let msg = plan_msg(&r, &on_terrain, impact.step, &self.bounds, solve);
                 status.iterations = msg.iterations;
                 status.cost = msg.cost;
                 status.status = msg.status.clone();
+                status.continued_reason = msg.continued_reason.clone();
                 Some(msg)
             }
             Err(e) => {
+                // no steps: the robot takes its capture step rather than wait for a plan
                 status.status = "failed".into();
                 warnings.push(format!("no plan: {e}"));
-                None
+                status.continued_reason = format!("planning failed ({e}): stop");
+                Some(PlanMsg {
+                    first_step: impact.step + 1,
+                    based_on_impact: impact.step,
+                    nx: self.mpc.walker().nx() as u32,
+                    nu: self.mpc.walker().nu() as u32,
+                    u_min: self.bounds.lower.iter().copied().collect(),
+                    u_max: self.bounds.upper.iter().copied().collect(),
+                    solve_time_s: solve,
+                    status: "stop".into(),
+                    continued_reason: status.continued_reason.clone(),
+                    ..Default::default()
+                })
             }
         };
         status.warnings = warnings;

@@ -127,3 +127,32 @@ fn the_example_config_holds_the_defaults() {
     example.net = Default::default();
     assert_eq!(example, PlannerConfig::default());
 }
+
+#[test]
+fn when_nothing_walks_the_planner_sends_a_stop_with_its_reason_not_a_falling_seed() {
+    let cfg = PlannerConfig::default();
+    let mut planner = PlannerNode::new(cfg).unwrap();
+    let (impact, step) = touchdown_at_nominal();
+    // a gap of three steps right after the next touchdown: no step from there walks
+    let c = impact.x[0] + impact.x[1] + step;
+    let map = TerrainMap {
+        profile_x: vec![-2.0, 12.0],
+        profile_z: vec![0.0, 0.0],
+        gaps: vec![c - 0.5 * step, c + 3.0 * step],
+        ..Default::default()
+    };
+    let cycle = planner.on_impact(&impact, Some(&map), None, Vec::new());
+    let plan = cycle.plan.expect("a stop message");
+    assert_eq!(plan.steps(), 0, "a plan of {} steps went out", plan.steps());
+    assert_eq!(plan.status, "stop");
+    assert_eq!(plan.first_step, 1);
+    assert!(
+        plan.continued_reason.contains("stop"),
+        "reason: {}",
+        plan.continued_reason
+    );
+    assert_eq!(cycle.status.continued_reason, plan.continued_reason);
+    assert_eq!(cycle.status.status, "stop");
+    // the message is valid on the wire
+    footfall_msgs::decode::<footfall_msgs::PlanMsg>(&footfall_msgs::encode(&plan)).unwrap();
+}
