@@ -20,7 +20,7 @@ use footfall_model::{AnyWalker, Walker};
 use nalgebra::DVector;
 
 use crate::foothold_problem::{foothold_problem, FootholdSettings};
-use crate::seed::{seed_horizon, SeedSettings};
+use crate::seed::{seed_horizon, SeedError, SeedSettings};
 use crate::slq::{self, SlqSolution, Status};
 use crate::terrain_cost::CostCloud;
 use crate::PlanError;
@@ -158,9 +158,14 @@ impl Mpc {
         let nominal = DVector::from_column_slice(&self.gait.u);
         let ss = SeedSettings::for_gait(&walker, &self.gait);
         let x1s = x1.as_slice().to_vec();
+        // how many of the previous plan's remaining steps still walk on the terrain seen now
+        let mut prefix_walks = prefix.len();
         let (seed, stitched) = match seed_horizon(&walker, &x1s, &prefix, n_steps, &ss) {
             Ok(s) => (s.controls(), prefix.len()),
             Err(e) => {
+                if let SeedError::PrefixFalls { step, .. } = &e {
+                    prefix_walks = *step;
+                }
                 let fresh = if prefix.is_empty() {
                     Err(e)
                 } else {
@@ -204,15 +209,25 @@ impl Mpc {
         if let Status::Infeasible(why) = &plan.status {
             // keep the last plan that walked: the robot goes on with its remaining steps, and
             // the next touchdown gets another try
+            // only as far as it walks on the terrain seen now
             if let Some((f, prev)) = &self.last {
-                if *f + prev.u.len() as u64 > first {
+                if *f + prev.u.len() as u64 > first && prefix_walks > 0 {
+                    let keep = (first - f) as usize + prefix_walks;
                     let reason = format!(
-                        "no feasible plan ({why}); the robot keeps the plan made for touchdown {f}"
+                        "no feasible plan ({why}); the robot keeps the plan made for touchdown \
+                         {f}, {prefix_walks} more steps"
                     );
                     warnings.push(reason.clone());
+                    let mut kept = prev.clone();
+                    kept.u.truncate(keep);
+                    kept.k_fb.truncate(keep);
+                    kept.x.truncate(keep + 1);
+                    kept.footholds.truncate(keep);
+                    kept.energy.truncate(keep);
+                    kept.step_period.truncate(keep);
                     return Ok(Replan {
                         first_step: *f,
-                        plan: prev.clone(),
+                        plan: kept,
                         stitched_steps: 0,
                         continued_reason: Some(with_seed_warnings(reason, &warnings)),
                         warnings,
@@ -221,7 +236,8 @@ impl Mpc {
             }
             // nothing left that walks: no steps at all, so the robot takes its capture step
             // instead of a seed that falls in the planner's own model
-            let reason = format!("no feasible plan ({why}) and no previous plan left: stop");
+            let reason =
+                format!("no feasible plan ({why}) and no previous plan that walks from here: stop");
             warnings.push(reason.clone());
             let mut stop = plan;
             stop.u.clear();
