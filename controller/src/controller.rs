@@ -83,8 +83,6 @@ pub struct Controller {
     u_nominal: Vec<f64>,
     plan: Option<ExecutablePlan>,
     planner_alive: bool,
-    /// The planner said that nothing walks from here: the next touchdown takes the capture step.
-    stop_requested: bool,
     mode: Mode,
     step: u64,
     t_step_start: f64,
@@ -127,7 +125,6 @@ impl Controller {
             u_nominal: u0,
             plan: None,
             planner_alive: true,
-            stop_requested: false,
             mode: Mode::Walking,
             step: 0,
             t_step_start: cfg.start_time,
@@ -165,14 +162,6 @@ impl Controller {
         }
         self.plan = Some(plan);
         Ok(())
-    }
-
-    /// The planner found nothing that walks from here (a plan without steps): drop the plan
-    /// held and take the capture step at the next touchdown, rather than continue steps the
-    /// planner has just seen fall.
-    pub fn stop_at_next_touchdown(&mut self) {
-        self.plan = None;
-        self.stop_requested = true;
     }
 
     /// Whether the planner is up. While it is gone the controller finishes the steps it has and
@@ -222,7 +211,7 @@ impl Controller {
 
     /// u_n for touchdown `n` at the measured section state `x`.
     fn choose_controls(&self, n: u64, x: &[f64]) -> (Vec<f64>, StepSource) {
-        if self.mode == Mode::Walking && !self.stop_requested {
+        if self.mode == Mode::Walking {
             if let Some(plan) = &self.plan {
                 let mut u = self.u_nominal.clone();
                 if execute_step(plan, n, x, &mut u) && u.iter().all(|v| v.is_finite()) {

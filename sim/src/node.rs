@@ -197,13 +197,12 @@ impl PlanLog {
 }
 
 /// Hand a received plan to the controller and note what became of it. A plan without steps is
-/// the planner's stop: the controller drops what it holds and takes its capture step at the
-/// next touchdown.
+/// the planner's stop: the controller keeps what it has, which no longer covers the next
+/// touchdown, and takes its capture step there.
 fn deliver(p: &PlanMsg, ctl: &mut Controller, summary: &mut SimSummary, log: &mut PlanLog) {
     log.newest = log.newest.max(Some(p.based_on_impact));
     let refused = if p.steps() == 0 {
         summary.plans_received += 1;
-        ctl.stop_at_next_touchdown();
         None
     } else {
         match ctl.set_plan(plan_from_msg(p)) {
