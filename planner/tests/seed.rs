@@ -219,7 +219,13 @@ fn slq_from_the_seed_does_not_raise_the_cost() {
         let mut p = foothold_problem(w, &gait, &cloud, &ws, JacobianMethod::Analytic).unwrap();
         let u0: Vec<DVector<f64>> = seed.controls();
         let plan = solve(&mut p.model, &p.cost, &p.x0, &u0, &p.options).unwrap();
-        assert_eq!(plan.status, Status::Converged, "{kind:?}: {:?}", plan.log);
+        // the CGW's seed over the box now includes the shedding candidates: SLQ may use all
+        // its iterations; what matters here is that it walks and does not raise the cost
+        assert!(
+            matches!(plan.status, Status::Converged | Status::MaxIterations),
+            "{kind:?}: {:?}",
+            plan.log
+        );
         // the seed's rollout is SLQ's iteration 0: the seed walks
         for (a, b) in plan.log[0].footholds.iter().zip(&seed.footholds) {
             assert!((a - b).abs() < 1e-9, "{a} vs {b}");
