@@ -20,7 +20,7 @@ use footfall_model::{AnyWalker, Walker};
 use nalgebra::DVector;
 
 use crate::foothold_problem::{foothold_problem, FootholdSettings};
-use crate::seed::{seed_horizon, SeedSettings};
+use crate::seed::{seed_horizon, SeedError, SeedSettings};
 use crate::slq::{self, SlqSolution, Status};
 use crate::terrain_cost::CostCloud;
 use crate::PlanError;
@@ -59,6 +59,10 @@ pub struct Replan {
     pub stitched_steps: usize,
     /// What the robot should know about this plan (a fallback seed, a stale map, ...).
     pub warnings: Vec<String>,
+    /// `None` for a new plan starting at the next touchdown. Otherwise why not: `plan` is the
+    /// previous plan kept (the robot continues it), or it has no steps at all (no plan walks in
+    /// the planner's model: the robot stops rather than execute a seed that falls).
+    pub continued_reason: Option<String>,
 }
 
 impl Replan {
@@ -154,9 +158,14 @@ impl Mpc {
         let nominal = DVector::from_column_slice(&self.gait.u);
         let ss = SeedSettings::for_gait(&walker, &self.gait);
         let x1s = x1.as_slice().to_vec();
+        // how many of the previous plan's remaining steps still walk on the terrain seen now
+        let mut prefix_walks = prefix.len();
         let (seed, stitched) = match seed_horizon(&walker, &x1s, &prefix, n_steps, &ss) {
             Ok(s) => (s.controls(), prefix.len()),
             Err(e) => {
+                if let SeedError::PrefixFalls { step, .. } = &e {
+                    prefix_walks = *step;
+                }
                 let fresh = if prefix.is_empty() {
                     Err(e)
                 } else {
@@ -177,39 +186,68 @@ impl Mpc {
         // 3. SLQ from x_{n+1}
         let mut ws = FootholdSettings::for_model(walker.kind(), n_steps, x1[0]);
         ws.steps = n_steps;
+        let gaps = walker.terrain().gaps.clone();
         let mut problem = foothold_problem(walker, &self.gait, cloud, &ws, self.settings.method)?;
         problem.x0 = x1.clone();
         problem.options.max_iterations = self.settings.max_iterations;
         problem.options.deadline = deadline;
         debug_assert!(seed.iter().all(|u| u.len() == nu));
-        let plan = slq::solve(
+        let mut plan = slq::solve(
             &mut problem.model,
             &problem.cost,
             &problem.x0,
             &seed,
             &problem.options,
         )?;
+        // the step after the horizon is not rolled out: a last foothold just past a gap would
+        // drop that swing into it, too late to replan (the seeder keeps its footholds clear)
+        if !matches!(plan.status, Status::Infeasible(_)) {
+            if let Some(why) = swing_over_gap(&plan.x, &gaps, ss.swing_margin) {
+                plan.status = Status::Infeasible(why);
+            }
+        }
         if let Status::Infeasible(why) = &plan.status {
             // keep the last plan that walked: the robot goes on with its remaining steps, and
             // the next touchdown gets another try
+            // only as far as it walks on the terrain seen now
             if let Some((f, prev)) = &self.last {
-                if *f + prev.u.len() as u64 > first {
-                    warnings.push(format!(
-                        "no feasible plan ({why}); the robot keeps the plan made for touchdown {f}"
-                    ));
+                if *f + prev.u.len() as u64 > first && prefix_walks > 0 {
+                    let keep = (first - f) as usize + prefix_walks;
+                    let reason = format!(
+                        "no feasible plan ({why}); the robot keeps the plan made for touchdown \
+                         {f}, {prefix_walks} more steps"
+                    );
+                    warnings.push(reason.clone());
+                    let mut kept = prev.clone();
+                    kept.u.truncate(keep);
+                    kept.k_fb.truncate(keep);
+                    kept.x.truncate(keep + 1);
+                    kept.footholds.truncate(keep);
+                    kept.energy.truncate(keep);
+                    kept.step_period.truncate(keep);
                     return Ok(Replan {
                         first_step: *f,
-                        plan: prev.clone(),
+                        plan: kept,
                         stitched_steps: 0,
+                        continued_reason: Some(with_seed_warnings(reason, &warnings)),
                         warnings,
                     });
                 }
             }
-            warnings.push(format!("no feasible plan: {why}"));
+            // nothing left that walks: no steps at all, so the robot takes its capture step
+            // instead of a seed that falls in the planner's own model
+            let reason =
+                format!("no feasible plan ({why}) and no previous plan that walks from here: stop");
+            warnings.push(reason.clone());
+            let mut stop = plan;
+            stop.u.clear();
+            stop.k_fb.clear();
+            stop.x.truncate(1);
             return Ok(Replan {
                 first_step: first,
-                plan,
-                stitched_steps: stitched,
+                plan: stop,
+                stitched_steps: 0,
+                continued_reason: Some(with_seed_warnings(reason, &warnings)),
                 warnings,
             });
         }
@@ -219,7 +257,42 @@ impl Mpc {
             plan,
             stitched_steps: stitched,
             warnings,
+            continued_reason: None,
         })
+    }
+}
+
+/// Why a planned touchdown (after the first, which is already on its way) leaves the next swing
+/// over a gap: its foothold within `margin` of one (see [`SeedSettings::swing_margin`]).
+fn swing_over_gap(x: &[DVector<f64>], gaps: &[[f64; 2]], margin: f64) -> Option<String> {
+    if margin <= 0.0 {
+        return None;
+    }
+    x.iter().skip(1).find_map(|xk| {
+        let f = xk[0] + xk[1];
+        gaps.iter()
+            .find(|g| f > g[0] - margin && f < g[1] + margin)
+            .map(|g| {
+                format!(
+                    "the planned foothold {f:.3} m is within {margin} m of the gap [{:.3}, {:.3}]: \
+                     the next swing would pass its foot over it",
+                    g[0], g[1]
+                )
+            })
+    })
+}
+
+/// The reason, with why the seeder could not help (its warnings this cycle) first.
+fn with_seed_warnings(reason: String, warnings: &[String]) -> String {
+    let seeding: Vec<&str> = warnings
+        .iter()
+        .filter(|w| w.contains("reseeded") || w.contains("seeded with the gait"))
+        .map(|w| w.as_str())
+        .collect();
+    if seeding.is_empty() {
+        reason
+    } else {
+        format!("{reason} [{}]", seeding.join("; "))
     }
 }
 

@@ -219,10 +219,14 @@ fn slq_from_the_seed_does_not_raise_the_cost() {
         let mut p = foothold_problem(w, &gait, &cloud, &ws, JacobianMethod::Analytic).unwrap();
         let u0: Vec<DVector<f64>> = seed.controls();
         let plan = solve(&mut p.model, &p.cost, &p.x0, &u0, &p.options).unwrap();
-        // a plan whose last line searches found no lower cost is not called converged (its
-        // stationarity is checked below, apart from the solver's word)
+        // a plan whose last line searches found no lower cost is not called converged, and the
+        // CGW's seed over the box includes the shedding candidates, so SLQ may use all its
+        // iterations (its stationarity is checked below, apart from the solver's word)
         assert!(
-            matches!(plan.status, Status::Converged | Status::LineSearchFailed),
+            matches!(
+                plan.status,
+                Status::Converged | Status::LineSearchFailed | Status::MaxIterations
+            ),
             "{kind:?}: {:?}",
             plan.log
         );
