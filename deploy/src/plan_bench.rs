@@ -51,6 +51,10 @@ pub struct BenchPlanArgs {
     /// Stance-foot position at the start, m [default: 0 for cgw, 0.1 for five-link].
     #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub start_x: Option<f64>,
+    /// Threads that linearize each rollout's steps; 1 is serial (the plan is bit-identical)
+    /// [default: the cores available].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
     /// Print one JSON object instead of the table (progress still goes to stderr).
     #[arg(long)]
     pub json: bool,
@@ -69,6 +73,7 @@ pub fn run(a: BenchPlanArgs) -> Result<()> {
         start_x: a.start_x.unwrap_or_else(|| default_start_x(kind)),
         terrain,
         terrain_file: file,
+        threads: a.threads,
     };
     let pb = progress_bar(total_ticks(a.samples));
     let report = compute(&req, &on_progress(&pb));
@@ -101,12 +106,14 @@ pub fn render(r: &PlanBenchReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "SLQ plan timing: {}, {} steps from x_stance = {} m on terrains/{}, median of {} solves each",
+        "SLQ plan timing: {}, {} steps from x_stance = {} m on terrains/{}, median of {} solves each, \
+         linearized on {} thread(s)",
         r.model,
         r.steps,
         r.start_x_m,
         r.terrain,
-        r.samples
+        r.samples,
+        r.threads
     );
     let _ = writeln!(s, "  mean predicted step period {:.4} s", r.step_period_s);
     let _ = writeln!(s);

@@ -60,6 +60,9 @@ pub struct PlanBenchRequest {
     /// The terrain planned over, and the name of its file ([`terrain_file`]) for the report.
     pub terrain: Terrain,
     pub terrain_file: &'static str,
+    /// Threads that linearize (`SlqOptions::threads`); None: the solver's default (the cores
+    /// available).
+    pub threads: Option<usize>,
 }
 
 /// Everything the benchmark (`footfall bench plan`) reports. The JSON keys are the field names; times in s.
@@ -70,6 +73,8 @@ pub struct PlanBenchReport {
     pub steps: usize,
     pub start_x_m: f64,
     pub samples: usize,
+    /// Threads that linearized the rollouts (`SlqOptions::threads`).
+    pub threads: usize,
     /// Median wall time of a cold solve (from the gait's controls), analytic Jacobians.
     pub solve_s: f64,
     /// solve_s / iterations (the whole solve when it took none).
@@ -128,6 +133,11 @@ pub fn compute(req: &PlanBenchRequest, on: OnProgress) -> Result<PlanBenchReport
         start_x,
         JacobianMethod::Forward,
     )?;
+    if let Some(t) = req.threads {
+        s.problem.options.threads = t;
+        fd.problem.options.threads = t;
+    }
+    let threads = s.problem.options.threads;
     on(Progress::Advance(2));
 
     stage("cold solves (analytic Jacobians)");
@@ -179,6 +189,7 @@ pub fn compute(req: &PlanBenchRequest, on: OnProgress) -> Result<PlanBenchReport
         steps,
         start_x_m: start_x,
         samples: n,
+        threads,
         solve_s,
         iteration_s: solve_s / iterations.max(1) as f64,
         iterations,
@@ -215,6 +226,7 @@ mod tests {
             start_x: 0.0,
             terrain: Terrain::from_toml_str(text).unwrap(),
             terrain_file: terrain_file(ModelKind::Cgw).unwrap(),
+            threads: Some(2),
         };
         let ticks = std::sync::atomic::AtomicU64::new(0);
         let on = |p: Progress| {
@@ -225,8 +237,8 @@ mod tests {
         let r = compute(&req, &on).unwrap();
         assert_eq!(ticks.into_inner(), total_ticks(1));
         assert_eq!(
-            (r.terrain, r.steps, r.samples),
-            ("cgw-cost-band.toml", 3, 1)
+            (r.terrain, r.steps, r.samples, r.threads),
+            ("cgw-cost-band.toml", 3, 1, 2)
         );
         assert_eq!(r.solve_samples_s.len(), 1);
         assert!(r.solve_s > 0.0 && r.warm_solve_s > 0.0 && r.fd_solve_s > 0.0);
@@ -252,6 +264,7 @@ mod tests {
             start_x: 0.0,
             terrain: Terrain::flat(),
             terrain_file: "flat.toml",
+            threads: None,
         };
         assert!(compute(&req, &|_| {})
             .unwrap_err()

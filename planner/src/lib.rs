@@ -1,8 +1,10 @@
 //! The planner library (thesis Ch. 4, App. A): terrain-cost polynomials, the shooting problem of
 //! N once-per-step Poincaré maps, and the SLQ solver that picks footholds, motion and feedback
-//! gains at once. No I/O, no threads: a plan is a deterministic function of its inputs. The
-//! planner node (zenoh, the once-per-step loop) is the package `footfall-planner-node` in
-//! `planner/node/`.
+//! gains at once. No I/O: a plan is a deterministic function of its inputs. No threads, with one
+//! documented exception: the SLQ solver linearizes a rollout's N steps on
+//! [`SlqOptions::threads`] threads (scoped, they end with each linearization; see
+//! `slq/linearize.rs`), and the plan is bit-identical to the serial one. The planner node (zenoh,
+//! the once-per-step loop) is the package `footfall-planner-node` in `planner/node/`.
 
 // Index loops read like the equations they implement; keep them.
 #![allow(clippy::needless_range_loop)]

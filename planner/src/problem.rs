@@ -51,6 +51,13 @@ pub trait StepModel {
     fn energy(&self, _x: &DVector<f64>) -> f64 {
         f64::NAN
     }
+    /// An independent copy of this map for another thread, which must step bit-identically to
+    /// this one: the SLQ solver linearizes the steps of a rollout on several threads with
+    /// these ([`SlqOptions::threads`](crate::SlqOptions::threads)). `None` (the default)
+    /// keeps the linearization on the caller's thread.
+    fn fork(&self) -> Option<Box<dyn StepModel + Send>> {
+        None
+    }
 }
 
 /// The Poincaré map of a walker (4.7).
@@ -75,7 +82,7 @@ impl<W: Walker> PoincareModel<W> {
     }
 }
 
-impl<W: Walker> StepModel for PoincareModel<W> {
+impl<W: Walker + Clone + Send + 'static> StepModel for PoincareModel<W> {
     fn nx(&self) -> usize {
         self.walker.nx()
     }
@@ -114,6 +121,12 @@ impl<W: Walker> StepModel for PoincareModel<W> {
             Err(_) => f64::NAN,
         }
     }
+    /// A clone: the walker and settings are data, the scratch buffers are overwritten by every
+    /// step (nothing carries over from one step to the next), so the copy steps bit for bit
+    /// like the original.
+    fn fork(&self) -> Option<Box<dyn StepModel + Send>> {
+        Some(Box::new(self.clone()))
+    }
 }
 
 /// x[n+1] = A x[n] + B u[n] + c.
@@ -144,6 +157,9 @@ impl StepModel for LinearModel {
             out.b.copy_from(&self.b);
         }
         Ok(())
+    }
+    fn fork(&self) -> Option<Box<dyn StepModel + Send>> {
+        Some(Box::new(self.clone()))
     }
 }
 

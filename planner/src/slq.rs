@@ -22,8 +22,10 @@ use crate::problem::{Cost, StepEval, StepModel};
 use crate::PlanError;
 
 mod backward;
+mod linearize;
 
 use backward::backward_pass;
+use linearize::Counting;
 
 /// A constraint g_n(x) ≤ 0 on the section state x_n, n = 1..N (App. A.1; the energy method puts
 /// the curve of capture here, 8.2). It is enforced to first order on the control that leads to
@@ -70,6 +72,11 @@ pub struct SlqOptions {
     /// what makes a plan independent of the machine's speed.
     #[serde(skip)]
     pub deadline: Option<Instant>,
+    /// Threads that linearize a rollout's steps (the caller's and `threads - 1` scoped helpers,
+    /// see `slq/linearize.rs`); 1 (or 0) linearizes on the caller's thread. The plan is
+    /// bit-identical either way. Default: the cores available.
+    #[serde(skip)]
+    pub threads: usize,
 }
 
 impl Default for SlqOptions {
@@ -85,6 +92,7 @@ impl Default for SlqOptions {
             alphas: (0..12).map(|i| 0.5f64.powi(i)).collect(),
             bounds: None,
             deadline: None,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
         }
     }
 }
@@ -309,10 +317,7 @@ fn solve_from<M: StepModel>(
         u0.iter_mut().for_each(|u| b.clamp(u));
     }
     let mut eval = StepEval::new(model.nx(), model.nu());
-    let model = &mut Counting {
-        model,
-        linearized: 0,
-    };
+    let model = &mut Counting::new(model, opts.threads, n);
     // steps 1-3: the seed's rollout, linearization and cost
     let first = match previous {
         Some(p) => shifted_rollout(model, cost, x0, &u0, p, &mut eval),
@@ -520,7 +525,7 @@ fn log_line<M: StepModel>(
 /// None), clamped to the bounds, with Jacobians along the way.
 #[allow(clippy::too_many_arguments)]
 fn rollout<M: StepModel>(
-    model: &mut M,
+    model: &mut Counting<'_, M>,
     cost: &Cost,
     x0: &DVector<f64>,
     u_ref: &[DVector<f64>],
@@ -541,6 +546,8 @@ fn rollout<M: StepModel>(
         cost: 0.0,
     };
     r.x.push(x0.clone());
+    // on several threads, A, B are computed after the rollout, all steps at once
+    let inline = jacobians && !model.parallel();
     for i in 0..n {
         let mut u = u_ref[i].clone();
         if let Some((nominal, g)) = policy {
@@ -549,15 +556,18 @@ fn rollout<M: StepModel>(
         if let Some(b) = &opts.bounds {
             b.clamp(&mut u);
         }
-        model.step(&r.x[i], &u, jacobians, eval)?;
+        model.step(&r.x[i], &u, inline, eval)?;
         r.x.push(eval.x_next.clone());
-        if jacobians {
+        if inline {
             r.a.push(eval.a.clone());
             r.b.push(eval.b.clone());
         }
         r.t_c.push(eval.t_c);
         r.energy.push(eval.energy);
         r.u.push(u);
+    }
+    if jacobians && !inline {
+        linearize(model, &mut r, eval)?;
     }
     r.cost = cost.total(&r.x, &r.u);
     Ok(r)
@@ -618,55 +628,21 @@ fn violation(constraints: &[&dyn SectionConstraint], xs: &[DVector<f64>]) -> f64
     worst
 }
 
-/// The model as the solver sees it: counts the steps it linearizes, for the iteration log.
-struct Counting<'a, M> {
-    model: &'a mut M,
-    linearized: usize,
-}
-
-impl<M: StepModel> StepModel for Counting<'_, M> {
-    fn nx(&self) -> usize {
-        self.model.nx()
-    }
-    fn nu(&self) -> usize {
-        self.model.nu()
-    }
-    fn step(
-        &mut self,
-        x: &DVector<f64>,
-        u: &DVector<f64>,
-        jacobians: bool,
-        out: &mut StepEval,
-    ) -> Result<(), PlanError> {
-        self.linearized += usize::from(jacobians);
-        self.model.step(x, u, jacobians, out)
-    }
-    fn energy(&self, x: &DVector<f64>) -> f64 {
-        self.model.energy(x)
-    }
-}
-
 /// A and B along a rollout's own states and controls (the same inputs give the same states).
+/// On [`SlqOptions::threads`] threads.
 fn linearize<M: StepModel>(
-    model: &mut M,
+    model: &mut Counting<'_, M>,
     r: &mut Rollout,
     eval: &mut StepEval,
 ) -> Result<(), PlanError> {
-    r.a.clear();
-    r.b.clear();
-    for i in 0..r.u.len() {
-        model.step(&r.x[i], &r.u[i], true, eval)?;
-        r.a.push(eval.a.clone());
-        r.b.push(eval.b.clone());
-    }
-    Ok(())
+    model.linearize(&r.x, &r.u, eval, &mut r.a, &mut r.b)
 }
 
 /// Steps 5-6: try α = 1, ½, … and keep the first that lowers the cost without worsening the
 /// worst section-constraint violation. Never accepts a cost increase.
 #[allow(clippy::too_many_arguments)]
 fn line_search<M: StepModel>(
-    model: &mut M,
+    model: &mut Counting<'_, M>,
     cost: &Cost,
     x0: &DVector<f64>,
     cur: &Rollout,
@@ -677,9 +653,10 @@ fn line_search<M: StepModel>(
 ) -> Result<Option<(Rollout, f64)>, PlanError> {
     let allowed = violation(constraints, &cur.x).max(1e-6);
     // The full step is usually taken: linearize along it right away. Shorter trials roll out
-    // without Jacobians and the accepted one is linearized afterwards.
+    // without Jacobians and the accepted one is linearized afterwards (every trial, on several
+    // threads: the accepted one's steps are then linearized all at once).
     for (trial, &alpha) in opts.alphas.iter().enumerate() {
-        let jac = trial == 0;
+        let jac = trial == 0 && !model.parallel();
         match rollout(
             model,
             cost,
