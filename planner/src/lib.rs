@@ -2,7 +2,7 @@
 //! N once-per-step Poincaré maps, and the SLQ solver that picks footholds, motion and feedback
 //! gains at once. No I/O: a plan is a deterministic function of its inputs. No threads, with one
 //! documented exception: the SLQ solver linearizes a rollout's N steps on
-//! [`SlqOptions::threads`] threads (scoped, they end with each linearization; see
+//! [`SlqOptions::threads`] threads (helpers started per solve that end with it; see
 //! `slq/linearize.rs`), and the plan is bit-identical to the serial one. The planner node (zenoh,
 //! the once-per-step loop) is the package `footfall-planner-node` in `planner/node/`.
 

@@ -72,8 +72,8 @@ pub struct SlqOptions {
     /// what makes a plan independent of the machine's speed.
     #[serde(skip)]
     pub deadline: Option<Instant>,
-    /// Threads that linearize a rollout's steps (the caller's and `threads - 1` scoped helpers,
-    /// see `slq/linearize.rs`); 1 (or 0) linearizes on the caller's thread. The plan is
+    /// Threads that linearize a rollout's steps (the caller's and `threads - 1` helpers started
+    /// per solve, see `slq/linearize.rs`); 1 (or 0) linearizes on the caller's thread. The plan is
     /// bit-identical either way. Default: the cores available.
     #[serde(skip)]
     pub threads: usize,

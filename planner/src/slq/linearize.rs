@@ -1,10 +1,13 @@
 //! Parallel linearization: given a rollout's states and controls, the N steps' A_n, B_n are
 //! independent of one another, so they are computed on [`SlqOptions::threads`] threads at once,
-//! the caller's and `threads - 1` scoped helpers, each stepping its own copy of the model
-//! ([`StepModel::fork`], made once per solve).
+//! the caller's and `threads - 1` helpers, each stepping its own copy of the model
+//! ([`StepModel::fork`]). The helpers are started once per solve and take one job per
+//! linearization from a channel.
 //!
-//! This is the planner's one exception to "algorithm crates spawn no threads": the helpers are
-//! scoped (they end before [`Counting::linearize`] returns, nothing outlives a solve), and the
+//! This is the planner's one exception to "algorithm crates spawn no threads": the helpers end
+//! with the solve that started them (when it drops their channel; they are not joined, so a
+//! solve never waits for a helper the scheduler has not run yet: the caller's thread takes every
+//! step no helper has taken, and waits only for steps a helper is computing), and the
 //! result does not depend on them: each step's A, B is a function of its (x_n, u_n) alone,
 //! computed by a model that steps bit for bit like the caller's, and put at index n whichever
 //! thread computed it, so the plan is bit-identical to the serial one (`threads: 1`, or a model
@@ -13,41 +16,76 @@
 //!
 //! [`SlqOptions::threads`]: super::SlqOptions::threads
 
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector};
 
 use crate::problem::{StepEval, StepModel};
 use crate::PlanError;
 
+/// A step's A, B, or why it failed, at its index.
+type Linearized = (usize, Result<(DMatrix<f64>, DMatrix<f64>), PlanError>);
+
+/// One linearization, as a helper sees it: the states and controls, the counter the steps are
+/// handed out from, and where the results go.
+struct Job {
+    xs: Arc<[DVector<f64>]>,
+    us: Arc<[DVector<f64>]>,
+    next: Arc<AtomicUsize>,
+    done: Sender<Linearized>,
+}
+
 /// The model as the solver sees it: counts the steps it linearizes, for the iteration log, and
-/// holds the copies of the model that linearize on the helper threads.
+/// holds the helper threads that linearize with it.
 pub(super) struct Counting<'a, M> {
     pub(super) model: &'a mut M,
     pub(super) linearized: usize,
-    /// One copy of the model and its evaluation buffers per helper thread (none: serial).
-    forks: Vec<(Box<dyn StepModel + Send>, StepEval)>,
+    /// Where each helper takes its jobs from (none: serial). A helper owns its copy of the model
+    /// and ends when its sender is dropped with the solve; it is not joined, so that a solve
+    /// never waits for a helper the scheduler has not run yet.
+    helpers: Vec<Sender<Job>>,
 }
 
 impl<'a, M: StepModel> Counting<'a, M> {
     /// `threads` linearizing threads in all (at most one per step of the `horizon`), as many as
     /// the model can be forked for.
     pub(super) fn new(model: &'a mut M, threads: usize, horizon: usize) -> Self {
-        let helpers = threads.min(horizon).saturating_sub(1);
+        let wanted = threads.min(horizon).saturating_sub(1);
         let (nx, nu) = (model.nx(), model.nu());
-        let forks = (0..helpers)
-            .map_while(|_| model.fork().map(|f| (f, StepEval::new(nx, nu))))
-            .collect();
+        let mut helpers = Vec::with_capacity(wanted);
+        for _ in 0..wanted {
+            let Some(mut fork) = model.fork() else { break };
+            let (tx, rx) = channel::<Job>();
+            let spawned = std::thread::Builder::new()
+                .name("slq-linearize".into())
+                .spawn(move || {
+                    let mut eval = StepEval::new(nx, nu);
+                    while let Ok(job) = rx.recv() {
+                        work(fork.as_mut(), &mut eval, &job.xs, &job.us, &job.next, |r| {
+                            // the solve stopped waiting (a lower step failed): nothing to do
+                            let _ = job.done.send(r);
+                        });
+                    }
+                });
+            // no thread to be had: linearize with the ones there are
+            if spawned.is_err() {
+                break;
+            }
+            helpers.push(tx);
+        }
         Counting {
             model,
             linearized: 0,
-            forks,
+            helpers,
         }
     }
 
     /// Whether A, B are computed on more than one thread.
     pub(super) fn parallel(&self) -> bool {
-        !self.forks.is_empty()
+        !self.helpers.is_empty()
     }
 
     /// A_n, B_n of P at (xs[n], us[n]) for every step n, into `a`, `b` (cleared first). On a
@@ -72,67 +110,80 @@ impl<'a, M: StepModel> Counting<'a, M> {
             }
             return Ok(());
         }
-        let next = AtomicUsize::new(0);
-        let (next, model) = (&next, &mut *self.model);
-        let mut done = std::thread::scope(|s| {
-            let helpers: Vec<_> = self
-                .forks
-                .iter_mut()
-                .map(|(fork, ev)| s.spawn(move || work(fork.as_mut(), ev, xs, us, next)))
-                .collect();
-            let mut done = work(model, eval, xs, us, next);
-            for h in helpers {
-                match h.join() {
-                    Ok(d) => done.extend(d),
-                    // a helper's panic is the caller's, as it would be on one thread
-                    Err(p) => std::panic::resume_unwind(p),
+        let (xs_all, us_all): (Arc<[DVector<f64>]>, Arc<[DVector<f64>]>) =
+            (xs[..n].into(), us.into());
+        let next = Arc::new(AtomicUsize::new(0));
+        let (tx, rx): (Sender<Linearized>, Receiver<Linearized>) = channel();
+        self.helpers.retain(|h| {
+            h.send(Job {
+                xs: xs_all.clone(),
+                us: us_all.clone(),
+                next: next.clone(),
+                done: tx.clone(),
+            })
+            .is_ok()
+        });
+        drop(tx);
+        // this thread takes steps from the same counter
+        let mut results = BTreeMap::new();
+        let mut first_error = n;
+        work(&mut *self.model, eval, xs, us, &next, |(i, r)| {
+            if r.is_err() {
+                first_error = first_error.min(i);
+            }
+            results.insert(i, r);
+        });
+        // Wait only for the steps a helper has taken: every step below the first failure has
+        // been handed out (the counter only grows), and whoever took it computes it.
+        while (0..first_error).any(|i| !results.contains_key(&i)) {
+            match rx.recv() {
+                Ok((i, r)) => {
+                    if r.is_err() {
+                        first_error = first_error.min(i);
+                        next.fetch_max(n, Ordering::Relaxed);
+                    }
+                    results.insert(i, r);
+                }
+                Err(_) => {
+                    return Err(PlanError::Input(
+                        "a linearizing helper thread stopped before its steps were done".into(),
+                    ))
                 }
             }
-            done
-        });
-        self.linearized += done.len();
-        done.sort_by_key(|(i, _)| *i);
-        for (_, r) in done {
+        }
+        self.linearized += results.len();
+        for (_, r) in results.into_iter().take(first_error + 1) {
             let (ai, bi) = r?;
             a.push(ai);
             b.push(bi);
-        }
-        if a.len() != n {
-            // unreachable: every index below n is handed out and computed unless a step failed
-            return Err(PlanError::Input(format!(
-                "parallel linearization computed {} of {n} steps",
-                a.len()
-            )));
         }
         Ok(())
     }
 }
 
-/// The (n, A_n, B_n) of one thread: steps taken from `next` until none is left or one fails
-/// (its error is returned at its index; every lower index has been handed out by then, so the
-/// first failing step is always among the results).
-type Linearized = Vec<(usize, Result<(DMatrix<f64>, DMatrix<f64>), PlanError>)>;
-
+/// Take steps from `next` until none is left or one fails (a failure stops the counter for the
+/// others too), handing each (n, A_n, B_n) to `out`.
 fn work<S: StepModel + ?Sized>(
     model: &mut S,
     eval: &mut StepEval,
     xs: &[DVector<f64>],
     us: &[DVector<f64>],
     next: &AtomicUsize,
-) -> Linearized {
-    let mut done = Vec::new();
+    mut out: impl FnMut(Linearized),
+) {
     loop {
         let i = next.fetch_add(1, Ordering::Relaxed);
         if i >= us.len() {
-            return done;
+            return;
         }
         let r = model
             .step(&xs[i], &us[i], true, eval)
             .map(|()| (eval.a.clone(), eval.b.clone()));
         let failed = r.is_err();
-        done.push((i, r));
+        out((i, r));
         if failed {
-            return done;
+            next.fetch_max(us.len(), Ordering::Relaxed);
+            return;
         }
     }
 }
