@@ -7,7 +7,8 @@
 //! This is the planner's one exception to "algorithm crates spawn no threads": the helpers end
 //! with the solve that started them (when it drops their channel; they are not joined, so a
 //! solve never waits for a helper the scheduler has not run yet: the caller's thread takes every
-//! step no helper has taken, and waits only for steps a helper is computing), and the
+//! step no helper has taken, and a step a helper has taken but not delivered within about one
+//! step's time it computes too, first result wins), and the
 //! result does not depend on them: each step's A, B is a function of its (x_n, u_n) alone,
 //! computed by a model that steps bit for bit like the caller's, and put at index n whichever
 //! thread computed it, so the plan is bit-identical to the serial one (`threads: 1`, or a model
@@ -18,8 +19,9 @@
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
 use std::sync::Arc;
+use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 
@@ -127,31 +129,40 @@ impl<'a, M: StepModel> Counting<'a, M> {
         // this thread takes steps from the same counter
         let mut results = BTreeMap::new();
         let mut first_error = n;
-        work(&mut *self.model, eval, xs, us, &next, |(i, r)| {
-            if r.is_err() {
-                first_error = first_error.min(i);
-            }
-            results.insert(i, r);
-        });
-        // Wait only for the steps a helper has taken: every step below the first failure has
-        // been handed out (the counter only grows), and whoever took it computes it.
-        while (0..first_error).any(|i| !results.contains_key(&i)) {
-            match rx.recv() {
-                Ok((i, r)) => {
-                    if r.is_err() {
-                        first_error = first_error.min(i);
-                        next.fetch_max(n, Ordering::Relaxed);
-                    }
-                    results.insert(i, r);
+        let record =
+            |results: &mut BTreeMap<usize, _>, first_error: &mut usize, (i, r): Linearized| {
+                if r.is_err() && i < *first_error {
+                    *first_error = i;
+                    next.fetch_max(n, Ordering::Relaxed);
                 }
-                Err(_) => {
-                    return Err(PlanError::Input(
-                        "a linearizing helper thread stopped before its steps were done".into(),
-                    ))
+                results.entry(i).or_insert(r);
+            };
+        let started = Instant::now();
+        let mut own = 0u32;
+        work(&mut *self.model, eval, xs, us, &next, |r| {
+            own += 1;
+            record(&mut results, &mut first_error, r);
+        });
+        // What is left are the steps a helper has taken (every step below the first failure has
+        // been handed out: the counter only grows). Wait for each about as long as a step takes
+        // here, then take it on this thread too: the same inputs give the same A, B on any copy
+        // of the model, so whichever comes first is the result, and a helper the scheduler has
+        // put aside costs this thread at most one step's wait.
+        let patience = started.elapsed() / own.max(1);
+        while let Some(missing) = (0..first_error).find(|i| !results.contains_key(i)) {
+            match rx.recv_timeout(patience) {
+                Ok(r) => record(&mut results, &mut first_error, r),
+                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => {
+                    let r = self
+                        .model
+                        .step(&xs[missing], &us[missing], true, eval)
+                        .map(|()| (eval.a.clone(), eval.b.clone()));
+                    record(&mut results, &mut first_error, (missing, r));
                 }
             }
         }
-        self.linearized += results.len();
+        // the steps the serial loop would have linearized, whoever computed them
+        self.linearized += (first_error + 1).min(n);
         for (_, r) in results.into_iter().take(first_error + 1) {
             let (ai, bi) = r?;
             a.push(ai);
