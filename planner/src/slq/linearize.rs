@@ -112,8 +112,8 @@ impl<'a, M: StepModel> Counting<'a, M> {
             }
             return Ok(());
         }
-        let (xs_all, us_all): (Arc<[DVector<f64>]>, Arc<[DVector<f64>]>) =
-            (xs[..n].into(), us.into());
+        let xs_all: Arc<[DVector<f64>]> = xs[..n].into();
+        let us_all: Arc<[DVector<f64>]> = us.into();
         let next = Arc::new(AtomicUsize::new(0));
         let (tx, rx): (Sender<Linearized>, Receiver<Linearized>) = channel();
         self.helpers.retain(|h| {
