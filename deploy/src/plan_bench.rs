@@ -52,7 +52,7 @@ pub struct BenchPlanArgs {
     #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub start_x: Option<f64>,
     /// Threads that linearize each rollout's steps; 1 is serial (the plan is bit-identical)
-    /// [default: the cores available].
+    /// [default: the solver's, 1].
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Print one JSON object instead of the table (progress still goes to stderr).

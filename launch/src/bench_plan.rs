@@ -60,8 +60,7 @@ pub struct PlanBenchRequest {
     /// The terrain planned over, and the name of its file ([`terrain_file`]) for the report.
     pub terrain: Terrain,
     pub terrain_file: &'static str,
-    /// Threads that linearize (`SlqOptions::threads`); None: the solver's default (the cores
-    /// available).
+    /// Threads that linearize (`SlqOptions::threads`); None: the solver's default (1).
     pub threads: Option<usize>,
 }
 

@@ -74,7 +74,9 @@ pub struct SlqOptions {
     pub deadline: Option<Instant>,
     /// Threads that linearize a rollout's steps (the caller's and `threads - 1` helpers started
     /// per solve, see `slq/linearize.rs`); 1 (or 0) linearizes on the caller's thread. The plan is
-    /// bit-identical either way. Default: the cores available.
+    /// bit-identical either way. Default 1: on the shared 2-core machine two threads did not
+    /// pay (BENCHMARKS.md), and in the real-time stack the planner's second thread takes CPU
+    /// from the sim and controller of the same session.
     #[serde(skip)]
     pub threads: usize,
 }
@@ -92,7 +94,7 @@ impl Default for SlqOptions {
             alphas: (0..12).map(|i| 0.5f64.powi(i)).collect(),
             bounds: None,
             deadline: None,
-            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            threads: 1,
         }
     }
 }
