@@ -156,6 +156,7 @@ fn a_failing_linearization_is_an_error_on_any_number_of_threads() {
         u_des: vec![DVector::zeros(1); n],
         foothold: DVector::zeros(1),
         terrain: vec![None; n],
+        terrain_fit: None,
     };
     let mut errors = vec![];
     for threads in [1, 2, 4] {

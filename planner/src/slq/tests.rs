@@ -2,7 +2,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::{line_search, rollout, Gains, SectionConstraint, SlqOptions};
+use super::{line_search, linearize::Counting, rollout, Gains, SectionConstraint, SlqOptions};
 use crate::problem::{Cost, LinearModel, StepEval, Weights};
 
 /// One step of x1 = x0 + u towards x1 = 1: J(u) = ½ (u - 1)² from x0 = 0.
@@ -40,8 +40,9 @@ fn overshooting_gains() -> Gains {
 }
 
 fn search(constraints: &[&dyn SectionConstraint]) -> Option<(f64, f64)> {
-    let (mut model, cost) = one_step();
+    let (mut linear, cost) = one_step();
     let opts = SlqOptions::default();
+    let mut model = Counting::new(&mut linear, 1, 1);
     let mut eval = StepEval::new(1, 1);
     let x0 = DVector::zeros(1);
     let u = vec![DVector::zeros(1)];
