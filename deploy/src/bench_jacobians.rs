@@ -10,8 +10,8 @@ use footfall_launch::bench_jacobians::{
 use footfall_model::ModelKind;
 
 use crate::args::{check_slope, ModelArg};
-use crate::output::{describe_slope, name_values, on_progress, table, Column};
-use crate::output::{print_json, progress_bar};
+use crate::output::show_report;
+use crate::output::{describe_slope, name_values, table, Column};
 use clap::Args;
 
 /// Time analytic Jacobians of P against forward and central differences (thesis Table 7.1).
@@ -52,16 +52,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
         slope,
         samples: a.samples,
     };
-    let pb = progress_bar(total_ticks(a.samples));
-    let report = compute(&req, &on_progress(&pb));
-    pb.finish_and_clear();
-    let report = report?;
-    if a.json {
-        print_json(&report)
-    } else {
-        print!("{}", render(&report));
-        Ok(())
-    }
+    show_report(total_ticks(a.samples), a.json, render, |on| {
+        compute(&req, on)
+    })
 }
 
 fn ms(s: f64) -> String {

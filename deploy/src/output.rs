@@ -5,7 +5,7 @@ use std::io::IsTerminal as _;
 use std::path::Path;
 
 use anyhow::Result;
-use footfall_planner::curves::Progress;
+use footfall_planner::curves::{OnProgress, Progress};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
@@ -16,6 +16,25 @@ pub use footfall_plot::check_target as check_plot_path;
 pub fn print_json<T: Serialize>(v: &T) -> Result<()> {
     println!("{}", serde_json::to_string_pretty(v)?);
     Ok(())
+}
+
+/// Compute a report behind a progress bar of `ticks`, then print it as JSON or as `render`'s text.
+pub fn show_report<R: Serialize>(
+    ticks: u64,
+    json: bool,
+    render: fn(&R) -> String,
+    compute: impl FnOnce(OnProgress) -> Result<R>,
+) -> Result<()> {
+    let pb = progress_bar(ticks);
+    let report = compute(&on_progress(&pb));
+    pb.finish_and_clear();
+    let report = report?;
+    if json {
+        print_json(&report)
+    } else {
+        print!("{}", render(&report));
+        Ok(())
+    }
 }
 
 /// A progress bar on stderr, hidden when stderr is not a terminal.

@@ -18,7 +18,7 @@ use footfall_model::{ModelKind, Terrain};
 
 use crate::args::ModelArg;
 use crate::examples::builtin_terrain;
-use crate::output::{on_progress, print_json, progress_bar, table, Column};
+use crate::output::{show_report, table, Column};
 use clap::Args;
 
 /// Time a 10-step SLQ plan: cold, warm-started one step later, and with finite differences.
@@ -75,16 +75,9 @@ pub fn run(a: BenchPlanArgs) -> Result<()> {
         terrain_file: file,
         threads: a.threads,
     };
-    let pb = progress_bar(total_ticks(a.samples));
-    let report = compute(&req, &on_progress(&pb));
-    pb.finish_and_clear();
-    let report = report?;
-    if a.json {
-        print_json(&report)
-    } else {
-        print!("{}", render(&report));
-        Ok(())
-    }
+    show_report(total_ticks(a.samples), a.json, render, |on| {
+        compute(&req, on)
+    })
 }
 
 fn ms(s: f64) -> String {
