@@ -1,0 +1,331 @@
+//! The bridge's configuration file (JSON5; an unknown key is an error naming the key): which
+//! HEBI modules are which joints, each joint's sign, offset, gear and limits, where the IMU and
+//! the foot contacts are, the loop rate and the command lifetime.
+//!
+//! ```json5
+//! {
+//!   family: "footfall",
+//!   joints: {
+//!     left_hip:   { module: "left_hip",   position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
+//!     left_knee:  { module: "left_knee",  position_limits_rad: [0, 1.8],   effort_limit_nm: 20, gear: 1 },
+//!     right_hip:  { module: "right_hip",  sign: -1, position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
+//!     right_knee: { module: "right_knee", sign: -1, position_limits_rad: [0, 1.8], effort_limit_nm: 20 },
+//!   },
+//!   imu: { module: "left_hip", axis: "y", sign: 1 },
+//!   contacts: { left: { module: "left_knee", bank: "b", pin: 1 }, right: { module: "right_knee", bank: "b", pin: 1 } },
+//! }
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::five_link::Leg;
+use crate::joints::JointConfig;
+
+/// Why a configuration was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read the bridge configuration {path}")]
+    Read {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("the bridge configuration {path} does not parse: {message}")]
+    Parse { path: String, message: String },
+    #[error("the bridge configuration {path}: {message}")]
+    Invalid { path: String, message: String },
+}
+
+/// The four actuated joints of the 5-link robot.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Joints {
+    pub left_hip: JointConfig,
+    pub left_knee: JointConfig,
+    pub right_hip: JointConfig,
+    pub right_knee: JointConfig,
+}
+
+impl Joints {
+    /// The joints in the group's module order: left hip, left knee, right hip, right knee.
+    pub fn in_order(&self) -> [(&'static str, &JointConfig); 4] {
+        [
+            ("left_hip", &self.left_hip),
+            ("left_knee", &self.left_knee),
+            ("right_hip", &self.right_hip),
+            ("right_knee", &self.right_knee),
+        ]
+    }
+}
+
+/// Which module's IMU measures the torso, and how its frame maps to the model's pitch.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImuConfig {
+    /// A module mounted on the torso (a hip actuator's housing).
+    pub module: String,
+    /// The module axis normal to the sagittal plane.
+    pub axis: Axis,
+    /// +1 or -1: whether a positive rotation about `axis` is the model's positive (leaning back).
+    #[serde(default = "one")]
+    pub sign: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+/// A foot contact switch on a module's IO bank.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactPin {
+    pub module: String,
+    /// IO bank `a` to `f`.
+    pub bank: char,
+    /// Pin number in the bank, from 1.
+    pub pin: u32,
+    /// The switch reads this value (0 or 1) when the foot is on the ground.
+    #[serde(default = "one_u8")]
+    pub closed: u8,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Contacts {
+    pub left: ContactPin,
+    pub right: ContactPin,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn one_u8() -> u8 {
+    1
+}
+fn default_loop_hz() -> f64 {
+    1000.0
+}
+fn default_lifetime_ms() -> u32 {
+    50
+}
+fn default_lookup_timeout_ms() -> u32 {
+    3000
+}
+fn default_lost_feedback_periods() -> u32 {
+    3
+}
+fn default_stance() -> Leg {
+    Leg::Left
+}
+
+/// The bridge configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BridgeConfig {
+    /// The HEBI family of every module.
+    pub family: String,
+    pub joints: Joints,
+    pub imu: ImuConfig,
+    pub contacts: Contacts,
+    /// The control loop's rate, Hz (default 1000).
+    #[serde(default = "default_loop_hz")]
+    pub loop_hz: f64,
+    /// How long the modules act on a command before stopping on their own, ms (default 50;
+    /// never off, so the modules stop if the bridge dies).
+    #[serde(default = "default_lifetime_ms")]
+    pub command_lifetime_ms: u32,
+    /// How long to look for the modules at start, ms (default 3000).
+    #[serde(default = "default_lookup_timeout_ms")]
+    pub lookup_timeout_ms: u32,
+    /// No feedback for this many loop periods stops the robot safely (default 3).
+    #[serde(default = "default_lost_feedback_periods")]
+    pub lost_feedback_periods: u32,
+    /// The leg in stance at start (default left).
+    #[serde(default = "default_stance")]
+    pub initial_stance: Leg,
+}
+
+impl BridgeConfig {
+    /// Parses and checks a configuration; `path` names it in errors.
+    pub fn parse(text: &str, path: &str) -> Result<BridgeConfig, ConfigError> {
+        let config: BridgeConfig = json5::from_str(text).map_err(|e| ConfigError::Parse {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
+        config.check().map_err(|message| ConfigError::Invalid {
+            path: path.into(),
+            message,
+        })?;
+        Ok(config)
+    }
+
+    /// Reads, parses and checks the configuration file `path`.
+    pub fn load(path: &std::path::Path) -> Result<BridgeConfig, ConfigError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: name.clone(),
+            source,
+        })?;
+        BridgeConfig::parse(&text, &name)
+    }
+
+    /// The module names in the group's order (see [`Joints::in_order`]).
+    pub fn module_names(&self) -> Vec<&str> {
+        self.joints
+            .in_order()
+            .iter()
+            .map(|(_, j)| j.module.as_str())
+            .collect()
+    }
+
+    fn check(&self) -> Result<(), String> {
+        for (name, joint) in self.joints.in_order() {
+            joint.check(name)?;
+        }
+        let names = self.module_names();
+        for (i, n) in names.iter().enumerate() {
+            if names[..i].contains(n) {
+                return Err(format!("module {n:?} is named for two joints"));
+            }
+        }
+        let known = |what: &str, m: &str| {
+            if names.contains(&m) {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{what} names module {m:?}, which is none of the joints' ({})",
+                    names.join(", ")
+                ))
+            }
+        };
+        known("imu", &self.imu.module)?;
+        if self.imu.sign != 1.0 && self.imu.sign != -1.0 {
+            return Err(format!("imu.sign must be 1 or -1, not {}", self.imu.sign));
+        }
+        for (leg, pin) in [
+            ("left", &self.contacts.left),
+            ("right", &self.contacts.right),
+        ] {
+            known(&format!("contacts.{leg}"), &pin.module)?;
+            if !('a'..='f').contains(&pin.bank) || pin.pin == 0 || pin.closed > 1 {
+                return Err(format!(
+                    "contacts.{leg}: bank must be a-f, pin 1 or more and closed 0 or 1 (got bank {:?}, pin {}, closed {})",
+                    pin.bank, pin.pin, pin.closed
+                ));
+            }
+        }
+        if !(self.loop_hz.is_finite() && self.loop_hz > 0.0 && self.loop_hz <= 10_000.0) {
+            return Err(format!(
+                "loop_hz must be in (0, 10000], not {}",
+                self.loop_hz
+            ));
+        }
+        if !(1..=5000).contains(&self.command_lifetime_ms) {
+            return Err(format!(
+                "command_lifetime_ms must be 1-5000 (it is never off), not {}",
+                self.command_lifetime_ms
+            ));
+        }
+        if self.lost_feedback_periods == 0 {
+            return Err("lost_feedback_periods must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const EXAMPLE: &str = r#"{
+      family: "footfall",
+      joints: {
+        left_hip:   { module: "left_hip",   position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
+        left_knee:  { module: "left_knee",  position_limits_rad: [0, 1.8],   effort_limit_nm: 20, gear: 1 },
+        right_hip:  { module: "right_hip",  sign: -1, position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
+        right_knee: { module: "right_knee", sign: -1, position_limits_rad: [0, 1.8], effort_limit_nm: 20 },
+      },
+      imu: { module: "left_hip", axis: "y", sign: 1 },
+      contacts: { left: { module: "left_knee", bank: "b", pin: 1 }, right: { module: "right_knee", bank: "b", pin: 1 } },
+    }"#;
+
+    #[test]
+    fn the_documented_example_parses_with_the_safe_defaults() {
+        let c = BridgeConfig::parse(EXAMPLE, "example").unwrap();
+        assert_eq!(c.command_lifetime_ms, 50);
+        assert_eq!(c.loop_hz, 1000.0);
+        assert_eq!(c.joints.right_hip.sign, -1.0);
+        assert_eq!(
+            c.module_names(),
+            ["left_hip", "left_knee", "right_hip", "right_knee"]
+        );
+        let doc = include_str!("config.rs");
+        assert!(
+            doc.contains(&EXAMPLE.lines().nth(3).unwrap()[6..]),
+            "the module doc shows this example"
+        );
+    }
+
+    #[test]
+    fn an_unknown_key_is_an_error_naming_the_key() {
+        let bad = EXAMPLE.replace("family:", "famly:");
+        let err = BridgeConfig::parse(&bad, "robot.json5")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("famly") && err.contains("robot.json5"),
+            "{err}"
+        );
+        let bad = EXAMPLE.replace("gear: 1", "gearing: 1");
+        let err = BridgeConfig::parse(&bad, "robot.json5")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("gearing"), "{err}");
+    }
+
+    #[test]
+    fn unsafe_or_inconsistent_values_are_refused_with_what_is_wrong() {
+        for (from, to, says) in [
+            (
+                "contacts: {",
+                "command_lifetime_ms: 0, contacts: {",
+                "never off",
+            ),
+            (
+                "effort_limit_nm: 7 }",
+                "effort_limit_nm: -7 }",
+                "effort_limit_nm",
+            ),
+            (
+                "sign: -1, position",
+                "sign: -2, position",
+                "sign must be 1 or -1",
+            ),
+            ("[0, 1.8],   effort", "[1.8, 0],   effort", "min < max"),
+            (
+                "imu: { module: \"left_hip\"",
+                "imu: { module: \"torso\"",
+                "none of the joints",
+            ),
+            (
+                "bank: \"b\", pin: 1 }, right",
+                "bank: \"q\", pin: 1 }, right",
+                "bank must be a-f",
+            ),
+            (
+                "module: \"right_knee\", sign",
+                "module: \"left_knee\", sign",
+                "two joints",
+            ),
+        ] {
+            let bad = EXAMPLE.replacen(from, to, 1);
+            assert_ne!(bad, EXAMPLE, "{from}");
+            let err = BridgeConfig::parse(&bad, "c").unwrap_err().to_string();
+            assert!(err.contains(says), "{from} -> {err}");
+        }
+    }
+}

@@ -1,0 +1,213 @@
+//! The 5-link robot's joints and IMU ↔ the model's coordinates: the one documented place where
+//! the hardware's left/right hips and knees become the model's stance/swing chain (thesis 3.2.3,
+//! 7.3.1), and the controller's generalized forces become joint efforts.
+//!
+//! **Joint convention (hardware side, per leg, independent of which leg is in stance)**: the hip
+//! angle is the thigh's absolute angle minus the torso's, the knee angle the shank's minus the
+//! thigh's; absolute angles are the model's (from the vertical, positive leaning back). A joint's
+//! sign, offset and gear turn the actuator's angle into this convention ([`crate::joints`]).
+//!
+//! **The model's chain** starts at the stance foot: φ0 stance shank, φ1 stance thigh, φ2 torso,
+//! φ3 swing thigh, φ4 swing shank (absolute), with relative coordinates θ0 = φ0 and
+//! θi = φi − φi−1. So the stance leg is walked *from the foot up*, against the joint convention:
+//! θ1 = −knee_stance, θ2 = −hip_stance, θ3 = hip_swing, θ4 = knee_swing. The IMU measures the
+//! torso (φ2, φ̇2); the stance shank's absolute angle, which the controller's EKF takes as its
+//! IMU input, is φ0 = φ2 − θ1 − θ2. Generalized force τi acts on θi, so the joint efforts are
+//! knee_stance −τ1, hip_stance −τ2, hip_swing τ3, knee_swing τ4 (the power Σ τi θ̇i is the same
+//! on both sides); τ0, at the unactuated ankle, has no actuator.
+
+use footfall_controller::Measurement;
+use serde::{Deserialize, Serialize};
+
+use crate::joints::JointReading;
+
+/// A leg of the robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Leg {
+    Left,
+    Right,
+}
+
+impl Leg {
+    /// The other leg: the stance leg after a touchdown.
+    pub fn other(self) -> Leg {
+        match self {
+            Leg::Left => Leg::Right,
+            Leg::Right => Leg::Left,
+        }
+    }
+}
+
+/// One leg's joints, in the joint convention.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LegReading {
+    pub hip: JointReading,
+    pub knee: JointReading,
+}
+
+/// What the robot's sensors give at one tick, in the joint convention.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodyReading {
+    /// Robot clock, s.
+    pub t: f64,
+    pub left: LegReading,
+    pub right: LegReading,
+    /// The torso's absolute angle (model convention) and rate, from the IMU.
+    pub torso_angle: f64,
+    pub torso_rate: f64,
+    /// Foot contact switches.
+    pub left_contact: bool,
+    pub right_contact: bool,
+}
+
+/// Joint efforts, N·m, in the joint convention.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LegEfforts {
+    pub hip: f64,
+    pub knee: f64,
+}
+
+impl BodyReading {
+    fn legs(&self, stance: Leg) -> (&LegReading, &LegReading) {
+        match stance {
+            Leg::Left => (&self.left, &self.right),
+            Leg::Right => (&self.right, &self.left),
+        }
+    }
+
+    /// The controller's measurement with `stance` as the stance leg, written into `m` (no
+    /// allocation once `m.encoders` has 5 entries).
+    pub fn measurement_into(&self, stance: Leg, m: &mut Measurement) {
+        let (st, sw) = self.legs(stance);
+        let theta = [
+            0.0,
+            -st.knee.position,
+            -st.hip.position,
+            sw.hip.position,
+            sw.knee.position,
+        ];
+        let phi0 = self.torso_angle - theta[1] - theta[2];
+        let dphi0 = self.torso_rate + st.knee.velocity + st.hip.velocity;
+        m.t = self.t;
+        m.encoders.clear();
+        m.encoders.push(phi0);
+        m.encoders.extend_from_slice(&theta[1..]);
+        m.imu_angle = phi0;
+        m.imu_rate = dphi0;
+        let (c_st, c_sw) = match stance {
+            Leg::Left => (self.left_contact, self.right_contact),
+            Leg::Right => (self.right_contact, self.left_contact),
+        };
+        m.contact = [c_st, c_sw];
+    }
+}
+
+/// The joint efforts `(left, right)` for the controller's generalized forces `force` (one per
+/// chain coordinate θ0..θ4) with `stance` as the stance leg.
+pub fn leg_efforts(stance: Leg, force: &[f64; 5]) -> (LegEfforts, LegEfforts) {
+    let st = LegEfforts {
+        hip: -force[2],
+        knee: -force[1],
+    };
+    let sw = LegEfforts {
+        hip: force[3],
+        knee: force[4],
+    };
+    match stance {
+        Leg::Left => (st, sw),
+        Leg::Right => (sw, st),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reading(phi: [f64; 5], dphi: [f64; 5], stance: Leg) -> BodyReading {
+        // The joint convention from absolute angles: hip = thigh - torso, knee = shank - thigh.
+        let j = |p: f64, v: f64| JointReading {
+            position: p,
+            velocity: v,
+            effort: 0.0,
+        };
+        let st = LegReading {
+            hip: j(phi[1] - phi[2], dphi[1] - dphi[2]),
+            knee: j(phi[0] - phi[1], dphi[0] - dphi[1]),
+        };
+        let sw = LegReading {
+            hip: j(phi[3] - phi[2], dphi[3] - dphi[2]),
+            knee: j(phi[4] - phi[3], dphi[4] - dphi[3]),
+        };
+        let (left, right) = match stance {
+            Leg::Left => (st, sw),
+            Leg::Right => (sw, st),
+        };
+        BodyReading {
+            t: 1.25,
+            left,
+            right,
+            torso_angle: phi[2],
+            torso_rate: dphi[2],
+            left_contact: stance == Leg::Left,
+            right_contact: stance == Leg::Right,
+        }
+    }
+
+    #[test]
+    fn the_measurement_is_the_chains_relative_angles_whichever_leg_stands() {
+        let phi = [0.21, 0.35, -0.12, -0.4, -0.1];
+        let dphi = [-1.1, -0.7, 0.3, 2.0, 1.4];
+        for stance in [Leg::Left, Leg::Right] {
+            let mut m = Measurement {
+                t: 0.0,
+                encoders: Vec::new(),
+                imu_angle: 0.0,
+                imu_rate: 0.0,
+                contact: [false; 2],
+            };
+            reading(phi, dphi, stance).measurement_into(stance, &mut m);
+            let expect: Vec<f64> = (0..5)
+                .map(|i| if i == 0 { phi[0] } else { phi[i] - phi[i - 1] })
+                .collect();
+            for i in 0..5 {
+                assert!(
+                    (m.encoders[i] - expect[i]).abs() < 1e-12,
+                    "{stance:?} θ{i}: {m:?}"
+                );
+            }
+            assert!((m.imu_angle - phi[0]).abs() < 1e-12);
+            assert!((m.imu_rate - dphi[0]).abs() < 1e-12);
+            assert_eq!(m.contact, [true, false], "{stance:?}");
+        }
+    }
+
+    #[test]
+    fn joint_efforts_deliver_the_power_of_the_generalized_forces() {
+        let phi = [0.21, 0.35, -0.12, -0.4, -0.1];
+        let dphi = [-1.1, -0.7, 0.3, 2.0, 1.4];
+        let force = [0.0, 3.0, -7.5, 4.25, -1.5];
+        for stance in [Leg::Left, Leg::Right] {
+            let r = reading(phi, dphi, stance);
+            let theta_dot: Vec<f64> = (0..5)
+                .map(|i| {
+                    if i == 0 {
+                        dphi[0]
+                    } else {
+                        dphi[i] - dphi[i - 1]
+                    }
+                })
+                .collect();
+            let generalized: f64 = (0..5).map(|i| force[i] * theta_dot[i]).sum();
+            let (l, rt) = leg_efforts(stance, &force);
+            let joints = l.hip * r.left.hip.velocity
+                + l.knee * r.left.knee.velocity
+                + rt.hip * r.right.hip.velocity
+                + rt.knee * r.right.knee.velocity;
+            assert!(
+                (joints - generalized).abs() < 1e-12,
+                "{stance:?}: {joints} vs {generalized}"
+            );
+        }
+    }
+}
