@@ -170,11 +170,8 @@ mod tests {
             let expect: Vec<f64> = (0..5)
                 .map(|i| if i == 0 { phi[0] } else { phi[i] - phi[i - 1] })
                 .collect();
-            for i in 0..5 {
-                assert!(
-                    (m.encoders[i] - expect[i]).abs() < 1e-12,
-                    "{stance:?} θ{i}: {m:?}"
-                );
+            for (i, (got, want)) in m.encoders.iter().zip(&expect).enumerate() {
+                assert!((got - want).abs() < 1e-12, "{stance:?} θ{i}: {m:?}");
             }
             assert!((m.imu_angle - phi[0]).abs() < 1e-12);
             assert!((m.imu_rate - dphi[0]).abs() < 1e-12);
