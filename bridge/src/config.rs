@@ -71,6 +71,27 @@ pub struct ImuConfig {
     pub sign: f64,
 }
 
+impl ImuConfig {
+    /// The torso's absolute angle (model convention) and rate from the module's orientation
+    /// (w, x, y, z) and gyro: the rotation about `axis` read off the rotation matrix, so a tilt
+    /// about another axis does not leak into it for small out-of-plane angles.
+    pub fn torso(&self, orientation: [f32; 4], gyro: [f32; 3]) -> (f64, f64) {
+        let [w, x, y, z] = orientation.map(f64::from);
+        // Rotation matrix entries of a unit quaternion.
+        let r00 = 1.0 - 2.0 * (y * y + z * z);
+        let r02 = 2.0 * (x * z + w * y);
+        let r10 = 2.0 * (x * y + w * z);
+        let r11 = 1.0 - 2.0 * (x * x + z * z);
+        let r21 = 2.0 * (y * z + w * x);
+        let (angle, rate) = match self.axis {
+            Axis::X => (r21.atan2(r11), gyro[0]),
+            Axis::Y => (r02.atan2(r00), gyro[1]),
+            Axis::Z => (r10.atan2(r00), gyro[2]),
+        };
+        (self.sign * angle, self.sign * f64::from(rate))
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Axis {
@@ -268,6 +289,55 @@ mod tests {
             doc.contains(&EXAMPLE.lines().nth(3).unwrap()[6..]),
             "the module doc shows this example"
         );
+    }
+
+    #[test]
+    fn the_torso_angle_is_the_rotation_about_the_configured_axis() {
+        let quat = |axis: [f64; 3], a: f64| {
+            let (s, c) = (a / 2.0).sin_cos();
+            [
+                c as f32,
+                (s * axis[0]) as f32,
+                (s * axis[1]) as f32,
+                (s * axis[2]) as f32,
+            ]
+        };
+        let mul = |p: [f32; 4], q: [f32; 4]| {
+            let [a, b, c, d] = p;
+            let [e, f, g, h] = q;
+            [
+                a * e - b * f - c * g - d * h,
+                a * f + b * e + c * h - d * g,
+                a * g - b * h + c * e + d * f,
+                a * h + b * g - c * f + d * e,
+            ]
+        };
+        for (axis, unit, other) in [
+            (Axis::X, [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+            (Axis::Y, [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]),
+            (Axis::Z, [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]),
+        ] {
+            for sign in [1.0, -1.0] {
+                let imu = ImuConfig {
+                    module: "m".into(),
+                    axis,
+                    sign,
+                };
+                for a in [-0.6, -0.1, 0.0, 0.35, 1.2] {
+                    let (angle, rate) = imu.torso(quat(unit, a), [0.5, 1.5, 2.5]);
+                    assert!(
+                        (angle - sign * a).abs() < 1e-6,
+                        "{axis:?} {sign} {a}: {angle}"
+                    );
+                    let expect_rate = sign * [0.5, 1.5, 2.5][axis as usize];
+                    assert!((rate - expect_rate).abs() < 1e-6);
+                    // A 2° tilt out of the plane changes the angle by far less than the tilt.
+                    let tilted = mul(quat(unit, a), quat(other, 0.035));
+                    let (t, _) = imu.torso(tilted, [0.0; 3]);
+                    assert!((t - sign * a).abs() < 2e-3, "{axis:?} {a}: tilted {t}");
+                }
+            }
+        }
     }
 
     #[test]

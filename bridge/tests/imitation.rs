@@ -266,3 +266,33 @@ fn commands_beyond_the_limits_are_clamped_before_they_are_sent() {
         "a NaN is never sent: {nan:?}"
     );
 }
+
+#[test]
+fn io_pins_are_addressed_by_bank_and_pin_and_unreported_ones_read_none() {
+    let hebi = hebi();
+    let group = hebi.imitation_group(2).unwrap();
+    let mut command = hebi.command(2);
+    command
+        .set(
+            0,
+            &ModuleCommand {
+                effort: Some(0.0),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+    let feedback = round_trip(&group, &command);
+    // The imitation group mirrors no IO: every pin is unreported, never a stale value.
+    for bank in ['a', 'b', 'f'] {
+        assert_eq!(feedback.io_pin(1, bank, 1).unwrap(), None, "bank {bank}");
+    }
+    for (module, bank, pin, says) in [
+        (0, 'g', 1, "banks a-f"),
+        (0, 'b', 0, "pins 1-"),
+        (0, 'b', 99, "pins 1-"),
+        (2, 'a', 1, "2 modules"),
+    ] {
+        let err = feedback.io_pin(module, bank, pin).unwrap_err().to_string();
+        assert!(err.contains(says), "{module} {bank} {pin}: {err}");
+    }
+}

@@ -125,6 +125,11 @@ pub const HIGH_RES_ANGLE: usize = 1;
 pub const VECTOR3F: usize = 2;
 pub const QUATERNIONF: usize = 3;
 pub const UINT64: usize = 4;
+pub const IO: usize = 8;
+
+/// `HebiIoBankPinResidentType`.
+pub const IO_PIN_INTEGER: i32 = 1;
+pub const IO_PIN_FLOAT: i32 = 2;
 
 /// Command field indices (`HebiCommandFloatField`, `HebiCommandHighResAngleField`).
 pub mod command {

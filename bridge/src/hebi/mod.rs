@@ -712,6 +712,52 @@ impl GroupFeedback {
     }
 }
 
+impl GroupFeedback {
+    /// Module `module`'s IO pin `pin` (from 1) of bank `bank` (`'a'`–`'f'`), as a number (an
+    /// integer pin reads as its value); `Ok(None)` if the module did not report it.
+    pub fn io_pin(&self, module: usize, bank: char, pin: usize) -> Result<Option<f64>, HebiError> {
+        let inner = &self.hebi.inner;
+        let meta = &inner.feedback_meta;
+        let banks = meta.counts[ffi::IO] as usize;
+        let b = (bank as usize).wrapping_sub('a' as usize);
+        if module >= self.size || b >= banks || meta.io_field_sizes.is_null() {
+            return Err(HebiError::Argument(format!(
+                "IO bank {bank:?} of module {module}: a group of {} modules has banks a-{}",
+                self.size,
+                (b'a' + banks.saturating_sub(1) as u8) as char
+            )));
+        }
+        // SAFETY: `b` < the library's bank count, so both metadata tables hold entry `b`.
+        let (size, offset) = unsafe {
+            (
+                *meta.io_field_sizes.add(b) as usize,
+                *meta.io_relative_offsets.add(b) as usize,
+            )
+        };
+        if pin == 0 || pin > size {
+            return Err(HebiError::Argument(format!(
+                "IO pin {pin} of bank {bank}: the bank has pins 1-{size}"
+            )));
+        }
+        let index = offset + pin - 1;
+        let m = unsafe { (inner.api.group_feedback_module)(self.ptr, module) };
+        let mut r = MessageRef::default();
+        unsafe { (inner.api.feedback_get_reference)(m, &mut r) };
+        // SAFETY: `index` lies inside this library's IO block of the live message.
+        unsafe {
+            if !ffi::bit(r.message_bitfield, meta.bit_offsets[ffi::IO] + index as u32) {
+                return Ok(None);
+            }
+            let field = *r.io_fields.add(index);
+            Ok(match field.stored_type {
+                ffi::IO_PIN_INTEGER => Some(field.value.int as f64),
+                ffi::IO_PIN_FLOAT => Some(field.value.float as f64),
+                _ => None,
+            })
+        }
+    }
+}
+
 const TAU: f64 = std::f64::consts::TAU;
 
 /// An angle as whole revolutions and a remainder in [-π, π], so that large angles keep the
