@@ -7,9 +7,9 @@
 //!   family: "footfall",
 //!   joints: {
 //!     left_hip:   { module: "left_hip",   position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
-//!     left_knee:  { module: "left_knee",  position_limits_rad: [0, 1.8],   effort_limit_nm: 20, gear: 1 },
+//!     left_knee:  { module: "left_knee",  position_limits_rad: [-0.3, 1.8],   effort_limit_nm: 20, gear: 1 },
 //!     right_hip:  { module: "right_hip",  sign: -1, position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
-//!     right_knee: { module: "right_knee", sign: -1, position_limits_rad: [0, 1.8], effort_limit_nm: 20 },
+//!     right_knee: { module: "right_knee", sign: -1, position_limits_rad: [-0.3, 1.8], effort_limit_nm: 20 },
 //!   },
 //!   imu: { module: "left_hip", axis: "y", sign: 1 },
 //!   contacts: { left: { module: "left_knee", bank: "b", pin: 1 }, right: { module: "right_knee", bank: "b", pin: 1 } },
@@ -20,6 +20,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::five_link::Leg;
 use crate::joints::JointConfig;
+
+/// The bundled configuration of the thesis' robot (`bridge/config/thesis-robot.json5`), the
+/// default of `footfall bridge --config`.
+pub const THESIS_ROBOT: &str = include_str!("../config/thesis-robot.json5");
 
 /// Why a configuration was refused.
 #[derive(Debug, thiserror::Error)]
@@ -266,9 +270,9 @@ mod tests {
       family: "footfall",
       joints: {
         left_hip:   { module: "left_hip",   position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
-        left_knee:  { module: "left_knee",  position_limits_rad: [0, 1.8],   effort_limit_nm: 20, gear: 1 },
+        left_knee:  { module: "left_knee",  position_limits_rad: [-0.3, 1.8],   effort_limit_nm: 20, gear: 1 },
         right_hip:  { module: "right_hip",  sign: -1, position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
-        right_knee: { module: "right_knee", sign: -1, position_limits_rad: [0, 1.8], effort_limit_nm: 20 },
+        right_knee: { module: "right_knee", sign: -1, position_limits_rad: [-0.3, 1.8], effort_limit_nm: 20 },
       },
       imu: { module: "left_hip", axis: "y", sign: 1 },
       contacts: { left: { module: "left_knee", bank: "b", pin: 1 }, right: { module: "right_knee", bank: "b", pin: 1 } },
@@ -375,7 +379,11 @@ mod tests {
                 "sign: -2, position",
                 "sign must be 1 or -1",
             ),
-            ("[0, 1.8],   effort", "[1.8, 0],   effort", "min < max"),
+            (
+                "[-0.3, 1.8],   effort",
+                "[1.8, -0.3],   effort",
+                "min < max",
+            ),
             (
                 "imu: { module: \"left_hip\"",
                 "imu: { module: \"torso\"",

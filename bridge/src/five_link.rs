@@ -2,19 +2,22 @@
 //! the hardware's left/right hips and knees become the model's stance/swing chain (thesis 3.2.3,
 //! 7.3.1), and the controller's generalized forces become joint efforts.
 //!
-//! **Joint convention (hardware side, per leg, independent of which leg is in stance)**: the hip
-//! angle is the thigh's absolute angle minus the torso's, the knee angle the shank's minus the
-//! thigh's; absolute angles are the model's (from the vertical, positive leaning back). A joint's
-//! sign, offset and gear turn the actuator's angle into this convention ([`crate::joints`]).
+//! **Joint convention (hardware side, per leg, independent of which leg is in stance)**: with
+//! the torso's direction from the hip up and each link's direction along the leg *downwards*
+//! (hip to knee, knee to foot), the hip angle is the thigh's direction minus the torso's minus π
+//! (0: the thigh straight down under an upright torso) and the knee angle the shank's minus the
+//! thigh's; directions are absolute angles in the model's sense (positive counterclockwise,
+//! leaning back). A joint's sign, offset and gear turn the actuator's angle into this
+//! convention ([`crate::joints`]).
 //!
-//! **The model's chain** starts at the stance foot: φ0 stance shank, φ1 stance thigh, φ2 torso,
-//! φ3 swing thigh, φ4 swing shank (absolute), with relative coordinates θ0 = φ0 and
-//! θi = φi − φi−1. So the stance leg is walked *from the foot up*, against the joint convention:
-//! θ1 = −knee_stance, θ2 = −hip_stance, θ3 = hip_swing, θ4 = knee_swing. The IMU measures the
-//! torso (φ2, φ̇2); the stance shank's absolute angle, which the controller's EKF takes as its
-//! IMU input, is φ0 = φ2 − θ1 − θ2. Generalized force τi acts on θi, so the joint efforts are
-//! knee_stance −τ1, hip_stance −τ2, hip_swing τ3, knee_swing τ4 (the power Σ τi θ̇i is the same
-//! on both sides); τ0, at the unactuated ankle, has no actuator.
+//! **The model's chain** starts at the stance foot and points *up* the stance leg: φ0 stance
+//! shank (foot to knee), φ1 stance thigh (knee to hip), φ2 torso, then down the swing leg: φ3
+//! swing thigh, φ4 swing shank; relative coordinates θ0 = φ0 and θi = φi − φi−1. So
+//! θ1 = −knee_stance, θ2 = −hip_stance, θ3 = hip_swing + π, θ4 = knee_swing. The IMU measures
+//! the torso (φ2, φ̇2); the stance shank's absolute angle, which the controller's EKF takes as
+//! its IMU input, is φ0 = φ2 − θ1 − θ2. Generalized force τi acts on θi, so the joint efforts
+//! are knee_stance −τ1, hip_stance −τ2, hip_swing τ3, knee_swing τ4 (the power Σ τi θ̇i is the
+//! same on both sides); τ0, at the unactuated ankle, has no actuator.
 
 use footfall_controller::Measurement;
 use serde::{Deserialize, Serialize};
@@ -76,6 +79,25 @@ impl BodyReading {
         }
     }
 
+    /// The first non-finite value, named, if any.
+    pub fn non_finite(&self) -> Option<&'static str> {
+        let joints = [
+            ("left hip", &self.left.hip),
+            ("left knee", &self.left.knee),
+            ("right hip", &self.right.hip),
+            ("right knee", &self.right.knee),
+        ];
+        for (name, j) in joints {
+            if !(j.position.is_finite() && j.velocity.is_finite() && j.effort.is_finite()) {
+                return Some(name);
+            }
+        }
+        if !(self.torso_angle.is_finite() && self.torso_rate.is_finite()) {
+            return Some("torso angle or rate");
+        }
+        (!self.t.is_finite()).then_some("time")
+    }
+
     /// The controller's measurement with `stance` as the stance leg, written into `m` (no
     /// allocation once `m.encoders` has 5 entries).
     pub fn measurement_into(&self, stance: Leg, m: &mut Measurement) {
@@ -84,7 +106,7 @@ impl BodyReading {
             0.0,
             -st.knee.position,
             -st.hip.position,
-            sw.hip.position,
+            sw.hip.position + std::f64::consts::PI,
             sw.knee.position,
         ];
         let phi0 = self.torso_angle - theta[1] - theta[2];
@@ -125,7 +147,7 @@ mod tests {
     use super::*;
 
     fn reading(phi: [f64; 5], dphi: [f64; 5], stance: Leg) -> BodyReading {
-        // The joint convention from absolute angles: hip = thigh - torso, knee = shank - thigh.
+        // The joint convention from the chain's absolute angles (the stance leg's point up).
         let j = |p: f64, v: f64| JointReading {
             position: p,
             velocity: v,
@@ -136,7 +158,7 @@ mod tests {
             knee: j(phi[0] - phi[1], dphi[0] - dphi[1]),
         };
         let sw = LegReading {
-            hip: j(phi[3] - phi[2], dphi[3] - dphi[2]),
+            hip: j(phi[3] - phi[2] - std::f64::consts::PI, dphi[3] - dphi[2]),
             knee: j(phi[4] - phi[3], dphi[4] - dphi[3]),
         };
         let (left, right) = match stance {
@@ -156,7 +178,7 @@ mod tests {
 
     #[test]
     fn the_measurement_is_the_chains_relative_angles_whichever_leg_stands() {
-        let phi = [0.21, 0.35, -0.12, -0.4, -0.1];
+        let phi = [0.21, 0.35, -0.12, 2.74, 3.04];
         let dphi = [-1.1, -0.7, 0.3, 2.0, 1.4];
         for stance in [Leg::Left, Leg::Right] {
             let mut m = Measurement {
@@ -181,7 +203,7 @@ mod tests {
 
     #[test]
     fn joint_efforts_deliver_the_power_of_the_generalized_forces() {
-        let phi = [0.21, 0.35, -0.12, -0.4, -0.1];
+        let phi = [0.21, 0.35, -0.12, 2.74, 3.04];
         let dphi = [-1.1, -0.7, 0.3, 2.0, 1.4];
         let force = [0.0, 3.0, -7.5, 4.25, -1.5];
         for stance in [Leg::Left, Leg::Right] {

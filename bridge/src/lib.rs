@@ -2,14 +2,22 @@
 //! hardware interface — HEBI actuators through libhebi (loaded at run time), HEBI's imitation
 //! group, or the simulated robot (`../shared/DESIGN.md`, "bridge").
 //!
-//! This crate so far holds the hardware layer: [`hebi`], a safe typed binding of the part of
-//! HEBI's C API the bridge needs; [`joints`], each joint's sign, offset and gear with the limits
-//! applied before anything is sent; [`five_link`], the one place the robot's left/right joints
-//! and IMU become the model's stance/swing coordinates; and [`config`], the JSON5 file that says
-//! which module is which joint. The control loop over this hardware comes next (issue 13).
+//! - [`hebi`]: a safe typed binding of the part of HEBI's C API the bridge needs.
+//! - [`joints`]: each joint's sign, offset and gear, with the limits applied before anything
+//!   is sent.
+//! - [`five_link`]: the one place the robot's left/right joints and torso IMU become the
+//!   model's stance/swing coordinates, and the controller's forces joint efforts.
+//! - [`config`]: the JSON5 file that says which module is which joint.
+//! - [`hardware`]: the interface the loop drives, and the HEBI modules (or imitation group)
+//!   behind it.
+//! - [`control_loop`]: the loop itself, its pacing, its endings and its summary.
+//!
+//! Not yet (issue 13): the planner's topics over zenoh, and the simulated robot as hardware.
 
 pub mod config;
+pub mod control_loop;
 pub mod five_link;
+pub mod hardware;
 pub mod hebi;
 pub mod joints;
 
@@ -20,3 +28,49 @@ pub use hebi::{
     ModuleFeedback,
 };
 pub use joints::{ActuatorCommand, JointCommand, JointConfig, JointReading};
+
+use footfall_controller::{Controller, ControllerConfig};
+use footfall_model::gait::starting_gait;
+use footfall_model::poincare::Settings;
+use footfall_model::{FullState, ModelKind};
+
+/// What the bridge can fail with before or around its loop.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    #[error(transparent)]
+    Hebi(#[from] HebiError),
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("the 5-link gait to start from: {0}")]
+    Gait(#[source] footfall_model::ModelError),
+    #[error("the starting state: {0}")]
+    Start(#[source] footfall_sim::SimError),
+    #[error("the bridge drives the 5-link robot; this controller's walker has {0} dynamic links")]
+    NotFiveLink(usize),
+}
+
+/// The 5-link controller started at touchdown 0 of the thesis gait on flat ground, and that
+/// post-impact state.
+pub fn thesis_controller() -> Result<(Controller, FullState<f64>), BridgeError> {
+    let (walker, gait) =
+        starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).map_err(BridgeError::Gait)?;
+    let world =
+        footfall_sim::World::new(walker.clone(), &gait.x, &gait.u).map_err(BridgeError::Start)?;
+    let q0 = *world.state();
+    Ok((
+        Controller::new(walker, ControllerConfig::default(), &q0, gait.u.clone()),
+        q0,
+    ))
+}
+
+/// The joint angles (left hip, left knee, right hip, right knee; joint convention) of the
+/// 5-link state `q` with `stance` as the stance leg.
+pub fn initial_pose(q: &FullState<f64>, stance: Leg) -> [f64; 4] {
+    let p = &q.phi;
+    let (st_hip, st_knee) = (p[1] - p[2], p[0] - p[1]);
+    let (sw_hip, sw_knee) = (p[3] - p[2] - std::f64::consts::PI, p[4] - p[3]);
+    match stance {
+        Leg::Left => [st_hip, st_knee, sw_hip, sw_knee],
+        Leg::Right => [sw_hip, sw_knee, st_hip, st_knee],
+    }
+}

@@ -1,0 +1,240 @@
+//! The robot-side control loop: read the hardware, run the controller (estimation, the step
+//! state machine, plan execution, the safe stop), command the joints, at a fixed rate that the
+//! loop keeps itself (a reading that never blocks, as the imitation group's, must not make it
+//! spin). Touchdown is the swing foot's contact switch closing.
+//!
+//! It ends, commanding zero effort last, on: the duration, a stop request (Ctrl-C), lost
+//! feedback (no reading for `lost_feedback_periods` periods), a bad reading, a non-finite
+//! estimate, or a hardware error; the summary says which and why.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use footfall_controller::{Controller, Measurement};
+use footfall_model::Walker;
+use serde::Serialize;
+
+use crate::five_link::{leg_efforts, Leg};
+use crate::hardware::{Hardware, HardwareError};
+use crate::BridgeError;
+
+/// How the loop runs.
+#[derive(Clone, Debug)]
+pub struct LoopOptions {
+    /// The control period (1 ms at the default 1 kHz).
+    pub period: Duration,
+    /// No reading for this many periods ends the loop.
+    pub lost_feedback_periods: u32,
+    /// Stop after this long (`None`: until stopped).
+    pub duration: Option<Duration>,
+    /// A swing-foot contact earlier than this into the step is not a touchdown (switch bounce at
+    /// lift-off), s.
+    pub min_step_time: f64,
+}
+
+impl Default for LoopOptions {
+    fn default() -> Self {
+        LoopOptions {
+            period: Duration::from_millis(1),
+            lost_feedback_periods: 3,
+            duration: None,
+            min_step_time: 0.1,
+        }
+    }
+}
+
+/// Why the loop ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ending {
+    Duration,
+    Interrupted,
+    LostFeedback,
+    BadReading,
+    BadEstimate,
+    HardwareError,
+}
+
+/// What the loop did, printed by `footfall bridge --json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct LoopSummary {
+    pub ending: Ending,
+    pub reason: String,
+    pub seconds: f64,
+    pub ticks: u64,
+    /// The loop's rate from the median tick-to-tick interval, Hz.
+    pub loop_hz_p50: f64,
+    /// Ticks that started later than one period after their due time.
+    pub overruns: u64,
+    pub commands_sent: u64,
+    pub feedback_received: u64,
+    /// Commands with an effort clamped to its limit (or a non-finite one replaced by zero).
+    pub clamped_commands: u64,
+    pub touchdowns: u64,
+    pub final_step: u64,
+}
+
+/// Runs `controller` over `hardware` from stance leg `stance` until one of the endings.
+pub fn run(
+    hardware: &mut impl Hardware,
+    controller: &mut Controller,
+    mut stance: Leg,
+    options: &LoopOptions,
+    stop: &AtomicBool,
+) -> Result<LoopSummary, BridgeError> {
+    let k = controller.walker().chain().dynamic_dof();
+    if k != 5 {
+        return Err(BridgeError::NotFiveLink(k));
+    }
+    let start = Instant::now();
+    let mut m = Measurement {
+        t: 0.0,
+        encoders: Vec::with_capacity(k),
+        imu_angle: 0.0,
+        imu_rate: 0.0,
+        contact: [true, false],
+    };
+    let mut force = [0.0; 5];
+    let mut intervals = Vec::with_capacity(1 << 16);
+    let mut last_tick: Option<Instant> = None;
+    let mut s = LoopSummary {
+        ending: Ending::Duration,
+        reason: String::new(),
+        seconds: 0.0,
+        ticks: 0,
+        loop_hz_p50: 0.0,
+        overruns: 0,
+        commands_sent: 0,
+        feedback_received: 0,
+        clamped_commands: 0,
+        touchdowns: 0,
+        final_step: 0,
+    };
+    let mut missed = 0u32;
+    let mut due = start;
+    let end = |s: &mut LoopSummary, ending, reason: String| {
+        s.ending = ending;
+        s.reason = reason;
+    };
+    loop {
+        let now = Instant::now();
+        if stop.load(Ordering::Relaxed) {
+            end(
+                &mut s,
+                Ending::Interrupted,
+                "stopped by the user (Ctrl-C)".into(),
+            );
+            break;
+        }
+        if let Some(d) = options.duration {
+            if now - start >= d {
+                end(
+                    &mut s,
+                    Ending::Duration,
+                    format!("ran the {:.1} s asked for", d.as_secs_f64()),
+                );
+                break;
+            }
+        }
+        if now > due + options.period {
+            s.overruns += 1;
+            due = now;
+        }
+        if let Some(t) = last_tick.replace(now) {
+            intervals.push((now - t).as_secs_f64());
+        }
+        s.ticks += 1;
+        let reading = match hardware.read(options.period) {
+            Ok(Some(r)) => {
+                missed = 0;
+                s.feedback_received += 1;
+                r
+            }
+            Ok(None) => {
+                missed += 1;
+                if missed >= options.lost_feedback_periods {
+                    end(
+                        &mut s,
+                        Ending::LostFeedback,
+                        format!(
+                            "no feedback for {missed} periods ({:.1} ms)",
+                            missed as f64 * options.period.as_secs_f64() * 1e3
+                        ),
+                    );
+                    break;
+                }
+                pace(&mut due, options.period);
+                continue;
+            }
+            Err(HardwareError::BadReading(why)) => {
+                end(&mut s, Ending::BadReading, why);
+                break;
+            }
+            Err(e) => {
+                end(&mut s, Ending::HardwareError, e.to_string());
+                break;
+            }
+        };
+        if let Some(what) = reading.non_finite() {
+            end(
+                &mut s,
+                Ending::BadReading,
+                format!("non-finite {what} at t = {:.3} s", reading.t),
+            );
+            break;
+        }
+        reading.measurement_into(stance, &mut m);
+        let swing_down = m.contact[1] && controller.time_in_step() >= options.min_step_time;
+        if swing_down {
+            let td = controller.touchdown(&m);
+            force[..k].copy_from_slice(&td.force[..k]);
+            stance = stance.other();
+            s.touchdowns += 1;
+        } else {
+            controller.tick(&m, &mut force);
+        }
+        let q = controller.estimate();
+        if !(q.phi[..k].iter().chain(&q.dphi[..k]).all(|v| v.is_finite())) {
+            end(
+                &mut s,
+                Ending::BadEstimate,
+                format!("the state estimate went non-finite at t = {:.3} s", m.t),
+            );
+            break;
+        }
+        let (left, right) = leg_efforts(stance, &force);
+        match hardware.send(left, right) {
+            Ok(clamped) => {
+                s.commands_sent += 1;
+                s.clamped_commands += u64::from(clamped);
+            }
+            Err(e) => {
+                end(&mut s, Ending::HardwareError, e.to_string());
+                break;
+            }
+        }
+        pace(&mut due, options.period);
+    }
+    if let Err(e) = hardware.stop() {
+        s.reason
+            .push_str(&format!("; the zero-effort command at the end failed: {e}"));
+    } else {
+        s.commands_sent += 1;
+    }
+    s.seconds = start.elapsed().as_secs_f64();
+    s.final_step = controller.step_index();
+    intervals.sort_by(f64::total_cmp);
+    if let Some(mid) = intervals.get(intervals.len() / 2) {
+        s.loop_hz_p50 = 1.0 / mid.max(1e-9);
+    }
+    Ok(s)
+}
+
+/// Sleeps until the next due time (the loop keeps its own rate).
+fn pace(due: &mut Instant, period: Duration) {
+    *due += period;
+    let now = Instant::now();
+    if *due > now {
+        std::thread::sleep(*due - now);
+    }
+}

@@ -1,0 +1,213 @@
+//! The hardware the control loop runs over: what it reads each tick and what it commands.
+//! [`HebiHardware`] is the robot's four HEBI modules (or HEBI's imitation group standing in
+//! for them); the simulated robot is the third implementation (to come, issue 13).
+
+use std::time::{Duration, Instant};
+
+use crate::config::BridgeConfig;
+use crate::five_link::{BodyReading, Leg, LegEfforts, LegReading};
+use crate::hebi::{Group, GroupCommand, GroupFeedback, Hebi, HebiError, ModuleCommand};
+use crate::joints::{JointCommand, JointReading};
+
+/// What a hardware read or write can fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum HardwareError {
+    #[error(transparent)]
+    Hebi(#[from] HebiError),
+    /// The hardware answered but a sensor the controller needs was missing or not finite.
+    #[error("bad reading: {0}")]
+    BadReading(String),
+}
+
+/// The interface the control loop drives.
+pub trait Hardware {
+    /// The next reading, waiting at most `timeout`: `Ok(None)` if none came in time.
+    fn read(&mut self, timeout: Duration) -> Result<Option<BodyReading>, HardwareError>;
+    /// Commands the joint efforts (left leg, right leg), clamped to the joints' limits; returns
+    /// whether any was clamped.
+    fn send(&mut self, left: LegEfforts, right: LegEfforts) -> Result<bool, HardwareError>;
+    /// Commands zero effort on every joint: the last command before the process exits (the
+    /// modules' command lifetime then lapses).
+    fn stop(&mut self) -> Result<(), HardwareError>;
+}
+
+/// The robot's four HEBI modules, in the order left hip, left knee, right hip, right knee.
+pub struct HebiHardware {
+    config: BridgeConfig,
+    group: Group,
+    command: GroupCommand,
+    feedback: GroupFeedback,
+    imu: usize,
+    contacts: [usize; 2],
+    start: Instant,
+    /// HEBI's imitation group: no dynamics, and feedback only of what the latest command held.
+    imitation: Option<Imitation>,
+}
+
+/// What the imitation group cannot give and the bridge supplies, so that the same code runs:
+/// joint positions (commands carry the fixed pose, which the group mirrors back), an upright
+/// torso (the group reports no orientation) and the initial stance foot down (no IO pins).
+struct Imitation {
+    pose: [f64; 4],
+}
+
+impl HebiHardware {
+    /// The modules named in `config`, found by the lookup within its timeout.
+    pub fn connect(hebi: &Hebi, config: &BridgeConfig) -> Result<HebiHardware, HebiError> {
+        let names = config.module_names();
+        let group = hebi.group_from_names(
+            &[config.family.as_str()],
+            &names,
+            Duration::from_millis(config.lookup_timeout_ms.into()),
+        )?;
+        HebiHardware::over(hebi, config, group, None)
+    }
+
+    /// HEBI's imitation group in place of the modules, standing still at the joint angles
+    /// `pose` (left hip, left knee, right hip, right knee; joint convention, rad).
+    pub fn imitation(
+        hebi: &Hebi,
+        config: &BridgeConfig,
+        pose: [f64; 4],
+    ) -> Result<HebiHardware, HebiError> {
+        let group = hebi.imitation_group(4)?;
+        HebiHardware::over(hebi, config, group, Some(Imitation { pose }))
+    }
+
+    fn over(
+        hebi: &Hebi,
+        config: &BridgeConfig,
+        group: Group,
+        imitation: Option<Imitation>,
+    ) -> Result<HebiHardware, HebiError> {
+        group.set_command_lifetime(Duration::from_millis(config.command_lifetime_ms.into()))?;
+        group.set_feedback_frequency_hz(config.loop_hz as f32)?;
+        let names = config.module_names();
+        let index = |m: &str| {
+            names
+                .iter()
+                .position(|n| *n == m)
+                .expect("checked by the config")
+        };
+        Ok(HebiHardware {
+            imu: index(&config.imu.module),
+            contacts: [
+                index(&config.contacts.left.module),
+                index(&config.contacts.right.module),
+            ],
+            command: hebi.command(4),
+            feedback: hebi.feedback(4),
+            group,
+            config: config.clone(),
+            start: Instant::now(),
+            imitation,
+        })
+    }
+
+    /// The group, to read its lifetime and feedback rate back.
+    pub fn group(&self) -> &Group {
+        &self.group
+    }
+
+    fn joint(&self, i: usize) -> Result<JointReading, HardwareError> {
+        let (name, joint) = self.config.joints.in_order()[i];
+        let f = self.feedback.module(i).expect("4 modules");
+        let missing = |what: &str| {
+            HardwareError::BadReading(format!("{name} ({}) reported no {what}", joint.module))
+        };
+        let p = f.position.ok_or_else(|| missing("position"))?;
+        let v = f.velocity.map(f64::from).unwrap_or(0.0);
+        let e = f.effort.map(f64::from).unwrap_or(0.0);
+        let r = joint.from_actuator(p, v, e);
+        if !(r.position.is_finite() && r.velocity.is_finite() && r.effort.is_finite()) {
+            return Err(HardwareError::BadReading(format!(
+                "{name}: non-finite {r:?}"
+            )));
+        }
+        Ok(r)
+    }
+
+    fn contact(&self, leg: usize) -> Result<Option<bool>, HardwareError> {
+        let pin = [&self.config.contacts.left, &self.config.contacts.right][leg];
+        let value = self
+            .feedback
+            .io_pin(self.contacts[leg], pin.bank, pin.pin as usize)?;
+        Ok(value.map(|v| (v != 0.0) == (pin.closed == 1)))
+    }
+}
+
+impl Hardware for HebiHardware {
+    fn read(&mut self, timeout: Duration) -> Result<Option<BodyReading>, HardwareError> {
+        self.group.request_feedback()?;
+        if !self.group.next_feedback(&mut self.feedback, timeout)? {
+            return Ok(None);
+        }
+        let leg = |hip, knee| LegReading { hip, knee };
+        let left = leg(self.joint(0)?, self.joint(1)?);
+        let right = leg(self.joint(2)?, self.joint(3)?);
+        let imu = self.feedback.module(self.imu).expect("4 modules");
+        let (torso_angle, torso_rate) = match (imu.orientation, imu.gyro, &self.imitation) {
+            (Some(q), Some(g), _) => self.config.imu.torso(q, g),
+            (None, _, Some(_)) => (0.0, 0.0),
+            _ => {
+                return Err(HardwareError::BadReading(format!(
+                    "the IMU module {} reported no orientation or gyro",
+                    self.config.imu.module
+                )))
+            }
+        };
+        let mut contact = [false; 2];
+        for (i, c) in contact.iter_mut().enumerate() {
+            *c = match (self.contact(i)?, &self.imitation) {
+                (Some(v), _) => v,
+                (None, Some(_)) => (i == 0) == (self.config.initial_stance == Leg::Left),
+                (None, None) => {
+                    return Err(HardwareError::BadReading(format!(
+                        "the {} foot contact pin was not reported",
+                        ["left", "right"][i]
+                    )))
+                }
+            };
+        }
+        Ok(Some(BodyReading {
+            t: self.start.elapsed().as_secs_f64(),
+            left,
+            right,
+            torso_angle,
+            torso_rate,
+            left_contact: contact[0],
+            right_contact: contact[1],
+        }))
+    }
+
+    fn send(&mut self, left: LegEfforts, right: LegEfforts) -> Result<bool, HardwareError> {
+        let efforts = [left.hip, left.knee, right.hip, right.knee];
+        let mut clamped = false;
+        for (i, (_, joint)) in self.config.joints.in_order().into_iter().enumerate() {
+            let a = joint.to_actuator(&JointCommand {
+                effort: Some(efforts[i]),
+                position: self.imitation.as_ref().map(|im| im.pose[i]),
+                velocity: None,
+            });
+            clamped |= a.clamped;
+            self.command.set(
+                i,
+                &ModuleCommand {
+                    position: a.position,
+                    effort: Some(a.effort.unwrap_or(0.0) as f32),
+                    ..Default::default()
+                },
+            )?;
+        }
+        self.group.send(&self.command)?;
+        Ok(clamped)
+    }
+
+    fn stop(&mut self) -> Result<(), HardwareError> {
+        let zero = LegEfforts {
+            hip: 0.0,
+            knee: 0.0,
+        };
+        self.send(zero, zero).map(|_| ())
+    }
+}

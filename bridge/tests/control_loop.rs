@@ -1,0 +1,208 @@
+//! The control loop over HEBI's imitation group (the real libhebi, fetched by
+//! `tools/libhebi.sh`), with faults injected between the loop and the group: lost feedback, a
+//! non-finite reading, Ctrl-C. Every ending commands zero effort last.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use footfall_bridge::config::THESIS_ROBOT;
+use footfall_bridge::control_loop::{run, Ending, LoopOptions};
+use footfall_bridge::hardware::{Hardware, HardwareError, HebiHardware};
+use footfall_bridge::{
+    initial_pose, thesis_controller, BodyReading, BridgeConfig, Hebi, Leg, LegEfforts,
+    LibrarySource,
+};
+
+fn hebi() -> Hebi {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let out = std::process::Command::new(format!("{root}/tools/libhebi.sh"))
+        .output()
+        .expect("run tools/libhebi.sh");
+    assert!(
+        out.status.success(),
+        "fetching libhebi failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let path: std::path::PathBuf = String::from_utf8(out.stdout).unwrap().trim().into();
+    Hebi::load_from(LibrarySource::Flag(path)).unwrap()
+}
+
+fn config() -> BridgeConfig {
+    BridgeConfig::parse(THESIS_ROBOT, "thesis-robot.json5").unwrap()
+}
+
+/// The real imitation hardware with a fault after `after` good readings.
+struct Faulty {
+    inner: HebiHardware,
+    after: u64,
+    reads: u64,
+    fault: Fault,
+    last_sent: Option<(LegEfforts, LegEfforts)>,
+}
+
+#[derive(Clone, Copy)]
+enum Fault {
+    None,
+    Silence,
+    NanTorso,
+}
+
+impl Hardware for Faulty {
+    fn read(&mut self, timeout: Duration) -> Result<Option<BodyReading>, HardwareError> {
+        let r = self.inner.read(timeout)?;
+        self.reads += 1;
+        if self.reads <= self.after {
+            return Ok(r);
+        }
+        Ok(match self.fault {
+            Fault::None => r,
+            Fault::Silence => None,
+            Fault::NanTorso => r.map(|mut r| {
+                r.torso_angle = f64::NAN;
+                r
+            }),
+        })
+    }
+    fn send(&mut self, left: LegEfforts, right: LegEfforts) -> Result<bool, HardwareError> {
+        self.last_sent = Some((left, right));
+        self.inner.send(left, right)
+    }
+    fn stop(&mut self) -> Result<(), HardwareError> {
+        self.last_sent = Some((LegEfforts::default(), LegEfforts::default()));
+        self.inner.stop()
+    }
+}
+
+fn faulty(fault: Fault, after: u64) -> Faulty {
+    let (_, q0) = thesis_controller().unwrap();
+    let config = config();
+    let inner = HebiHardware::imitation(&hebi(), &config, initial_pose(&q0, config.initial_stance))
+        .unwrap();
+    Faulty {
+        inner,
+        after,
+        reads: 0,
+        fault,
+        last_sent: None,
+    }
+}
+
+fn options(seconds: f64) -> LoopOptions {
+    LoopOptions {
+        duration: Some(Duration::from_secs_f64(seconds)),
+        ..LoopOptions::default()
+    }
+}
+
+#[test]
+fn the_starting_pose_lies_inside_the_bundled_joint_limits_for_either_stance() {
+    let (_, q0) = thesis_controller().unwrap();
+    let c = config();
+    for stance in [Leg::Left, Leg::Right] {
+        let pose = initial_pose(&q0, stance);
+        for ((name, joint), angle) in c.joints.in_order().into_iter().zip(pose) {
+            let [lo, hi] = joint.position_limits_rad;
+            assert!(
+                (lo..=hi).contains(&angle),
+                "{stance:?} {name}: {angle} outside [{lo}, {hi}]"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_loop_runs_its_duration_over_the_imitation_group_and_ends_with_zero_effort() {
+    let mut hw = faulty(Fault::None, 0);
+    assert_eq!(
+        hw.inner.group().command_lifetime_ms(),
+        50,
+        "the lifetime is always set"
+    );
+    assert_eq!(hw.inner.group().feedback_frequency_hz(), 1000.0);
+    let (mut ctl, _) = thesis_controller().unwrap();
+    let s = run(
+        &mut hw,
+        &mut ctl,
+        Leg::Left,
+        &options(0.3),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    assert_eq!(s.ending, Ending::Duration, "{s:?}");
+    assert!(s.ticks >= 100 && s.feedback_received == s.ticks, "{s:?}");
+    assert_eq!(
+        s.commands_sent,
+        s.feedback_received + 1,
+        "a command per reading, then the stop: {s:?}"
+    );
+    assert!(s.loop_hz_p50 > 100.0, "{s:?}");
+    // What the group holds last is the zero-effort command.
+    let r = hw.inner.read(Duration::from_millis(10)).unwrap().unwrap();
+    for (leg, j) in [("left", r.left), ("right", r.right)] {
+        assert_eq!((j.hip.effort, j.knee.effort), (0.0, 0.0), "{leg}: {r:?}");
+    }
+}
+
+#[test]
+fn lost_feedback_stops_the_loop_after_the_configured_periods() {
+    let mut hw = faulty(Fault::Silence, 20);
+    let (mut ctl, _) = thesis_controller().unwrap();
+    let s = run(
+        &mut hw,
+        &mut ctl,
+        Leg::Left,
+        &options(5.0),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    assert_eq!(s.ending, Ending::LostFeedback, "{s:?}");
+    assert_eq!(s.feedback_received, 20, "{s:?}");
+    assert_eq!(s.ticks, 23, "3 silent periods end it: {s:?}");
+    assert!(s.reason.contains("3 periods"), "{}", s.reason);
+    assert_eq!(
+        hw.last_sent,
+        Some((LegEfforts::default(), LegEfforts::default()))
+    );
+}
+
+#[test]
+fn a_non_finite_reading_stops_the_loop_naming_it() {
+    let mut hw = faulty(Fault::NanTorso, 10);
+    let (mut ctl, _) = thesis_controller().unwrap();
+    let s = run(
+        &mut hw,
+        &mut ctl,
+        Leg::Left,
+        &options(5.0),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    assert_eq!(s.ending, Ending::BadReading, "{s:?}");
+    assert!(s.reason.contains("torso"), "{}", s.reason);
+    assert_eq!(s.commands_sent, 11, "10 good ticks, then the stop: {s:?}");
+    assert_eq!(
+        hw.last_sent,
+        Some((LegEfforts::default(), LegEfforts::default()))
+    );
+}
+
+#[test]
+fn ctrl_c_stops_the_loop_with_zero_effort() {
+    let mut hw = faulty(Fault::None, 0);
+    let (mut ctl, _) = thesis_controller().unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let t = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(150));
+        flag.store(true, Ordering::Relaxed);
+    });
+    let s = run(&mut hw, &mut ctl, Leg::Left, &options(10.0), &stop).unwrap();
+    t.join().unwrap();
+    assert_eq!(s.ending, Ending::Interrupted, "{s:?}");
+    assert!(s.seconds < 5.0, "{s:?}");
+    assert_eq!(
+        hw.last_sent,
+        Some((LegEfforts::default(), LegEfforts::default()))
+    );
+}
