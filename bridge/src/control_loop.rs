@@ -1,7 +1,8 @@
 //! The robot-side control loop: read the hardware, run the controller (estimation, the step
-//! state machine, plan execution, the safe stop), command the joints, at a fixed rate that the
-//! loop keeps itself (a reading that never blocks, as the imitation group's, must not make it
-//! spin). Touchdown is the swing foot's contact switch closing.
+//! state machine, plan execution, the safe stop), command the actuators, at a fixed rate that
+//! the loop keeps itself (a reading that never blocks, as the imitation group's, must not make
+//! it spin). The loop works in the model's coordinates; the [`Hardware`] maps them to its
+//! sensors and actuators and says when the swing foot touched down.
 //!
 //! It ends, commanding zero effort last, on: the duration, a stop request (Ctrl-C), lost
 //! feedback (no reading for `lost_feedback_periods` periods), a bad reading, a non-finite
@@ -14,9 +15,7 @@ use footfall_controller::{Controller, Measurement};
 use footfall_model::Walker;
 use serde::Serialize;
 
-use crate::five_link::{leg_efforts, Leg};
-use crate::hardware::{Hardware, HardwareError};
-use crate::BridgeError;
+use crate::hardware::{Event, Hardware, HardwareError};
 
 /// How the loop runs.
 #[derive(Clone, Debug)]
@@ -27,9 +26,6 @@ pub struct LoopOptions {
     pub lost_feedback_periods: u32,
     /// Stop after this long (`None`: until stopped).
     pub duration: Option<Duration>,
-    /// A swing-foot contact earlier than this into the step is not a touchdown (switch bounce at
-    /// lift-off), s.
-    pub min_step_time: f64,
 }
 
 impl Default for LoopOptions {
@@ -38,7 +34,6 @@ impl Default for LoopOptions {
             period: Duration::from_millis(1),
             lost_feedback_periods: 3,
             duration: None,
-            min_step_time: 0.1,
         }
     }
 }
@@ -55,7 +50,7 @@ pub enum Ending {
     HardwareError,
 }
 
-/// What the loop did, printed by `footfall bridge --json`.
+/// What the loop did, printed by `footfall-bridge --json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct LoopSummary {
     pub ending: Ending,
@@ -64,7 +59,8 @@ pub struct LoopSummary {
     pub ticks: u64,
     /// The loop's rate from the median tick-to-tick interval, Hz.
     pub loop_hz_p50: f64,
-    /// Ticks that started later than one period after their due time.
+    /// Ticks that started more than one period after their due time (the loop then re-bases
+    /// its schedule instead of bursting to catch up).
     pub overruns: u64,
     pub commands_sent: u64,
     pub feedback_received: u64,
@@ -74,18 +70,14 @@ pub struct LoopSummary {
     pub final_step: u64,
 }
 
-/// Runs `controller` over `hardware` from stance leg `stance` until one of the endings.
+/// Runs `controller` over `hardware` until one of the endings.
 pub fn run(
     hardware: &mut impl Hardware,
     controller: &mut Controller,
-    mut stance: Leg,
     options: &LoopOptions,
     stop: &AtomicBool,
-) -> Result<LoopSummary, BridgeError> {
+) -> LoopSummary {
     let k = controller.walker().chain().dynamic_dof();
-    if k != 5 {
-        return Err(BridgeError::NotFiveLink(k));
-    }
     let start = Instant::now();
     let mut m = Measurement {
         t: 0.0,
@@ -94,7 +86,7 @@ pub fn run(
         imu_rate: 0.0,
         contact: [true, false],
     };
-    let mut force = [0.0; 5];
+    let mut force = vec![0.0; k];
     let mut intervals = Vec::with_capacity(1 << 16);
     let mut last_tick: Option<Instant> = None;
     let mut s = LoopSummary {
@@ -112,28 +104,20 @@ pub fn run(
     };
     let mut missed = 0u32;
     let mut due = start;
-    let end = |s: &mut LoopSummary, ending, reason: String| {
-        s.ending = ending;
-        s.reason = reason;
-    };
-    loop {
+    let (ending, reason) = loop {
         let now = Instant::now();
         if stop.load(Ordering::Relaxed) {
-            end(
-                &mut s,
+            break (
                 Ending::Interrupted,
-                "stopped by the user (Ctrl-C)".into(),
+                "stopped by the user (Ctrl-C)".to_string(),
             );
-            break;
         }
         if let Some(d) = options.duration {
             if now - start >= d {
-                end(
-                    &mut s,
+                break (
                     Ending::Duration,
                     format!("ran the {:.1} s asked for", d.as_secs_f64()),
                 );
-                break;
             }
         }
         if now > due + options.period {
@@ -144,82 +128,66 @@ pub fn run(
             intervals.push((now - t).as_secs_f64());
         }
         s.ticks += 1;
-        let reading = match hardware.read(options.period) {
-            Ok(Some(r)) => {
+        let event = match hardware.read(options.period, &mut m) {
+            Ok(Some(e)) => {
                 missed = 0;
                 s.feedback_received += 1;
-                r
+                e
             }
             Ok(None) => {
                 missed += 1;
                 if missed >= options.lost_feedback_periods {
-                    end(
-                        &mut s,
+                    let ms = missed as f64 * options.period.as_secs_f64() * 1e3;
+                    break (
                         Ending::LostFeedback,
-                        format!(
-                            "no feedback for {missed} periods ({:.1} ms)",
-                            missed as f64 * options.period.as_secs_f64() * 1e3
-                        ),
+                        format!("no feedback for {missed} periods ({ms:.1} ms)"),
                     );
-                    break;
                 }
                 pace(&mut due, options.period);
                 continue;
             }
-            Err(HardwareError::BadReading(why)) => {
-                end(&mut s, Ending::BadReading, why);
-                break;
-            }
-            Err(e) => {
-                end(&mut s, Ending::HardwareError, e.to_string());
-                break;
-            }
+            Err(HardwareError::BadReading(why)) => break (Ending::BadReading, why),
+            Err(e) => break (Ending::HardwareError, e.to_string()),
         };
-        if let Some(what) = reading.non_finite() {
-            end(
-                &mut s,
+        if let Some(what) = non_finite(&m) {
+            break (
                 Ending::BadReading,
-                format!("non-finite {what} at t = {:.3} s", reading.t),
+                format!("non-finite {what} at t = {:.3} s", m.t),
             );
-            break;
         }
-        reading.measurement_into(stance, &mut m);
-        let swing_down = m.contact[1] && controller.time_in_step() >= options.min_step_time;
-        if swing_down {
+        if event == Event::Touchdown {
             let td = controller.touchdown(&m);
-            force[..k].copy_from_slice(&td.force[..k]);
-            stance = stance.other();
+            force.copy_from_slice(&td.force[..k]);
+            if let Err(e) = hardware.touchdown(&td) {
+                break (Ending::HardwareError, e.to_string());
+            }
             s.touchdowns += 1;
         } else {
             controller.tick(&m, &mut force);
         }
         let q = controller.estimate();
-        if !(q.phi[..k].iter().chain(&q.dphi[..k]).all(|v| v.is_finite())) {
-            end(
-                &mut s,
+        if !q.phi[..k].iter().chain(&q.dphi[..k]).all(|v| v.is_finite()) {
+            break (
                 Ending::BadEstimate,
                 format!("the state estimate went non-finite at t = {:.3} s", m.t),
             );
-            break;
         }
-        let (left, right) = leg_efforts(stance, &force);
-        match hardware.send(left, right) {
+        match hardware.send(&force) {
             Ok(clamped) => {
                 s.commands_sent += 1;
                 s.clamped_commands += u64::from(clamped);
             }
-            Err(e) => {
-                end(&mut s, Ending::HardwareError, e.to_string());
-                break;
-            }
+            Err(e) => break (Ending::HardwareError, e.to_string()),
         }
         pace(&mut due, options.period);
-    }
-    if let Err(e) = hardware.stop() {
-        s.reason
-            .push_str(&format!("; the zero-effort command at the end failed: {e}"));
-    } else {
-        s.commands_sent += 1;
+    };
+    s.ending = ending;
+    s.reason = reason;
+    match hardware.stop() {
+        Ok(()) => s.commands_sent += 1,
+        Err(e) => s
+            .reason
+            .push_str(&format!("; the zero-effort command at the end failed: {e}")),
     }
     s.seconds = start.elapsed().as_secs_f64();
     s.final_step = controller.step_index();
@@ -227,7 +195,20 @@ pub fn run(
     if let Some(mid) = intervals.get(intervals.len() / 2) {
         s.loop_hz_p50 = 1.0 / mid.max(1e-9);
     }
-    Ok(s)
+    s
+}
+
+/// The first non-finite entry of a measurement, named.
+fn non_finite(m: &Measurement) -> Option<&'static str> {
+    if !m.t.is_finite() {
+        Some("time")
+    } else if !m.encoders.iter().all(|e| e.is_finite()) {
+        Some("encoder")
+    } else if !(m.imu_angle.is_finite() && m.imu_rate.is_finite()) {
+        Some("IMU angle or rate")
+    } else {
+        None
+    }
 }
 
 /// Sleeps until the next due time (the loop keeps its own rate).

@@ -5,7 +5,9 @@
 use std::time::{Duration, Instant};
 
 use crate::config::BridgeConfig;
-use crate::five_link::{BodyReading, Leg, LegEfforts, LegReading};
+use footfall_controller::{Measurement, Touchdown};
+
+use crate::five_link::{leg_efforts, BodyReading, Leg, LegEfforts, LegReading};
 use crate::hebi::{Group, GroupCommand, GroupFeedback, Hebi, HebiError, ModuleCommand};
 use crate::joints::{JointCommand, JointReading};
 
@@ -19,14 +21,34 @@ pub enum HardwareError {
     BadReading(String),
 }
 
-/// The interface the control loop drives.
+/// What a reading brought besides the measurement.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Event {
+    /// An ordinary control tick.
+    Tick,
+    /// The swing foot touched down: the loop lets the controller choose the step's controls
+    /// ([`Controller::touchdown`](footfall_controller::Controller::touchdown)) and hands them to
+    /// [`Hardware::touchdown`].
+    Touchdown,
+}
+
+/// The interface the control loop drives, in the model's coordinates: the hardware turns its
+/// sensors into the controller's [`Measurement`] and the controller's generalized forces into
+/// actuator commands, so the loop is the same for every model and every robot.
 pub trait Hardware {
-    /// The next reading, waiting at most `timeout`: `Ok(None)` if none came in time.
-    fn read(&mut self, timeout: Duration) -> Result<Option<BodyReading>, HardwareError>;
-    /// Commands the joint efforts (left leg, right leg), clamped to the joints' limits; returns
-    /// whether any was clamped.
-    fn send(&mut self, left: LegEfforts, right: LegEfforts) -> Result<bool, HardwareError>;
-    /// Commands zero effort on every joint: the last command before the process exits (the
+    /// The next reading into `m`, waiting at most `timeout`: `Ok(None)` if none came in time.
+    fn read(
+        &mut self,
+        timeout: Duration,
+        m: &mut Measurement,
+    ) -> Result<Option<Event>, HardwareError>;
+    /// After an [`Event::Touchdown`]: what the controller chose for the step (a simulated robot
+    /// applies its impact map with `touchdown.u`; a real one relabels its legs).
+    fn touchdown(&mut self, touchdown: &Touchdown) -> Result<(), HardwareError>;
+    /// Commands the generalized forces `force` (one per dynamic link, the controller's output),
+    /// clamped to the actuators' limits; returns whether any was clamped.
+    fn send(&mut self, force: &[f64]) -> Result<bool, HardwareError>;
+    /// Commands zero effort on every actuator: the last command before the process exits (the
     /// modules' command lifetime then lapses).
     fn stop(&mut self) -> Result<(), HardwareError>;
 }
@@ -40,6 +62,11 @@ pub struct HebiHardware {
     imu: usize,
     contacts: [usize; 2],
     start: Instant,
+    stance: Leg,
+    /// Robot time of the last touchdown (or of the start), s.
+    last_touchdown: f64,
+    /// A swing-foot contact earlier than this into the step is switch bounce at lift-off, s.
+    min_step_time: f64,
     /// HEBI's imitation group: no dynamics, and feedback only of what the latest command held.
     imitation: Option<Imitation>,
 }
@@ -100,6 +127,9 @@ impl HebiHardware {
             group,
             config: config.clone(),
             start: Instant::now(),
+            stance: config.initial_stance,
+            last_touchdown: 0.0,
+            min_step_time: 0.1,
             imitation,
         })
     }
@@ -136,8 +166,9 @@ impl HebiHardware {
     }
 }
 
-impl Hardware for HebiHardware {
-    fn read(&mut self, timeout: Duration) -> Result<Option<BodyReading>, HardwareError> {
+impl HebiHardware {
+    /// The next reading in the joint convention (see [`crate::five_link`]).
+    pub fn read_body(&mut self, timeout: Duration) -> Result<Option<BodyReading>, HardwareError> {
         self.group.request_feedback()?;
         if !self.group.next_feedback(&mut self.feedback, timeout)? {
             return Ok(None);
@@ -160,7 +191,7 @@ impl Hardware for HebiHardware {
         for (i, c) in contact.iter_mut().enumerate() {
             *c = match (self.contact(i)?, &self.imitation) {
                 (Some(v), _) => v,
-                (None, Some(_)) => (i == 0) == (self.config.initial_stance == Leg::Left),
+                (None, Some(_)) => (i == 0) == (self.stance == Leg::Left),
                 (None, None) => {
                     return Err(HardwareError::BadReading(format!(
                         "the {} foot contact pin was not reported",
@@ -180,7 +211,17 @@ impl Hardware for HebiHardware {
         }))
     }
 
-    fn send(&mut self, left: LegEfforts, right: LegEfforts) -> Result<bool, HardwareError> {
+    /// The leg in stance now.
+    pub fn stance(&self) -> Leg {
+        self.stance
+    }
+
+    /// Commands the joint efforts (left leg, right leg), clamped to the joints' limits.
+    pub fn send_efforts(
+        &mut self,
+        left: LegEfforts,
+        right: LegEfforts,
+    ) -> Result<bool, HardwareError> {
         let efforts = [left.hip, left.knee, right.hip, right.knee];
         let mut clamped = false;
         for (i, (_, joint)) in self.config.joints.in_order().into_iter().enumerate() {
@@ -202,12 +243,54 @@ impl Hardware for HebiHardware {
         self.group.send(&self.command)?;
         Ok(clamped)
     }
+}
+
+impl Hardware for HebiHardware {
+    fn read(
+        &mut self,
+        timeout: Duration,
+        m: &mut Measurement,
+    ) -> Result<Option<Event>, HardwareError> {
+        let Some(body) = self.read_body(timeout)? else {
+            return Ok(None);
+        };
+        if let Some(what) = body.non_finite() {
+            return Err(HardwareError::BadReading(format!(
+                "non-finite {what} at t = {:.3} s",
+                body.t
+            )));
+        }
+        body.measurement_into(self.stance, m);
+        let swing_down = m.contact[1] && body.t - self.last_touchdown >= self.min_step_time;
+        Ok(Some(if swing_down {
+            Event::Touchdown
+        } else {
+            Event::Tick
+        }))
+    }
+
+    fn touchdown(&mut self, _touchdown: &Touchdown) -> Result<(), HardwareError> {
+        self.stance = self.stance.other();
+        self.last_touchdown = self.start.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    fn send(&mut self, force: &[f64]) -> Result<bool, HardwareError> {
+        let force: &[f64; 5] = force.try_into().map_err(|_| {
+            HardwareError::BadReading(format!(
+                "{} generalized forces for the 5-link's 5 links",
+                force.len()
+            ))
+        })?;
+        let (left, right) = leg_efforts(self.stance, force);
+        self.send_efforts(left, right)
+    }
 
     fn stop(&mut self) -> Result<(), HardwareError> {
         let zero = LegEfforts {
             hip: 0.0,
             knee: 0.0,
         };
-        self.send(zero, zero).map(|_| ())
+        self.send_efforts(zero, zero).map(|_| ())
     }
 }

@@ -45,8 +45,6 @@ pub enum BridgeError {
     Gait(#[source] footfall_model::ModelError),
     #[error("the starting state: {0}")]
     Start(#[source] footfall_sim::SimError),
-    #[error("the bridge drives the 5-link robot; this controller's walker has {0} dynamic links")]
-    NotFiveLink(usize),
 }
 
 /// The 5-link controller started at touchdown 0 of the thesis gait on flat ground, and that

@@ -10,7 +10,7 @@ use clap::{Parser, ValueEnum};
 use footfall_bridge::config::{BridgeConfig, THESIS_ROBOT};
 use footfall_bridge::control_loop::{run, LoopOptions};
 use footfall_bridge::hardware::HebiHardware;
-use footfall_bridge::{initial_pose, Hebi, Leg};
+use footfall_bridge::{initial_pose, Hebi};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum HardwareKind {
@@ -84,10 +84,8 @@ fn main() -> anyhow::Result<()> {
         period: Duration::from_secs_f64(1.0 / config.loop_hz),
         lost_feedback_periods: config.lost_feedback_periods,
         duration,
-        ..LoopOptions::default()
     };
-    let stance: Leg = config.initial_stance;
-    let summary = run(&mut hardware, &mut controller, stance, &options, &stop)?;
+    let summary = run(&mut hardware, &mut controller, &options, &stop);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {

@@ -8,11 +8,9 @@ use std::time::Duration;
 
 use footfall_bridge::config::THESIS_ROBOT;
 use footfall_bridge::control_loop::{run, Ending, LoopOptions};
-use footfall_bridge::hardware::{Hardware, HardwareError, HebiHardware};
-use footfall_bridge::{
-    initial_pose, thesis_controller, BodyReading, BridgeConfig, Hebi, Leg, LegEfforts,
-    LibrarySource,
-};
+use footfall_bridge::hardware::{Event, Hardware, HardwareError, HebiHardware};
+use footfall_bridge::{initial_pose, thesis_controller, BridgeConfig, Hebi, Leg, LibrarySource};
+use footfall_controller::{Measurement, Touchdown};
 
 fn hebi() -> Hebi {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
@@ -38,38 +36,45 @@ struct Faulty {
     after: u64,
     reads: u64,
     fault: Fault,
-    last_sent: Option<(LegEfforts, LegEfforts)>,
+    last_sent: Option<Vec<f64>>,
 }
 
 #[derive(Clone, Copy)]
 enum Fault {
     None,
     Silence,
-    NanTorso,
+    NanImu,
 }
 
 impl Hardware for Faulty {
-    fn read(&mut self, timeout: Duration) -> Result<Option<BodyReading>, HardwareError> {
-        let r = self.inner.read(timeout)?;
+    fn read(
+        &mut self,
+        timeout: Duration,
+        m: &mut Measurement,
+    ) -> Result<Option<Event>, HardwareError> {
+        let e = self.inner.read(timeout, m)?;
         self.reads += 1;
         if self.reads <= self.after {
-            return Ok(r);
+            return Ok(e);
         }
         Ok(match self.fault {
-            Fault::None => r,
+            Fault::None => e,
             Fault::Silence => None,
-            Fault::NanTorso => r.map(|mut r| {
-                r.torso_angle = f64::NAN;
-                r
-            }),
+            Fault::NanImu => {
+                m.imu_angle = f64::NAN;
+                e
+            }
         })
     }
-    fn send(&mut self, left: LegEfforts, right: LegEfforts) -> Result<bool, HardwareError> {
-        self.last_sent = Some((left, right));
-        self.inner.send(left, right)
+    fn touchdown(&mut self, td: &Touchdown) -> Result<(), HardwareError> {
+        self.inner.touchdown(td)
+    }
+    fn send(&mut self, force: &[f64]) -> Result<bool, HardwareError> {
+        self.last_sent = Some(force.to_vec());
+        self.inner.send(force)
     }
     fn stop(&mut self) -> Result<(), HardwareError> {
-        self.last_sent = Some((LegEfforts::default(), LegEfforts::default()));
+        self.last_sent = Some(Vec::new());
         self.inner.stop()
     }
 }
@@ -121,14 +126,7 @@ fn the_loop_runs_its_duration_over_the_imitation_group_and_ends_with_zero_effort
     );
     assert_eq!(hw.inner.group().feedback_frequency_hz(), 1000.0);
     let (mut ctl, _) = thesis_controller().unwrap();
-    let s = run(
-        &mut hw,
-        &mut ctl,
-        Leg::Left,
-        &options(0.3),
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let s = run(&mut hw, &mut ctl, &options(0.3), &AtomicBool::new(false));
     assert_eq!(s.ending, Ending::Duration, "{s:?}");
     assert!(s.ticks >= 100 && s.feedback_received == s.ticks, "{s:?}");
     assert_eq!(
@@ -138,7 +136,11 @@ fn the_loop_runs_its_duration_over_the_imitation_group_and_ends_with_zero_effort
     );
     assert!(s.loop_hz_p50 > 100.0, "{s:?}");
     // What the group holds last is the zero-effort command.
-    let r = hw.inner.read(Duration::from_millis(10)).unwrap().unwrap();
+    let r = hw
+        .inner
+        .read_body(Duration::from_millis(10))
+        .unwrap()
+        .unwrap();
     for (leg, j) in [("left", r.left), ("right", r.right)] {
         assert_eq!((j.hip.effort, j.knee.effort), (0.0, 0.0), "{leg}: {r:?}");
     }
@@ -148,43 +150,23 @@ fn the_loop_runs_its_duration_over_the_imitation_group_and_ends_with_zero_effort
 fn lost_feedback_stops_the_loop_after_the_configured_periods() {
     let mut hw = faulty(Fault::Silence, 20);
     let (mut ctl, _) = thesis_controller().unwrap();
-    let s = run(
-        &mut hw,
-        &mut ctl,
-        Leg::Left,
-        &options(5.0),
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let s = run(&mut hw, &mut ctl, &options(5.0), &AtomicBool::new(false));
     assert_eq!(s.ending, Ending::LostFeedback, "{s:?}");
     assert_eq!(s.feedback_received, 20, "{s:?}");
     assert_eq!(s.ticks, 23, "3 silent periods end it: {s:?}");
     assert!(s.reason.contains("3 periods"), "{}", s.reason);
-    assert_eq!(
-        hw.last_sent,
-        Some((LegEfforts::default(), LegEfforts::default()))
-    );
+    assert_eq!(hw.last_sent, Some(Vec::new()));
 }
 
 #[test]
-fn a_non_finite_reading_stops_the_loop_naming_it() {
-    let mut hw = faulty(Fault::NanTorso, 10);
+fn a_non_finite_measurement_stops_the_loop_naming_it() {
+    let mut hw = faulty(Fault::NanImu, 10);
     let (mut ctl, _) = thesis_controller().unwrap();
-    let s = run(
-        &mut hw,
-        &mut ctl,
-        Leg::Left,
-        &options(5.0),
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let s = run(&mut hw, &mut ctl, &options(5.0), &AtomicBool::new(false));
     assert_eq!(s.ending, Ending::BadReading, "{s:?}");
-    assert!(s.reason.contains("torso"), "{}", s.reason);
+    assert!(s.reason.contains("IMU"), "{}", s.reason);
     assert_eq!(s.commands_sent, 11, "10 good ticks, then the stop: {s:?}");
-    assert_eq!(
-        hw.last_sent,
-        Some((LegEfforts::default(), LegEfforts::default()))
-    );
+    assert_eq!(hw.last_sent, Some(Vec::new()));
 }
 
 #[test]
@@ -197,12 +179,9 @@ fn ctrl_c_stops_the_loop_with_zero_effort() {
         std::thread::sleep(Duration::from_millis(150));
         flag.store(true, Ordering::Relaxed);
     });
-    let s = run(&mut hw, &mut ctl, Leg::Left, &options(10.0), &stop).unwrap();
+    let s = run(&mut hw, &mut ctl, &options(10.0), &stop);
     t.join().unwrap();
     assert_eq!(s.ending, Ending::Interrupted, "{s:?}");
     assert!(s.seconds < 5.0, "{s:?}");
-    assert_eq!(
-        hw.last_sent,
-        Some((LegEfforts::default(), LegEfforts::default()))
-    );
+    assert_eq!(hw.last_sent, Some(Vec::new()));
 }
