@@ -26,6 +26,11 @@ pub struct LoopOptions {
     pub lost_feedback_periods: u32,
     /// Stop after this long (`None`: until stopped).
     pub duration: Option<Duration>,
+    /// Stop once the controller has reached this touchdown (`None`: no limit).
+    pub until_step: Option<u64>,
+    /// Keep the period in real time (hardware); off, the loop runs as fast as the hardware
+    /// answers (the simulated robot in lockstep).
+    pub paced: bool,
 }
 
 impl Default for LoopOptions {
@@ -34,6 +39,8 @@ impl Default for LoopOptions {
             period: Duration::from_millis(1),
             lost_feedback_periods: 3,
             duration: None,
+            until_step: None,
+            paced: true,
         }
     }
 }
@@ -44,6 +51,9 @@ impl Default for LoopOptions {
 pub enum Ending {
     Duration,
     Interrupted,
+    Steps,
+    /// The hardware says the robot can go on no longer (the simulated walker fell or stands).
+    RobotEnded,
     LostFeedback,
     BadReading,
     BadEstimate,
@@ -71,8 +81,8 @@ pub struct LoopSummary {
 }
 
 /// Runs `controller` over `hardware` until one of the endings.
-pub fn run(
-    hardware: &mut impl Hardware,
+pub fn run<H: Hardware + ?Sized>(
+    hardware: &mut H,
     controller: &mut Controller,
     options: &LoopOptions,
     stop: &AtomicBool,
@@ -120,7 +130,12 @@ pub fn run(
                 );
             }
         }
-        if now > due + options.period {
+        if let Some(n) = options.until_step {
+            if controller.step_index() >= n {
+                break (Ending::Steps, format!("reached touchdown {n}"));
+            }
+        }
+        if options.paced && now > due + options.period {
             s.overruns += 1;
             due = now;
         }
@@ -143,10 +158,11 @@ pub fn run(
                         format!("no feedback for {missed} periods ({ms:.1} ms)"),
                     );
                 }
-                pace(&mut due, options.period);
+                pace(&mut due, options);
                 continue;
             }
             Err(HardwareError::BadReading(why)) => break (Ending::BadReading, why),
+            Err(HardwareError::Ended(why)) => break (Ending::RobotEnded, why),
             Err(e) => break (Ending::HardwareError, e.to_string()),
         };
         if let Some(what) = non_finite(&m) {
@@ -156,15 +172,16 @@ pub fn run(
             );
         }
         if event == Event::Touchdown {
+            // The controller chooses the step; the next tick reads the robot after the impact
+            // and commands the new swing (the modules hold the last command until then).
             let td = controller.touchdown(&m);
-            force.copy_from_slice(&td.force[..k]);
             if let Err(e) = hardware.touchdown(&td) {
                 break (Ending::HardwareError, e.to_string());
             }
             s.touchdowns += 1;
-        } else {
-            controller.tick(&m, &mut force);
+            continue;
         }
+        controller.tick(&m, &mut force);
         let q = controller.estimate();
         if !q.phi[..k].iter().chain(&q.dphi[..k]).all(|v| v.is_finite()) {
             break (
@@ -179,7 +196,7 @@ pub fn run(
             }
             Err(e) => break (Ending::HardwareError, e.to_string()),
         }
-        pace(&mut due, options.period);
+        pace(&mut due, options);
     };
     s.ending = ending;
     s.reason = reason;
@@ -211,9 +228,12 @@ fn non_finite(m: &Measurement) -> Option<&'static str> {
     }
 }
 
-/// Sleeps until the next due time (the loop keeps its own rate).
-fn pace(due: &mut Instant, period: Duration) {
-    *due += period;
+/// Sleeps until the next due time (the loop keeps its own rate), if paced.
+fn pace(due: &mut Instant, options: &LoopOptions) {
+    if !options.paced {
+        return;
+    }
+    *due += options.period;
     let now = Instant::now();
     if *due > now {
         std::thread::sleep(*due - now);

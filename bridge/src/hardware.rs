@@ -19,6 +19,9 @@ pub enum HardwareError {
     /// The hardware answered but a sensor the controller needs was missing or not finite.
     #[error("bad reading: {0}")]
     BadReading(String),
+    /// The robot can go on no longer (the simulated walker fell or stands).
+    #[error("{0}")]
+    Ended(String),
 }
 
 /// What a reading brought besides the measurement.
@@ -61,7 +64,8 @@ pub struct HebiHardware {
     feedback: GroupFeedback,
     imu: usize,
     contacts: [usize; 2],
-    start: Instant,
+    /// The robot clock's zero: the first reading (the controller starts at t = 0).
+    start: Option<Instant>,
     stance: Leg,
     /// Robot time of the last touchdown (or of the start), s.
     last_touchdown: f64,
@@ -126,7 +130,7 @@ impl HebiHardware {
             feedback: hebi.feedback(4),
             group,
             config: config.clone(),
-            start: Instant::now(),
+            start: None,
             stance: config.initial_stance,
             last_touchdown: 0.0,
             min_step_time: 0.1,
@@ -201,7 +205,7 @@ impl HebiHardware {
             };
         }
         Ok(Some(BodyReading {
-            t: self.start.elapsed().as_secs_f64(),
+            t: self.clock(),
             left,
             right,
             torso_angle,
@@ -209,6 +213,14 @@ impl HebiHardware {
             left_contact: contact[0],
             right_contact: contact[1],
         }))
+    }
+
+    /// Robot time, s: 0 at the first reading.
+    fn clock(&mut self) -> f64 {
+        self.start
+            .get_or_insert_with(Instant::now)
+            .elapsed()
+            .as_secs_f64()
     }
 
     /// The leg in stance now.
@@ -271,7 +283,7 @@ impl Hardware for HebiHardware {
 
     fn touchdown(&mut self, _touchdown: &Touchdown) -> Result<(), HardwareError> {
         self.stance = self.stance.other();
-        self.last_touchdown = self.start.elapsed().as_secs_f64();
+        self.last_touchdown = self.clock();
         Ok(())
     }
 

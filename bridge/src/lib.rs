@@ -10,9 +10,10 @@
 //! - [`config`]: the JSON5 file that says which module is which joint.
 //! - [`hardware`]: the interface the loop drives, and the HEBI modules (or imitation group)
 //!   behind it.
+//! - [`sim_hardware`]: the simulated robot behind the same interface.
 //! - [`control_loop`]: the loop itself, its pacing, its endings and its summary.
 //!
-//! Not yet (issue 13): the planner's topics over zenoh, and the simulated robot as hardware.
+//! Not yet (issue 13): the planner's topics over zenoh, and `footfall sim` running this loop.
 
 pub mod config;
 pub mod control_loop;
@@ -20,6 +21,7 @@ pub mod five_link;
 pub mod hardware;
 pub mod hebi;
 pub mod joints;
+pub mod sim_hardware;
 
 pub use config::{BridgeConfig, ConfigError};
 pub use five_link::{leg_efforts, BodyReading, Leg, LegEfforts, LegReading};

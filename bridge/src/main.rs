@@ -9,8 +9,13 @@ use anyhow::{bail, Context};
 use clap::{Parser, ValueEnum};
 use footfall_bridge::config::{BridgeConfig, THESIS_ROBOT};
 use footfall_bridge::control_loop::{run, LoopOptions};
-use footfall_bridge::hardware::HebiHardware;
+use footfall_bridge::hardware::{Hardware, HebiHardware};
+use footfall_bridge::sim_hardware::SimHardware;
 use footfall_bridge::{initial_pose, Hebi};
+use footfall_model::gait::starting_gait;
+use footfall_model::poincare::Settings;
+use footfall_model::ModelKind;
+use footfall_sim::{SensorNoise, World};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum HardwareKind {
@@ -18,23 +23,23 @@ enum HardwareKind {
     Hebi,
     /// HEBI's imitation group: the same code path through libhebi, without hardware.
     Imitation,
-    /// The simulated robot (not yet: `footfall sim` runs it in its own process today).
+    /// The simulated 5-link on flat ground, in real time (`footfall sim` still runs its own loop).
     Sim,
 }
 
-/// The robot-side process: the controller at feedback rate over the robot's HEBI actuators or
-/// HEBI's imitation group.
+/// The robot-side process: the controller at feedback rate over the robot's HEBI actuators,
+/// HEBI's imitation group or the simulated robot.
 #[derive(Parser, Debug)]
 #[command(
     name = "footfall-bridge",
     long_about = "The robot-side process: the footfall controller (EKF, step state machine, plan \
-execution, safe stop) at feedback rate over the 5-link robot's HEBI actuators, or over HEBI's \
-imitation group to run the same code without hardware. libhebi is loaded at run time from \
+execution, safe stop) at feedback rate over the 5-link robot's HEBI actuators, over HEBI's \
+imitation group to run the same code without hardware, or over the simulated 5-link on flat \
+ground in real time. libhebi is loaded at run time from \
 --libhebi, else FOOTFALL_LIBHEBI, else the system's loader (tools/libhebi.sh fetches it from the \
 hebi-py wheel). The command lifetime is always set, efforts are clamped to the configured limits, \
 and lost feedback, a bad reading, a non-finite estimate or Ctrl-C end the loop with zero effort \
-commanded.\n\nNot yet: the planner's topics (the controller walks its nominal gait), and the \
-simulated robot as hardware.\n\nExample: footfall-bridge --hardware imitation --seconds 3 --json"
+commanded.\n\nNot yet: the planner's topics (the controller walks its nominal gait).\n\nExample: footfall-bridge --hardware imitation --seconds 3 --json"
 )]
 struct Args {
     /// What to run over.
@@ -69,12 +74,23 @@ fn main() -> anyhow::Result<()> {
     let (mut controller, q0) =
         footfall_bridge::thesis_controller().context("setting up the 5-link controller")?;
     let hebi = || Hebi::load(args.libhebi.as_deref());
-    let mut hardware = match args.hardware {
-        HardwareKind::Hebi => HebiHardware::connect(&hebi()?, &config)?,
-        HardwareKind::Imitation => HebiHardware::imitation(&hebi()?, &config, initial_pose(&q0, config.initial_stance))?,
-        HardwareKind::Sim => bail!(
-            "--hardware sim is not there yet: the simulated robot runs its controller in footfall-sim (footfall sim)"
-        ),
+    let mut hardware: Box<dyn Hardware> = match args.hardware {
+        HardwareKind::Hebi => Box::new(HebiHardware::connect(&hebi()?, &config)?),
+        HardwareKind::Imitation => Box::new(HebiHardware::imitation(
+            &hebi()?,
+            &config,
+            initial_pose(&q0, config.initial_stance),
+        )?),
+        HardwareKind::Sim => {
+            let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default())?;
+            let world = World::new(walker, &gait.x, &gait.u)?;
+            Box::new(SimHardware::new(
+                world,
+                SensorNoise::default(),
+                1,
+                1.0 / config.loop_hz,
+            ))
+        }
     };
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
@@ -84,8 +100,9 @@ fn main() -> anyhow::Result<()> {
         period: Duration::from_secs_f64(1.0 / config.loop_hz),
         lost_feedback_periods: config.lost_feedback_periods,
         duration,
+        ..LoopOptions::default()
     };
-    let summary = run(&mut hardware, &mut controller, &options, &stop);
+    let summary = run(&mut *hardware, &mut controller, &options, &stop);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {

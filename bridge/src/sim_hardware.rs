@@ -1,0 +1,80 @@
+//! The simulated robot as hardware: the `sim` crate's ground-truth physics and sensors behind
+//! the same [`Hardware`] interface as the HEBI modules, so the loop that runs on the robot can
+//! run over the simulation. Read, controller, command, one control period of physics: the
+//! same order as [`footfall_sim::SimRobot::tick`], so both walk the same walk (a test checks
+//! it touchdown for touchdown).
+
+use std::time::Duration;
+
+use footfall_controller::{Measurement, Touchdown};
+use footfall_sim::{measure_into, Advance, SensorNoise, World};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::hardware::{Event, Hardware, HardwareError};
+
+/// The true world, its sensors, and the outcome of the last control period.
+pub struct SimHardware {
+    world: World,
+    noise: SensorNoise,
+    rng: ChaCha8Rng,
+    dt: f64,
+    last: Advance,
+}
+
+impl SimHardware {
+    /// `world` read through sensors with `noise` (a ChaCha8 stream seeded with `seed`, as the
+    /// sim's), advanced `dt` seconds per command.
+    pub fn new(world: World, noise: SensorNoise, seed: u64, dt: f64) -> SimHardware {
+        SimHardware {
+            world,
+            noise,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            dt,
+            last: Advance::Ran,
+        }
+    }
+
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+}
+
+impl Hardware for SimHardware {
+    /// Never waits: the simulation is as fast as its physics.
+    fn read(
+        &mut self,
+        _timeout: Duration,
+        m: &mut Measurement,
+    ) -> Result<Option<Event>, HardwareError> {
+        let event = match self.last {
+            Advance::Ran => Event::Tick,
+            Advance::Touchdown { .. } => Event::Touchdown,
+            Advance::Stood { t } => {
+                return Err(HardwareError::Ended(format!(
+                    "the walker stands (since t = {t:.3} s)"
+                )))
+            }
+            Advance::Fell(f) => return Err(HardwareError::Ended(format!("the walker fell: {f}"))),
+        };
+        measure_into(&self.world, &self.noise, &mut self.rng, m);
+        Ok(Some(event))
+    }
+
+    fn touchdown(&mut self, touchdown: &Touchdown) -> Result<(), HardwareError> {
+        self.world
+            .apply_impact(&touchdown.u)
+            .map_err(|e| HardwareError::Ended(format!("the impact map: {e}")))?;
+        self.last = Advance::Ran;
+        Ok(())
+    }
+
+    fn send(&mut self, force: &[f64]) -> Result<bool, HardwareError> {
+        self.last = self.world.advance(self.dt, force);
+        Ok(false)
+    }
+
+    fn stop(&mut self) -> Result<(), HardwareError> {
+        Ok(())
+    }
+}
