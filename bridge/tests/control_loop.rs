@@ -9,22 +9,11 @@ use std::time::Duration;
 use footfall_bridge::config::THESIS_ROBOT;
 use footfall_bridge::control_loop::{run, Ending, LoopOptions};
 use footfall_bridge::hardware::{Event, Hardware, HardwareError, HebiHardware};
-use footfall_bridge::{initial_pose, thesis_controller, BridgeConfig, Hebi, Leg, LibrarySource};
+use footfall_bridge::{initial_pose, thesis_controller, BridgeConfig, Leg};
 use footfall_controller::{Measurement, Touchdown};
 
-fn hebi() -> Hebi {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let out = std::process::Command::new(format!("{root}/tools/libhebi.sh"))
-        .output()
-        .expect("run tools/libhebi.sh");
-    assert!(
-        out.status.success(),
-        "fetching libhebi failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let path: std::path::PathBuf = String::from_utf8(out.stdout).unwrap().trim().into();
-    Hebi::load_from(LibrarySource::Flag(path)).unwrap()
-}
+mod common;
+use common::hebi;
 
 fn config() -> BridgeConfig {
     BridgeConfig::parse(THESIS_ROBOT, "thesis-robot.json5").unwrap()

@@ -3,24 +3,10 @@
 
 use std::time::Duration;
 
-use footfall_bridge::{Hebi, HebiError, JointCommand, JointConfig, LibrarySource, ModuleCommand};
+use footfall_bridge::{HebiError, JointCommand, JointConfig, ModuleCommand};
 
-fn libhebi() -> std::path::PathBuf {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let out = std::process::Command::new(format!("{root}/tools/libhebi.sh"))
-        .output()
-        .expect("run tools/libhebi.sh");
-    assert!(
-        out.status.success(),
-        "fetching libhebi failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap().trim().into()
-}
-
-fn hebi() -> Hebi {
-    Hebi::load_from(LibrarySource::Flag(libhebi())).expect("load libhebi")
-}
+mod common;
+use common::hebi;
 
 /// Sends `command`, then reads the imitation group's feedback for it.
 fn round_trip(
