@@ -67,6 +67,15 @@ pub enum Fall {
     NoTouchdown { t_max: f64 },
     /// The swing foot dropped into a gap below the height of its lips.
     FootInGap { x: f64 },
+    /// The hip's forward speed dropped below a planning margin (a walker that barely makes it
+    /// over its stance foot: a step a real robot does not complete reliably). Only a walker with
+    /// planning margins reports it; the physics never does.
+    Stalled { t: f64, speed: f64 },
+    /// The swing foot met the ground ahead of the stance foot without a clean touchdown: it came
+    /// down slower than a planning margin, or it was under the ground (from a scuff) and rising
+    /// or coming down slowly: a grazing contact whose place a millimetre moves by decimetres.
+    /// Only a walker with planning margins reports it.
+    Grazing { x: f64, descent: f64 },
 }
 
 impl std::fmt::Display for Fall {
@@ -82,6 +91,15 @@ impl std::fmt::Display for Fall {
                 )
             }
             Fall::FootInGap { x } => write!(f, "the swing foot fell into a gap at x = {x:.3} m"),
+            Fall::Stalled { t, speed } => write!(
+                f,
+                "the hip slowed to {speed:.3} m/s at t = {t:.3} s, below the planning margin"
+            ),
+            Fall::Grazing { x, descent } => write!(
+                f,
+                "the swing foot met the ground at x = {x:.3} m descending at {descent:.3} m/s, \
+                 below the planning margin"
+            ),
         }
     }
 }

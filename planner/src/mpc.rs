@@ -122,9 +122,11 @@ impl Mpc {
         cloud: &CostCloud,
         deadline: Option<Instant>,
     ) -> Result<Replan, PlanError> {
-        let physical = self.walker.on(terrain.clone());
+        // the step under way is predicted by the physics; the plan keeps the planning margins
+        let physical = self.walker.with_planning_margins(false).on(terrain.clone());
         let walker = self
             .walker
+            .with_planning_margins(true)
             .on(widen_gaps(terrain, self.settings.gap_margin_m));
         let nu = walker.nu();
         let mut warnings = Vec::new();

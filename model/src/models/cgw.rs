@@ -28,8 +28,8 @@ use super::reference::Reference;
 use super::{distal_impulse, plastic_touchdown, push_direction, FullState, ModelKind, Walker};
 use crate::ad::{c, wrap, Num};
 use crate::chain::{Chain, DhLink};
-use crate::terrain::Terrain;
-use crate::{ModelError, GRAVITY};
+use crate::terrain::{Ground, Terrain};
+use crate::{Fall, ModelError, GRAVITY};
 
 /// Physical parameters of the compass gait walker.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -77,7 +77,28 @@ pub struct CompassGait {
     terrain: Terrain,
     reference: Option<Arc<Reference>>,
     policy_u: Option<PolicyU>,
+    min_hip_speed: Option<f64>,
 }
+
+/// The hip's forward speed below which a planner's walker calls a step a stall, m/s
+/// ([`CompassGait::with_min_hip_speed`]). The nominal gait's hip never goes slower than about
+/// 0.45 m/s and the planned steps that walk in the sim stay above about 0.25 m/s; the steps that
+/// fell in the sim with fresh plans (issue 11, seeds 2 and 7 of the 100-course campaign) crept
+/// over the stance foot at 0.04-0.07 m/s, where a millimetre of estimate or a 1 ms control tick
+/// decides whether the swing foot ever lands.
+pub const PLANNING_MIN_HIP_SPEED_M_S: f64 = 0.15;
+
+/// The swing foot's downward speed at touchdown below which a planner's walker calls the
+/// contact a graze, m/s (set with the stall margin). Touchdowns of the walks that crossed come
+/// down at 0.4-0.7 m/s; the planned touchdowns that the sim missed (the foot landed elsewhere,
+/// in a gap, or not at all) came down at 0.03-0.11 m/s.
+pub const PLANNING_MIN_DESCENT_M_S: f64 = 0.2;
+
+/// How far above a gap's lips a planner's walker keeps its swing foot, m (set with the stall
+/// margin): lower is a fall into the gap. The straight-legged swing passes its lowest, within
+/// millimetres of the ground, from the stance foot to about 0.3 m ahead of it; the planned swings
+/// that cleared a gap there by a few millimetres dropped into it in the sim.
+pub const PLANNING_GAP_CLEARANCE_M: f64 = 0.01;
 
 /// Policy U of thesis (6.1), (6.2): PD on the inter-leg angle realized by computed torque.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -116,6 +137,7 @@ impl CompassGait {
             terrain,
             reference: None,
             policy_u: None,
+            min_hip_speed: None,
         })
     }
 
@@ -135,6 +157,28 @@ impl CompassGait {
     pub fn with_policy_u(mut self, policy: PolicyU) -> Self {
         self.policy_u = Some(policy);
         self
+    }
+
+    /// A planner's walker: a swing whose hip moves forward slower than `speed` (m/s) anywhere is
+    /// a fall ([`Fall::Stalled`]), so is a touchdown that comes down slower than
+    /// [`PLANNING_MIN_DESCENT_M_S`] ([`Fall::Grazing`]) and a swing foot less than
+    /// [`PLANNING_GAP_CLEARANCE_M`] above a gap's lips ([`Fall::FootInGap`]), so plans keep a margin from the steps
+    /// that barely make it over the stance foot or barely reach the ground. The physics (the
+    /// sim) has no such margins; `None` removes them.
+    pub fn with_min_hip_speed(mut self, speed: Option<f64>) -> Self {
+        self.min_hip_speed = speed;
+        self
+    }
+
+    pub fn min_hip_speed(&self) -> Option<f64> {
+        self.min_hip_speed
+    }
+
+    /// The swing foot's downward speed (m/s, positive down) with the stance foot pinned: both
+    /// links are a leg long and point along e(φ) = (-sin φ, cos φ).
+    pub fn foot_descent(&self, q: &FullState<f64>) -> f64 {
+        let l = self.params.leg_length();
+        l * (q.phi[0].sin() * q.dphi[0] + q.phi[1].sin() * q.dphi[1])
     }
 
     pub fn policy_u(&self) -> Option<&PolicyU> {
@@ -215,6 +259,42 @@ impl Walker for CompassGait {
     }
     fn min_step(&self) -> f64 {
         0.15 * self.params.leg_length()
+    }
+
+    /// With planning margins, a touchdown must come down at [`PLANNING_MIN_DESCENT_M_S`] or
+    /// faster; a slower contact does not count, and [`Walker::fall`] then reports the graze.
+    fn counts(&self, q: &FullState<f64>, _u: &[f64]) -> bool {
+        let p = self.chain.end_effector(q.base, &q.phi[..2]);
+        if p[0] - q.base[0] < self.min_step() {
+            return false;
+        }
+        self.min_hip_speed.is_none() || self.foot_descent(q) >= PLANNING_MIN_DESCENT_M_S
+    }
+
+    fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
+        super::physical_fall(self, t, q).or_else(|| {
+            let v_min = self.min_hip_speed?;
+            // the hip at a leg's length from the pinned stance foot along e(φ1) = (-sin, cos)
+            let speed = -self.params.leg_length() * q.phi[0].cos() * q.dphi[0];
+            if speed < v_min {
+                return Some(Fall::Stalled { t, speed });
+            }
+            let foot = self.chain.end_effector(q.base, &q.phi[..2]);
+            if let Ground::Gap { lip_z, .. } = self.terrain.ground(foot[0]) {
+                if foot[1] < lip_z + PLANNING_GAP_CLEARANCE_M {
+                    return Some(Fall::FootInGap { x: foot[0] });
+                }
+            }
+            // below the ground ahead of the stance foot, not a touchdown, and coming down slowly
+            // or rising: a graze (a scuff that goes on down fast is left to the physics)
+            let below = super::clearance(&self.terrain, foot) < 0.0;
+            let descent = self.foot_descent(q);
+            (below && foot[0] - q.base[0] >= self.min_step() && descent < PLANNING_MIN_DESCENT_M_S)
+                .then_some(Fall::Grazing {
+                    x: foot[0],
+                    descent,
+                })
+        })
     }
 
     fn unproject<T: Num>(&self, x: &[T], q: &mut FullState<T>) -> Result<(), ModelError> {

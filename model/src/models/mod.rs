@@ -188,17 +188,7 @@ pub trait Walker {
     fn min_step(&self) -> f64;
     /// A fall at this state: the hip below the ground, or the swing foot sunk into a gap.
     fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
-        let hip = self.chain().joint(q.base, &q.phi[..q.n], self.hip_joint());
-        if self.terrain().clearance(hip[0], hip[1]) < 0.0 {
-            return Some(Fall::HipBelowGround { t });
-        }
-        let foot = self.chain().end_effector(q.base, &q.phi[..q.n]);
-        if let Ground::Gap { lip_z, .. } = self.terrain().ground(foot[0]) {
-            if foot[1] < lip_z {
-                return Some(Fall::FootInGap { x: foot[0] });
-            }
-        }
-        None
+        physical_fall(self, t, q)
     }
 
     /// Checks on the controls against the post-impact state before the swing starts (the NIP's
@@ -213,6 +203,21 @@ pub trait Walker {
         ch.kinetic_energy([0.0; 2], &q.phi[..q.n], &q.dphi[..q.n])
             + ch.potential_energy(q.base, &q.phi[..q.n])
     }
+}
+
+/// The falls of the physics: the hip below the ground, or the swing foot sunk into a gap.
+pub fn physical_fall<W: Walker + ?Sized>(w: &W, t: f64, q: &FullState<f64>) -> Option<Fall> {
+    let hip = w.chain().joint(q.base, &q.phi[..q.n], w.hip_joint());
+    if w.terrain().clearance(hip[0], hip[1]) < 0.0 {
+        return Some(Fall::HipBelowGround { t });
+    }
+    let foot = w.chain().end_effector(q.base, &q.phi[..q.n]);
+    if let Ground::Gap { lip_z, .. } = w.terrain().ground(foot[0]) {
+        if foot[1] < lip_z {
+            return Some(Fall::FootInGap { x: foot[0] });
+        }
+    }
+    None
 }
 
 /// Ground height at a (generic) x: the piecewise-linear profile is exact to first order.
@@ -451,6 +456,19 @@ impl AnyWalker {
 }
 
 impl AnyWalker {
+    /// The walker a planner plans with: the CGW with its stall margin
+    /// ([`cgw::PLANNING_MIN_HIP_SPEED_M_S`]) when `on`, the physical walker otherwise. The other
+    /// models are unchanged.
+    pub fn with_planning_margins(&self, on: bool) -> AnyWalker {
+        match self {
+            AnyWalker::Cgw(w) => AnyWalker::Cgw(
+                w.clone()
+                    .with_min_hip_speed(on.then_some(cgw::PLANNING_MIN_HIP_SPEED_M_S)),
+            ),
+            other => other.clone(),
+        }
+    }
+
     /// The same walker (parameters, controller, reference gait) on another terrain.
     pub fn on(&self, terrain: Terrain) -> AnyWalker {
         match self {

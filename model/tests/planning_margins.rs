@@ -1,0 +1,143 @@
+//! The CGW's planning margins (issue 11): a planner's walker calls a step that crawls over the
+//! stance foot a stall and a touchdown that barely reaches the ground a graze; the physics is
+//! unchanged.
+
+use footfall_model::gait::starting_gait;
+use footfall_model::models::cgw::{PLANNING_MIN_DESCENT_M_S, PLANNING_MIN_HIP_SPEED_M_S};
+use footfall_model::poincare::{step, trajectory, Settings, StepData};
+use footfall_model::{AnyWalker, Fall, ModelError, ModelKind, Walker};
+
+/// The planner's CGW on flat ground (the campaign's planner: slope 0).
+fn flat_cgw() -> (AnyWalker, Vec<f64>, Vec<f64>) {
+    let (w, gait) = starting_gait(ModelKind::Cgw, 0.0, &Settings::default()).unwrap();
+    (w, gait.x, gait.u)
+}
+
+/// The slowest forward hip speed over a physical step, whether it walked, and whether the swing
+/// foot skimmed under the ground ahead of the shortest step, coming down slower than the
+/// margin or rising, before it touched down.
+fn slowest_hip(w: &AnyWalker, x: &[f64], u: &[f64]) -> (f64, bool, bool) {
+    let s = Settings::default();
+    let mut v_min = f64::INFINITY;
+    let mut skims = false;
+    let r = trajectory(w, x, u, &s.tol, &mut |_, q, _| {
+        v_min = v_min.min(-q.phi[0].cos() * q.dphi[0]);
+        let foot = w.chain().end_effector(q.base, &q.phi[..q.n]);
+        let below = w.terrain().clearance(foot[0], foot[1]) < -1e-9;
+        let slow = match w {
+            AnyWalker::Cgw(c) => c.foot_descent(q) < PLANNING_MIN_DESCENT_M_S,
+            _ => unreachable!(),
+        };
+        skims |= below && slow && foot[0] - q.base[0] >= w.min_step();
+    });
+    (v_min, r.is_ok(), skims)
+}
+
+#[test]
+fn margins_leave_the_nominal_step_alone() {
+    let (w, x, u) = flat_cgw();
+    let m = w.with_planning_margins(true);
+    let s = Settings::default();
+    let (mut a, mut b) = (StepData::new(&w), StepData::new(&m));
+    step(&w, &mut a, &x, &u, None, &s).unwrap();
+    step(&m, &mut b, &x, &u, None, &s).unwrap();
+    assert_eq!(a.x_next, b.x_next);
+    assert_eq!(a.t_c, b.t_c);
+    // and the nominal step keeps its distance from both margins
+    let (v, ok, skims) = slowest_hip(&w, &x, &u);
+    assert!(!skims);
+    assert!(
+        ok && v > 2.0 * PLANNING_MIN_HIP_SPEED_M_S,
+        "slowest hip {v}"
+    );
+}
+
+#[test]
+fn a_braked_step_is_a_stall_exactly_when_its_hip_crawls() {
+    let (w, x, u) = flat_cgw();
+    let m = w.with_planning_margins(true);
+    let s = Settings::default();
+    let mut stalls = 0;
+    for i in 0..30 {
+        // brake with the front toe, push less with the rear
+        let mut ub = u.clone();
+        ub[0] = 0.1 * i as f64;
+        ub[1] = u[1] * (1.0 - 0.02 * i as f64);
+        let (v_min, walks, _) = slowest_hip(&w, &x, &ub);
+        let mut d = StepData::new(&m);
+        match step(&m, &mut d, &x, &ub, None, &s) {
+            Err(ModelError::Fell(Fall::Stalled { speed, .. })) => {
+                assert!(speed < PLANNING_MIN_HIP_SPEED_M_S, "{speed}");
+                assert!(v_min < PLANNING_MIN_HIP_SPEED_M_S, "i {i}: {v_min}");
+                stalls += 1;
+            }
+            Err(ModelError::Fell(f)) => assert!(!walks || matches!(f, Fall::Grazing { .. })),
+            Err(e) => panic!("i {i}: {e}"),
+            Ok(_) => {
+                assert!(walks);
+                assert!(v_min >= PLANNING_MIN_HIP_SPEED_M_S, "i {i}: {v_min}");
+                let descent = match &m {
+                    AnyWalker::Cgw(c) => c.foot_descent(&d.q_minus),
+                    _ => unreachable!(),
+                };
+                assert!(descent >= PLANNING_MIN_DESCENT_M_S, "i {i}: {descent}");
+            }
+        }
+    }
+    assert!(stalls > 0, "no brake made the hip crawl");
+}
+
+#[test]
+fn a_recorded_step_that_crept_over_its_stance_foot_is_a_stall() {
+    // issue 11's campaign, seed 2, touchdown 7 (flat ground under it): it walked in the
+    // planner's model, a 0.155 m step after the hip crept over the stance foot, and fell in the sim
+    let (w, _, _) = flat_cgw();
+    let m = w.with_planning_margins(true);
+    let s = Settings::default();
+    let x = [0.0, 0.7094, -1.6387, 0.6210];
+    let u = [0.1406, 6.7449, 0.0019, 4.4596, 0.0016, 5.8153];
+    let mut d = StepData::new(&w);
+    step(&w, &mut d, &x, &u, None, &s).unwrap();
+    let (v_min, _, _) = slowest_hip(&w, &x, &u);
+    assert!(v_min < PLANNING_MIN_HIP_SPEED_M_S, "slowest hip {v_min}");
+    let mut dm = StepData::new(&m);
+    let e = step(&m, &mut dm, &x, &u, None, &s).unwrap_err();
+    assert!(matches!(e, ModelError::Fell(Fall::Stalled { .. })), "{e}");
+}
+
+#[test]
+fn a_touchdown_is_a_graze_exactly_when_the_foot_comes_down_slowly() {
+    let (w, x, u) = flat_cgw();
+    let m = w.with_planning_margins(true);
+    let s = Settings::default();
+    let (mut grazes, mut clean) = (0, 0);
+    for i in 0..41 {
+        // pushes from 6 to 10 N s with the rear toe
+        let mut up = u.clone();
+        up[1] = 6.0 + 0.1 * i as f64;
+        let mut d = StepData::new(&w);
+        if step(&w, &mut d, &x, &up, None, &s).is_err() {
+            continue;
+        }
+        let descent = match &w {
+            AnyWalker::Cgw(c) => c.foot_descent(&d.q_minus),
+            _ => unreachable!(),
+        };
+        let (v_min, _, skims) = slowest_hip(&w, &x, &up);
+        let mut dm = StepData::new(&m);
+        let r = step(&m, &mut dm, &x, &up, None, &s);
+        let clean_touchdown = descent >= PLANNING_MIN_DESCENT_M_S && !skims;
+        if clean_touchdown && v_min >= PLANNING_MIN_HIP_SPEED_M_S {
+            r.unwrap();
+            assert_eq!(dm.x_next, d.x_next);
+            clean += 1;
+        } else if v_min >= PLANNING_MIN_HIP_SPEED_M_S {
+            // the physical touchdown is a graze or follows a skim under the ground ahead: the
+            // planner's walker does not count it
+            let e = r.unwrap_err();
+            assert!(matches!(e, ModelError::Fell(Fall::Grazing { .. })), "{e}");
+            grazes += 1;
+        }
+    }
+    assert!(clean > 0 && grazes > 0, "clean {clean}, grazes {grazes}");
+}
