@@ -96,9 +96,11 @@ pub const PLANNING_MIN_DESCENT_M_S: f64 = 0.2;
 
 /// How far above a gap's lips a planner's walker keeps its swing foot, m (set with the stall
 /// margin): lower is a fall into the gap. The straight-legged swing passes its lowest, within
-/// millimetres of the ground, from the stance foot to about 0.3 m ahead of it; the planned swings
-/// that cleared a gap there by a few millimetres dropped into it in the sim.
-pub const PLANNING_GAP_CLEARANCE_M: f64 = 0.01;
+/// millimetres of the ground, from the stance foot to about 0.3 m ahead of it. 0: at 1 cm the
+/// seeder found no plan before many gaps (issue 11 campaign, seeds 1-22: 6 safe stops and a fall
+/// from a capture step next to a gap, against 1 and 1 without it), so the swing over a gap keeps
+/// only the physics' condition.
+pub const PLANNING_GAP_CLEARANCE_M: f64 = 0.0;
 
 /// Policy U of thesis (6.1), (6.2): PD on the inter-leg angle realized by computed torque.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
