@@ -29,8 +29,8 @@ pub mod terrain_cost;
 
 pub use problem::{Cost, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights};
 pub use slq::{
-    solve, solve_constrained, solve_warm, Bounds, IterationLog, SectionConstraint, SlqOptions,
-    SlqSolution, Status,
+    solve, solve_constrained, solve_seeded, solve_warm, Bounds, IterationLog, SectionConstraint,
+    SlqOptions, SlqSolution, Status,
 };
 
 /// Everything that can go wrong in the planner. Outcomes of a solve (converged, line search
@@ -45,4 +45,8 @@ pub enum PlanError {
     Qp(#[from] qp::QpError),
     #[error("terrain cost: {0}")]
     TerrainCost(#[from] terrain_cost::CostError),
+    /// A solve's deadline left no time for the next evaluation of P. Internal to the solver:
+    /// [`slq::solve`] ends with [`Status::Deadline`] and the best iterate instead.
+    #[error("the solve's deadline left no time for another step")]
+    Deadline,
 }

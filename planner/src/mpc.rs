@@ -9,19 +9,26 @@
 //! 3. SLQ over N steps from x_{n+1}, within a deadline: past it the best iterate is returned;
 //!    a seed that SLQ cannot improve is returned as it is. Something is always returned.
 //!
+//! The replan is warm when the previous plan still applies (it was made for the touchdowns
+//! from n on and its remaining steps seed this one, over ground perceived the same): SLQ then
+//! reuses that plan's A_n, B_n for the steps that start within [`MpcSettings::reuse_tol`] of
+//! where they were computed ([`slq::solve_seeded`]), and linearizes only the others (at least
+//! the new last step). With a deadline, the energy-method seeder gets an evaluation budget from
+//! the time left, so that it cannot hold the plan back past the deadline.
+//!
 //! No I/O: the planner node feeds it messages and publishes what it returns.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use footfall_model::gait::Gait;
 use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
 use footfall_model::terrain::Terrain;
-use footfall_model::{AnyWalker, Walker};
+use footfall_model::{AnyWalker, ModelKind, Walker};
 use nalgebra::DVector;
 
 use crate::foothold_problem::{foothold_problem, FootholdSettings};
 use crate::seed::{seed_horizon, SeedError, SeedSettings};
-use crate::slq::{self, SlqSolution, Status};
+use crate::slq::{self, SlqSolution, Status, WarmStart};
 use crate::terrain_cost::CostCloud;
 use crate::PlanError;
 
@@ -35,7 +42,24 @@ pub struct MpcSettings {
     /// Gaps are planned as this much wider on each side, m: footholds keep clear of the lips by
     /// more than the robot's execution error.
     pub gap_margin_m: f64,
+    /// Warm start: reuse the previous plan's A_n, B_n where it still applies (see the module
+    /// docs); `false`: every replan linearizes all N steps afresh.
+    pub warm_start: bool,
+    /// How far a step may start from where the previous plan's A, B were computed for a warm
+    /// start to reuse them ([`slq::SlqOptions::reuse_tol`]); `None`: [`default_reuse_tol`].
+    pub reuse_tol: Option<f64>,
 }
+
+/// How far the ground may differ between the previous plan's terrain and the one seen now, m,
+/// for that plan's linearization of a step over it to be reused.
+const SAME_GROUND_M: f64 = 1e-3;
+
+/// SLQ stops this long before the replan's deadline: for what follows it here and in the
+/// planner node (the gap check, the plan message) and the scheduler's jitter on a loaded machine.
+const DEADLINE_MARGIN: Duration = Duration::from_millis(5);
+
+/// With a deadline, the share of the time left that the seeder may take.
+const SEED_SHARE_OF_DEADLINE: f64 = 0.4;
 
 impl Default for MpcSettings {
     fn default() -> Self {
@@ -44,6 +68,8 @@ impl Default for MpcSettings {
             method: JacobianMethod::Analytic,
             max_iterations: 20,
             gap_margin_m: 0.05,
+            warm_start: true,
+            reuse_tol: None,
         }
     }
 }
@@ -63,6 +89,42 @@ pub struct Replan {
     /// previous plan kept (the robot continues it), or it has no steps at all (no plan walks in
     /// the planner's model: the robot stops rather than execute a seed that falls).
     pub continued_reason: Option<String>,
+    /// Where the replan's time went and what it reused.
+    pub timing: ReplanTiming,
+}
+
+/// The default [`MpcSettings::reuse_tol`] of a model: how far (in section coordinates: m, rad,
+/// rad/s) a step may start from where the previous plan's A, B were computed for the replan to
+/// reuse them. Chosen where the replan stays within `planner/tests/mpc_warm.rs`'s tolerance of
+/// the fresh linearization's (5 mm, 0.1 % of the cost): the 5-link's Jacobians vary slowly (at
+/// 0.1, 5 cm off the prediction, its plans agree within 1e-6 m); the CGW's, driven by its toe
+/// impulses, less so (at 0.1 it took more iterations and ended elsewhere).
+pub fn default_reuse_tol(kind: ModelKind) -> f64 {
+    match kind {
+        ModelKind::FiveLink => 0.1,
+        ModelKind::Cgw | ModelKind::Nip => 0.02,
+    }
+}
+
+/// Where a replan's time went.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReplanTiming {
+    /// Predicting the next touchdown, s.
+    pub predict_s: f64,
+    /// Stitching and checking the seed (the energy method), s.
+    pub seed_s: f64,
+    /// Evaluations of P the seeder spent on new steps, and its budget.
+    pub seed_rollouts: usize,
+    pub seed_budget: usize,
+    /// SLQ, s.
+    pub solve_s: f64,
+    /// Steps of the seed's rollout that reused the previous plan's A, B (0: a cold start).
+    pub reused_linearizations: usize,
+    /// max |x_{n+1} - x*_1| over the section coordinates: the predicted next touchdown against
+    /// the previous plan's (`None` without a previous plan for it).
+    pub prediction_error: Option<f64>,
+    /// Leading steps over ground perceived as the previous plan saw it (those may reuse).
+    pub same_ground_steps: usize,
 }
 
 impl Replan {
@@ -83,6 +145,8 @@ pub struct Mpc {
     gait: Gait,
     settings: MpcSettings,
     last: Option<(u64, SlqSolution)>,
+    /// The terrain the last plan was made on (gaps widened).
+    last_terrain: Option<Terrain>,
     data: StepData,
 }
 
@@ -94,6 +158,7 @@ impl Mpc {
             gait,
             settings,
             last: None,
+            last_terrain: None,
             data,
         }
     }
@@ -122,6 +187,8 @@ impl Mpc {
         cloud: &CostCloud,
         deadline: Option<Instant>,
     ) -> Result<Replan, PlanError> {
+        let started = Instant::now();
+        let mut timing = ReplanTiming::default();
         let physical = self.walker.on(terrain.clone());
         let walker = self
             .walker
@@ -138,6 +205,9 @@ impl Mpc {
             &Settings::default(),
         )?;
         let x1 = DVector::from_column_slice(&self.data.x_next);
+        let one_step = started.elapsed();
+        timing.predict_s = one_step.as_secs_f64();
+        let seeding = Instant::now();
         // 2. the stitched seed: the previous plan's remaining controls, then the energy method
         //    (6.2) for the steps beyond it, over the terrain as perceived now
         let n_steps = self.settings.steps;
@@ -156,12 +226,23 @@ impl Mpc {
             }
         }
         let nominal = DVector::from_column_slice(&self.gait.u);
-        let ss = SeedSettings::for_gait(&walker, &self.gait);
+        let mut ss = SeedSettings::for_gait(&walker, &self.gait);
+        let full_budget = ss.max_rollouts;
+        let budget = |ss: &mut SeedSettings| {
+            if let Some(d) = deadline {
+                ss.max_rollouts = seed_budget(d, one_step, full_budget);
+            }
+            ss.max_rollouts
+        };
+        timing.seed_budget = budget(&mut ss);
         let x1s = x1.as_slice().to_vec();
         // how many of the previous plan's remaining steps still walk on the terrain seen now
         let mut prefix_walks = prefix.len();
         let (seed, stitched) = match seed_horizon(&walker, &x1s, &prefix, n_steps, &ss) {
-            Ok(s) => (s.controls(), prefix.len()),
+            Ok(s) => {
+                timing.seed_rollouts = s.rollouts;
+                (s.controls(), prefix.len())
+            }
             Err(e) => {
                 if let SeedError::PrefixFalls { step, .. } = &e {
                     prefix_walks = *step;
@@ -172,10 +253,14 @@ impl Mpc {
                     warnings.push(format!(
                         "the previous plan does not walk on the terrain seen now ({e}); reseeded"
                     ));
+                    timing.seed_budget = budget(&mut ss);
                     seed_horizon(&walker, &x1s, &[], n_steps, &ss)
                 };
                 match fresh {
-                    Ok(s) => (s.controls(), 0),
+                    Ok(s) => {
+                        timing.seed_rollouts = s.rollouts;
+                        (s.controls(), 0)
+                    }
                     Err(e) => {
                         warnings.push(format!("no energy-method seed ({e}); seeded with the gait"));
                         (vec![nominal.clone(); n_steps], 0)
@@ -183,22 +268,61 @@ impl Mpc {
                 }
             }
         };
-        // 3. SLQ from x_{n+1}
+        timing.seed_s = seeding.elapsed().as_secs_f64();
+        // 3. SLQ from x_{n+1}, warm when the previous plan applies: it covers the touchdowns
+        //    from n+1 on, its remaining steps are this seed's prefix, and the ground under the
+        //    steps it linearized is the same
+        let planned_on = walker.terrain().clone();
+        let mut warm = None;
+        if let Some((f, prev)) = &self.last {
+            let shift = first.saturating_sub(*f) as usize;
+            if *f < first && shift < prev.x.len() {
+                let e = x1
+                    .iter()
+                    .zip(prev.x[shift].iter())
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                timing.prediction_error = Some(e);
+            }
+            if let Some(old) = &self.last_terrain {
+                if self.settings.warm_start && *f < first && stitched > 0 {
+                    let steps = same_ground_steps(old, &planned_on, prev, shift);
+                    timing.same_ground_steps = steps;
+                    warm = Some(WarmStart {
+                        previous: prev,
+                        shift,
+                        steps,
+                    });
+                }
+            }
+        }
         let mut ws = FootholdSettings::for_model(walker.kind(), n_steps, x1[0]);
         ws.steps = n_steps;
-        let gaps = walker.terrain().gaps.clone();
+        let gaps = planned_on.gaps.clone();
         let mut problem = foothold_problem(walker, &self.gait, cloud, &ws, self.settings.method)?;
         problem.x0 = x1.clone();
         problem.options.max_iterations = self.settings.max_iterations;
-        problem.options.deadline = deadline;
+        problem.options.deadline = deadline.map(|d| d - DEADLINE_MARGIN);
+        problem.options.reuse_tol = self
+            .settings
+            .reuse_tol
+            .unwrap_or_else(|| default_reuse_tol(self.walker.kind()));
         debug_assert!(seed.iter().all(|u| u.len() == nu));
-        let mut plan = slq::solve(
+        let solving = Instant::now();
+        let mut plan = slq::solve_seeded(
             &mut problem.model,
             &problem.cost,
             &problem.x0,
             &seed,
             &problem.options,
+            &[],
+            warm,
         )?;
+        timing.solve_s = solving.elapsed().as_secs_f64();
+        if warm.is_some() {
+            if let Some(l) = plan.log.first() {
+                timing.reused_linearizations = n_steps.saturating_sub(l.linearizations);
+            }
+        }
         // the step after the horizon is not rolled out: a last foothold just past a gap would
         // drop that swing into it, too late to replan (the seeder keeps its footholds clear)
         if !matches!(plan.status, Status::Infeasible(_)) {
@@ -231,6 +355,7 @@ impl Mpc {
                         stitched_steps: 0,
                         continued_reason: Some(with_seed_warnings(reason, &warnings)),
                         warnings,
+                        timing,
                     });
                 }
             }
@@ -249,17 +374,61 @@ impl Mpc {
                 stitched_steps: 0,
                 continued_reason: Some(with_seed_warnings(reason, &warnings)),
                 warnings,
+                timing,
             });
         }
         self.last = Some((first, plan.clone()));
+        self.last_terrain = Some(planned_on);
         Ok(Replan {
             first_step: first,
             plan,
             stitched_steps: stitched,
             warnings,
             continued_reason: None,
+            timing,
         })
     }
+}
+
+/// The seeder's budget of evaluations of P with a `deadline`: its share of the time left, at
+/// `one_step` per evaluation, at most `full` (and at least one step of the lookahead's three).
+fn seed_budget(deadline: Instant, one_step: Duration, full: usize) -> usize {
+    let left = deadline
+        .saturating_duration_since(Instant::now())
+        .as_secs_f64();
+    let each = one_step.as_secs_f64().max(1e-6);
+    ((SEED_SHARE_OF_DEADLINE * left / each) as usize).clamp(3, full.max(3))
+}
+
+/// How many leading steps of the new horizon (step i is the previous plan's step i + `shift`)
+/// walk over ground that is the same, within [`SAME_GROUND_M`], on the terrain the previous plan
+/// was made on (`old`) and on the one seen now: from behind the swing foot's lift-off to past
+/// its touchdown, heights sampled every 5 mm and gaps where they were.
+fn same_ground_steps(old: &Terrain, now: &Terrain, prev: &SlqSolution, shift: usize) -> usize {
+    if old.slope != now.slope {
+        return 0;
+    }
+    let same_at = |x: f64| {
+        let in_gap =
+            |t: &Terrain| matches!(t.ground(x), footfall_model::terrain::Ground::Gap { .. });
+        in_gap(old) == in_gap(now) && (old.height(x) - now.height(x)).abs() <= SAME_GROUND_M
+    };
+    let mut steps = 0;
+    for j in shift..prev.u.len() {
+        let (from, to) = (
+            prev.x[j][0] - 0.1,
+            prev.x[j + 1][0] + prev.x[j + 1][1] + 0.1,
+        );
+        if !(from.is_finite() && to.is_finite()) || to < from {
+            break;
+        }
+        let samples = ((to - from) / 0.005).ceil() as usize;
+        if !(0..=samples).all(|k| same_at(from + (to - from) * k as f64 / samples as f64)) {
+            break;
+        }
+        steps += 1;
+    }
+    steps
 }
 
 /// Why a planned touchdown (after the first, which is already on its way) leaves the next swing

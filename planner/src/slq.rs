@@ -14,7 +14,7 @@
 //! gains solve the reduced system), so every returned plan satisfies its bounds. With no bound
 //! active nothing changes: the result is the unconstrained SLQ bit for bit.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use nalgebra::{DMatrix, DVector};
 
@@ -25,9 +25,11 @@ mod backward;
 mod linearize;
 #[cfg(test)]
 mod tests;
+mod warm;
 
 use backward::backward_pass;
 use linearize::Counting;
+pub use warm::WarmStart;
 
 /// A constraint g_n(x) ≤ 0 on the section state x_n, n = 1..N (App. A.1; the energy method puts
 /// the curve of capture here, 8.2). It is enforced to first order on the control that leads to
@@ -81,6 +83,11 @@ pub struct SlqOptions {
     /// from the sim and controller of the same session.
     #[serde(skip)]
     pub threads: usize,
+    /// A warm start ([`solve_seeded`]) reuses a previous plan's A_n, B_n for a step whose state
+    /// is within this of where they were computed (each component, absolutely) and whose
+    /// controls are within it relative to max(1, |u|); 0 reuses only at bit-identical inputs,
+    /// which keeps the plan bit-identical to a cold solve from the same seed. See `slq/warm.rs`.
+    pub reuse_tol: f64,
 }
 
 impl Default for SlqOptions {
@@ -97,6 +104,7 @@ impl Default for SlqOptions {
             bounds: None,
             deadline: None,
             threads: 1,
+            reuse_tol: 0.0,
         }
     }
 }
@@ -187,6 +195,10 @@ pub struct SlqSolution {
     /// The linearization A_n, B_n along x*, u* (what a warm start reuses).
     pub a: Vec<DMatrix<f64>>,
     pub b: Vec<DMatrix<f64>>,
+    /// The (x, u) each A_n, B_n was computed at: (x*_n, u*_n), or a nearby point of an earlier
+    /// plan where a warm start reused its Jacobians ([`SlqOptions::reuse_tol`]).
+    #[serde(skip)]
+    pub linearized_at: Vec<(DVector<f64>, DVector<f64>)>,
 }
 
 impl SlqSolution {
@@ -210,6 +222,8 @@ struct Rollout {
     u: Vec<DVector<f64>>,
     a: Vec<DMatrix<f64>>,
     b: Vec<DMatrix<f64>>,
+    /// Where each A_n, B_n was computed; empty: at the rollout's own (x_n, u_n).
+    at: Vec<(DVector<f64>, DVector<f64>)>,
     t_c: Vec<f64>,
     energy: Vec<f64>,
     cost: f64,
@@ -293,15 +307,38 @@ pub fn solve_warm<M: StepModel>(
         ));
     }
     let seed = previous.shifted_controls();
-    solve_from(
+    let warm = WarmStart {
+        previous,
+        shift: 1,
+        steps: usize::MAX,
+    };
+    solve_seeded(
         model,
         cost,
         &previous.x[1],
         &seed,
         opts,
         constraints,
-        Some(previous),
+        Some(warm),
     )
+}
+
+/// [`solve_constrained`] from the seed `u_init`, reusing the linearization of a previous plan
+/// where the seed's rollout passes where it was computed (within [`SlqOptions::reuse_tol`]; see
+/// [`WarmStart`]). The receding-horizon planner's replan ([`crate::mpc`]): the seed is the
+/// previous plan's remaining controls, stitched to new ones, from the predicted next touchdown.
+/// A `warm` without a linearization is ignored (a cold solve).
+pub fn solve_seeded<M: StepModel>(
+    model: &mut M,
+    cost: &Cost,
+    x0: &DVector<f64>,
+    u_init: &[DVector<f64>],
+    opts: &SlqOptions,
+    constraints: &[&dyn SectionConstraint],
+    warm: Option<WarmStart<'_>>,
+) -> Result<SlqSolution, PlanError> {
+    let warm = warm.filter(|w| w.usable());
+    solve_from(model, cost, x0, u_init, opts, constraints, warm)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -312,7 +349,7 @@ fn solve_from<M: StepModel>(
     u_init: &[DVector<f64>],
     opts: &SlqOptions,
     constraints: &[&dyn SectionConstraint],
-    previous: Option<&SlqSolution>,
+    warm: Option<WarmStart<'_>>,
 ) -> Result<SlqSolution, PlanError> {
     let start = Instant::now();
     let n = cost.horizon();
@@ -324,8 +361,8 @@ fn solve_from<M: StepModel>(
     let mut eval = StepEval::new(model.nx(), model.nu());
     let model = &mut Counting::new(model, opts.threads, n);
     // steps 1-3: the seed's rollout, linearization and cost
-    let first = match previous {
-        Some(p) => shifted_rollout(model, cost, x0, &u0, p, &mut eval),
+    let first = match warm {
+        Some(w) => warm::shifted_rollout(model, cost, x0, &u0, w, opts.reuse_tol, &mut eval),
         None => rollout(model, cost, x0, &u0, None, 1.0, opts, true, &mut eval),
     };
     let mut cur = match first {
@@ -355,13 +392,21 @@ fn solve_from<M: StepModel>(
     // Whether the line search has rejected every step since the last accepted one: μ then grows
     // until u_ff is tiny, which is not convergence.
     let mut rejected = false;
+    // Past the seed's rollout, no evaluation of P starts that would end after the deadline less
+    // the time of a backward pass (for the returned gains): the solve returns by the deadline
+    // with the best linearized iterate, not one iteration after it.
+    if let Some(d) = opts.deadline {
+        model.arm(d, Duration::ZERO);
+    }
     for it in 1..=opts.max_iterations {
-        if opts.deadline.is_some_and(|d| Instant::now() >= d) {
+        // no time left for a backward pass and a trial rollout
+        if opts.deadline.is_some_and(|d| Instant::now() >= d) || model.out_of_time(n, false) {
             status = Status::Deadline;
             break;
         }
         // step 4, with the regularization schedule when H is not positive definite
         let mu_before = mu;
+        let backward_started = Instant::now();
         let gains = loop {
             match backward_pass(cost, &cur, mu, opts, constraints)? {
                 Some(g) => break Some(g),
@@ -369,6 +414,9 @@ fn solve_from<M: StepModel>(
                 None => break None,
             }
         };
+        if let Some(d) = opts.deadline {
+            model.arm(d, backward_started.elapsed());
+        }
         let Some(gains) = gains else {
             status = Status::LineSearchFailed;
             break;
@@ -389,7 +437,29 @@ fn solve_from<M: StepModel>(
             break;
         }
         // steps 5-6
-        match line_search(model, cost, x0, &cur, &gains, opts, constraints, &mut eval)? {
+        let (found, out_of_time) =
+            line_search(model, cost, x0, &cur, &gains, opts, constraints, &mut eval)?;
+        match found {
+            Some((next, alpha)) if out_of_time => {
+                // the best linearized trial by the deadline
+                cur = next;
+                log.push(log_line(
+                    it,
+                    &cur,
+                    cost,
+                    (gains.uff_norm, alpha, mu),
+                    model,
+                    start,
+                ));
+                last_gains = Some(gains);
+                status = Status::Deadline;
+                break;
+            }
+            None if out_of_time => {
+                last_gains = Some(gains);
+                status = Status::Deadline;
+                break;
+            }
             Some((next, alpha)) => {
                 rejected = false;
                 let improvement = (cur.cost - next.cost) / cur.cost.abs().max(1.0);
@@ -430,8 +500,14 @@ fn solve_from<M: StepModel>(
     };
     let footholds = (1..=n).map(|i| cost.foothold.dot(&cur.x[i])).collect();
     let constraint_violation = violation(constraints, &cur.x);
+    let linearized_at = if cur.at.is_empty() {
+        cur.x.iter().cloned().zip(cur.u.iter().cloned()).collect()
+    } else {
+        std::mem::take(&mut cur.at)
+    };
     Ok(SlqSolution {
         constraint_violation,
+        linearized_at,
         a: std::mem::take(&mut cur.a),
         b: std::mem::take(&mut cur.b),
         footholds,
@@ -515,6 +591,7 @@ fn infeasible(
         constraint_violation: 0.0,
         a: vec![],
         b: vec![],
+        linearized_at: vec![],
         log: vec![],
         solve_time_s: start.elapsed().as_secs_f64(),
     }
@@ -560,6 +637,7 @@ fn rollout<M: StepModel>(
         u: Vec::with_capacity(n),
         a: Vec::with_capacity(n),
         b: Vec::with_capacity(n),
+        at: Vec::new(),
         t_c: Vec::with_capacity(n),
         energy: Vec::with_capacity(n),
         cost: 0.0,
@@ -592,48 +670,6 @@ fn rollout<M: StepModel>(
     Ok(r)
 }
 
-/// The seed's rollout for a warm start: steps whose state and control are bit-identical to
-/// step n+1 of the previous plan take that step's result and linearization; the rest are stepped.
-fn shifted_rollout<M: StepModel>(
-    model: &mut M,
-    cost: &Cost,
-    x0: &DVector<f64>,
-    u: &[DVector<f64>],
-    previous: &SlqSolution,
-    eval: &mut StepEval,
-) -> Result<Rollout, PlanError> {
-    let n = u.len();
-    let mut r = Rollout {
-        x: vec![x0.clone()],
-        u: u.to_vec(),
-        a: Vec::with_capacity(n),
-        b: Vec::with_capacity(n),
-        t_c: Vec::with_capacity(n),
-        energy: Vec::with_capacity(n),
-        cost: 0.0,
-    };
-    for i in 0..n {
-        let j = i + 1;
-        let same = j < previous.u.len() && r.x[i] == previous.x[j] && u[i] == previous.u[j];
-        if same {
-            r.x.push(previous.x[j + 1].clone());
-            r.a.push(previous.a[j].clone());
-            r.b.push(previous.b[j].clone());
-            r.t_c.push(previous.step_period[j]);
-            r.energy.push(previous.energy[j]);
-        } else {
-            model.step(&r.x[i], &u[i], true, eval)?;
-            r.x.push(eval.x_next.clone());
-            r.a.push(eval.a.clone());
-            r.b.push(eval.b.clone());
-            r.t_c.push(eval.t_c);
-            r.energy.push(eval.energy);
-        }
-    }
-    r.cost = cost.total(&r.x, &r.u);
-    Ok(r)
-}
-
 /// Worst violation of the section constraints along a trajectory.
 fn violation(constraints: &[&dyn SectionConstraint], xs: &[DVector<f64>]) -> f64 {
     let mut worst: f64 = 0.0;
@@ -654,13 +690,15 @@ fn linearize<M: StepModel>(
     r: &mut Rollout,
     eval: &mut StepEval,
 ) -> Result<(), PlanError> {
+    r.at.clear();
     model.linearize(&r.x, &r.u, eval, &mut r.a, &mut r.b)
 }
 
 /// Steps 5-6: try α = 1, ½, … and keep the trial of least cost (thesis 4.2.1, step 6), among
 /// those that lower the cost without worsening the worst section-constraint violation. The
 /// trials stop once the cost rises again past an acceptable one (the minimum over α has been
-/// passed) or the α run out. Never accepts a cost increase.
+/// passed) or the α run out. Never accepts a cost increase. The flag: the deadline ended the
+/// trials (the best trial is then returned only if it is linearized already).
 #[allow(clippy::too_many_arguments)]
 fn line_search<M: StepModel>(
     model: &mut Counting<'_, M>,
@@ -671,7 +709,7 @@ fn line_search<M: StepModel>(
     opts: &SlqOptions,
     constraints: &[&dyn SectionConstraint],
     eval: &mut StepEval,
-) -> Result<Option<(Rollout, f64)>, PlanError> {
+) -> Result<(Option<(Rollout, f64)>, bool), PlanError> {
     let allowed = violation(constraints, &cur.x).max(1e-6);
     // The full step is usually the best: linearize along it right away. Shorter trials roll out
     // without Jacobians and the chosen one is linearized afterwards (every trial, on several
@@ -706,16 +744,22 @@ fn line_search<M: StepModel>(
                 }
             }
             Err(PlanError::Model(_)) => continue,
+            Err(PlanError::Deadline) => {
+                return Ok((best.filter(|b| b.2).map(|(r, a, _)| (r, a)), true));
+            }
             Err(e) => return Err(e),
         }
     }
     match best {
         Some((mut next, alpha, linearized)) => {
             if !linearized {
-                linearize(model, &mut next, eval)?;
+                match linearize(model, &mut next, eval) {
+                    Err(PlanError::Deadline) => return Ok((None, true)),
+                    r => r?,
+                }
             }
-            Ok(Some((next, alpha)))
+            Ok((Some((next, alpha)), false))
         }
-        None => Ok(None),
+        None => Ok((None, false)),
     }
 }

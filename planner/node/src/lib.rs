@@ -22,7 +22,7 @@ use footfall_msgs::net::{NetError, Node};
 use footfall_msgs::node::NodeConfig;
 use footfall_msgs::{Clock, Impact, PlanMsg, PlannerStatus, TerrainCost, TerrainMap, Topic};
 use footfall_planner::foothold_problem::FootholdSettings;
-use footfall_planner::mpc::{Mpc, MpcSettings};
+use footfall_planner::mpc::{Mpc, MpcSettings, ReplanTiming};
 use footfall_planner::Bounds;
 use serde::{Deserialize, Serialize};
 
@@ -44,6 +44,10 @@ pub struct PlannerConfig {
     pub gap_margin_m: f64,
     /// Realtime: the solve's deadline as a fraction of the nominal step period.
     pub deadline_fraction: f64,
+    /// Warm starts reuse the previous plan's Jacobians of steps that start within this of where
+    /// they were computed (section coordinates; controls relative; 0: only at the very point);
+    /// `null`: the model's default (`footfall_planner::mpc::default_reuse_tol`).
+    pub reuse_tol: Option<f64>,
     pub clock: Clock,
     /// Lockstep: how long to wait for the map a touchdown needs, s.
     pub map_wait_s: f64,
@@ -59,6 +63,7 @@ impl Default for PlannerConfig {
             max_iterations: 20,
             gap_margin_m: 0.05,
             deadline_fraction: 0.5,
+            reuse_tol: None,
             clock: Clock::Lockstep,
             map_wait_s: 10.0,
             net: NetConfig::default(),
@@ -99,6 +104,8 @@ pub struct Cycle {
     /// planner's model or planning failed: the robot stops instead of executing a falling seed.
     pub plan: Option<PlanMsg>,
     pub status: PlannerStatus,
+    /// Where the replan's time went (none when planning failed).
+    pub timing: Option<ReplanTiming>,
 }
 
 /// The planner's state between touchdowns: the receding-horizon optimizer and its settings.
@@ -137,6 +144,8 @@ impl PlannerNode {
                 method: JacobianMethod::Analytic,
                 max_iterations: cfg.max_iterations,
                 gap_margin_m: cfg.gap_margin_m,
+                warm_start: true,
+                reuse_tol: cfg.reuse_tol,
             },
         );
         Ok(PlannerNode {
@@ -199,6 +208,7 @@ impl PlannerNode {
             deadline_missed: deadline.is_some() && solve > deadline_s,
             ..Default::default()
         };
+        let timing = result.as_ref().ok().map(|r| r.timing.clone());
         let plan = match result {
             Ok(r) => {
                 warnings.extend(r.warnings.iter().cloned());
@@ -229,7 +239,11 @@ impl PlannerNode {
             }
         };
         status.warnings = warnings;
-        Cycle { plan, status }
+        Cycle {
+            plan,
+            status,
+            timing,
+        }
     }
 }
 
@@ -287,8 +301,11 @@ pub fn run(cfg: &PlannerConfig, stop: &AtomicBool) -> Result<(), NodeError> {
         } else {
             (maps.map.back().cloned(), maps.cost.back().cloned())
         };
-        let Cycle { plan, mut status } =
-            planner.on_impact(&impact, map.as_ref(), cost.as_ref(), warnings);
+        let Cycle {
+            plan,
+            mut status,
+            timing,
+        } = planner.on_impact(&impact, map.as_ref(), cost.as_ref(), warnings);
         match plan {
             Some(mut msg) => {
                 pub_plan.publish(&mut msg, impact.header.stamp_ns)?;
@@ -300,6 +317,20 @@ pub fn run(cfg: &PlannerConfig, stop: &AtomicBool) -> Result<(), NodeError> {
                     status = %msg.status,
                     "plan"
                 );
+                if let Some(t) = &timing {
+                    tracing::info!(
+                        step = impact.step,
+                        predict_ms = t.predict_s * 1e3,
+                        seed_ms = t.seed_s * 1e3,
+                        seed_rollouts = t.seed_rollouts,
+                        seed_budget = t.seed_budget,
+                        slq_ms = t.solve_s * 1e3,
+                        reused = t.reused_linearizations,
+                        same_ground = t.same_ground_steps,
+                        prediction_error = t.prediction_error.unwrap_or(f64::NAN),
+                        "replan timing"
+                    );
+                }
             }
             None => tracing::warn!(step = impact.step, "planning failed"),
         }

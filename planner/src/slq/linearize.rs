@@ -21,7 +21,7 @@ use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use nalgebra::{DMatrix, DVector};
 
@@ -45,6 +45,8 @@ struct Job {
 pub(super) struct Counting<'a, M> {
     pub(super) model: &'a mut M,
     pub(super) linearized: usize,
+    /// The solve's time budget, once armed ([`Counting::arm`]), and how long steps take.
+    clock: Clock,
     /// Where each helper takes its jobs from (none: serial). A helper owns its copy of the model
     /// and ends when its sender is dropped with the solve; it is not joined, so that a solve
     /// never waits for a helper the scheduler has not run yet.
@@ -81,8 +83,58 @@ impl<'a, M: StepModel> Counting<'a, M> {
         Counting {
             model,
             linearized: 0,
+            clock: Clock {
+                deadline: None,
+                reserve: Duration::ZERO,
+                plain: Duration::ZERO,
+                linearized: Duration::ZERO,
+            },
             helpers,
         }
+    }
+
+    /// From now on, refuse (with [`PlanError::Deadline`]) an evaluation of P that is not
+    /// expected to end `reserve` before `deadline`: the time a step takes is the last one's of
+    /// its kind (with or without Jacobians), measured here.
+    pub(super) fn arm(&mut self, deadline: Instant, reserve: Duration) {
+        self.clock.deadline = Some(deadline);
+        self.clock.reserve = reserve;
+    }
+
+    /// Whether `steps` more evaluations of P (with Jacobians or not) would end past the
+    /// deadline, less its reserve.
+    pub(super) fn out_of_time(&self, steps: usize, jacobians: bool) -> bool {
+        let c = &self.clock;
+        c.deadline.is_some_and(|d| {
+            let each = if jacobians {
+                c.linearized.max(c.plain)
+            } else {
+                c.plain
+            };
+            Instant::now() + each * steps as u32 + c.reserve >= d
+        })
+    }
+
+    /// One evaluation of P on the caller's thread, timed for [`Counting::out_of_time`].
+    fn timed_step(
+        &mut self,
+        x: &DVector<f64>,
+        u: &DVector<f64>,
+        jacobians: bool,
+        out: &mut StepEval,
+    ) -> Result<(), PlanError> {
+        if self.out_of_time(1, jacobians) {
+            return Err(PlanError::Deadline);
+        }
+        let t = Instant::now();
+        let r = self.model.step(x, u, jacobians, out);
+        let took = t.elapsed();
+        if jacobians {
+            self.clock.linearized = took;
+        } else {
+            self.clock.plain = took;
+        }
+        r
     }
 
     /// Whether A, B are computed on more than one thread.
@@ -106,11 +158,14 @@ impl<'a, M: StepModel> Counting<'a, M> {
         if !self.parallel() {
             for i in 0..n {
                 self.linearized += 1;
-                self.model.step(&xs[i], &us[i], true, eval)?;
+                self.timed_step(&xs[i], &us[i], true, eval)?;
                 a.push(eval.a.clone());
                 b.push(eval.b.clone());
             }
             return Ok(());
+        }
+        if self.out_of_time(n.div_ceil(self.helpers.len() + 1), true) {
+            return Err(PlanError::Deadline);
         }
         let xs_all: Arc<[DVector<f64>]> = xs[..n].into();
         let us_all: Arc<[DVector<f64>]> = us.into();
@@ -172,6 +227,15 @@ impl<'a, M: StepModel> Counting<'a, M> {
     }
 }
 
+/// A solve's deadline, the time kept in reserve before it (for what follows the last
+/// evaluation of P: the gains' backward pass), and how long the last step of each kind took.
+struct Clock {
+    deadline: Option<Instant>,
+    reserve: Duration,
+    plain: Duration,
+    linearized: Duration,
+}
+
 /// Take steps from `next` until none is left or one fails (a failure stops the counter for the
 /// others too), handing each (n, A_n, B_n) to `out`.
 fn work<S: StepModel + ?Sized>(
@@ -214,7 +278,7 @@ impl<M: StepModel> StepModel for Counting<'_, M> {
         out: &mut StepEval,
     ) -> Result<(), PlanError> {
         self.linearized += usize::from(jacobians);
-        self.model.step(x, u, jacobians, out)
+        self.timed_step(x, u, jacobians, out)
     }
     fn energy(&self, x: &DVector<f64>) -> f64 {
         self.model.energy(x)

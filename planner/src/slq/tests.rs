@@ -63,6 +63,7 @@ fn search(constraints: &[&dyn SectionConstraint]) -> Option<(f64, f64)> {
         &mut eval,
     )
     .unwrap()
+    .0
     .map(|(next, alpha)| {
         // the accepted trial comes linearized, whichever α it is
         assert_eq!(next.a.len(), 1);
