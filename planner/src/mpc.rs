@@ -52,7 +52,7 @@ pub struct MpcSettings {
 
 /// How far the ground may differ between the previous plan's terrain and the one seen now, m,
 /// for that plan's linearization of a step over it to be reused.
-const SAME_GROUND_M: f64 = 1e-3;
+const SAME_GROUND_M: f64 = 2e-3;
 
 /// SLQ stops this long before the replan's deadline: for what follows it here and in the
 /// planner node (the gap check, the plan message) and the scheduler's jitter on a loaded machine.
@@ -60,6 +60,10 @@ const DEADLINE_MARGIN: Duration = Duration::from_millis(5);
 
 /// With a deadline, the share of the time left that the seeder may take.
 const SEED_SHARE_OF_DEADLINE: f64 = 0.4;
+
+/// The seeder's budget never drops below this many evaluations of P: its candidates for one
+/// new step with their lookahead (30 for the 5-link) and a few more; less only makes it fail.
+const SEED_BUDGET_FLOOR: usize = 100;
 
 impl Default for MpcSettings {
     fn default() -> Self {
@@ -391,19 +395,21 @@ impl Mpc {
 }
 
 /// The seeder's budget of evaluations of P with a `deadline`: its share of the time left, at
-/// `one_step` per evaluation, at most `full` (and at least one step of the lookahead's three).
+/// `one_step` per evaluation, at least [`SEED_BUDGET_FLOOR`] and at most `full`.
 fn seed_budget(deadline: Instant, one_step: Duration, full: usize) -> usize {
     let left = deadline
         .saturating_duration_since(Instant::now())
         .as_secs_f64();
     let each = one_step.as_secs_f64().max(1e-6);
-    ((SEED_SHARE_OF_DEADLINE * left / each) as usize).clamp(3, full.max(3))
+    let floor = SEED_BUDGET_FLOOR.min(full);
+    ((SEED_SHARE_OF_DEADLINE * left / each) as usize).clamp(floor, full.max(floor))
 }
 
 /// How many leading steps of the new horizon (step i is the previous plan's step i + `shift`)
 /// walk over ground that is the same, within [`SAME_GROUND_M`], on the terrain the previous plan
-/// was made on (`old`) and on the one seen now: from behind the swing foot's lift-off to past
-/// its touchdown, heights sampled every 5 mm and gaps where they were.
+/// was made on (`old`) and on the one seen now: from the swing foot's lift-off (step j starts with
+/// the swing foot at x_j's stance position) to past its touchdown, heights sampled every 5 mm
+/// and gaps where they were.
 fn same_ground_steps(old: &Terrain, now: &Terrain, prev: &SlqSolution, shift: usize) -> usize {
     if old.slope != now.slope {
         return 0;
@@ -416,8 +422,8 @@ fn same_ground_steps(old: &Terrain, now: &Terrain, prev: &SlqSolution, shift: us
     let mut steps = 0;
     for j in shift..prev.u.len() {
         let (from, to) = (
-            prev.x[j][0] - 0.1,
-            prev.x[j + 1][0] + prev.x[j + 1][1] + 0.1,
+            prev.x[j][0] - 0.02,
+            prev.x[j + 1][0] + prev.x[j + 1][1] + 0.05,
         );
         if !(from.is_finite() && to.is_finite()) || to < from {
             break;
