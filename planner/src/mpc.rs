@@ -13,8 +13,8 @@
 //! from n on and its remaining steps seed this one, over ground perceived the same): SLQ then
 //! reuses that plan's A_n, B_n for the steps that start within [`MpcSettings::reuse_tol`] of
 //! where they were computed ([`slq::solve_seeded`]), and linearizes only the others (at least
-//! the new last step). With a deadline, the energy-method seeder gets an evaluation budget from
-//! the time left, so that it cannot hold the plan back past the deadline.
+//! the new last step). With a deadline and [`MpcSettings::budget_seeder`], the energy-method
+//! seeder gets an evaluation budget from the time left.
 //!
 //! No I/O: the planner node feeds it messages and publishes what it returns.
 
@@ -48,6 +48,12 @@ pub struct MpcSettings {
     /// How far a step may start from where the previous plan's A, B were computed for a warm
     /// start to reuse them ([`slq::SlqOptions::reuse_tol`]); `None`: [`default_reuse_tol`].
     pub reuse_tol: Option<f64>,
+    /// With a deadline, give the energy-method seeder a budget of evaluations of P from the time
+    /// left ([`SEED_SHARE_OF_DEADLINE`]), so that it cannot hold the plan back past the deadline.
+    /// Off by default: on the 5-link's generated courses (BENCHMARKS.md, issue 12) the budget
+    /// turned the seeder's long searches where a box comes into view into safe stops (fewer
+    /// deadline misses, fewer crossings, as many falls).
+    pub budget_seeder: bool,
 }
 
 /// How far the ground may differ between the previous plan's terrain and the one seen now, m,
@@ -74,6 +80,7 @@ impl Default for MpcSettings {
             gap_margin_m: 0.05,
             warm_start: true,
             reuse_tol: None,
+            budget_seeder: false,
         }
     }
 }
@@ -233,7 +240,7 @@ impl Mpc {
         let mut ss = SeedSettings::for_gait(&walker, &self.gait);
         let full_budget = ss.max_rollouts;
         let budget = |ss: &mut SeedSettings| {
-            if let Some(d) = deadline {
+            if let Some(d) = deadline.filter(|_| self.settings.budget_seeder) {
                 ss.max_rollouts = seed_budget(d, one_step, full_budget);
             }
             ss.max_rollouts

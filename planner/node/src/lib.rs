@@ -146,6 +146,7 @@ impl PlannerNode {
                 gap_margin_m: cfg.gap_margin_m,
                 warm_start: true,
                 reuse_tol: cfg.reuse_tol,
+                budget_seeder: false,
             },
         );
         Ok(PlannerNode {
