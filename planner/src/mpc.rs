@@ -107,12 +107,15 @@ pub struct Replan {
 /// The default [`MpcSettings::reuse_tol`] of a model: how far (in section coordinates: m, rad,
 /// rad/s) a step may start from where the previous plan's A, B were computed for the replan to
 /// reuse them. Chosen where the replan stays within `planner/tests/mpc_warm.rs`'s tolerance of
-/// the fresh linearization's (5 mm, 0.1 % of the cost): the 5-link's Jacobians vary slowly (at
-/// 0.1, 5 cm off the prediction, its plans agree within 1e-6 m); the CGW's, driven by its toe
-/// impulses, less so (at 0.1 it took more iterations and ended elsewhere).
+/// the fresh linearization's (5 mm, 0.1 % of the cost) for the CGW (at 0.1, driven by its toe
+/// impulses, it took more iterations and ended elsewhere). For the 5-link, 0 (reuse only at the
+/// exact point): with 0.1 or 0.02 a replan agreed with the fresh one within 1e-6 m in
+/// `mpc_warm.rs`, but over a 12-step walk on flat ground (`deploy/tests/stack.rs`) the plans
+/// drifted to steps 4 % longer than the gait's (0.377 m against 0.362 m; 0.367 m without reuse):
+/// SLQ converging on reused A, B stops where they say, not at the optimum of the exact map.
 pub fn default_reuse_tol(kind: ModelKind) -> f64 {
     match kind {
-        ModelKind::FiveLink => 0.1,
+        ModelKind::FiveLink => 0.0,
         ModelKind::Cgw | ModelKind::Nip => 0.02,
     }
 }

@@ -107,16 +107,17 @@ fn five_link_replan_warm_from_the_exact_prediction_is_the_fresh_plan() {
     exact_inputs_give_the_fresh_plan_bit_for_bit(ModelKind::FiveLink);
 }
 
-/// The stated tolerance: with the model's default reuse tolerance and a touchdown 2e-3 rad/s off the
+/// The stated tolerance: with a reuse tolerance `tol` and a touchdown 2e-3 rad/s off the
 /// prediction (the next touchdown then comes out 1.7 cm (CGW) / 5 cm (5-link) off the previous
 /// plan's x*_1), both solves end the same way (converged, or both at the iteration limit), every
 /// planned foothold within 5 mm of the fresh linearization's and the cost within 0.1 % of it.
-/// (Measured: the 5-link's within 2e-7 m at its 0.1; the CGW's within 3 mm at its 0.02: its
-/// convergence test stops where the cost is that flat along the footholds, fresh or warm.)
-fn near_inputs_give_a_plan_within_tolerance(kind: ModelKind) {
+/// (Measured: the 5-link's within 2e-7 m at 0.1; the CGW's within 3 mm at its 0.02: its
+/// convergence test stops where the cost is that flat along the footholds, fresh or warm.) The
+/// 5-link's default is 0 (one replan agrees, but a walk's plans drift; see `default_reuse_tol`),
+/// so its reuse is checked at 0.1, the tolerance a user may still configure.
+fn near_inputs_give_a_plan_within_tolerance(kind: ModelKind, tol: f64) {
     let off = 2e-3;
     let fresh = walk(kind, None, 2, off);
-    let tol = default_reuse_tol(kind);
     assert!(off < tol);
     let warm = walk(kind, Some(tol), 2, off);
     let mut reused = 0;
@@ -149,10 +150,10 @@ fn near_inputs_give_a_plan_within_tolerance(kind: ModelKind) {
 
 #[test]
 fn cgw_replan_warm_near_the_prediction_is_within_a_millimetre_of_the_fresh_plan() {
-    near_inputs_give_a_plan_within_tolerance(ModelKind::Cgw);
+    near_inputs_give_a_plan_within_tolerance(ModelKind::Cgw, default_reuse_tol(ModelKind::Cgw));
 }
 
 #[test]
 fn five_link_replan_warm_near_the_prediction_is_within_a_millimetre_of_the_fresh_plan() {
-    near_inputs_give_a_plan_within_tolerance(ModelKind::FiveLink);
+    near_inputs_give_a_plan_within_tolerance(ModelKind::FiveLink, 0.1);
 }
