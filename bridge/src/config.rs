@@ -19,7 +19,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::five_link::Leg;
-use crate::joints::JointConfig;
+use crate::joints::{one, JointConfig};
 
 /// The bundled configuration of the thesis' robot (`bridge/config/thesis-robot.json5`), the
 /// default of `footfall bridge --config`.
@@ -125,9 +125,6 @@ pub struct Contacts {
     pub right: ContactPin,
 }
 
-fn one() -> f64 {
-    1.0
-}
 fn one_u8() -> u8 {
     1
 }

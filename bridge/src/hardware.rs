@@ -91,7 +91,7 @@ impl HebiHardware {
             &names,
             Duration::from_millis(config.lookup_timeout_ms.into()),
         )?;
-        HebiHardware::over(hebi, config, group, None)
+        HebiHardware::over(config, group, None)
     }
 
     /// HEBI's imitation group in place of the modules, standing still at the joint angles
@@ -102,11 +102,10 @@ impl HebiHardware {
         pose: [f64; 4],
     ) -> Result<HebiHardware, HebiError> {
         let group = hebi.imitation_group(4)?;
-        HebiHardware::over(hebi, config, group, Some(Imitation { pose }))
+        HebiHardware::over(config, group, Some(Imitation { pose }))
     }
 
     fn over(
-        hebi: &Hebi,
         config: &BridgeConfig,
         group: Group,
         imitation: Option<Imitation>,
@@ -126,8 +125,8 @@ impl HebiHardware {
                 index(&config.contacts.left.module),
                 index(&config.contacts.right.module),
             ],
-            command: hebi.command(4),
-            feedback: hebi.feedback(4),
+            command: group.command(),
+            feedback: group.feedback(),
             group,
             config: config.clone(),
             start: None,
@@ -289,10 +288,10 @@ impl Hardware for HebiHardware {
 
     fn send(&mut self, force: &[f64]) -> Result<bool, HardwareError> {
         let force: &[f64; 5] = force.try_into().map_err(|_| {
-            HardwareError::BadReading(format!(
+            HardwareError::Hebi(HebiError::Argument(format!(
                 "{} generalized forces for the 5-link's 5 links",
                 force.len()
-            ))
+            )))
         })?;
         let (left, right) = leg_efforts(self.stance, force);
         self.send_efforts(left, right)

@@ -28,7 +28,7 @@ pub struct JointConfig {
     pub effort_limit_nm: f64,
 }
 
-fn one() -> f64 {
+pub(crate) fn one() -> f64 {
     1.0
 }
 

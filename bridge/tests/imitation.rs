@@ -13,8 +13,7 @@ fn round_trip(
     group: &footfall_bridge::Group,
     command: &footfall_bridge::GroupCommand,
 ) -> footfall_bridge::GroupFeedback {
-    let hebi = hebi();
-    let mut feedback = hebi.feedback(group.size());
+    let mut feedback = group.feedback();
     group.send(command).unwrap();
     group.request_feedback().unwrap();
     assert!(

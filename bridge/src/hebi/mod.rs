@@ -463,6 +463,16 @@ impl Group {
         self.size
     }
 
+    /// A command for this group's modules, every field unset.
+    pub fn command(&self) -> GroupCommand {
+        self.hebi.command(self.size)
+    }
+
+    /// A feedback buffer for this group's modules.
+    pub fn feedback(&self) -> GroupFeedback {
+        self.hebi.feedback(self.size)
+    }
+
     /// Sets how long each module keeps acting on a command before it stops on its own (so the
     /// modules stop if this process dies). libhebi accepts 0 (off) to 5000 ms.
     pub fn set_command_lifetime(&self, lifetime: Duration) -> Result<(), HebiError> {
