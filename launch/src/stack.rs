@@ -300,6 +300,76 @@ pub fn write_configs(req: &SimRequest, ports: &Ports, robot: &str) -> Result<[Pa
     Ok(paths)
 }
 
+/// One attempt to start the stack on `ports`: the monitor and the recorder in this process, the
+/// three nodes as processes, until every node's liveliness token is up (or a node exits).
+fn start(
+    req: &SimRequest,
+    robot: &str,
+    [planner_exe, perception_exe, sim_exe]: &[NodeCommand; 3],
+    ports: Ports,
+) -> Result<Started, StartError> {
+    let [sim_cfg, planner_cfg, perception_cfg] =
+        write_configs(req, &ports, robot).map_err(classify)?;
+    let monitor = Node::open(
+        "monitor",
+        &ports.net(robot, ports.monitor, req.peer.as_deref()),
+    )
+    .map_err(classify)?;
+    // the recorder subscribes before any node publishes, so the file holds the whole session
+    let recorder = match &req.record {
+        Some(out) => Some(
+            footfall_recorder::Recorder::start(&footfall_recorder::RecordOptions::new(
+                ports.net(robot, ports.recorder, req.peer.as_deref()),
+                out.clone(),
+            ))
+            .with_context(|| format!("starting the recorder on {}", out.display()))
+            .map_err(classify)?,
+        ),
+        None => None,
+    };
+    let mut watch = [
+        monitor.watch("planner").map_err(classify)?,
+        monitor.watch("perception").map_err(classify)?,
+        monitor.watch("sim").map_err(classify)?,
+    ];
+    let arg = |p: &Path| vec!["--config".to_string(), p.display().to_string()];
+    let log = |n: &str| req.run_dir.join(format!("{n}.log"));
+    let mut procs = [
+        NodeProcess::spawn("planner", planner_exe, &arg(&planner_cfg), &log("planner"))
+            .map_err(classify)?,
+        NodeProcess::spawn(
+            "perception",
+            perception_exe,
+            &arg(&perception_cfg),
+            &log("perception"),
+        )
+        .map_err(classify)?,
+        NodeProcess::spawn("sim", sim_exe, &arg(&sim_cfg), &log("sim")).map_err(classify)?,
+    ];
+    // a node that cannot bind its port exits at once; one that is slow to come up is the walk's
+    // business (the sim waits for the others), so after the timeout the walk goes on
+    let end = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < end && !watch.iter_mut().all(|w| w.alive()) {
+        for p in &mut procs {
+            if p.exited().is_some() {
+                let text = std::fs::read_to_string(log(p.name)).unwrap_or_default();
+                if let Some(line) = text.lines().find(|l| l.contains(PORT_IN_USE)) {
+                    return Err(StartError::PortInUse(format!("{}: {line}", p.name)));
+                }
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let [planner, perception, sim] = procs;
+    Ok(Started {
+        monitor,
+        recorder,
+        planner,
+        perception,
+        sim,
+    })
+}
+
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return 0.0;
@@ -325,54 +395,87 @@ pub enum Event<'a> {
     Fault(&'a str),
 }
 
+/// How often [`run`] starts the stack again on new ports when a port it chose was taken before
+/// a node bound it (another stack started at the same moment chose it too).
+pub const START_ATTEMPTS: u32 = 5;
+
+/// zenoh's words when a listener's port is taken (`os error 98`).
+const PORT_IN_USE: &str = "Address already in use";
+
 /// Run the stack until the sim ends, reporting each touchdown to `on_event`.
 pub fn run(req: &SimRequest, on_event: &mut dyn FnMut(Event<'_>)) -> Result<SimReport> {
+    run_with(req, &node_command, &mut Ports::free, on_event)
+}
+
+/// The stack's processes while it runs.
+struct Started {
+    monitor: Node,
+    recorder: Option<footfall_recorder::Recorder>,
+    planner: NodeProcess,
+    perception: NodeProcess,
+    sim: NodeProcess,
+}
+
+/// Why a start failed: a port taken under us (try again on new ports), or anything else.
+enum StartError {
+    PortInUse(String),
+    Other(anyhow::Error),
+}
+
+/// A port taken under us, or another error.
+fn classify(e: impl Into<anyhow::Error>) -> StartError {
+    let e = e.into();
+    let text = format!("{e:#}");
+    if text.contains(PORT_IN_USE) {
+        StartError::PortInUse(text)
+    } else {
+        StartError::Other(e)
+    }
+}
+
+/// [`run`] with the node commands (`nodes`) and the ports of each start attempt (`ports`) given.
+/// Choosing a free port and binding it are two steps, so another process can take the port in
+/// between: a node that fails to bind ends the attempt, and the stack starts again on new ports
+/// (at most [`START_ATTEMPTS`] times). An attempt has started once every node's liveliness token
+/// is up (each node declares it after its session has bound its port).
+pub fn run_with(
+    req: &SimRequest,
+    nodes: &dyn Fn(&str) -> Result<NodeCommand>,
+    ports: &mut dyn FnMut() -> Result<Ports>,
+    on_event: &mut dyn FnMut(Event<'_>),
+) -> Result<SimReport> {
     let robot = "sim";
-    let sim_exe = node_command("sim")?;
-    let planner_exe = node_command("planner")?;
-    let perception_exe = node_command("perception")?;
+    let exes = [nodes("planner")?, nodes("perception")?, nodes("sim")?];
     if !req.terrain.exists() {
         bail!("terrain file {} does not exist", req.terrain.display());
     }
-    let ports = Ports::free()?;
-    let [sim_cfg, planner_cfg, perception_cfg] = write_configs(req, &ports, robot)?;
-    let monitor = Node::open(
-        "monitor",
-        &ports.net(robot, ports.monitor, req.peer.as_deref()),
-    )?;
-    // the recorder subscribes before any node publishes, so the file holds the whole session
-    let recorder = match &req.record {
-        Some(out) => Some(
-            footfall_recorder::Recorder::start(&footfall_recorder::RecordOptions::new(
-                ports.net(robot, ports.recorder, req.peer.as_deref()),
-                out.clone(),
-            ))
-            .with_context(|| format!("starting the recorder on {}", out.display()))?,
-        ),
-        None => None,
+    let mut attempt = 0;
+    let started = loop {
+        attempt += 1;
+        match start(req, robot, &exes, ports()?) {
+            Ok(s) => break s,
+            Err(StartError::PortInUse(why)) if attempt < START_ATTEMPTS => {
+                tracing::warn!(attempt, %why, "a port was taken before a node bound it; starting again on new ports");
+            }
+            Err(StartError::PortInUse(why)) => {
+                bail!("{START_ATTEMPTS} starts of the stack each lost a port to another process: {why}")
+            }
+            Err(StartError::Other(e)) => return Err(e),
+        }
     };
+    let Started {
+        monitor,
+        recorder,
+        mut planner,
+        mut perception,
+        mut sim,
+    } = started;
+    let [planner_exe, _, _] = &exes;
+    let planner_cfg = req.run_dir.join("planner.json5");
+    let arg = |p: &Path| vec!["--config".to_string(), p.display().to_string()];
     let sub_impact = monitor.subscriber::<Impact>(Topic::Impact)?;
     let sub_status = monitor.subscriber::<PlannerStatus>(Topic::PlannerStatus)?;
     let sub_truth = monitor.subscriber::<SimTruth>(Topic::Truth)?;
-    let arg = |p: &Path| vec!["--config".to_string(), p.display().to_string()];
-    let mut planner = NodeProcess::spawn(
-        "planner",
-        &planner_exe,
-        &arg(&planner_cfg),
-        &req.run_dir.join("planner.log"),
-    )?;
-    let mut perception = NodeProcess::spawn(
-        "perception",
-        &perception_exe,
-        &arg(&perception_cfg),
-        &req.run_dir.join("perception.log"),
-    )?;
-    let mut sim = NodeProcess::spawn(
-        "sim",
-        &sim_exe,
-        &arg(&sim_cfg),
-        &req.run_dir.join("sim.log"),
-    )?;
     on_event(Event::Started);
     let mut statuses: Vec<PlannerStatus> = Vec::new();
     let mut faults: Vec<String> = Vec::new();
