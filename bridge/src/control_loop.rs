@@ -6,12 +6,17 @@
 //!
 //! It ends, commanding zero effort last, on: the duration, a stop request (Ctrl-C), lost
 //! feedback (no reading for `lost_feedback_periods` periods), a bad reading, a non-finite
-//! estimate, or a hardware error; the summary says which and why.
+//! estimate, a hardware error, or a [`Hooks`] method saying so; the summary says which and why.
+//!
+//! [`Hooks`] are where a process adds what its robot needs around the loop without a loop of its
+//! own: the zenoh topics (plans in before the controller, feedback and state out after it, the
+//! impact after a touchdown), and for the simulated robot its scans, its truth, the lockstep wait
+//! for a plan before a touchdown and its real-time pacing.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use footfall_controller::{Controller, Measurement};
+use footfall_controller::{Controller, Measurement, Touchdown};
 use footfall_model::Walker;
 use serde::Serialize;
 
@@ -58,7 +63,68 @@ pub enum Ending {
     BadReading,
     BadEstimate,
     HardwareError,
+    /// A hook says the walk is over (the end of the terrain, the steps asked for).
+    Finished,
+    /// A hook could not talk to the network.
+    Network,
 }
+
+/// A hook's request to end the loop, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stop {
+    pub ending: Ending,
+    pub reason: String,
+}
+
+/// What a process runs around the loop. Every method may end the loop with a [`Stop`]; the
+/// defaults do nothing. In one tick the order is: reading, [`Hooks::before_tick`], the
+/// controller, [`Hooks::after_control`], the command, [`Hooks::after_send`]; at a touchdown
+/// reading: [`Hooks::before_touchdown`], the controller's choice of the step, the hardware's
+/// touchdown, [`Hooks::after_touchdown`].
+pub trait Hooks<H: ?Sized> {
+    /// After an ordinary reading, before the controller runs on it (plans, liveliness).
+    fn before_tick(&mut self, _hw: &mut H, _ctl: &mut Controller) -> Result<(), Stop> {
+        Ok(())
+    }
+    /// After the controller, before its `force` is sent (what was read and commanded).
+    fn after_control(
+        &mut self,
+        _hw: &mut H,
+        _ctl: &Controller,
+        _m: &Measurement,
+        _force: &[f64],
+    ) -> Result<(), Stop> {
+        Ok(())
+    }
+    /// After the command (pacing of its own).
+    fn after_send(&mut self, _hw: &mut H, _ctl: &Controller) -> Result<(), Stop> {
+        Ok(())
+    }
+    /// At a touchdown reading `m`, before the controller chooses the step (the last plans).
+    fn before_touchdown(
+        &mut self,
+        _hw: &mut H,
+        _ctl: &mut Controller,
+        _m: &Measurement,
+    ) -> Result<(), Stop> {
+        Ok(())
+    }
+    /// After the hardware took the step `td` chosen at the touchdown reading `m`.
+    fn after_touchdown(
+        &mut self,
+        _hw: &mut H,
+        _ctl: &Controller,
+        _m: &Measurement,
+        _td: &Touchdown,
+    ) -> Result<(), Stop> {
+        Ok(())
+    }
+}
+
+/// The loop alone.
+pub struct NoHooks;
+
+impl<H: ?Sized> Hooks<H> for NoHooks {}
 
 /// What the loop did, printed by `footfall-bridge --json`.
 #[derive(Clone, Debug, Serialize)]
@@ -86,6 +152,17 @@ pub fn run<H: Hardware + ?Sized>(
     controller: &mut Controller,
     options: &LoopOptions,
     stop: &AtomicBool,
+) -> LoopSummary {
+    run_with(hardware, controller, options, stop, &mut NoHooks)
+}
+
+/// [`run`] with `hooks` around the loop.
+pub fn run_with<H: Hardware + ?Sized>(
+    hardware: &mut H,
+    controller: &mut Controller,
+    options: &LoopOptions,
+    stop: &AtomicBool,
+    hooks: &mut dyn Hooks<H>,
 ) -> LoopSummary {
     let k = controller.walker().chain().dynamic_dof();
     let start = Instant::now();
@@ -174,12 +251,23 @@ pub fn run<H: Hardware + ?Sized>(
         if event == Event::Touchdown {
             // The controller chooses the step; the next tick reads the robot after the impact
             // and commands the new swing (the modules hold the last command until then).
+            if let Err(h) = hooks.before_touchdown(hardware, controller, &m) {
+                break (h.ending, h.reason);
+            }
             let td = controller.touchdown(&m);
-            if let Err(e) = hardware.touchdown(&td) {
-                break (Ending::HardwareError, e.to_string());
+            match hardware.touchdown(&td) {
+                Ok(()) => {}
+                Err(HardwareError::Ended(why)) => break (Ending::RobotEnded, why),
+                Err(e) => break (Ending::HardwareError, e.to_string()),
             }
             s.touchdowns += 1;
+            if let Err(h) = hooks.after_touchdown(hardware, controller, &m, &td) {
+                break (h.ending, h.reason);
+            }
             continue;
+        }
+        if let Err(h) = hooks.before_tick(hardware, controller) {
+            break (h.ending, h.reason);
         }
         controller.tick(&m, &mut force);
         let q = controller.estimate();
@@ -189,12 +277,18 @@ pub fn run<H: Hardware + ?Sized>(
                 format!("the state estimate went non-finite at t = {:.3} s", m.t),
             );
         }
+        if let Err(h) = hooks.after_control(hardware, controller, &m, &force) {
+            break (h.ending, h.reason);
+        }
         match hardware.send(&force) {
             Ok(clamped) => {
                 s.commands_sent += 1;
                 s.clamped_commands += u64::from(clamped);
             }
             Err(e) => break (Ending::HardwareError, e.to_string()),
+        }
+        if let Err(h) = hooks.after_send(hardware, controller) {
+            break (h.ending, h.reason);
         }
         pace(&mut due, options);
     };

@@ -11,9 +11,17 @@
 //! - [`hardware`]: the interface the loop drives, and the HEBI modules (or imitation group)
 //!   behind it.
 //! - [`sim_hardware`]: the simulated robot behind the same interface.
-//! - [`control_loop`]: the loop itself, its pacing, its endings and its summary.
+//! - [`control_loop`]: the loop itself, its pacing, its endings, its summary, and the
+//!   [`Hooks`](control_loop::Hooks) a process adds around it.
+//! - [`topics`]: the robot side's zenoh topics (`robot/feedback`, `robot/state`,
+//!   `robot/impact`, `plan`, the planner's liveliness), the same for the robot and the sim.
+//! - [`sim_node`]: the simulated robot's node (`footfall-sim`, run by `footfall sim`): this loop
+//!   over [`SimHardware`](sim_hardware::SimHardware), with the sim's scans, truth, lockstep
+//!   waits and real-time pacing as hooks.
 //!
-//! Not yet (issue 13): the planner's topics over zenoh, and `footfall sim` running this loop.
+//! The simulated robot's node lives here, not in `sim`, because it is this crate's loop: `sim`
+//! stays the simulated robot itself (physics, sensors; no network), which the bridge depends on
+//! to run over it, as it depends on libhebi to run over the modules.
 
 pub mod config;
 pub mod control_loop;
@@ -22,6 +30,8 @@ pub mod hardware;
 pub mod hebi;
 pub mod joints;
 pub mod sim_hardware;
+pub mod sim_node;
+pub mod topics;
 
 pub use config::{BridgeConfig, ConfigError};
 pub use five_link::{leg_efforts, BodyReading, Leg, LegEfforts, LegReading};

@@ -8,14 +8,18 @@ use std::time::Duration;
 use anyhow::{bail, Context};
 use clap::{Parser, ValueEnum};
 use footfall_bridge::config::{BridgeConfig, THESIS_ROBOT};
-use footfall_bridge::control_loop::{run, LoopOptions};
+use footfall_bridge::control_loop::{run_with, LoopOptions, LoopSummary};
 use footfall_bridge::hardware::{Hardware, HebiHardware};
 use footfall_bridge::sim_hardware::SimHardware;
+use footfall_bridge::topics::{BridgeHooks, PlanRecord, RobotTopics};
 use footfall_bridge::{initial_pose, Hebi};
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::Settings;
 use footfall_model::ModelKind;
+use footfall_msgs::config::NetConfig;
+use footfall_msgs::net::Node;
 use footfall_sim::{SensorNoise, World};
+use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum HardwareKind {
@@ -23,7 +27,8 @@ enum HardwareKind {
     Hebi,
     /// HEBI's imitation group: the same code path through libhebi, without hardware.
     Imitation,
-    /// The simulated 5-link on flat ground, in real time (`footfall sim` still runs its own loop).
+    /// The simulated 5-link on flat ground, in real time (`footfall sim` runs this loop too, in
+    /// the footfall-sim node, with the sim's scans and lockstep).
     Sim,
 }
 
@@ -39,7 +44,13 @@ ground in real time. libhebi is loaded at run time from \
 --libhebi, else FOOTFALL_LIBHEBI, else the system's loader (tools/libhebi.sh fetches it from the \
 hebi-py wheel). The command lifetime is always set, efforts are clamped to the configured limits, \
 and lost feedback, a bad reading, a non-finite estimate or Ctrl-C end the loop with zero effort \
-commanded.\n\nNot yet: the planner's topics (the controller walks its nominal gait).\n\nExample: footfall-bridge --hardware imitation --seconds 3 --json"
+commanded.\n\nOn zenoh (peer mode; multicast scouting off unless --multicast) it publishes \
+robot/feedback every tick, robot/state at --state-hz and robot/impact at every touchdown under \
+footfall/<robot>/, executes the plans it receives on `plan`, and watches the planner's liveliness: \
+while the planner is gone the controller finishes the steps it has, then takes the capture step \
+(the safe stop). Without plans it walks its nominal gait.\n\nExample: footfall-bridge --hardware imitation --seconds 3 --json\n\
+Laptop + robot: footfall-bridge --hardware hebi --robot biped --listen tcp/0.0.0.0:7447 on the \
+robot, the planner with --robot biped --connect tcp/<robot>:7447 on the laptop."
 )]
 struct Args {
     /// What to run over.
@@ -57,6 +68,34 @@ struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// Robot name: every key is footfall/<robot>/... (default `sim`, as the simulated robot).
+    #[arg(long)]
+    robot: Option<String>,
+    /// Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeat for several).
+    #[arg(long, value_name = "ENDPOINT")]
+    listen: Vec<String>,
+    /// Zenoh endpoint to connect to, e.g. tcp/192.168.1.20:7447 (repeat for several).
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Vec<String>,
+    /// Multicast scouting (off by default).
+    #[arg(long)]
+    multicast: bool,
+    /// A full zenoh configuration (JSON5) to start from, e.g. with TLS; the flags above override it.
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<PathBuf>,
+    /// Rate of robot/state, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    state_hz: f64,
+}
+
+/// What `--json` prints: the loop's summary and what became of the plans.
+#[derive(Serialize)]
+struct Report {
+    #[serde(flatten)]
+    run: LoopSummary,
+    #[serde(flatten)]
+    plans: PlanRecord,
+    plans_invalid: u64,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -71,8 +110,24 @@ fn main() -> anyhow::Result<()> {
         }
         s => s.map(Duration::from_secs_f64),
     };
+    if !(args.state_hz.is_finite() && args.state_hz > 0.0) {
+        bail!(
+            "--state-hz must be a positive number, not {}",
+            args.state_hz
+        );
+    }
+    let mut net = NetConfig {
+        multicast: args.multicast,
+        zenoh_config: args.zenoh_config.clone(),
+        ..NetConfig::default()
+    };
+    if let Some(r) = &args.robot {
+        net.robot.clone_from(r);
+    }
+    net.override_endpoints(args.listen.clone(), args.connect.clone());
     let (mut controller, q0) =
         footfall_bridge::thesis_controller().context("setting up the 5-link controller")?;
+    let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default())?;
     let hebi = || Hebi::load(args.libhebi.as_deref());
     let mut hardware: Box<dyn Hardware> = match args.hardware {
         HardwareKind::Hebi => Box::new(HebiHardware::connect(&hebi()?, &config)?),
@@ -82,7 +137,6 @@ fn main() -> anyhow::Result<()> {
             initial_pose(&q0, config.initial_stance),
         )?),
         HardwareKind::Sim => {
-            let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default())?;
             let world = World::new(walker, &gait.x, &gait.u)?;
             Box::new(SimHardware::new(
                 world,
@@ -102,14 +156,38 @@ fn main() -> anyhow::Result<()> {
         duration,
         ..LoopOptions::default()
     };
-    let summary = run(&mut *hardware, &mut controller, &options, &stop);
+    let node = Node::open("bridge", &net).context("opening the zenoh session")?;
+    let topics = RobotTopics::declare(&node, ModelKind::FiveLink.name())?;
+    let state_every = (config.loop_hz / args.state_hz).round().max(1.0) as u64;
+    let mut hooks = BridgeHooks::new(topics, state_every);
+    // touchdown 0: the start, so a planner can plan the first steps
+    hooks.topics.publish_impact(
+        0,
+        &gait.x,
+        controller.controls(),
+        footfall_controller::StepSource::Nominal,
+        0,
+        0.0,
+    )?;
+    let summary = run_with(&mut *hardware, &mut controller, &options, &stop, &mut hooks);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        let report = Report {
+            plans: hooks.topics.record.clone(),
+            plans_invalid: hooks.topics.plans_invalid(),
+            run: summary,
+        };
+        println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(
             "{:?} after {:.2} s: {}\n{} ticks at {:.0} Hz (median), {} overruns, {} commands sent, {} feedback received, {} clamped, {} touchdowns",
             summary.ending, summary.seconds, summary.reason, summary.ticks, summary.loop_hz_p50,
             summary.overruns, summary.commands_sent, summary.feedback_received, summary.clamped_commands, summary.touchdowns
+        );
+        let r = &hooks.topics.record;
+        println!(
+            "{} plans received, {} rejected, {} invalid; the planner came up {} times and went away {} times{}",
+            r.plans_received, r.plans_rejected, hooks.topics.plans_invalid(), r.planner_up, r.planner_lost,
+            r.stop_reason.as_ref().map(|s| format!("; safe stop: {s}")).unwrap_or_default()
         );
     }
     Ok(())

@@ -20,6 +20,11 @@ pub struct SimHardware {
     rng: ChaCha8Rng,
     dt: f64,
     last: Advance,
+    /// Why the impact map failed at the last touchdown, if it did.
+    impact_error: Option<String>,
+    /// Pushes sorted by time: [time s, horizontal impulse at the hip N s].
+    pushes: Vec<[f64; 2]>,
+    next_push: usize,
 }
 
 impl SimHardware {
@@ -32,11 +37,34 @@ impl SimHardware {
             rng: ChaCha8Rng::seed_from_u64(seed),
             dt,
             last: Advance::Ran,
+            impact_error: None,
+            pushes: Vec::new(),
+            next_push: 0,
         }
+    }
+
+    /// Schedule pushes: [time s, horizontal impulse at the hip N s] (see [`World::push`]),
+    /// applied at the first reading at or after their time, before the sensors (as
+    /// [`footfall_sim::SimRobot::with_pushes`]).
+    pub fn with_pushes(mut self, pushes: &[[f64; 2]]) -> SimHardware {
+        self.pushes = pushes.to_vec();
+        self.pushes.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        self.next_push = 0;
+        self
     }
 
     pub fn world(&self) -> &World {
         &self.world
+    }
+
+    /// What the last control period of physics ended with.
+    pub fn last_advance(&self) -> &Advance {
+        &self.last
+    }
+
+    /// Why the impact map failed at the last touchdown (the walk then ends), if it did.
+    pub fn impact_error(&self) -> Option<&str> {
+        self.impact_error.as_deref()
     }
 }
 
@@ -48,7 +76,16 @@ impl Hardware for SimHardware {
         m: &mut Measurement,
     ) -> Result<Option<Event>, HardwareError> {
         let event = match self.last {
-            Advance::Ran => Event::Tick,
+            Advance::Ran => {
+                let t = self.world.time();
+                while self.next_push < self.pushes.len() && self.pushes[self.next_push][0] <= t {
+                    let impulse = self.pushes[self.next_push][1];
+                    self.world.push(impulse);
+                    tracing::info!(t, impulse, "push");
+                    self.next_push += 1;
+                }
+                Event::Tick
+            }
             Advance::Touchdown { .. } => Event::Touchdown,
             Advance::Stood { t } => {
                 return Err(HardwareError::Ended(format!(
@@ -62,9 +99,10 @@ impl Hardware for SimHardware {
     }
 
     fn touchdown(&mut self, touchdown: &Touchdown) -> Result<(), HardwareError> {
-        self.world
-            .apply_impact(&touchdown.u)
-            .map_err(|e| HardwareError::Ended(format!("the impact map: {e}")))?;
+        if let Err(e) = self.world.apply_impact(&touchdown.u) {
+            self.impact_error = Some(e.to_string());
+            return Err(HardwareError::Ended(format!("the impact map: {e}")));
+        }
         self.last = Advance::Ran;
         Ok(())
     }

@@ -16,9 +16,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc;
 
 use anyhow::{Context, Result};
+use footfall_bridge::sim_node::ContinuedStep;
 use footfall_model::course::{Course, Envelope, Obstacle, ObstacleKind};
 use footfall_model::{ModelError, ModelKind};
-use footfall_sim::node::ContinuedStep;
 use serde::Serialize;
 
 use crate::stack::{self, SimRequest};

@@ -20,8 +20,8 @@ pub enum NodeName {
 pub fn run(node: NodeName, args: &NodeArgs, stop: &AtomicBool) -> Result<()> {
     match node {
         NodeName::Sim => {
-            let cfg: footfall_sim::node::SimConfig = args.load()?;
-            let summary = footfall_sim::node::run(&cfg, stop)?;
+            let cfg: footfall_bridge::sim_node::SimConfig = args.load()?;
+            let summary = footfall_bridge::sim_node::run(&cfg, stop)?;
             if let Some(p) = &cfg.summary {
                 std::fs::write(p, serde_json::to_string_pretty(&summary)?)
                     .with_context(|| format!("writing the summary {}", p.display()))?;

@@ -8,12 +8,12 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
+use footfall_bridge::sim_node::SimConfig;
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{free_port, Node};
 use footfall_msgs::{Clock, Impact, PlannerStatus, SimTruth, Topic};
 use footfall_perception_node::PerceptionConfig;
 use footfall_planner_node::PlannerConfig;
-use footfall_sim::node::SimConfig;
 use serde::Serialize;
 
 /// What `footfall sim` was asked to run.

@@ -115,7 +115,7 @@ pub struct Envelope {
     /// nominal steps.
     pub runout_steps: f64,
     /// The sim ends a walk as "reached the end" when the stance foot passes this far before the
-    /// terrain's last point, m (`footfall_sim::node`: `x_range().1 - 1.0`).
+    /// terrain's last point, m (`footfall_bridge::sim_node`: `x_range().1 - 1.0`).
     pub end_margin_m: f64,
 }
 

@@ -9,14 +9,14 @@
 //!   Gaussian noise ([`SensorNoise`]), as a [`footfall_controller::Measurement`].
 //! - [`camera_pose`]: where the range camera sits (the hip, or the top of the 5-link's torso).
 //! - [`SimRobot`]: the control loop without the network, one tick at a time (pushes, sensors,
-//!   controller, physics), shared by the sim node and `footfall bench stack`.
+//!   controller, physics), for `footfall bench stack` and the tests.
 //!
-//! The zenoh node that wires these to the topics lives in the `sim` binary.
+//! The simulated robot's node (`footfall-sim`) is the robot's own control loop over this
+//! simulation: `footfall_bridge::sim_node`.
 
 // Index loops read like the equations they implement; keep them (as in footfall-model).
 #![allow(clippy::needless_range_loop)]
 
-pub mod node;
 mod robot;
 mod sensors;
 mod world;

@@ -1,6 +1,6 @@
 //! The simulated robot node: ground-truth physics of the CGW or the 5-link on a terrain file,
-//! noisy sensors, the controller at the control rate, and the topics the hardware bridge
-//! publishes.
+//! noisy sensors, and the robot's own control loop (`footfall-bridge`'s) over them, with the
+//! topics the robot publishes.
 //!
 //! ```text
 //! footfall-sim --config sim.json5
@@ -11,8 +11,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Parser;
+use footfall_bridge::sim_node::{run, SimConfig};
 use footfall_msgs::NodeArgs;
-use footfall_sim::node::{run, SimConfig};
 
 /// The simulated robot of footfall: physics, sensors and the controller, on zenoh.
 ///

@@ -1,12 +1,12 @@
 //! Generated courses put every obstacle beyond what the range camera sees from where the sim
 //! starts the walk (`footfall_model::course::Envelope::first_obstacle_x_m`).
 
+use footfall_bridge::sim_node::SimConfig;
 use footfall_model::camera::{cast, ray_direction, Camera};
 use footfall_model::course::{generate, Envelope};
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::Settings;
 use footfall_model::ModelKind;
-use footfall_sim::node::SimConfig;
 use footfall_sim::{camera_pose, World};
 use rand::SeedableRng;
 
@@ -21,7 +21,7 @@ fn the_first_scan_of_a_generated_course_sees_no_obstacle() {
         let env = Envelope::for_model(model).unwrap();
         for seed in 0..20 {
             let course = generate(model, seed).unwrap();
-            // the sim's start state (footfall_sim::node::run)
+            // the sim's start state (footfall_bridge::sim_node::run)
             let (walker, gait) =
                 starting_gait(model, course.terrain.slope, &Settings::default()).unwrap();
             let mut x0 = gait.x.clone();

@@ -1,0 +1,244 @@
+//! `footfall-bridge` on real zenoh sessions (127.0.0.1, multicast scouting off, free ports, a
+//! robot name per test): it publishes robot/feedback and robot/state at its loop's rates, takes
+//! plans, and honours the planner's liveliness (the safe stop when it goes). The imitation test
+//! runs against the real libhebi (fetched by tools/libhebi.sh).
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use footfall_model::gait::starting_gait;
+use footfall_model::poincare::Settings;
+use footfall_model::{ModelKind, Walker};
+use footfall_msgs::config::NetConfig;
+use footfall_msgs::net::{free_port, Node};
+use footfall_msgs::{Feedback, Impact, PlanMsg, RobotState, Topic};
+use serde_json::Value;
+
+fn libhebi() -> PathBuf {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let out = Command::new(format!("{root}/tools/libhebi.sh"))
+        .output()
+        .expect("run tools/libhebi.sh");
+    assert!(
+        out.status.success(),
+        "fetching libhebi failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap().trim().into()
+}
+
+/// The bridge on `port`, connecting to the test's sessions on `peers`.
+fn bridge(robot: &str, port: u16, peers: &[u16], args: &[&str]) -> Child {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_footfall-bridge"));
+    c.args(["--json", "--robot", robot, "--listen"])
+        .arg(format!("tcp/127.0.0.1:{port}"));
+    for p in peers {
+        c.arg("--connect").arg(format!("tcp/127.0.0.1:{p}"));
+    }
+    c.args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start footfall-bridge")
+}
+
+fn report(child: Child) -> Value {
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "footfall-bridge failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}):\n{}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+/// A one-step plan for touchdown `first_step` of the 5-link's gait (no feedback gains).
+fn gait_plan(first_step: u64) -> PlanMsg {
+    let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
+    let (nx, nu) = (walker.nx(), walker.nu());
+    PlanMsg {
+        first_step,
+        based_on_impact: first_step.saturating_sub(1),
+        nx: nx as u32,
+        nu: nu as u32,
+        x: gait.x.clone(),
+        u: gait.u.clone(),
+        k: vec![0.0; nx * nu],
+        u_min: gait.u.iter().map(|u| u - 10.0).collect(),
+        u_max: gait.u.iter().map(|u| u + 10.0).collect(),
+        footholds: vec![0.4],
+        energy: vec![0.0],
+        ..Default::default()
+    }
+}
+
+#[test]
+fn over_the_imitation_group_it_publishes_feedback_and_state_takes_plans_and_sees_the_planner_go() {
+    let lib = libhebi();
+    let robot = "bridge-imitation";
+    let (own, planner_port) = (free_port().unwrap(), free_port().unwrap());
+    // the planner's session: its liveliness token is the one the bridge watches
+    let planner = Node::open("planner", &NetConfig::loopback(robot, planner_port, &[])).unwrap();
+    let feedback = planner.subscriber::<Feedback>(Topic::Feedback).unwrap();
+    let state = planner.subscriber::<RobotState>(Topic::State).unwrap();
+    let mut plans = planner.publisher::<PlanMsg>(Topic::Plan).unwrap();
+    let child = bridge(
+        robot,
+        own,
+        &[planner_port],
+        &[
+            "--hardware",
+            "imitation",
+            "--seconds",
+            "3",
+            "--libhebi",
+            lib.to_str().unwrap(),
+        ],
+    );
+    let mut fb: Vec<Feedback> = Vec::new();
+    let mut st: Vec<RobotState> = Vec::new();
+    let end = Instant::now() + Duration::from_secs(20);
+    let mut sent = false;
+    let mut gone = None;
+    let mut planner = Some(planner);
+    while Instant::now() < end {
+        while let Some(m) = feedback.try_recv() {
+            fb.push(m);
+        }
+        while let Some(m) = state.try_recv() {
+            st.push(m);
+        }
+        if !sent && fb.len() > 200 {
+            // a plan for touchdown 1 is taken; one that ends before it is refused
+            plans.publish(&mut gait_plan(1), 0).unwrap();
+            plans.publish(&mut gait_plan(0), 0).unwrap();
+            sent = true;
+        }
+        if sent && gone.is_none() && fb.len() > 1200 {
+            // the planner goes away while the bridge runs
+            planner.take().unwrap().close().unwrap();
+            gone = Some(fb.len());
+        }
+        if gone.is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(
+        gone.is_some(),
+        "only {} feedback messages arrived",
+        fb.len()
+    );
+    let r = report(child);
+    assert_eq!(r["ending"], "duration", "{r:#}");
+    assert_eq!(r["plans_received"], 1, "{r:#}");
+    assert_eq!(r["plans_rejected"], 1, "{r:#}");
+    assert_eq!(r["planner_up"], 1, "{r:#}");
+    assert_eq!(r["planner_lost"], 1, "{r:#}");
+    // every tick's command is published: the feedback we saw is a run of the publisher's
+    // sequence numbers with at most a few lost, and robot/state runs at a tenth of it (100 Hz
+    // of the 1 kHz loop)
+    let (first, last) = (fb[0].header.seq, fb.last().unwrap().header.seq);
+    let span = last - first + 1;
+    assert!(
+        fb.len() as f64 >= 0.95 * span as f64,
+        "{} of {span} feedback messages",
+        fb.len()
+    );
+    let ticks = r["commands_sent"].as_u64().unwrap();
+    assert!(
+        span <= ticks,
+        "{span} feedback messages from {ticks} commands"
+    );
+    let state_span = st.last().unwrap().header.seq - st[0].header.seq + 1;
+    let ratio = span as f64 / state_span as f64;
+    assert!((8.0..12.5).contains(&ratio), "feedback/state = {ratio}");
+    for m in &fb {
+        assert_eq!(m.position.len(), 4, "{m:?}");
+        assert_eq!(m.effort.len(), 4, "{m:?}");
+        assert_eq!(m.velocity.len(), 4, "{m:?}");
+        assert!(
+            m.position.iter().chain(&m.effort).all(|v| v.is_finite()),
+            "{m:?}"
+        );
+        assert_eq!(m.header.source, "bridge");
+    }
+    for s in &st {
+        assert_eq!(s.mode, 0, "walking: {s:?}");
+        assert!(s.phi.iter().all(|v| v.is_finite()), "{s:?}");
+    }
+}
+
+#[test]
+fn over_the_simulated_robot_it_stops_safely_when_the_planner_goes() {
+    let robot = "bridge-sim";
+    let (own, planner_port, monitor_port) = (
+        free_port().unwrap(),
+        free_port().unwrap(),
+        free_port().unwrap(),
+    );
+    let planner = Node::open(
+        "planner",
+        &NetConfig::loopback(robot, planner_port, &[monitor_port]),
+    )
+    .unwrap();
+    let monitor = Node::open("monitor", &NetConfig::loopback(robot, monitor_port, &[])).unwrap();
+    let impacts = monitor.subscriber::<Impact>(Topic::Impact).unwrap();
+    let state = monitor.subscriber::<RobotState>(Topic::State).unwrap();
+    let child = bridge(
+        robot,
+        own,
+        &[planner_port, monitor_port],
+        &["--hardware", "sim", "--seconds", "8"],
+    );
+    let mut seen: Vec<Impact> = Vec::new();
+    let mut modes: Vec<u8> = Vec::new();
+    let mut planner = Some(planner);
+    let mut lost_after = None;
+    let end = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < end {
+        while let Some(i) = impacts.try_recv() {
+            seen.push(i);
+        }
+        while let Some(s) = state.try_recv() {
+            modes.push(s.mode);
+        }
+        // two nominal steps with the planner up, then it goes
+        if planner.is_some() && seen.iter().any(|i| i.step == 2) {
+            planner.take().unwrap().close().unwrap();
+            lost_after = Some(2);
+        }
+        if seen.iter().any(|i| i.source == 3) && modes.last().is_some_and(|m| *m != 0) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let r = report(child);
+    assert_eq!(lost_after, Some(2), "{seen:?}\n{r:#}");
+    let sources: Vec<(u64, u8)> = seen.iter().map(|i| (i.step, i.source)).collect();
+    // steps 1 and 2 nominal (no plans), the next the capture step
+    assert!(
+        sources
+            .iter()
+            .filter(|(s, _)| (1..=2).contains(s))
+            .all(|(_, src)| *src == 2),
+        "{sources:?}"
+    );
+    let capture = sources
+        .iter()
+        .find(|(_, src)| *src == 3)
+        .unwrap_or_else(|| panic!("no capture step: {sources:?}\n{r:#}"));
+    assert!(capture.0 >= 3, "{sources:?}");
+    assert!(modes.iter().any(|m| *m == 1 || *m == 2), "{modes:?}");
+    assert_eq!(r["stop_reason"], "the planner is gone", "{r:#}");
+    assert_eq!(r["planner_lost"], 1, "{r:#}");
+    assert_eq!(r["plans_received"], 0, "{r:#}");
+}
