@@ -162,9 +162,10 @@ fn over_the_imitation_group_it_publishes_feedback_and_state_takes_plans_and_sees
     let ratio = span as f64 / state_span as f64;
     assert!((8.0..12.5).contains(&ratio), "feedback/state = {ratio}");
     for m in &fb {
-        assert_eq!(m.position.len(), 4, "{m:?}");
-        assert_eq!(m.effort.len(), 4, "{m:?}");
-        assert_eq!(m.velocity.len(), 4, "{m:?}");
+        // the 5-link's five links: θ_0 (the IMU's) and four joints
+        assert_eq!(m.position.len(), 5, "{m:?}");
+        assert_eq!(m.effort.len(), 5, "{m:?}");
+        assert_eq!(m.velocity.len(), 5, "{m:?}");
         assert!(
             m.position.iter().chain(&m.effort).all(|v| v.is_finite()),
             "{m:?}"
