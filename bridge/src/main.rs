@@ -48,7 +48,8 @@ commanded.\n\nOn zenoh (peer mode; multicast scouting off unless --multicast) it
 robot/feedback every tick, robot/state at --state-hz and robot/impact at every touchdown under \
 footfall/<robot>/, executes the plans it receives on `plan`, and watches the planner's liveliness: \
 while the planner is gone the controller finishes the steps it has, then takes the capture step \
-(the safe stop). Without plans it walks its nominal gait.\n\nExample: footfall-bridge --hardware imitation --seconds 3 --json\n\
+(the safe stop), also when no planner is up at the start; --no-planner walks the nominal gait \
+without one.\n\nExample: footfall-bridge --hardware imitation --seconds 3 --json\n\
 Laptop + robot: footfall-bridge --hardware hebi --robot biped --listen tcp/0.0.0.0:7447 on the \
 robot, the planner with --robot biped --connect tcp/<robot>:7447 on the laptop."
 )]
@@ -83,6 +84,10 @@ struct Args {
     /// A full zenoh configuration (JSON5) to start from, e.g. with TLS; the flags above override it.
     #[arg(long, value_name = "FILE")]
     zenoh_config: Option<PathBuf>,
+    /// Walk the nominal gait whatever the planner does: its liveliness is not the controller's
+    /// (bring-up, benchmarks). By default a planner that is not up means the safe stop.
+    #[arg(long)]
+    no_planner: bool,
     /// Rate of robot/state, Hz.
     #[arg(long, default_value_t = 100.0)]
     state_hz: f64,
@@ -160,6 +165,7 @@ fn main() -> anyhow::Result<()> {
     let topics = RobotTopics::declare(&node, ModelKind::FiveLink.name())?;
     let state_every = (config.loop_hz / args.state_hz).round().max(1.0) as u64;
     let mut hooks = BridgeHooks::new(topics, state_every);
+    hooks.watch_planner = !args.no_planner;
     // touchdown 0: the start, so a planner can plan the first steps
     hooks.topics.publish_impact(
         0,

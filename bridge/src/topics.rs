@@ -353,6 +353,9 @@ pub fn network(e: NetError) -> Stop {
 pub struct BridgeHooks {
     pub topics: RobotTopics,
     pub state_every: u64,
+    /// Whether the planner's liveliness is the controller's: off, the controller is always told
+    /// the planner is up, so without plans it walks its nominal gait (bring-up, benchmarks).
+    pub watch_planner: bool,
     ticks: u64,
 }
 
@@ -361,14 +364,22 @@ impl BridgeHooks {
         BridgeHooks {
             topics,
             state_every: state_every.max(1),
+            watch_planner: true,
             ticks: 0,
+        }
+    }
+
+    fn take_plans(&mut self, ctl: &mut Controller) {
+        self.topics.take_plans(ctl);
+        if !self.watch_planner {
+            ctl.set_planner_alive(true);
         }
     }
 }
 
 impl<H: ?Sized> Hooks<H> for BridgeHooks {
     fn before_tick(&mut self, _hw: &mut H, ctl: &mut Controller) -> Result<(), Stop> {
-        self.topics.take_plans(ctl);
+        self.take_plans(ctl);
         Ok(())
     }
 
@@ -395,7 +406,7 @@ impl<H: ?Sized> Hooks<H> for BridgeHooks {
         ctl: &mut Controller,
         _m: &Measurement,
     ) -> Result<(), Stop> {
-        self.topics.take_plans(ctl);
+        self.take_plans(ctl);
         Ok(())
     }
 
