@@ -497,7 +497,7 @@ pub fn run_with(
             if req.restart_planner_at == Some(i.step) {
                 planner = NodeProcess::spawn(
                     "planner",
-                    &planner_exe,
+                    planner_exe,
                     &arg(&planner_cfg),
                     &req.run_dir.join("planner-restarted.log"),
                 )?;
