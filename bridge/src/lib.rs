@@ -23,6 +23,7 @@
 //! stays the simulated robot itself (physics, sensors; no network), which the bridge depends on
 //! to run over it, as it depends on libhebi to run over the modules.
 
+pub mod cli;
 pub mod config;
 pub mod control_loop;
 pub mod five_link;

@@ -15,7 +15,6 @@ mod curves_cmd;
 mod examples;
 mod gait_cmd;
 mod gap_cmd;
-mod node_cmd;
 mod output;
 mod plan_bench;
 mod plan_cmd;
@@ -102,10 +101,12 @@ enum Command {
                       footfall bench stack"
     )]
     Bench(bench_cmd::BenchCommand),
+    /// The robot-side process: the controller over HEBI modules, their imitation, or the sim.
+    Bridge(footfall_bridge::cli::Args),
     /// One node of the stack in this process (what `footfall sim` starts when the node binaries
     /// are not installed next to `footfall`).
     #[command(hide = true)]
-    Node(node_cmd::NodeArgsCmd),
+    Node(footfall_launch::nodes::NodeCmd),
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -122,7 +123,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Replay(a) => recorder_cmd::replay(a),
         Command::Report(a) => recorder_cmd::report(a),
         Command::Bench(c) => bench_cmd::run(c),
-        Command::Node(a) => node_cmd::run(a),
+        Command::Bridge(a) => footfall_bridge::cli::run(a),
+        Command::Node(a) => footfall_launch::nodes::run_cmd(a),
     }
 }
 

@@ -1173,3 +1173,38 @@ fn footfall_works_from_any_directory() {
     let v = json(&o);
     assert!(v["steps"].as_u64().unwrap_or(0) >= 3, "{v}");
 }
+
+#[test]
+fn bridge_over_the_simulated_robot_walks_the_nominal_gait_without_a_planner() {
+    let v = json(&footfall(&[
+        "bridge",
+        "--hardware",
+        "sim",
+        "--seconds",
+        "1.5",
+        "--no-planner",
+        "--json",
+    ]));
+    assert_eq!(v["ending"], "duration", "{v:#}");
+    let sources = v["step_sources"].as_array().unwrap();
+    assert!(sources.len() >= 2, "{v:#}");
+    assert!(sources.iter().all(|s| s == "nominal"), "{v:#}");
+    assert_eq!(v["touchdowns"], sources.len(), "{v:#}");
+}
+
+#[test]
+fn bridge_with_a_missing_libhebi_says_which_path_failed() {
+    let o = footfall(&[
+        "bridge",
+        "--hardware",
+        "imitation",
+        "--libhebi",
+        "/nonexistent/libhebi.so.2",
+        "--seconds",
+        "1",
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("/nonexistent/libhebi.so.2"), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+}

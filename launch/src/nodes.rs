@@ -7,6 +7,24 @@ use std::sync::atomic::AtomicBool;
 use anyhow::{Context, Result};
 use footfall_msgs::NodeArgs;
 
+/// `footfall node <name>` (hidden): one node of the stack in this process, as `footfall sim`
+/// starts it when the node binaries are not installed next to `footfall`.
+#[derive(Debug, clap::Args)]
+pub struct NodeCmd {
+    /// The node to run.
+    #[arg(value_enum)]
+    pub node: NodeName,
+    #[command(flatten)]
+    pub args: NodeArgs,
+}
+
+/// Run `footfall node <name>` until Ctrl-C (the sim: until its walk ends).
+pub fn run_cmd(a: NodeCmd) -> Result<()> {
+    footfall_msgs::process::init_logging();
+    let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
+    run(a.node, &a.args, &stop)
+}
+
 /// The nodes `footfall` can run in-process.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum NodeName {
