@@ -1,6 +1,6 @@
 //! The hardware the control loop runs over: what it reads each tick and what it commands.
 //! [`HebiHardware`] is the robot's four HEBI modules (or HEBI's imitation group standing in
-//! for them); the simulated robot is the third implementation (to come, issue 13).
+//! for them); the simulated robot is the third ([`SimHardware`](crate::sim_hardware::SimHardware)).
 
 use std::time::{Duration, Instant};
 

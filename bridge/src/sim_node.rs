@@ -182,6 +182,9 @@ pub enum NodeError {
     StartState(#[source] footfall_sim::SimError),
     #[error("{0}")]
     Setup(String),
+    /// Publishing failed during the walk.
+    #[error("the network during the walk: {0}")]
+    Walk(String),
 }
 
 /// Load a terrain file, or flat ground.
@@ -490,9 +493,8 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
     let ending = match (hooks.ending, run.ending) {
         (Some(e), _) => e,
         (None, LoopEnding::Interrupted) => Ending::Interrupted,
-        (None, LoopEnding::Network) => {
-            return Err(NodeError::Setup(format!("the network: {}", run.reason)))
-        }
+        (None, LoopEnding::Network) => return Err(NodeError::Walk(run.reason)),
+        // the walker stood or fell; a non-finite reading or estimate counts as a fall
         (None, _) => match hw.last_advance() {
             Advance::Stood { .. } => Ending::Stood,
             Advance::Fell(f) => {

@@ -348,14 +348,17 @@ fn start(
     ];
     // a node that cannot bind its port exits at once; one that is slow to come up is the walk's
     // business (the sim waits for the others), so after the timeout the walk goes on
+    // (and one that exits for another reason is reported by the caller's loop at once)
     let end = Instant::now() + Duration::from_secs(30);
-    while Instant::now() < end && !watch.iter_mut().all(|w| w.alive()) {
+    let mut exited = false;
+    while !exited && Instant::now() < end && !watch.iter_mut().all(|w| w.alive()) {
         for p in &mut procs {
             if p.exited().is_some() {
                 let text = std::fs::read_to_string(log(p.name)).unwrap_or_default();
                 if let Some(line) = text.lines().find(|l| l.contains(PORT_IN_USE)) {
                     return Err(StartError::PortInUse(format!("{}: {line}", p.name)));
                 }
+                exited = true;
             }
         }
         std::thread::sleep(Duration::from_millis(10));
