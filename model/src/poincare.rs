@@ -205,6 +205,8 @@ struct Flow<'a, 'r, W: Walker> {
     np: usize,
     sens: bool,
     observer: Option<StepObserver<'r>>,
+    /// The last accepted point (t, q) the fall checks saw ([`Walker::fall_between`]).
+    last: (f64, FullState<f64>),
 }
 
 impl<W: Walker> Flow<'_, '_, W> {
@@ -370,7 +372,10 @@ impl<W: Walker> OdeSystem for Flow<'_, '_, W> {
     }
     fn fall(&mut self, t: f64, y: &[f64]) -> Option<Fall> {
         let q = self.state(y);
-        self.w.fall(t, &q)
+        let (t0, q0) = std::mem::replace(&mut self.last, (t, q));
+        self.w
+            .fall(t, &q)
+            .or_else(|| self.w.fall_between(t0, &q0, t, &q))
     }
     fn observe(&mut self, t: f64, z: &[f64]) {
         if self.observer.is_some() {
@@ -548,6 +553,7 @@ fn rollout<W: Walker>(
         np,
         sens,
         observer,
+        last: (0.0, q_plus),
     };
     let ending = d.dopri.integrate(&mut flow, 0.0, &mut d.z[..dim], tol)?;
     d.stats = d.dopri.stats();

@@ -190,6 +190,19 @@ pub trait Walker {
     fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
         physical_fall(self, t, q)
     }
+    /// A fall between two consecutive accepted integration points (t0, q0) and (t1, q1), where
+    /// [`Walker::fall`] sees only the points: a swing foot that dips into a gap narrower than its
+    /// travel over one integration step passes both. None by default (the physics checks every
+    /// control tick); the 5-link's planning walker checks its swing foot's path over gaps.
+    fn fall_between(
+        &self,
+        _t0: f64,
+        _q0: &FullState<f64>,
+        _t1: f64,
+        _q1: &FullState<f64>,
+    ) -> Option<Fall> {
+        None
+    }
 
     /// Checks on the controls against the post-impact state before the swing starts (the NIP's
     /// foothold must be on solid ground).
@@ -457,13 +470,18 @@ impl AnyWalker {
 
 impl AnyWalker {
     /// The walker a planner plans with: the CGW with its stall margin
-    /// ([`cgw::PLANNING_MIN_HIP_SPEED_M_S`]) when `on`, the physical walker otherwise. The other
-    /// models are unchanged.
+    /// ([`cgw::PLANNING_MIN_HIP_SPEED_M_S`]) and the 5-link with its swing foot's path kept
+    /// clear of gaps ([`five_link::PLANNING_GAP_CLEARANCE_M`]) when `on`, the physical walker
+    /// otherwise. The NIP is unchanged.
     pub fn with_planning_margins(&self, on: bool) -> AnyWalker {
         match self {
             AnyWalker::Cgw(w) => AnyWalker::Cgw(
                 w.clone()
                     .with_min_hip_speed(on.then_some(cgw::PLANNING_MIN_HIP_SPEED_M_S)),
+            ),
+            AnyWalker::FiveLink(w) => AnyWalker::FiveLink(
+                w.clone()
+                    .with_gap_clearance(on.then_some(five_link::PLANNING_GAP_CLEARANCE_M)),
             ),
             other => other.clone(),
         }
@@ -542,6 +560,15 @@ impl Walker for AnyWalker {
     }
     fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
         delegate!(self, w => w.fall(t, q))
+    }
+    fn fall_between(
+        &self,
+        t0: f64,
+        q0: &FullState<f64>,
+        t1: f64,
+        q1: &FullState<f64>,
+    ) -> Option<Fall> {
+        delegate!(self, w => w.fall_between(t0, q0, t1, q1))
     }
     fn check_swing(&self, q_plus: &FullState<f64>, u: &[f64]) -> Result<(), ModelError> {
         delegate!(self, w => w.check_swing(q_plus, u))
