@@ -64,10 +64,11 @@ pub struct FiveLink {
 }
 
 /// How far above a gap's lips a 5-link planner's walker keeps its swing foot along its path, m.
-/// The nominal swing skims the ground at about 8 mm for its first 20 cm, where it crosses the
-/// gap between the feet; the swings that fell into 3-7 cm gaps with fresh plans (issue 11,
-/// 100-course campaign at 5906ed4) passed over them between two of the planner's integration
-/// points, which were 2-4 cm of foot travel apart there.
+/// The nominal swing skims the ground at 5-9 mm for its first 15-20 cm (whatever the seeder's
+/// controls), where the trailing foot crosses the gap between the feet; with no margin, 9 of 100
+/// generated courses fell into 3-7 cm gaps with fresh plans (issue 11, at 5906ed4), 2 with this
+/// one. The path between integration points (4-5 mm of foot travel apart there at the default
+/// tolerance) is checked too, so the check does not depend on the step size.
 pub const PLANNING_GAP_CLEARANCE_M: f64 = 0.004;
 
 /// Points per accepted integration step at which the planning walker checks the swing foot's
