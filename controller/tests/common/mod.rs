@@ -147,6 +147,19 @@ pub fn simulate(
     noise: Noise,
     seed: u64,
 ) -> Walk {
+    simulate_with(ctrl, q0, duration, rate_hz, noise, seed, &mut |_| {})
+}
+
+/// [`simulate`], calling `after_tick` with the controller after every tick.
+pub fn simulate_with(
+    ctrl: &mut Controller,
+    q0: FullState<f64>,
+    duration: f64,
+    rate_hz: f64,
+    noise: Noise,
+    seed: u64,
+    after_tick: &mut dyn FnMut(&Controller),
+) -> Walk {
     let w = ctrl.walker().clone();
     let mut truth = Truth::new(&w, q0);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -174,6 +187,7 @@ pub fn simulate(
     for _ in 0..ticks {
         let m = measure(&truth.q, t, &mut rng);
         ctrl.tick(&m, &mut force);
+        after_tick(ctrl);
         walk.samples.push(Sample {
             t,
             truth: truth.q,
