@@ -55,7 +55,11 @@ pub struct Estimator {
     a: Vec<f64>,
     f: Vec<f64>,
     tmp: Vec<f64>,
+    /// Fᵀ, so that both products of F P Fᵀ run along rows.
+    ft: Vec<f64>,
     pht: Vec<f64>,
+    /// (P Hᵀ)ᵀ (m × n), for the covariance update along rows.
+    hp: Vec<f64>,
     s: Vec<f64>,
     gain: Vec<f64>,
     innov: Vec<f64>,
@@ -97,7 +101,9 @@ impl Estimator {
             a: vec![0.0; n * n],
             f: vec![0.0; n * n],
             tmp: vec![0.0; n * n],
+            ft: vec![0.0; n * n],
             pht: vec![0.0; n * m],
+            hp: vec![0.0; m * n],
             s: vec![0.0; m * m],
             gain: vec![0.0; n * m],
             innov: vec![0.0; m],
@@ -145,6 +151,21 @@ impl Estimator {
     fn fill_a(&mut self, walker: &AnyWalker, phi: &[f64], dphi: &[f64], force: &[f64]) {
         let k = self.k;
         let n = 2 * k;
+        self.fill_blocks(walker, phi, dphi, force);
+        self.a.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..k {
+            self.a[i * n + k + i] = 1.0;
+            for j in 0..k {
+                self.a[(k + i) * n + j] = self.j_phi[i * k + j];
+                self.a[(k + i) * n + k + j] = self.j_dphi[i * k + j];
+            }
+        }
+    }
+
+    /// φ̈ into `self.ddphi` and the blocks ∂φ̈/∂φ, ∂φ̈/∂φ̇ of A = [[0, I], [J_φ, J_φ̇]] into
+    /// `self.j_phi`, `self.j_dphi`.
+    fn fill_blocks(&mut self, walker: &AnyWalker, phi: &[f64], dphi: &[f64], force: &[f64]) {
+        let k = self.k;
         let chain = walker.chain();
         chain.forward_dynamics(&mut self.chain, phi, dphi, &force[..k], &mut self.ddphi);
         chain.acceleration_jacobian(
@@ -156,41 +177,75 @@ impl Estimator {
             &mut self.j_phi,
             &mut self.j_dphi,
         );
-        self.a.iter_mut().for_each(|v| *v = 0.0);
-        for i in 0..k {
-            self.a[i * n + k + i] = 1.0;
-            for j in 0..k {
-                self.a[(k + i) * n + j] = self.j_phi[i * k + j];
-                self.a[(k + i) * n + k + j] = self.j_dphi[i * k + j];
-            }
-        }
     }
 
     /// The discrete transition Jacobian F = I + A h + (A h)²/2 of one RK4 step of length `h`
     /// from the current estimate (row-major 2k × 2k), without moving the estimate.
     pub fn transition_jacobian(&mut self, walker: &AnyWalker, force: &[f64], h: f64) -> &[f64] {
         let (phi, dphi) = (self.q.phi, self.q.dphi);
-        self.fill_a(walker, &phi[..self.k], &dphi[..self.k], force);
+        self.fill_blocks(walker, &phi[..self.k], &dphi[..self.k], force);
         self.fill_f(h);
         &self.f
     }
 
+    /// F = I + A h + (A h)²/2 from the blocks of A (after `fill_blocks`). With A h =
+    /// [[0, h I], [P, V]], P = J_φ h, V = J_φ̇ h:
+    ///
+    /// ```text
+    /// (A h)² = [[h P, h V], [V P, P h + V²]]
+    /// ```
+    ///
+    /// The products and sums are those of the dense (A h)(A h) with its zero and identity terms
+    /// left out, in the same order, so F is the same to the bit as the dense product's.
     fn fill_f(&mut self, h: f64) {
-        let n = 2 * self.k;
-        for v in self.a.iter_mut() {
+        let k = self.k;
+        let n = 2 * k;
+        // P and V in place of J_φ, J_φ̇ (as the dense code scaled A by h)
+        for v in self.j_phi.iter_mut().chain(self.j_dphi.iter_mut()) {
             *v *= h;
         }
-        matmul(&self.a, &self.a, &mut self.f, n, n, n);
-        for i in 0..n * n {
-            self.f[i] = self.a[i] + 0.5 * self.f[i];
+        let (p, v) = (&self.j_phi, &self.j_dphi);
+        let f = &mut self.f;
+        for i in 0..k {
+            for j in 0..k {
+                // top left: 0 + (h P)/2; top right: h δ_ij + (h V)/2
+                f[i * n + j] = 0.5 * (h * p[i * k + j]);
+                let ah = if i == j { h } else { 0.0 };
+                f[i * n + k + j] = ah + 0.5 * (h * v[i * k + j]);
+                // bottom left: P + (V P)/2; bottom right: V + (P h + V V)/2
+                let mut vp = 0.0;
+                let mut pv = p[i * k + j] * h;
+                for m in 0..k {
+                    vp += v[i * k + m] * p[m * k + j];
+                    pv += v[i * k + m] * v[m * k + j];
+                }
+                f[(k + i) * n + j] = p[i * k + j] + 0.5 * vp;
+                f[(k + i) * n + k + j] = v[i * k + j] + 0.5 * pv;
+            }
         }
         for i in 0..n {
-            self.f[i * n + i] += 1.0;
+            f[i * n + i] += 1.0;
         }
     }
 
     /// One RK4 step of the swing dynamics under a held force: s ← s + h Φ(s).
     pub fn rk4_step(&mut self, walker: &AnyWalker, force: &[f64], h: f64) {
+        let k = self.k;
+        let chain = walker.chain();
+        let (phi, dphi) = (self.q.phi, self.q.dphi);
+        chain.forward_dynamics(
+            &mut self.chain,
+            &phi[..k],
+            &dphi[..k],
+            &force[..k],
+            &mut self.ddphi,
+        );
+        self.rk4_from_first_stage(walker, force, h);
+    }
+
+    /// The RK4 step with its first stage's φ̈ at the current estimate already in `self.ddphi`
+    /// (the forward dynamics of `fill_blocks` at the same state and force).
+    fn rk4_from_first_stage(&mut self, walker: &AnyWalker, force: &[f64], h: f64) {
         let k = self.k;
         let n = 2 * k;
         let chain = walker.chain();
@@ -201,7 +256,8 @@ impl Estimator {
             out[..k].copy_from_slice(&y[k..]);
             chain.forward_dynamics(data, &y[..k], &y[k..], &force[..k], &mut out[k..]);
         };
-        eval(s0, k1, &mut self.chain);
+        k1[..k].copy_from_slice(&s0[k..]);
+        k1[k..].copy_from_slice(&self.ddphi[..k]);
         for i in 0..n {
             y[i] = s0[i] + 0.5 * h * k1[i];
         }
@@ -235,12 +291,13 @@ impl Estimator {
         let k = self.k;
         for _ in 0..steps {
             let (phi, dphi) = (self.q.phi, self.q.dphi);
-            self.fill_a(walker, &phi[..k], &dphi[..k], force);
+            self.fill_blocks(walker, &phi[..k], &dphi[..k], force);
+            self.rk4_from_first_stage(walker, force, h);
             self.fill_f(h);
-            self.rk4_step(walker, force, h);
             // P ← F P Fᵀ + Q_d
             matmul(&self.f, &self.p, &mut self.tmp, n, n, n);
-            matmul_bt(&self.tmp, &self.f, &mut self.p, n, n, n);
+            transpose(&self.f, &mut self.ft, n);
+            matmul(&self.tmp, &self.ft, &mut self.p, n, n, n);
             let qa = self.accel_var;
             for i in 0..k {
                 self.p[i * n + i] += qa * h * h * h / 3.0;
@@ -319,14 +376,19 @@ impl Estimator {
                 self.q.dphi[i - k] += d;
             }
         }
-        // P ← P - K (P Hᵀ)ᵀ
+        // P ← P - K (P Hᵀ)ᵀ, row i of K (P Hᵀ)ᵀ accumulated along (P Hᵀ)ᵀ's rows
+        transpose_rect(&self.pht, &mut self.hp, n, nm);
+        let kp = &mut self.tmp[..n];
         for i in 0..n {
-            for j in 0..n {
-                let mut v = 0.0;
-                for r in 0..nm {
-                    v += self.gain[i * nm + r] * self.pht[j * nm + r];
+            kp.iter_mut().for_each(|v| *v = 0.0);
+            for r in 0..nm {
+                let g = self.gain[i * nm + r];
+                for (v, h) in kp.iter_mut().zip(&self.hp[r * n..(r + 1) * n]) {
+                    *v += g * h;
                 }
-                self.p[i * n + j] -= v;
+            }
+            for (p, v) in self.p[i * n..(i + 1) * n].iter_mut().zip(kp.iter()) {
+                *p -= v;
             }
         }
         symmetrize(&mut self.p, n);
@@ -368,7 +430,8 @@ impl Estimator {
         out.base[1] = walker.terrain().height(out.base[0]);
         self.q = out;
         matmul(&self.f, &self.p, &mut self.tmp, n, n, n);
-        matmul_bt(&self.tmp, &self.f, &mut self.p, n, n, n);
+        transpose(&self.f, &mut self.ft, n);
+        matmul(&self.tmp, &self.ft, &mut self.p, n, n, n);
         for i in k..n {
             self.p[i * n + i] += self.impact_rate_var;
         }
@@ -376,28 +439,31 @@ impl Estimator {
     }
 }
 
-/// c = a b (row-major; a is r × m, b is m × cols).
+/// c = a b (row-major; a is r × m, b is m × cols). Each entry sums its products in the order
+/// of l, as a dot product would; the loops run along rows of b so that they vectorize.
 fn matmul(a: &[f64], b: &[f64], c: &mut [f64], r: usize, m: usize, cols: usize) {
     for i in 0..r {
-        for j in 0..cols {
-            let mut v = 0.0;
-            for l in 0..m {
-                v += a[i * m + l] * b[l * cols + j];
+        let ci = &mut c[i * cols..(i + 1) * cols];
+        ci.iter_mut().for_each(|v| *v = 0.0);
+        for l in 0..m {
+            let ail = a[i * m + l];
+            for (cv, bv) in ci.iter_mut().zip(&b[l * cols..(l + 1) * cols]) {
+                *cv += ail * bv;
             }
-            c[i * cols + j] = v;
         }
     }
 }
 
-/// c = a bᵀ (row-major; a is r × m, b is cols × m).
-fn matmul_bt(a: &[f64], b: &[f64], c: &mut [f64], r: usize, m: usize, cols: usize) {
+/// t = aᵀ for a square n × n a.
+fn transpose(a: &[f64], t: &mut [f64], n: usize) {
+    transpose_rect(a, t, n, n);
+}
+
+/// t = aᵀ for an r × c a (t is c × r).
+fn transpose_rect(a: &[f64], t: &mut [f64], r: usize, c: usize) {
     for i in 0..r {
-        for j in 0..cols {
-            let mut v = 0.0;
-            for l in 0..m {
-                v += a[i * m + l] * b[j * m + l];
-            }
-            c[i * cols + j] = v;
+        for j in 0..c {
+            t[j * r + i] = a[i * c + j];
         }
     }
 }
