@@ -15,7 +15,7 @@
 //! Matrices are small (2k ≤ 10) row-major arrays allocated once; a tick allocates nothing.
 
 use footfall_model::ad::{jacobian, wrap, MAX_AD};
-use footfall_model::chain::{cholesky_in_place, cholesky_solve, ChainData};
+use footfall_model::chain::{cholesky_in_place, cholesky_solve_rows, ChainData};
 use footfall_model::models::{FullState, Walker};
 use footfall_model::{AnyWalker, MAX_LINKS};
 use num_dual::Dual64;
@@ -61,6 +61,7 @@ pub struct Estimator {
     /// (P Hᵀ)ᵀ (m × n), for the covariance update along rows.
     hp: Vec<f64>,
     s: Vec<f64>,
+    /// Kᵀ (m × n).
     gain: Vec<f64>,
     innov: Vec<f64>,
     stage: [Vec<f64>; 5],
@@ -358,17 +359,15 @@ impl Estimator {
         }
         symmetrize(&mut self.s, nm);
         cholesky_in_place(&mut self.s, nm);
-        // K = P Hᵀ S⁻¹, row by row: S Kᵢᵀ = (P Hᵀ)ᵢᵀ
-        for i in 0..n {
-            let row = &mut self.gain[i * nm..(i + 1) * nm];
-            row.copy_from_slice(&self.pht[i * nm..(i + 1) * nm]);
-            cholesky_solve(&self.s, nm, row);
-        }
+        // K = P Hᵀ S⁻¹ as Kᵀ = S⁻¹ (P Hᵀ)ᵀ (m × n, in `gain`), all columns in one solve
+        transpose_rect(&self.pht, &mut self.hp, n, nm);
+        self.gain.copy_from_slice(&self.hp);
+        cholesky_solve_rows(&self.s, nm, &mut self.gain, n);
         // s ← s + K y
         for i in 0..n {
             let mut d = 0.0;
             for r in 0..nm {
-                d += self.gain[i * nm + r] * self.innov[r];
+                d += self.gain[r * n + i] * self.innov[r];
             }
             if i < k {
                 self.q.phi[i] += d;
@@ -377,12 +376,11 @@ impl Estimator {
             }
         }
         // P ← P - K (P Hᵀ)ᵀ, row i of K (P Hᵀ)ᵀ accumulated along (P Hᵀ)ᵀ's rows
-        transpose_rect(&self.pht, &mut self.hp, n, nm);
         let kp = &mut self.tmp[..n];
         for i in 0..n {
             kp.iter_mut().for_each(|v| *v = 0.0);
             for r in 0..nm {
-                let g = self.gain[i * nm + r];
+                let g = self.gain[r * n + i];
                 for (v, h) in kp.iter_mut().zip(&self.hp[r * n..(r + 1) * n]) {
                     *v += g * h;
                 }

@@ -22,6 +22,7 @@
 //! kinematic, placed by the model, and excluded from the integrated dynamics.
 
 use crate::ad::{c, Num};
+pub use crate::linalg::{cholesky_in_place, cholesky_solve, cholesky_solve_rows};
 use crate::{ModelError, MAX_LINKS};
 use nalgebra::{DMatrix, DVector};
 
@@ -575,55 +576,14 @@ impl Chain {
             }
         }
         // Solve M X = RHS for every column.
-        let mut col = [0.0; MAX_LINKS];
-        for m in [&mut *j_phi, &mut *j_dphi] {
-            for kk in 0..k {
-                for b in 0..k {
-                    col[b] = m[b * k + kk];
-                }
-                cholesky_solve(&data.chol, k, &mut col[..k]);
-                for b in 0..k {
-                    m[b * k + kk] = col[b];
-                }
-            }
-        }
+        cholesky_solve_rows(&data.chol, k, &mut j_phi[..k * k], k);
+        cholesky_solve_rows(&data.chol, k, &mut j_dphi[..k * k], k);
     }
-}
 
-/// In-place Cholesky factorization of an SPD row-major n×n matrix (lower triangle kept).
-pub fn cholesky_in_place(a: &mut [f64], n: usize) {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
-        let d = d.max(f64::MIN_POSITIVE).sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
-        }
-    }
-}
-
-/// Solve L Lᵀ x = b in place.
-pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i * n + k] * b[k];
-        }
-        b[i] = s / l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[k * n + i] * b[k];
-        }
-        b[i] = s / l[i * n + i];
+    /// Solve M_abs X = B in place for the columns of the row-major k × `cols` matrix `b`, with
+    /// the factor of the last `forward_dynamics` call (each column as [`Chain::solve_mass`]).
+    pub fn solve_mass_rows(&self, data: &ChainData, b: &mut [f64], cols: usize) {
+        cholesky_solve_rows(&data.chol, self.dynamic_dof, b, cols);
     }
 }
 

@@ -37,6 +37,7 @@ pub mod course;
 pub mod gait;
 pub mod integrate;
 pub mod jacobian_accuracy;
+pub mod linalg;
 pub mod models;
 pub mod poincare;
 pub mod report;

@@ -318,17 +318,8 @@ impl<W: Walker> OdeSystem for Flow<'_, '_, W> {
             &mut s.j_dphi,
         );
         let nu = self.u.len();
-        // Ju = M⁻¹ ∂Q/∂u, column by column (in place in dq_du)
-        let mut col = [0.0; MAX_LINKS];
-        for j in 0..nu {
-            for b in 0..k {
-                col[b] = s.dq_du[b * nu + j];
-            }
-            chain.solve_mass(self.chain, &mut col[..k]);
-            for b in 0..k {
-                s.dq_du[b * nu + j] = col[b];
-            }
-        }
+        // Ju = M⁻¹ ∂Q/∂u, all columns at once (in place in dq_du)
+        chain.solve_mass_rows(self.chain, &mut s.dq_du[..k * nu], nu);
         // (B.10), (B.11)
         for p in 0..self.np {
             let off = 2 * k * (1 + p);
