@@ -438,8 +438,19 @@ impl Estimator {
 }
 
 /// c = a b (row-major; a is r × m, b is m × cols). Each entry sums its products in the order
-/// of l, as a dot product would; the loops run along rows of b so that they vectorize.
+/// of l, as a dot product would; the loops run along rows of b so that they vectorize, and the
+/// square sizes of the models (4, 10) have their own copy with the size known at compile time.
 fn matmul(a: &[f64], b: &[f64], c: &mut [f64], r: usize, m: usize, cols: usize) {
+    match (r, m, cols) {
+        (4, 4, 4) => matmul_impl(a, b, c, 4, 4, 4),
+        (10, 10, 10) => matmul_impl(a, b, c, 10, 10, 10),
+        _ => matmul_impl(a, b, c, r, m, cols),
+    }
+}
+
+#[inline(always)]
+fn matmul_impl(a: &[f64], b: &[f64], c: &mut [f64], r: usize, m: usize, cols: usize) {
+    let (a, b, c) = (&a[..r * m], &b[..m * cols], &mut c[..r * cols]);
     for i in 0..r {
         let ci = &mut c[i * cols..(i + 1) * cols];
         ci.iter_mut().for_each(|v| *v = 0.0);

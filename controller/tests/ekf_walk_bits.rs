@@ -1,5 +1,6 @@
 //! The EKF's estimate and covariance on closed-loop walks, bit for bit against digests recorded
-//! with the dense filter of main 5906ed4 (F = I + A h + (A h)²/2 and P ← F P Fᵀ as full 2k × 2k
+//! with the dense filter of main 5906ed4 (the 5-link's re-recorded when its forward dynamics
+//! changed by rounding, see below) (F = I + A h + (A h)²/2 and P ← F P Fᵀ as full 2k × 2k
 //! products, its own RK4 first stage). The faster filter (F from its k × k blocks, the RK4's
 //! first stage taken from the Jacobian's forward dynamics, products ordered to vectorize) does
 //! the same floating-point operations in the same order, so every tick's estimate and
@@ -30,7 +31,7 @@ impl Digest {
 /// with the default noise and seed 7, the estimate started off the truth. Every tick also runs
 /// a long-gap prediction (3.5 ms, four substeps) on a clone, so the multi-substep path is
 /// covered.
-fn walk(kind: ModelKind, duration: f64) -> (u64, usize, usize, u64) {
+fn walk(kind: ModelKind, duration: f64) -> ((u64, usize, usize, u64), Vec<Vec<f64>>) {
     let (w, g) = common::gait(kind);
     let q0 = common::q_plus(&w, &g);
     let cfg = ControllerConfig::default();
@@ -77,12 +78,30 @@ fn walk(kind: ModelKind, duration: f64) -> (u64, usize, usize, u64) {
         },
     );
     let last = walk.samples.last().unwrap().estimate.phi[0].to_bits();
-    (d.0, walk.samples.len(), walk.touchdowns.len(), last)
+    // every 100th tick's [t, φ, φ̇] of the estimate
+    let samples = walk
+        .samples
+        .iter()
+        .step_by(100)
+        .map(|s| {
+            let mut v = vec![s.t];
+            v.extend_from_slice(&s.estimate.phi[..k]);
+            v.extend_from_slice(&s.estimate.dphi[..k]);
+            v
+        })
+        .collect();
+    (
+        (d.0, walk.samples.len(), walk.touchdowns.len(), last),
+        samples,
+    )
 }
 
 #[test]
 fn ekf_estimates_are_bit_identical_to_the_dense_filter_on_walks() {
-    // recorded at main 5906ed4 (the dense filter)
+    // the CGW's recorded at main 5906ed4 (the dense filter); the 5-link's at the commit that
+    // took its forward dynamics' pair sines from the difference formulas, after this test had
+    // passed with main's digest 11984342618495852885 for the faster filter (the walk against
+    // main's: five_link_estimates_stay_within_1e_9_of_main_on_a_walk)
     let recorded = [
         (
             ModelKind::Cgw,
@@ -97,12 +116,12 @@ fn ekf_estimates_are_bit_identical_to_the_dense_filter_on_walks() {
         (
             ModelKind::FiveLink,
             2.0,
-            (11984342618495852885, 2000, 4, 4590679254101677987),
+            (10356487874008447654, 2000, 4, 4590679254101677987),
         ),
     ];
     let mut bad = Vec::new();
     for (kind, duration, want) in recorded {
-        let got = walk(kind, duration);
+        let (got, _) = walk(kind, duration);
         eprintln!("{kind:?}: {got:?}");
         assert!(got.2 >= 3, "{kind:?}: the walk took only {} steps", got.2);
         if got != want {
@@ -110,4 +129,30 @@ fn ekf_estimates_are_bit_identical_to_the_dense_filter_on_walks() {
         }
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+/// The closed-loop 5-link walk's estimate every 100 ticks at main 5906ed4: [t, φ, φ̇].
+const FIVE_LINK_WALK: &str = include_str!("fixtures/five-link-walk-5906ed4.txt");
+
+#[test]
+fn five_link_estimates_stay_within_1e_9_of_main_on_a_walk() {
+    // The 5-link's forward dynamics take the pair sines from the difference formulas (a few
+    // 1e-16 from the direct ones): the closed-loop walk (truth, sensors, filter, controller)
+    // differs from main's by rounding only. Every sampled estimate within 1e-9 rad, rad/s.
+    let (got, samples) = walk(ModelKind::FiveLink, 2.0);
+    let recorded: Vec<Vec<f64>> = FIVE_LINK_WALK
+        .lines()
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(got.2, 4, "touchdowns");
+    assert_eq!(samples.len(), recorded.len());
+    let mut worst: f64 = 0.0;
+    for (s, r) in samples.iter().zip(&recorded) {
+        assert_eq!(s.len(), r.len());
+        for (a, b) in s.iter().zip(r) {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    eprintln!("5-link walk: worst difference from main {worst:e}");
+    assert!(worst < 1e-9, "worst difference from main {worst:e}");
 }

@@ -82,6 +82,7 @@ pub struct ChainData {
     rhs: Vec<f64>,
     sin_d: Vec<f64>,
     cos_d: Vec<f64>,
+    sin_phi: Vec<f64>,
     cos_phi: Vec<f64>,
 }
 
@@ -241,6 +242,7 @@ impl Chain {
             rhs: vec![0.0; k],
             sin_d: vec![0.0; k * k],
             cos_d: vec![0.0; k * k],
+            sin_phi: vec![0.0; k],
             cos_phi: vec![0.0; k],
         }
     }
@@ -492,12 +494,25 @@ impl Chain {
         ddphi: &mut [f64],
     ) {
         let k = self.dynamic_dof;
-        // sin(φ_b - φ_c) is odd and cos even in (b, c): one sin_cos per pair
+        for b in 0..k {
+            let (sp, cp) = phi[b].sin_cos();
+            data.sin_phi[b] = sp;
+            data.cos_phi[b] = cp;
+        }
+        // sin(φ_b - φ_c) is odd and cos even in (b, c): one pair per b < c. Two links have one
+        // pair: its own sin_cos. More links have k(k-1)/2 pairs: from the k sin_cos of the
+        // angles by the difference formulas (within a few 1e-16 of the direct sin_cos).
         for b in 0..k {
             data.sin_d[b * k + b] = 0.0;
             data.cos_d[b * k + b] = 1.0;
             for cc in b + 1..k {
-                let (s, co) = (phi[b] - phi[cc]).sin_cos();
+                let (s, co) = if k <= 2 {
+                    (phi[b] - phi[cc]).sin_cos()
+                } else {
+                    let (sb, cb) = (data.sin_phi[b], data.cos_phi[b]);
+                    let (sc, ccs) = (data.sin_phi[cc], data.cos_phi[cc]);
+                    (sb * ccs - cb * sc, cb * ccs + sb * sc)
+                };
                 data.sin_d[b * k + cc] = s;
                 data.cos_d[b * k + cc] = co;
                 data.sin_d[cc * k + b] = -s;
@@ -505,9 +520,7 @@ impl Chain {
             }
         }
         for b in 0..k {
-            let (sp, cp) = phi[b].sin_cos();
-            data.cos_phi[b] = cp;
-            let mut h = -self.g * self.nu[b] * sp;
+            let mut h = -self.g * self.nu[b] * data.sin_phi[b];
             for cc in 0..k {
                 h += self.mu(b, cc) * data.sin_d[b * k + cc] * dphi[cc] * dphi[cc];
                 data.chol[b * k + cc] = self.mu(b, cc) * data.cos_d[b * k + cc];

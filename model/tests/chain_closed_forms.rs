@@ -233,3 +233,49 @@ fn bad_dh_data_is_rejected_with_the_link_named() {
     assert!(Chain::new(dh, GRAVITY).is_err());
     assert!(Chain::new(vec![], GRAVITY).is_err());
 }
+
+/// φ̈ with every sin(φ_b - φ_c), cos(φ_b - φ_c) taken directly (the forward dynamics before the
+/// difference formulas), solved by LU.
+fn ddphi_direct(ch: &Chain, phi: &[f64], dphi: &[f64], q: &[f64]) -> Vec<f64> {
+    let th = Chain::joint_angles(phi);
+    let dth = Chain::joint_angles(dphi);
+    // joint space: M Θ̈ = τ - C Θ̇ - F_v Θ̇ - g, with τ = Tᵀ Q (Q = T⁻ᵀ τ)
+    let k = phi.len();
+    let tau = DVector::from_fn(k, |i, _| (i..k).map(|j| q[j]).sum::<f64>());
+    let rhs = tau
+        - ch.coriolis_matrix(&th, &dth) * DVector::from_column_slice(&dth)
+        - ch.friction_matrix() * DVector::from_column_slice(&dth)
+        - ch.gravity_vector(&th);
+    let ddth = ch.mass_matrix(&th).lu().solve(&rhs).unwrap();
+    Chain::absolute_angles(ddth.as_slice())
+}
+
+#[test]
+fn forward_dynamics_by_the_difference_formulas_matches_direct_sines_to_1e_12() {
+    // the 5-link's pair sines and cosines come from the links' own by the difference formulas;
+    // against the direct sines of the joint-space equations at 200 states, within 1e-12
+    // (relative to max(1, |φ̈|))
+    let ch = Chain::new(footfall_model::models::five_link::table_7_2(0.05), GRAVITY).unwrap();
+    let mut data = ch.create_data();
+    let mut x = 12345u64;
+    let mut next = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut worst: f64 = 0.0;
+    for _ in 0..200 {
+        let phi: Vec<f64> = (0..5).map(|_| 8.0 * next()).collect();
+        let dphi: Vec<f64> = (0..5).map(|_| 6.0 * next()).collect();
+        let q: Vec<f64> = (0..5).map(|_| 4.0 * next()).collect();
+        let mut dd = vec![0.0; 5];
+        ch.forward_dynamics(&mut data, &phi, &dphi, &q, &mut dd);
+        let want = ddphi_direct(&ch, &phi, &dphi, &q);
+        for (a, b) in dd.iter().zip(&want) {
+            worst = worst.max((a - b).abs() / b.abs().max(1.0));
+        }
+    }
+    eprintln!("worst relative difference {worst:e}");
+    assert!(worst < 1e-12, "worst relative difference {worst:e}");
+}
