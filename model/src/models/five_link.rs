@@ -265,4 +265,19 @@ impl Walker for FiveLink {
         }
         Chain::add_joint_torques(&tau, &mut out[..5]);
     }
+
+    fn control_force_jacobian(
+        &self,
+        _t: f64,
+        phi: &[f64],
+        dphi: &[f64],
+        u: &[f64],
+        dq_dphi: &mut [f64],
+        dq_ddphi: &mut [f64],
+        dq_du: &mut [f64],
+    ) -> bool {
+        // closed form in five_link_jacobian.rs (the knee bend's bump depends on t only)
+        self.force_jacobian_closed_form(phi, dphi, u, dq_dphi, dq_ddphi, dq_du);
+        true
+    }
 }

@@ -12,6 +12,7 @@
 
 pub mod cgw;
 pub mod five_link;
+mod five_link_jacobian;
 pub mod nip;
 pub mod reference;
 
