@@ -9,8 +9,11 @@ use footfall_model::poincare::{step, trajectory, JacobianMethod, Settings, StepD
 use footfall_model::{AnyWalker, FullState, ModelKind, Walker};
 use nalgebra_dual::{Const, U1};
 
-/// Points along the gait's swing and off it: (t, φ, φ̇, u).
-fn points(w: &AnyWalker, x: &[f64], u: &[f64]) -> Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)> {
+/// A point of the law: (t, φ, φ̇, u).
+type Point = (f64, Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// Points along the gait's swing and off it.
+fn points(w: &AnyWalker, x: &[f64], u: &[f64]) -> Vec<Point> {
     let mut traj: Vec<(f64, FullState<f64>)> = Vec::new();
     trajectory(w, x, u, &Settings::default().tol, &mut |t, q, _| {
         traj.push((t, *q))

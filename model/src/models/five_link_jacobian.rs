@@ -19,7 +19,8 @@
 use super::five_link::FiveLink;
 
 impl FiveLink {
-    /// ∂Q/∂φ, ∂Q/∂φ̇ (row-major 5×5) and ∂Q/∂u (5×6) of `control_force` at (t, φ, φ̇, u).
+    /// ∂Q/∂φ, ∂Q/∂φ̇ (row-major 5×5) and ∂Q/∂u (5×6) of `control_force` at (φ, φ̇, u) (the
+    /// law depends on t only through the knee bend, which no input changes).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn force_jacobian_closed_form(
         &self,
