@@ -22,6 +22,7 @@
 //! kinematic, placed by the model, and excluded from the integrated dynamics.
 
 use crate::ad::{c, Num};
+pub use crate::linalg::{cholesky_in_place, cholesky_solve, cholesky_solve_rows};
 use crate::{ModelError, MAX_LINKS};
 use nalgebra::{DMatrix, DVector};
 
@@ -81,6 +82,7 @@ pub struct ChainData {
     rhs: Vec<f64>,
     sin_d: Vec<f64>,
     cos_d: Vec<f64>,
+    sin_phi: Vec<f64>,
     cos_phi: Vec<f64>,
 }
 
@@ -240,6 +242,7 @@ impl Chain {
             rhs: vec![0.0; k],
             sin_d: vec![0.0; k * k],
             cos_d: vec![0.0; k * k],
+            sin_phi: vec![0.0; k],
             cos_phi: vec![0.0; k],
         }
     }
@@ -491,12 +494,25 @@ impl Chain {
         ddphi: &mut [f64],
     ) {
         let k = self.dynamic_dof;
-        // sin(φ_b - φ_c) is odd and cos even in (b, c): one sin_cos per pair
+        for b in 0..k {
+            let (sp, cp) = phi[b].sin_cos();
+            data.sin_phi[b] = sp;
+            data.cos_phi[b] = cp;
+        }
+        // sin(φ_b - φ_c) is odd and cos even in (b, c): one pair per b < c. Two links have one
+        // pair: its own sin_cos. More links have k(k-1)/2 pairs: from the k sin_cos of the
+        // angles by the difference formulas (within a few 1e-16 of the direct sin_cos).
         for b in 0..k {
             data.sin_d[b * k + b] = 0.0;
             data.cos_d[b * k + b] = 1.0;
             for cc in b + 1..k {
-                let (s, co) = (phi[b] - phi[cc]).sin_cos();
+                let (s, co) = if k <= 2 {
+                    (phi[b] - phi[cc]).sin_cos()
+                } else {
+                    let (sb, cb) = (data.sin_phi[b], data.cos_phi[b]);
+                    let (sc, ccs) = (data.sin_phi[cc], data.cos_phi[cc]);
+                    (sb * ccs - cb * sc, cb * ccs + sb * sc)
+                };
                 data.sin_d[b * k + cc] = s;
                 data.cos_d[b * k + cc] = co;
                 data.sin_d[cc * k + b] = -s;
@@ -504,9 +520,7 @@ impl Chain {
             }
         }
         for b in 0..k {
-            let (sp, cp) = phi[b].sin_cos();
-            data.cos_phi[b] = cp;
-            let mut h = -self.g * self.nu[b] * sp;
+            let mut h = -self.g * self.nu[b] * data.sin_phi[b];
             for cc in 0..k {
                 h += self.mu(b, cc) * data.sin_d[b * k + cc] * dphi[cc] * dphi[cc];
                 data.chol[b * k + cc] = self.mu(b, cc) * data.cos_d[b * k + cc];
@@ -575,55 +589,14 @@ impl Chain {
             }
         }
         // Solve M X = RHS for every column.
-        let mut col = [0.0; MAX_LINKS];
-        for m in [&mut *j_phi, &mut *j_dphi] {
-            for kk in 0..k {
-                for b in 0..k {
-                    col[b] = m[b * k + kk];
-                }
-                cholesky_solve(&data.chol, k, &mut col[..k]);
-                for b in 0..k {
-                    m[b * k + kk] = col[b];
-                }
-            }
-        }
+        cholesky_solve_rows(&data.chol, k, &mut j_phi[..k * k], k);
+        cholesky_solve_rows(&data.chol, k, &mut j_dphi[..k * k], k);
     }
-}
 
-/// In-place Cholesky factorization of an SPD row-major n×n matrix (lower triangle kept).
-pub fn cholesky_in_place(a: &mut [f64], n: usize) {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
-        let d = d.max(f64::MIN_POSITIVE).sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
-        }
-    }
-}
-
-/// Solve L Lᵀ x = b in place.
-pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i * n + k] * b[k];
-        }
-        b[i] = s / l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[k * n + i] * b[k];
-        }
-        b[i] = s / l[i * n + i];
+    /// Solve M_abs X = B in place for the columns of the row-major k × `cols` matrix `b`, with
+    /// the factor of the last `forward_dynamics` call (each column as [`Chain::solve_mass`]).
+    pub fn solve_mass_rows(&self, data: &ChainData, b: &mut [f64], cols: usize) {
+        cholesky_solve_rows(&data.chol, self.dynamic_dof, b, cols);
     }
 }
 
