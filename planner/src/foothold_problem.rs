@@ -41,7 +41,8 @@ impl FootholdSettings {
                 },
                 Bounds {
                     lower: v(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-                    upper: v(&[5.0, 10.0, 100.0, 100.0, 20.0, 20.0]),
+                    // the gains reach the seeder's stiffest candidates (kp 300, kd 30)
+                    upper: v(&[5.0, 10.0, 300.0, 300.0, 30.0, 30.0]),
                 },
             ),
             // x = [x_stance, step, knee_st, knee_sw, torso, θ̇1..5], u = [Kp3, Kp4, Kd3, Kd4, l_step, l_swing]

@@ -309,10 +309,10 @@ fn foothold_problem(t: &Terrain, f: f64, s: &SeedSettings) -> Option<String> {
 /// - CGW, u = [u_I1, u_I2, kp1, kp2, kd1, kd2]: knob η ∈ [-1, 0.5]; η < 0 brakes with the
 ///   front-toe impulse u_I1 = -1.5 η N s (sheds), η > 0 scales the rear-toe push
 ///   u_I2 (1 + 0.4 η) (adds; an absolute 2 η N s when the nominal push is zero); then a
-///   stronger shedding family s ∈ {0.6, 1, 1.5} that brakes u_I1 = 1.5 s and pushes less,
+///   stronger shedding family s ∈ {0.6, 1, 1.5, 2} that brakes u_I1 = 1.5 s and pushes less,
 ///   u_I2 (1 - 0.4 s) (after a step down, or on a ramp down, the walker must lose the M g Δz it
 ///   gains, more than braking alone removes); all times hip-PD stiffness
-///   kp1 = kp2 ∈ {nominal, 30, 100}, kd = kp / 10.
+///   kp1 = kp2 ∈ {nominal, 30, 100, [`CGW_STIFF_SWING_KP`]}, kd = kp / 10.
 /// - 5-link, u = [Kp3, Kp4, Kd3, Kd4, l_step, l_swing]: l_step nominal ± 0.03 / 0.06 / 0.1 m,
 ///   times l_swing ∈ {nominal, nominal - 0.02}, times Kp3 ∈ {nominal, 1.5 nominal}.
 /// - NIP, u = [next_step]: the step scaled by 0.5 .. 1.4.
@@ -322,9 +322,9 @@ pub fn candidates(kind: ModelKind, u_nom: &[f64]) -> Vec<Vec<f64>> {
         ModelKind::Cgw if u_nom.len() == 6 => {
             // η ≤ -10: shed -η - 10 of the brake-and-push-less family
             let knobs = [
-                0.0, -0.15, 0.1, -0.35, 0.25, -0.6, 0.5, -1.0, -10.6, -11.0, -11.5,
+                0.0, -0.15, 0.1, -0.35, 0.25, -0.6, 0.5, -1.0, -10.6, -11.0, -11.5, -12.0,
             ];
-            let stiff = [None, Some(30.0), Some(100.0)];
+            let stiff = [None, Some(30.0), Some(100.0), Some(CGW_STIFF_SWING_KP)];
             for k in stiff {
                 for &eta in &knobs {
                     let mut u = u_nom.to_vec();
@@ -374,6 +374,14 @@ pub fn candidates(kind: ModelKind, u_nom: &[f64]) -> Vec<Vec<f64>> {
     }
     out
 }
+
+/// The stiffest hip PD among the CGW's candidates, N m/rad (kd a tenth of it): the swing leg
+/// then follows the nominal swing closely, so on a ramp or after a step down its foot still comes
+/// down fast at touchdown (issue 11: from the recorded stops at 4° ramps and 4 cm steps down the
+/// softer gains' touchdowns come down at 0.05-0.2 m/s and the sim misses them when the ground is
+/// 3 mm lower; at 300 they come down at 0.25-0.86 m/s and land within 4 cm of the planned
+/// foothold with the ground 3 mm higher or lower).
+pub const CGW_STIFF_SWING_KP: f64 = 300.0;
 
 /// Normalized distance of a candidate from the nominal controls (per-entry scale max(1, |u_nom|)).
 fn control_distance(u: &[f64], u_nom: &[f64]) -> f64 {

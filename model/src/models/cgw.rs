@@ -287,11 +287,14 @@ impl Walker for CompassGait {
                     return Some(Fall::FootInGap { x: foot[0] });
                 }
             }
-            // below the ground ahead of the stance foot, not a touchdown, and coming down slowly
-            // or rising: a graze (a scuff that goes on down fast is left to the physics)
+            // below the ground ahead of the stance foot, not a touchdown, and coming down slowly:
+            // a graze (a scuff that goes on down fast is left to the physics, and so is one that
+            // is rising: the straight leg's mid-swing scuff, begun before the shortest step)
             let below = super::clearance(&self.terrain, foot) < 0.0;
             let descent = self.foot_descent(q);
-            (below && foot[0] - q.base[0] >= self.min_step() && descent < PLANNING_MIN_DESCENT_M_S)
+            (below
+                && foot[0] - q.base[0] >= self.min_step()
+                && (0.0..PLANNING_MIN_DESCENT_M_S).contains(&descent))
                 .then_some(Fall::Grazing {
                     x: foot[0],
                     descent,
