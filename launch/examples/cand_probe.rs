@@ -33,7 +33,13 @@ fn world_step(w: &AnyWalker, x: &[f64], u: &[f64]) -> Result<Vec<f64>, String> {
     let mut f = vec![0.0; 2];
     for _ in 0..3000 {
         let q = world.state().clone();
-        w.control_force(world.time_since_impact(), &q.phi[..2], &q.dphi[..2], u, &mut f);
+        w.control_force(
+            world.time_since_impact(),
+            &q.phi[..2],
+            &q.dphi[..2],
+            u,
+            &mut f,
+        );
         match world.advance(1e-3, &f) {
             Advance::Ran => {}
             Advance::Touchdown { .. } => return Ok(world.section_state(u)),
@@ -90,7 +96,12 @@ fn main() -> Result<()> {
                         t.profile.iter().copied().filter(|p| p[0] < xs).collect();
                     prof.push([xs, h]);
                     prof.push([xs, h + dz]);
-                    prof.extend(t.profile.iter().filter(|p| p[0] > xs).map(|p| [p[0], p[1] + dz]));
+                    prof.extend(
+                        t.profile
+                            .iter()
+                            .filter(|p| p[0] > xs)
+                            .map(|p| [p[0], p[1] + dz]),
+                    );
                     t.profile = prof;
                     world_step(&phys.on(t), &x, &u)
                 };
@@ -121,7 +132,11 @@ fn main() -> Result<()> {
                                 }
                             }
                         }
-                        format!("marg-look {} | phys-look {}", r.chars().take(70).collect::<String>(), rp.chars().take(50).collect::<String>())
+                        format!(
+                            "marg-look {} | phys-look {}",
+                            r.chars().take(70).collect::<String>(),
+                            rp.chars().take(50).collect::<String>()
+                        )
                     }
                     Err(_) => String::new(),
                 };
@@ -147,7 +162,9 @@ fn main() -> Result<()> {
                 };
                 println!(
                     "u {:?}: phys {} world {} vmin {:.3} desc {:.3} marg {} {}",
-                    u.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>(),
+                    u.iter()
+                        .map(|v| (v * 100.0).round() / 100.0)
+                        .collect::<Vec<_>>(),
                     f(&p),
                     wf,
                     vmin,

@@ -51,9 +51,19 @@ fn main() -> Result<()> {
                 "  impact {:>2} src {} x {:?} u {:?}: {}",
                 imp.step,
                 imp.source,
-                imp.x.iter().map(|v| (v * 1e4).round() / 1e4).collect::<Vec<_>>(),
-                imp.u.iter().map(|v| (v * 1e3).round() / 1e3).collect::<Vec<_>>(),
-                if why.is_empty() { "fresh".to_string() } else { short }
+                imp.x
+                    .iter()
+                    .map(|v| (v * 1e4).round() / 1e4)
+                    .collect::<Vec<_>>(),
+                imp.u
+                    .iter()
+                    .map(|v| (v * 1e3).round() / 1e3)
+                    .collect::<Vec<_>>(),
+                if why.is_empty() {
+                    "fresh".to_string()
+                } else {
+                    short
+                }
             );
         }
     }

@@ -383,6 +383,24 @@ pub fn candidates(kind: ModelKind, u_nom: &[f64]) -> Vec<Vec<f64>> {
 /// foothold with the ground 3 mm higher or lower).
 pub const CGW_STIFF_SWING_KP: f64 = 300.0;
 
+/// The controls a lookahead step may use when the nominal ones do not walk, tried in order:
+/// none but the nominal for the 5-link and the NIP; for the CGW the stiff swing
+/// ([`CGW_STIFF_SWING_KP`]) with the nominal impulses, then with the shedding brake (s = 1 of
+/// [`candidates`]). After a step down or on a ramp the nominal (passive) swing grazes its next
+/// touchdown from a state the stiff swing walks on from, so the lookahead with the nominal
+/// controls alone rejected candidates that have a continuation (issue 11's stops).
+fn lookahead_controls(kind: ModelKind, u_nom: &[f64]) -> Vec<Vec<f64>> {
+    if kind != ModelKind::Cgw || u_nom.len() != 6 {
+        return Vec::new();
+    }
+    let kp = CGW_STIFF_SWING_KP;
+    let stiff = |u0: f64, u1: f64| vec![u0, u1, kp, kp, 0.1 * kp, 0.1 * kp];
+    vec![
+        stiff(u_nom[0], u_nom[1]),
+        stiff(u_nom[0] + 1.5, u_nom[1] * 0.6),
+    ]
+}
+
 /// Normalized distance of a candidate from the nominal controls (per-entry scale max(1, |u_nom|)).
 fn control_distance(u: &[f64], u_nom: &[f64]) -> f64 {
     u.iter()
@@ -480,9 +498,24 @@ impl<W: Walker> Search<'_, W> {
     /// without rejecting: the search places the feet over gaps itself).
     fn survives(&mut self, x: &[f64]) -> Result<(), String> {
         let mut x = x.to_vec();
-        let u = self.u_nom.clone();
+        let recovery = lookahead_controls(self.w.kind(), &self.u_nom);
         for k in 0..self.s.lookahead {
-            match self.roll(&x, &u) {
+            // the nominal step, or else the first recovery step that walks (the CGW's); a foot
+            // in a gap stays the nominal step's verdict
+            let u_nom = self.u_nom.clone();
+            let mut result = self.roll(&x, &u_nom);
+            for u in &recovery {
+                if matches!(
+                    result,
+                    Ok(_) | Err(ModelError::Fell(Fall::FootInGap { .. }))
+                ) {
+                    break;
+                }
+                if let Ok(v) = self.roll(&x, u) {
+                    result = Ok(v);
+                }
+            }
+            match result {
                 Ok(v) => x = v,
                 // the swing foot dropped near its stance foot: the path, not the landing, is
                 // over the gap, and no later choice changes that

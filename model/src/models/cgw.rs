@@ -295,10 +295,10 @@ impl Walker for CompassGait {
             (below
                 && foot[0] - q.base[0] >= self.min_step()
                 && (0.0..PLANNING_MIN_DESCENT_M_S).contains(&descent))
-                .then_some(Fall::Grazing {
-                    x: foot[0],
-                    descent,
-                })
+            .then_some(Fall::Grazing {
+                x: foot[0],
+                descent,
+            })
         })
     }
 
