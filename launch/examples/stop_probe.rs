@@ -47,6 +47,15 @@ fn main() -> Result<()> {
                 fresh_total += 1;
             }
             let short: String = why.chars().take(1200).collect();
+            if std::env::var_os("EXACT").is_some() {
+                println!("  exact impact {}: x {:?} u {:?}", imp.step, imp.x, imp.u);
+                if let Some(p) = &c.plan {
+                    println!(
+                        "    plan first {} u {:?} footholds {:?}",
+                        p.first_step, p.u, p.footholds
+                    );
+                }
+            }
             println!(
                 "  impact {:>2} src {} x {:?} u {:?}: {}",
                 imp.step,
