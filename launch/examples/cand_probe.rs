@@ -71,6 +71,7 @@ fn main() -> Result<()> {
     println!("from x {:?} (foothold {:.3})", x, x[0] + x[1]);
     let un = gait.u.clone();
     let mut n_ok = 0;
+    let only: Option<Vec<f64>> = a.get(5).map(|v| parse(v));
     for i1 in [0.0, 0.5, 1.0, 1.5, 2.25, 3.0, 4.0] {
         for f2 in [1.2, 1.0, 0.8, 0.6, 0.4, 0.2] {
             for g in [
@@ -84,7 +85,13 @@ fn main() -> Result<()> {
                 [0.0, 0.0, 0.0, 10.0],
                 [0.0, 30.0, 0.0, 10.0],
             ] {
-                let u = vec![i1, un[1] * f2, g[0], g[1], g[2], g[3]];
+                let mut u = vec![i1, un[1] * f2, g[0], g[1], g[2], g[3]];
+                if let Some(o) = &only {
+                    if i1 != 0.0 || f2 != 1.2 || g[0] != 0.0 || g[1] != 0.0 || g[3] != 0.0 {
+                        continue;
+                    }
+                    u = o.clone();
+                }
                 let p = step(&phys, &mut d, &x, &u, None, &s).map(|_| d.x_next.clone());
                 let m = step(&marg, &mut d, &x, &u, None, &s).map(|_| d.x_next.clone());
                 let wd = world_step(&phys, &x, &u);

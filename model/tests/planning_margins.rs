@@ -77,7 +77,7 @@ fn a_braked_step_is_a_stall_exactly_when_its_hip_crawls() {
                 assert!(walks);
                 assert!(v_min >= PLANNING_MIN_HIP_SPEED_M_S, "i {i}: {v_min}");
                 let descent = match &m {
-                    AnyWalker::Cgw(c) => c.foot_descent(&d.q_minus),
+                    AnyWalker::Cgw(c) => c.foot_descent(&d.q_end),
                     _ => unreachable!(),
                 };
                 assert!(descent >= PLANNING_MIN_DESCENT_M_S, "i {i}: {descent}");
@@ -120,7 +120,7 @@ fn a_touchdown_is_a_graze_exactly_when_the_foot_comes_down_slowly() {
             continue;
         }
         let descent = match &w {
-            AnyWalker::Cgw(c) => c.foot_descent(&d.q_minus),
+            AnyWalker::Cgw(c) => c.foot_descent(&d.q_end),
             _ => unreachable!(),
         };
         let (v_min, _, skims) = slowest_hip(&w, &x, &up);

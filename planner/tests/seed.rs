@@ -314,3 +314,113 @@ fn the_same_inputs_give_bit_identical_seeds() {
     let b = seed_horizon(&w, &gait.x, &[], 6, &s).unwrap();
     assert_eq!(a, b);
 }
+
+/// A touchdown before a safe stop of issue 11's 100-course CGW campaign at main 5906ed4
+/// (`m21-cgw-100`): the course's profile, the measured x_n and the executed u_n, as recorded.
+struct RecordedStop {
+    seed: u32,
+    profile: &'static str,
+    x_n: [f64; 4],
+    u_n: [f64; 6],
+}
+
+const RECORDED_STOPS: [RecordedStop; 2] = [
+    // the touchdown onto the lower level of a 3.9 cm step down at 4.664 m (then a 2.3° ramp)
+    RecordedStop {
+        seed: 6,
+        profile: "profile = [[-2.0, 0.0], [4.664, 0.0], [4.664, -0.039], [7.6, -0.039], \
+                  [8.315, -0.068117], [13.558, -0.068117]]\n",
+        x_n: [
+            3.7650144038108873,
+            0.5342458199083198,
+            -1.301160494993759,
+            0.30988346422872737,
+        ],
+        u_n: [
+            1.7806680406051982e-9,
+            7.099596294685763,
+            0.0020309383412789846,
+            0.0,
+            0.016655832167211046,
+            0.0,
+        ],
+    },
+    // the touchdown onto a 4° ramp down (4.967 .. 5.793 m)
+    RecordedStop {
+        seed: 24,
+        profile: "profile = [[-2.0, 0.0], [4.967, 0.0], [5.793, -0.057417], [8.395, -0.057417], \
+                  [9.585, -0.140255], [14.435, -0.140255]]\ngaps = [[11.791, 11.831]]\n",
+        x_n: [
+            4.190006962790728,
+            0.49336194332468875,
+            -1.2051437482258236,
+            0.3324734966373857,
+        ],
+        u_n: [
+            0.032936520123678245,
+            6.607345783553773,
+            26.64298994681427,
+            27.08680514847163,
+            1.901464941539029,
+            3.565700386979062,
+        ],
+    },
+];
+
+#[test]
+fn recorded_stops_at_a_step_down_and_a_ramp_now_have_a_seed_that_walks() {
+    // at main every candidate of the first new step grazed or its nominal lookahead did, and
+    // the robot stood; the stiff-swing and shed-2 candidates and the lookahead's recovery steps
+    // give a seed that walks with the planning margins
+    for stop in &RECORDED_STOPS {
+        let (w, gait) = walker(ModelKind::Cgw, stop.profile);
+        let physical = w.with_planning_margins(false);
+        let planner = w.with_planning_margins(true);
+        // x_{n+1}: the physics' prediction of the step under way, as `Mpc::replan` makes it
+        let mut d = StepData::new(&physical);
+        step(
+            &physical,
+            &mut d,
+            &stop.x_n,
+            &stop.u_n,
+            None,
+            &Settings::default(),
+        )
+        .unwrap();
+        let x1 = d.x_next.clone();
+        let s = SeedSettings::for_gait(&planner, &gait);
+        let seed = seed_horizon(&planner, &x1, &[], 5, &s)
+            .unwrap_or_else(|e| panic!("seed {}: {e}", stop.seed));
+        check_rolls_out(&planner, &seed);
+        // the physics walks it to the same touchdowns (the margins only reject)
+        check_rolls_out(&physical, &seed);
+        let new_family = seed.u.iter().any(|u| u[3] > 100.0 || u[0] >= 3.0 - 1e-12);
+        assert!(new_family, "seed {}: {:?}", stop.seed, seed.u);
+    }
+}
+
+#[test]
+fn the_cgw_candidates_lie_within_the_plan_bounds_and_the_five_links_are_unchanged() {
+    // SLQ clamps its seed to the bounds: a stiff-swing candidate outside them would be planned
+    // as another, softer swing than the one the seeder rolled out
+    let (_, gait) = walker(ModelKind::Cgw, GAP);
+    let b = FootholdSettings::for_model(ModelKind::Cgw, 5, 0.0).bounds;
+    let cgw = footfall_planner::seed::candidates(ModelKind::Cgw, &gait.u);
+    assert_eq!(cgw.len(), 12 * 4);
+    for u in &cgw {
+        for (j, v) in u.iter().enumerate() {
+            assert!(
+                *v >= b.lower[j] && *v <= b.upper[j],
+                "{u:?} outside the bounds"
+            );
+        }
+    }
+    assert!(cgw
+        .iter()
+        .any(|u| u[3] == footfall_planner::seed::CGW_STIFF_SWING_KP));
+    // the 5-link's family is the one before the change: 28 candidates, nominal first
+    let u = footfall_model::gait::five_link_controls();
+    let c = footfall_planner::seed::candidates(ModelKind::FiveLink, &u);
+    assert_eq!(c.len(), 28);
+    assert_eq!(c[0], u);
+}

@@ -94,21 +94,6 @@ pub const PLANNING_MIN_HIP_SPEED_M_S: f64 = 0.15;
 /// in a gap, or not at all) came down at 0.03-0.11 m/s.
 pub const PLANNING_MIN_DESCENT_M_S: f64 = 0.2;
 
-/// How far past the shortest step a planner's walker lets its swing foot rise out of a
-/// mid-swing scuff, m (set with the stall margin). The straight leg's foot passes under the
-/// ground around its lowest point; the physics ignores that scuff before the shortest step and
-/// so does the sim. A scuff that straddles the shortest step and rises out of the ground within
-/// this zone is no graze: from the recorded stops after 4 cm steps down (issue 11, seed 6) the
-/// stiff-swing candidates scuff at 0.154-0.16 m and land, in the sim's world with the ground
-/// ahead 3 mm higher or lower, within 4 cm of the planned foothold. Further ahead a foot under
-/// the ground and rising is a slow touchdown the planner's model skipped and the sim takes
-/// (campaign with no zone limit: touchdowns 10 cm short of the plan, on a gap's lip, seed 8).
-pub const PLANNING_SCUFF_ZONE_M: f64 = 0.05;
-
-/// No mid-swing scuff is let off within this distance before a gap, m: the foot that scuffs
-/// crosses the near lip at the ground's height and drops in (campaign, seeds 25 and 30).
-pub const PLANNING_SCUFF_GAP_RANGE_M: f64 = 0.2;
-
 /// How far above a gap's lips a planner's walker keeps its swing foot, m (set with the stall
 /// margin): lower is a fall into the gap. The straight-legged swing passes its lowest, within
 /// millimetres of the ground, from the stance foot to about 0.3 m ahead of it. 0: at 1 cm the
@@ -303,23 +288,10 @@ impl Walker for CompassGait {
                 }
             }
             // below the ground ahead of the stance foot, not a touchdown, and coming down slowly
-            // or rising: a graze (a scuff that goes on down fast is left to the physics, and so
-            // is the straight leg's mid-swing scuff rising out of the ground just past the
-            // shortest step, away from gaps)
+            // or rising: a graze (a scuff that goes on down fast is left to the physics)
             let below = super::clearance(&self.terrain, foot) < 0.0;
             let descent = self.foot_descent(q);
-            let ahead = foot[0] - q.base[0];
-            let mid_swing_scuff = descent < 0.0
-                && ahead < self.min_step() + PLANNING_SCUFF_ZONE_M
-                && !self
-                    .terrain
-                    .gaps
-                    .iter()
-                    .any(|g| g[1] > foot[0] && g[0] < foot[0] + PLANNING_SCUFF_GAP_RANGE_M);
-            (below
-                && ahead >= self.min_step()
-                && descent < PLANNING_MIN_DESCENT_M_S
-                && !mid_swing_scuff)
+            (below && foot[0] - q.base[0] >= self.min_step() && descent < PLANNING_MIN_DESCENT_M_S)
                 .then_some(Fall::Grazing {
                     x: foot[0],
                     descent,
