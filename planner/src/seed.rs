@@ -273,6 +273,18 @@ fn max_rise(t: &Terrain, a: f64, b: f64) -> f64 {
         .fold(0.0f64, |m, z| m.max(z - base))
 }
 
+/// Whether the profile (the slope term excluded) drops more than 5 mm below its height at `a`
+/// somewhere over (a, b]: a step down or a ramp down from the stance foot at `a` or ahead.
+pub fn descends(t: &Terrain, a: f64, b: f64) -> bool {
+    let base = profile(t, a);
+    t.profile
+        .iter()
+        .filter(|p| p[0] > a && p[0] <= b)
+        .map(|p| p[1])
+        .chain(std::iter::once(profile(t, b)))
+        .any(|z| base - z > 0.005)
+}
+
 /// The terrain's height at x without the slope term.
 fn profile(t: &Terrain, x: f64) -> f64 {
     t.height(x) + x * t.slope.tan()
@@ -309,46 +321,67 @@ fn foothold_problem(t: &Terrain, f: f64, s: &SeedSettings) -> Option<String> {
 /// - CGW, u = [u_I1, u_I2, kp1, kp2, kd1, kd2]: knob η ∈ [-1, 0.5]; η < 0 brakes with the
 ///   front-toe impulse u_I1 = -1.5 η N s (sheds), η > 0 scales the rear-toe push
 ///   u_I2 (1 + 0.4 η) (adds; an absolute 2 η N s when the nominal push is zero); then a
-///   stronger shedding family s ∈ {0.6, 1, 1.5, 2} that brakes u_I1 = 1.5 s and pushes less,
+///   stronger shedding family s ∈ {0.6, 1, 1.5} that brakes u_I1 = 1.5 s and pushes less,
 ///   u_I2 (1 - 0.4 s) (after a step down, or on a ramp down, the walker must lose the M g Δz it
 ///   gains, more than braking alone removes); all times hip-PD stiffness
-///   kp1 = kp2 ∈ {nominal, 30, 100, [`CGW_STIFF_SWING_KP`]}, kd = kp / 10.
+///   kp1 = kp2 ∈ {nominal, 30, 100}, kd = kp / 10 (more where the ground descends:
+///   [`candidates_for`]).
 /// - 5-link, u = [Kp3, Kp4, Kd3, Kd4, l_step, l_swing]: l_step nominal ± 0.03 / 0.06 / 0.1 m,
 ///   times l_swing ∈ {nominal, nominal - 0.02}, times Kp3 ∈ {nominal, 1.5 nominal}.
 /// - NIP, u = [next_step]: the step scaled by 0.5 .. 1.4.
 pub fn candidates(kind: ModelKind, u_nom: &[f64]) -> Vec<Vec<f64>> {
+    candidates_for(kind, u_nom, false)
+}
+
+/// [`candidates`] for a step with the ground descending from its stance foot or ahead of it
+/// (`descent`, see [`descends`]): then the CGW also gets the stiff swing
+/// ([`CGW_STIFF_SWING_KP`]) with every knob and the strongest shedding (s = 2) with every
+/// stiffness, after the others. Without a descent, and for the other models, the candidates are
+/// those of [`candidates`].
+pub fn candidates_for(kind: ModelKind, u_nom: &[f64], descent: bool) -> Vec<Vec<f64>> {
     let mut out = Vec::new();
     match kind {
         ModelKind::Cgw if u_nom.len() == 6 => {
             // η ≤ -10: shed -η - 10 of the brake-and-push-less family
             let knobs = [
-                0.0, -0.15, 0.1, -0.35, 0.25, -0.6, 0.5, -1.0, -10.6, -11.0, -11.5, -12.0,
+                0.0, -0.15, 0.1, -0.35, 0.25, -0.6, 0.5, -1.0, -10.6, -11.0, -11.5,
             ];
-            let stiff = [None, Some(30.0), Some(100.0), Some(CGW_STIFF_SWING_KP)];
-            for k in stiff {
-                for &eta in &knobs {
-                    let mut u = u_nom.to_vec();
-                    if eta <= -10.0 {
-                        // shed: brake the front toe and push less with the rear one (after a
-                        // step down the surplus M g h is more than braking alone removes)
-                        let shed = -eta - 10.0;
-                        u[0] = u_nom[0] + 1.5 * shed;
-                        u[1] = u_nom[1] * (1.0 - 0.4 * shed);
-                    } else if eta < 0.0 {
-                        u[0] = u_nom[0] - 1.5 * eta;
-                    } else if u_nom[1] > 0.0 {
-                        u[1] = u_nom[1] * (1.0 + 0.4 * eta);
-                    } else {
-                        u[1] = 2.0 * eta;
-                    }
-                    if let Some(kp) = k {
-                        u[2] = kp;
-                        u[3] = kp;
-                        u[4] = 0.1 * kp;
-                        u[5] = 0.1 * kp;
-                    }
-                    out.push(u);
+            let stiff = [None, Some(30.0), Some(100.0)];
+            let mut family: Vec<(Option<f64>, f64)> = stiff
+                .iter()
+                .flat_map(|&k| knobs.iter().map(move |&e| (k, e)))
+                .collect();
+            if descent {
+                family.extend(stiff.iter().map(|&k| (k, -12.0)));
+                family.extend(
+                    knobs
+                        .iter()
+                        .chain(std::iter::once(&-12.0))
+                        .map(|&e| (Some(CGW_STIFF_SWING_KP), e)),
+                );
+            }
+            for (k, eta) in family {
+                let mut u = u_nom.to_vec();
+                if eta <= -10.0 {
+                    // shed: brake the front toe and push less with the rear one (after a
+                    // step down the surplus M g h is more than braking alone removes)
+                    let shed = -eta - 10.0;
+                    u[0] = u_nom[0] + 1.5 * shed;
+                    u[1] = u_nom[1] * (1.0 - 0.4 * shed);
+                } else if eta < 0.0 {
+                    u[0] = u_nom[0] - 1.5 * eta;
+                } else if u_nom[1] > 0.0 {
+                    u[1] = u_nom[1] * (1.0 + 0.4 * eta);
+                } else {
+                    u[1] = 2.0 * eta;
                 }
+                if let Some(kp) = k {
+                    u[2] = kp;
+                    u[3] = kp;
+                    u[4] = 0.1 * kp;
+                    u[5] = 0.1 * kp;
+                }
+                out.push(u);
             }
         }
         ModelKind::FiveLink if u_nom.len() == 6 => {
@@ -383,7 +416,8 @@ pub fn candidates(kind: ModelKind, u_nom: &[f64]) -> Vec<Vec<f64>> {
 /// foothold with the ground 3 mm higher or lower).
 pub const CGW_STIFF_SWING_KP: f64 = 300.0;
 
-/// The controls a lookahead step may use when the nominal ones do not walk, tried in order:
+/// The controls a lookahead step may use when the nominal ones do not walk (where the ground
+/// descends from the step's stance foot or ahead, [`descends`]), tried in order:
 /// none but the nominal for the 5-link and the NIP; for the CGW the stiff swing
 /// ([`CGW_STIFF_SWING_KP`]) with the nominal impulses, then with the shedding brake (s = 1 of
 /// [`candidates`]). After a step down or on a ramp the nominal (passive) swing grazes its next
@@ -449,7 +483,12 @@ impl<W: Walker> Search<'_, W> {
     fn expand(&mut self, x: &[f64]) -> Node {
         let mut cands = Vec::new();
         let mut why = String::from("no candidate controls");
-        for u in candidates(self.w.kind(), &self.u_nom) {
+        let descent = descends(
+            self.w.terrain(),
+            x[0],
+            x[0] + x[1] + self.s.obstacle_range_m,
+        );
+        for u in candidates_for(self.w.kind(), &self.u_nom, descent) {
             let x_next = match self.roll(x, &u) {
                 Ok(v) => v,
                 Err(e) => {
@@ -498,7 +537,15 @@ impl<W: Walker> Search<'_, W> {
     /// without rejecting: the search places the feet over gaps itself).
     fn survives(&mut self, x: &[f64]) -> Result<(), String> {
         let mut x = x.to_vec();
-        let recovery = lookahead_controls(self.w.kind(), &self.u_nom);
+        let recovery = if descends(
+            self.w.terrain(),
+            x[0],
+            x[0] + x[1] + self.s.obstacle_range_m,
+        ) {
+            lookahead_controls(self.w.kind(), &self.u_nom)
+        } else {
+            Vec::new()
+        };
         for k in 0..self.s.lookahead {
             // the nominal step, or else the first recovery step that walks (the CGW's); a foot
             // in a gap stays the nominal step's verdict
