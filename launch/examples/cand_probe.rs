@@ -32,7 +32,7 @@ fn world_step(w: &AnyWalker, x: &[f64], u: &[f64]) -> Result<Vec<f64>, String> {
     let mut world = World::new(w.clone(), x, u).map_err(|e| e.to_string())?;
     let mut f = vec![0.0; 2];
     for _ in 0..3000 {
-        let q = world.state().clone();
+        let q = *world.state();
         w.control_force(
             world.time_since_impact(),
             &q.phi[..2],
