@@ -28,6 +28,22 @@ pub struct FootholdSettings {
 
 impl FootholdSettings {
     /// Defaults per model: what is tracked, how heavily, and the control bounds.
+    /// The settings the MPC plans with (`Mpc::replan` and the planner node's plan bounds):
+    /// [`FootholdSettings::for_model`]'s, with the CGW's gain bounds raised to the seeder's
+    /// stiffest candidates (kp [`crate::seed::CGW_STIFF_SWING_KP`], kd a tenth of it), so that
+    /// SLQ does not clamp a seed the seeder rolled out into another, softer swing. A plan seeded
+    /// with the gait (`footfall plan`) keeps the model's bounds.
+    pub fn for_mpc(kind: ModelKind, steps: usize, start_x: f64) -> FootholdSettings {
+        let mut s = Self::for_model(kind, steps, start_x);
+        if kind == ModelKind::Cgw {
+            let kp = crate::seed::CGW_STIFF_SWING_KP;
+            for (i, v) in [(2, kp), (3, kp), (4, 0.1 * kp), (5, 0.1 * kp)] {
+                s.bounds.upper[i] = s.bounds.upper[i].max(v);
+            }
+        }
+        s
+    }
+
     pub fn for_model(kind: ModelKind, steps: usize, start_x: f64) -> FootholdSettings {
         let v = |s: &[f64]| DVector::from_column_slice(s);
         let (weights, bounds) = match kind {
@@ -41,8 +57,7 @@ impl FootholdSettings {
                 },
                 Bounds {
                     lower: v(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-                    // the gains reach the seeder's stiffest candidates (kp 300, kd 30)
-                    upper: v(&[5.0, 10.0, 300.0, 300.0, 30.0, 30.0]),
+                    upper: v(&[5.0, 10.0, 100.0, 100.0, 20.0, 20.0]),
                 },
             ),
             // x = [x_stance, step, knee_st, knee_sw, torso, θ̇1..5], u = [Kp3, Kp4, Kd3, Kd4, l_step, l_swing]

@@ -311,7 +311,7 @@ impl Mpc {
                 }
             }
         }
-        let mut ws = FootholdSettings::for_model(walker.kind(), n_steps, x1[0]);
+        let mut ws = FootholdSettings::for_mpc(walker.kind(), n_steps, x1[0]);
         ws.steps = n_steps;
         let gaps = planned_on.gaps.clone();
         let mut problem = foothold_problem(walker, &self.gait, cloud, &ws, self.settings.method)?;

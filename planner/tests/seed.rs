@@ -404,7 +404,7 @@ fn the_cgw_candidates_lie_within_the_plan_bounds_and_the_five_links_are_unchange
     // SLQ clamps its seed to the bounds: a stiff-swing candidate outside them would be planned
     // as another, softer swing than the one the seeder rolled out
     let (_, gait) = walker(ModelKind::Cgw, GAP);
-    let b = FootholdSettings::for_model(ModelKind::Cgw, 5, 0.0).bounds;
+    let b = FootholdSettings::for_mpc(ModelKind::Cgw, 5, 0.0).bounds;
     let cgw = footfall_planner::seed::candidates_for(ModelKind::Cgw, &gait.u, true);
     assert_eq!(cgw.len(), 12 * 4);
     // without a descent the family is main's: 11 knobs times 3 stiffnesses, the same first 33

@@ -135,7 +135,7 @@ impl PlannerNode {
                 }
             })?;
         let period_s = gait.period_s;
-        let bounds = FootholdSettings::for_model(kind, 1, 0.0).bounds;
+        let bounds = FootholdSettings::for_mpc(kind, 1, 0.0).bounds;
         let mpc = Mpc::new(
             walker,
             gait,
