@@ -183,6 +183,18 @@ impl CompassGait {
         l * (q.phi[0].sin() * q.dphi[0] + q.phi[1].sin() * q.dphi[1])
     }
 
+    /// How fast the swing foot closes on the ground under it (m/s, positive closing): its
+    /// downward speed plus the ground's fall along its forward speed, -d(clearance)/dt with the
+    /// stance foot pinned. The descent on level ground; on a ramp down the ground falls away
+    /// from the foot, so the same descent approaches it slower (at 4° and the foot's 1.5-2 m/s
+    /// forward, by 0.1-0.14 m/s).
+    pub fn foot_approach(&self, q: &FullState<f64>) -> f64 {
+        let l = self.params.leg_length();
+        let foot = self.chain.end_effector(q.base, &q.phi[..2]);
+        let vx = -l * (q.phi[0].cos() * q.dphi[0] + q.phi[1].cos() * q.dphi[1]);
+        self.foot_descent(q) + self.terrain.dzdx(foot[0]) * vx
+    }
+
     pub fn policy_u(&self) -> Option<&PolicyU> {
         self.policy_u.as_ref()
     }
@@ -263,14 +275,16 @@ impl Walker for CompassGait {
         0.15 * self.params.leg_length()
     }
 
-    /// With planning margins, a touchdown must come down at [`PLANNING_MIN_DESCENT_M_S`] or
-    /// faster; a slower contact does not count, and [`Walker::fall`] then reports the graze.
+    /// With planning margins, a touchdown must close on the ground at
+    /// [`PLANNING_MIN_DESCENT_M_S`] or faster ([`CompassGait::foot_approach`]: the descent on
+    /// level ground); a slower contact does not count, and [`Walker::fall`] then reports the
+    /// graze.
     fn counts(&self, q: &FullState<f64>, _u: &[f64]) -> bool {
         let p = self.chain.end_effector(q.base, &q.phi[..2]);
         if p[0] - q.base[0] < self.min_step() {
             return false;
         }
-        self.min_hip_speed.is_none() || self.foot_descent(q) >= PLANNING_MIN_DESCENT_M_S
+        self.min_hip_speed.is_none() || self.foot_approach(q) >= PLANNING_MIN_DESCENT_M_S
     }
 
     fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
@@ -290,7 +304,7 @@ impl Walker for CompassGait {
             // below the ground ahead of the stance foot, not a touchdown, and coming down slowly
             // or rising: a graze (a scuff that goes on down fast is left to the physics)
             let below = super::clearance(&self.terrain, foot) < 0.0;
-            let descent = self.foot_descent(q);
+            let descent = self.foot_approach(q);
             (below && foot[0] - q.base[0] >= self.min_step() && descent < PLANNING_MIN_DESCENT_M_S)
                 .then_some(Fall::Grazing {
                     x: foot[0],
