@@ -5,7 +5,7 @@
 use footfall_model::gait::starting_gait;
 use footfall_model::models::cgw::{PLANNING_MIN_DESCENT_M_S, PLANNING_MIN_HIP_SPEED_M_S};
 use footfall_model::poincare::{step, trajectory, Settings, StepData};
-use footfall_model::{AnyWalker, Fall, ModelError, ModelKind, Walker};
+use footfall_model::{AnyWalker, Fall, ModelError, ModelKind, Terrain, Walker};
 
 /// The planner's CGW on flat ground (the campaign's planner: slope 0).
 fn flat_cgw() -> (AnyWalker, Vec<f64>, Vec<f64>) {
@@ -140,4 +140,51 @@ fn a_touchdown_is_a_graze_exactly_when_the_foot_comes_down_slowly() {
         }
     }
     assert!(clean > 0 && grazes > 0, "clean {clean}, grazes {grazes}");
+}
+
+#[test]
+fn the_foot_approach_is_the_rate_the_clearance_closes_against_finite_differences() {
+    // -d(clearance)/dt along the state's own velocity, by central differences of the
+    // configuration, against `foot_approach`; on level ground it is the descent, on a 4° ramp
+    // down it is less for a foot moving forward
+    let (w, x, _) = flat_cgw();
+    let ramp = Terrain::from_toml_str(
+        "profile = [[-2.0, 0.0], [0.2, 0.0], [1.2, -0.0699268], [5.0, -0.0699268]]\n",
+    )
+    .unwrap();
+    let mut checked = 0;
+    for (terrain, flat) in [(w.terrain().clone(), true), (ramp, false)] {
+        let wt = w.on(terrain);
+        let AnyWalker::Cgw(c) = &wt else {
+            unreachable!()
+        };
+        let mut q = footfall_model::FullState::<f64>::zeros(2);
+        wt.unproject(&x, &mut q).unwrap();
+        for k in 0..5 {
+            // the swing leg rotated back by up to 0.2 rad and both legs' rates scaled, so the
+            // foot is over the ramp at several places and speeds
+            let mut s = q;
+            s.phi[1] -= 0.05 * k as f64;
+            s.dphi[0] *= 1.0 + 0.1 * k as f64;
+            s.dphi[1] *= 1.0 - 0.1 * k as f64;
+            let clearance = |eps: f64| {
+                let phi = [s.phi[0] + eps * s.dphi[0], s.phi[1] + eps * s.dphi[1]];
+                let foot = wt.chain().end_effector(s.base, &phi);
+                wt.terrain().clearance(foot[0], foot[1])
+            };
+            let h = 1e-6;
+            let fd = -(clearance(h) - clearance(-h)) / (2.0 * h);
+            let approach = c.foot_approach(&s);
+            assert!((fd - approach).abs() < 1e-6, "k {k}: fd {fd} vs {approach}");
+            let descent = c.foot_descent(&s);
+            let foot = wt.chain().end_effector(s.base, &s.phi[..2]);
+            if flat {
+                assert_eq!(approach, descent);
+            } else if (0.25..1.15).contains(&foot[0]) {
+                assert!(approach < descent, "k {k}: {approach} vs {descent}");
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 10);
 }
