@@ -7,7 +7,7 @@
 use std::time::Duration;
 
 use footfall_controller::{Measurement, Touchdown};
-use footfall_sim::{measure_into, Advance, SensorNoise, World};
+use footfall_sim::{measure_into, Advance, PushSchedule, SensorNoise, World};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -23,8 +23,7 @@ pub struct SimHardware {
     /// Why the impact map failed at the last touchdown, if it did.
     impact_error: Option<String>,
     /// Pushes sorted by time: [time s, horizontal impulse at the hip N s].
-    pushes: Vec<[f64; 2]>,
-    next_push: usize,
+    pushes: PushSchedule,
 }
 
 impl SimHardware {
@@ -38,8 +37,7 @@ impl SimHardware {
             dt,
             last: Advance::Ran,
             impact_error: None,
-            pushes: Vec::new(),
-            next_push: 0,
+            pushes: PushSchedule::default(),
         }
     }
 
@@ -47,9 +45,7 @@ impl SimHardware {
     /// applied at the first reading at or after their time, before the sensors (as
     /// [`footfall_sim::SimRobot::with_pushes`]).
     pub fn with_pushes(mut self, pushes: &[[f64; 2]]) -> SimHardware {
-        self.pushes = pushes.to_vec();
-        self.pushes.sort_by(|a, b| a[0].total_cmp(&b[0]));
-        self.next_push = 0;
+        self.pushes = PushSchedule::new(pushes);
         self
     }
 
@@ -77,13 +73,7 @@ impl Hardware for SimHardware {
     ) -> Result<Option<Event>, HardwareError> {
         let event = match self.last {
             Advance::Ran => {
-                let t = self.world.time();
-                while self.next_push < self.pushes.len() && self.pushes[self.next_push][0] <= t {
-                    let impulse = self.pushes[self.next_push][1];
-                    self.world.push(impulse);
-                    tracing::info!(t, impulse, "push");
-                    self.next_push += 1;
-                }
+                self.pushes.apply_due(&mut self.world);
                 Event::Tick
             }
             Advance::Touchdown { .. } => Event::Touchdown,

@@ -3,7 +3,6 @@
 //! plans, and honours the planner's liveliness (the safe stop when it goes). The imitation test
 //! runs against the real libhebi (fetched by tools/libhebi.sh).
 
-use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -15,18 +14,8 @@ use footfall_msgs::net::{free_port, Node};
 use footfall_msgs::{Feedback, Impact, PlanMsg, RobotState, Topic};
 use serde_json::Value;
 
-fn libhebi() -> PathBuf {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let out = Command::new(format!("{root}/tools/libhebi.sh"))
-        .output()
-        .expect("run tools/libhebi.sh");
-    assert!(
-        out.status.success(),
-        "fetching libhebi failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap().trim().into()
-}
+#[allow(dead_code)] // the shared helpers this file does not use
+mod common;
 
 /// The bridge on `port`, connecting to the test's sessions on `peers`.
 fn bridge(robot: &str, port: u16, peers: &[u16], args: &[&str]) -> Child {
@@ -82,7 +71,7 @@ fn gait_plan(first_step: u64) -> PlanMsg {
 
 #[test]
 fn over_the_imitation_group_it_publishes_feedback_and_state_takes_plans_and_sees_the_planner_go() {
-    let lib = libhebi();
+    let lib = common::libhebi_path();
     let robot = "bridge-imitation";
     let (own, planner_port) = (free_port().unwrap(), free_port().unwrap());
     // the planner's session: its liveliness token is the one the bridge watches

@@ -265,24 +265,23 @@ pub fn energy_target_from<W: Walker>(
 /// excluded: walking down a slope is not an obstacle).
 fn max_rise(t: &Terrain, a: f64, b: f64) -> f64 {
     let base = profile(t, a);
+    profile_over(t, a, b).fold(0.0f64, |m, z| m.max(z - base))
+}
+
+/// The profile's heights (the slope term excluded) at its points over (a, b] and at b.
+fn profile_over(t: &Terrain, a: f64, b: f64) -> impl Iterator<Item = f64> + '_ {
     t.profile
         .iter()
-        .filter(|p| p[0] > a && p[0] <= b)
+        .filter(move |p| p[0] > a && p[0] <= b)
         .map(|p| p[1])
         .chain(std::iter::once(profile(t, b)))
-        .fold(0.0f64, |m, z| m.max(z - base))
 }
 
 /// Whether the profile (the slope term excluded) drops more than 5 mm below its height at `a`
 /// somewhere over (a, b]: a step down or a ramp down from the stance foot at `a` or ahead.
 pub fn descends(t: &Terrain, a: f64, b: f64) -> bool {
     let base = profile(t, a);
-    t.profile
-        .iter()
-        .filter(|p| p[0] > a && p[0] <= b)
-        .map(|p| p[1])
-        .chain(std::iter::once(profile(t, b)))
-        .any(|z| base - z > 0.005)
+    profile_over(t, a, b).any(|z| base - z > 0.005)
 }
 
 /// The terrain's height at x without the slope term.

@@ -21,7 +21,7 @@ mod robot;
 mod sensors;
 mod world;
 
-pub use robot::SimRobot;
+pub use robot::{PushSchedule, SimRobot};
 pub use sensors::{
     camera_pose, measure, measure_into, SensorNoise, CONTACT_EPS_M, FIVE_LINK_CAMERA_HEIGHT_M,
 };

@@ -3,9 +3,8 @@
 //! held output (the zero-order hold of [`World::advance`]); at a touchdown the controller picks
 //! the step's controls and the world applies the impact map with them.
 //!
-//! The sim node and `footfall bench stack` both run this loop; the node publishes what a tick
-//! read and commanded from the hook [`SimRobot::tick`] calls between the controller and the
-//! physics.
+//! `footfall bench stack` runs this loop; the sim node runs the bridge's control loop over
+//! `footfall_bridge::SimHardware`, which walks the same walk bit for bit (a test checks it).
 
 use footfall_controller::{Controller, ControllerConfig, Measurement, Touchdown};
 use footfall_model::Walker;
@@ -44,8 +43,7 @@ pub struct SimRobot {
     m: Measurement,
     force: Vec<f64>,
     /// Pushes sorted by time: [time s, horizontal impulse at the hip N s].
-    pushes: Vec<[f64; 2]>,
-    next_push: usize,
+    pushes: PushSchedule,
 }
 
 impl SimRobot {
@@ -74,16 +72,13 @@ impl SimRobot {
                 contact: [true, false],
             },
             force: vec![0.0; k],
-            pushes: Vec::new(),
-            next_push: 0,
+            pushes: PushSchedule::default(),
         }
     }
 
     /// Schedule pushes: [time s, horizontal impulse at the hip N s] (see [`World::push`]).
     pub fn with_pushes(mut self, pushes: &[[f64; 2]]) -> SimRobot {
-        self.pushes = pushes.to_vec();
-        self.pushes.sort_by(|a, b| a[0].total_cmp(&b[0]));
-        self.next_push = 0;
+        self.pushes = PushSchedule::new(pushes);
         self
     }
 
@@ -96,13 +91,7 @@ impl SimRobot {
         dt: f64,
         between: impl FnOnce(&SimRobot) -> Result<(), E>,
     ) -> Result<Advance, E> {
-        let t = self.world.time();
-        while self.next_push < self.pushes.len() && self.pushes[self.next_push][0] <= t {
-            let impulse = self.pushes[self.next_push][1];
-            self.world.push(impulse);
-            tracing::info!(t, impulse, "push");
-            self.next_push += 1;
-        }
+        self.pushes.apply_due(&mut self.world);
         measure_into(&self.world, &self.noise, &mut self.rng, &mut self.m);
         self.ctl.tick(&self.m, &mut self.force);
         between(self)?;
@@ -141,5 +130,33 @@ impl SimRobot {
     /// The generalized force the controller holds over the current tick.
     pub fn force(&self) -> &[f64] {
         &self.force
+    }
+}
+
+/// Scheduled pushes, [time s, horizontal impulse at the hip N s] (see [`World::push`]), in time
+/// order; each is applied once, at the first tick at or after its time.
+#[derive(Debug, Clone, Default)]
+pub struct PushSchedule {
+    pushes: Vec<[f64; 2]>,
+    next: usize,
+}
+
+impl PushSchedule {
+    /// The schedule of `pushes`, in any order.
+    pub fn new(pushes: &[[f64; 2]]) -> PushSchedule {
+        let mut pushes = pushes.to_vec();
+        pushes.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        PushSchedule { pushes, next: 0 }
+    }
+
+    /// Apply to `world` the pushes due at its time that have not been applied yet.
+    pub fn apply_due(&mut self, world: &mut World) {
+        let t = world.time();
+        while self.next < self.pushes.len() && self.pushes[self.next][0] <= t {
+            let impulse = self.pushes[self.next][1];
+            world.push(impulse);
+            tracing::info!(t, impulse, "push");
+            self.next += 1;
+        }
     }
 }

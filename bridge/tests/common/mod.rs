@@ -3,6 +3,11 @@
 use footfall_bridge::{Hebi, LibrarySource};
 
 pub fn hebi() -> Hebi {
+    Hebi::load_from(LibrarySource::Flag(libhebi_path())).expect("load libhebi")
+}
+
+/// The path of the real libhebi (fetched on first use).
+pub fn libhebi_path() -> std::path::PathBuf {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
     let out = std::process::Command::new(format!("{root}/tools/libhebi.sh"))
         .output()
@@ -12,6 +17,5 @@ pub fn hebi() -> Hebi {
         "fetching libhebi failed:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let path: std::path::PathBuf = String::from_utf8(out.stdout).unwrap().trim().into();
-    Hebi::load_from(LibrarySource::Flag(path)).expect("load libhebi")
+    String::from_utf8(out.stdout).unwrap().trim().into()
 }
