@@ -8,8 +8,13 @@
 //!   just carry an inverted pendulum of leg length l from its post-impact lean φ₀⁺ over the
 //!   vertical, within [0, max impulse]. The swing leg is passive (zero gains). Verified on P in
 //!   `tests/capture.rs`: no forward touchdown, the hip never passes over the stance foot.
-//! - 5-link: no impulses; the swing leg is placed a short step ahead with stiff hip gains, so the
-//!   walker lands with the feet close together after a step that carries little energy.
+//! - 5-link: no impulses. The capture step is a long one (0.65 m) under soft hip gains (Kp3 20,
+//!   Kp4 15): the impact of a long step takes the most energy (short steps vault over the new
+//!   foot, long ones fall back: the 5-link's curve of capture, Fig 6.5). Every swing after it
+//!   keeps the trailing leg back (`five_link_catch_step`, 0.3 m behind the stance foot), so that
+//!   the walker, falling back, lands on it and stands. The short capture step this replaced
+//!   (0.1 m, stiff gains) vaulted the walker over its stance foot and fell from the gait.
+//!   Verified on the simulated robot in `sim/tests/safe_stop.rs`.
 //! - NIP: its control is the next foothold; a long step takes the most energy out.
 
 use footfall_model::models::{FullState, Walker};
@@ -75,4 +80,13 @@ pub fn cgw_critical_rate(walker: &AnyWalker, phi0: f64) -> f64 {
     let chain = walker.chain();
     let l = chain.links()[0].a;
     (2.0 * chain.gravity() * (1.0 - phi0.cos()) / l).sqrt()
+}
+
+/// The controls of every swing after the capture step (the walker is in its safe stop and
+/// touched down again): the 5-link keeps its trailing leg back (`five_link_catch_step`); the
+/// other models repeat the capture step.
+pub fn catch_controls(walker: &AnyWalker, cfg: &CaptureConfig, u: &mut [f64]) {
+    if let AnyWalker::FiveLink(_) = walker {
+        u[4] = cfg.five_link_catch_step;
+    }
 }

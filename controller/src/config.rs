@@ -72,6 +72,10 @@ pub struct CaptureConfig {
     pub five_link_kp4: f64,
     pub five_link_kd3: f64,
     pub five_link_kd4: f64,
+    /// 5-link: the step target of every swing after the capture step, m (negative: behind the
+    /// stance foot). The trailing leg stays back so that the walker, falling back after the
+    /// capture step, lands on it and stands.
+    pub five_link_catch_step: f64,
     /// NIP: the capture foothold as a fraction of the longest step (2 l).
     pub nip_step_fraction: f64,
 }
@@ -81,11 +85,12 @@ impl Default for CaptureConfig {
         CaptureConfig {
             cgw_rate_fraction: -0.1,
             cgw_max_impulse: 80.0,
-            five_link_step: 0.1,
-            five_link_kp3: 40.0,
-            five_link_kp4: 60.0,
+            five_link_step: 0.65,
+            five_link_kp3: 20.0,
+            five_link_kp4: 15.0,
             five_link_kd3: 6.0,
             five_link_kd4: 4.0,
+            five_link_catch_step: -0.3,
             nip_step_fraction: 0.9,
         }
     }

@@ -14,7 +14,7 @@ use footfall_model::models::{FullState, Walker};
 use footfall_model::{AnyWalker, MAX_LINKS};
 use serde::{Deserialize, Serialize};
 
-use crate::capture::capture_controls;
+use crate::capture::{capture_controls, catch_controls};
 use crate::plan::{execute_step, last_step, step_of, validate_plan};
 use crate::{ControllerConfig, ControllerError, Estimator, ExecutablePlan, Measurement};
 
@@ -235,12 +235,15 @@ impl Controller {
                 return (self.u_nominal.clone(), StepSource::Nominal);
             }
         }
-        let u = capture_controls(
+        let mut u = capture_controls(
             &self.walker,
             self.est.state(),
             &self.u_nominal,
             &self.cfg.capture,
         );
+        if self.mode == Mode::SafeStop {
+            catch_controls(&self.walker, &self.cfg.capture, &mut u);
+        }
         (u, StepSource::CaptureStep)
     }
 
