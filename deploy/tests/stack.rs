@@ -261,6 +261,33 @@ fn a_killed_planner_means_a_safe_stop_and_a_restarted_one_walks_on() {
 }
 
 #[test]
+fn a_killed_planner_stops_the_five_link_standing() {
+    // the 5-link's capture step used to vault it over its stance foot: a fall 2 steps later
+    let stop = sim(
+        &[
+            "--model",
+            "five-link",
+            "--terrain",
+            "deploy/terrains/flat.toml",
+            "--steps",
+            "30",
+            "--kill-planner-at",
+            "5",
+        ],
+        &run_dir("kill-five"),
+    );
+    assert_eq!(stop["falls"], 0, "{stop:#}");
+    assert_eq!(stop["ending"], "stood", "{stop:#}");
+    let sources: Vec<&str> = stop["step_sources"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    assert_eq!(sources.last(), Some(&"capture_step"), "{sources:?}");
+}
+
+#[test]
 fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
     let port = free_port().unwrap();
     let injector = Node::open("injector", &NetConfig::loopback("sim", port, &[])).unwrap();
