@@ -209,32 +209,53 @@ impl Dopri {
     ) -> f64 {
         let n = y0.len();
         let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
-        let tmp = &mut self.tmp;
-        for i in 0..n {
-            tmp[i] = y0[i] + h * A21 * k1[i];
+        let tmp = &mut self.tmp[..n];
+        // Every slice is cut to n so that the stage loops run without bounds checks (and
+        // vectorize); the arithmetic is the same expression in the same order.
+        let y0 = &y0[..n];
+        {
+            let k1 = &k1[..n];
+            for i in 0..n {
+                tmp[i] = y0[i] + h * A21 * k1[i];
+            }
         }
         sys.rhs(t + C2 * h, tmp, k2);
-        for i in 0..n {
-            tmp[i] = y0[i] + h * (A31 * k1[i] + A32 * k2[i]);
+        {
+            let (k1, k2) = (&k1[..n], &k2[..n]);
+            for i in 0..n {
+                tmp[i] = y0[i] + h * (A31 * k1[i] + A32 * k2[i]);
+            }
         }
         sys.rhs(t + C3 * h, tmp, k3);
-        for i in 0..n {
-            tmp[i] = y0[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+        {
+            let (k1, k2, k3) = (&k1[..n], &k2[..n], &k3[..n]);
+            for i in 0..n {
+                tmp[i] = y0[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+            }
         }
         sys.rhs(t + C4 * h, tmp, k4);
-        for i in 0..n {
-            tmp[i] = y0[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+        {
+            let (k1, k2, k3, k4) = (&k1[..n], &k2[..n], &k3[..n], &k4[..n]);
+            for i in 0..n {
+                tmp[i] = y0[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+            }
         }
         sys.rhs(t + C5 * h, tmp, k5);
-        for i in 0..n {
-            tmp[i] =
-                y0[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+        {
+            let (k1, k2, k3, k4, k5) = (&k1[..n], &k2[..n], &k3[..n], &k4[..n], &k5[..n]);
+            for i in 0..n {
+                tmp[i] = y0[i]
+                    + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+            }
         }
         sys.rhs(t + h, tmp, k6);
-        let y_new = &mut self.y_new;
-        for i in 0..n {
-            y_new[i] =
-                y0[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+        let y_new = &mut self.y_new[..n];
+        {
+            let (k1, k3, k4, k5, k6) = (&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n]);
+            for i in 0..n {
+                y_new[i] = y0[i]
+                    + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+            }
         }
         sys.rhs(t + h, y_new, k7);
         self.stats.rhs_evals += 6;

@@ -322,22 +322,13 @@ impl<W: Walker> OdeSystem for Flow<'_, '_, W> {
         let nu = self.u.len();
         // Ju = M⁻¹ ∂Q/∂u, all columns at once (in place in dq_du)
         chain.solve_mass_rows(self.chain, &mut s.dq_du[..k * nu], nu);
-        // (B.10), (B.11)
-        for p in 0..self.np {
-            let off = 2 * k * (1 + p);
-            let (yp, yv) = (&z[off..off + k], &z[off + k..off + 2 * k]);
-            dz[off..off + k].copy_from_slice(yv);
-            for b in 0..k {
-                let mut acc = if p >= self.nx {
-                    s.dq_du[b * nu + p - self.nx]
-                } else {
-                    0.0
-                };
-                for cc in 0..k {
-                    acc += s.j_phi[b * k + cc] * yp[cc] + s.j_dphi[b * k + cc] * yv[cc];
-                }
-                dz[off + k + b] = acc;
-            }
+        // (B.10), (B.11), with the sizes that occur known at compile time
+        let (jp, jv, ju) = (&s.j_phi[..k * k], &s.j_dphi[..k * k], &s.dq_du[..k * nu]);
+        let (nx, np) = (self.nx, self.np);
+        match k {
+            2 => sensitivity_rates(2, jp, jv, ju, nu, nx, np, z, dz),
+            5 => sensitivity_rates(5, jp, jv, ju, nu, nx, np, z, dz),
+            _ => sensitivity_rates(k, jp, jv, ju, nu, nx, np, z, dz),
         }
     }
     fn guard(&mut self, _t: f64, y: &[f64]) -> f64 {
@@ -378,6 +369,41 @@ impl<W: Walker> OdeSystem for Flow<'_, '_, W> {
             if let Some(r) = self.observer.as_mut() {
                 r(t, &q, &dz[self.k..]);
             }
+        }
+    }
+}
+
+/// The sensitivities' rates (B.10), (B.11): for each parameter p, d/dt [y_φ; y_φ̇] =
+/// [y_φ̇; J_φ y_φ + J_φ̇ y_φ̇ (+ M⁻¹ ∂Q/∂u_p for a control)], `k` links, `np` parameters of
+/// which the first `nx` are the initial state's. Inlined into each size's call so that `k` is
+/// a constant there; every size does the same operations in the same order.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn sensitivity_rates(
+    k: usize,
+    j_phi: &[f64],
+    j_dphi: &[f64],
+    dq_du: &[f64],
+    nu: usize,
+    nx: usize,
+    np: usize,
+    z: &[f64],
+    dz: &mut [f64],
+) {
+    let (j_phi, j_dphi) = (&j_phi[..k * k], &j_dphi[..k * k]);
+    for p in 0..np {
+        let off = 2 * k * (1 + p);
+        let y = &z[off..off + 2 * k];
+        let (yp, yv) = (&y[..k], &y[k..]);
+        let d = &mut dz[off..off + 2 * k];
+        d[..k].copy_from_slice(yv);
+        for b in 0..k {
+            let mut acc = if p >= nx { dq_du[b * nu + p - nx] } else { 0.0 };
+            let (rp, rv) = (&j_phi[b * k..b * k + k], &j_dphi[b * k..b * k + k]);
+            for cc in 0..k {
+                acc += rp[cc] * yp[cc] + rv[cc] * yv[cc];
+            }
+            d[k + b] = acc;
         }
     }
 }
