@@ -1180,8 +1180,10 @@ fn bridge_over_the_simulated_robot_walks_the_nominal_gait_without_a_planner() {
         "bridge",
         "--hardware",
         "sim",
+        // real time: on a loaded machine the loop gets fewer ticks (649 of 1500 at load 15,
+        // one touchdown in 1.5 s), so give it time for two touchdowns at half the rate
         "--seconds",
-        "1.5",
+        "4",
         "--no-planner",
         "--json",
     ]));
