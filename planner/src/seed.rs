@@ -41,6 +41,15 @@
 //! up one new step and takes that step's next candidate (a depth-first search over the new
 //! steps), within [`SeedSettings::max_rollouts`] evaluations of P. The prefix is never changed.
 //!
+//! **Climbing** (the 5-link, [`SeedSettings::climb`]). A rise needs M g h more than the walker
+//! can carry at its gait's speed: on a 4-5 cm box the step onto it lands, and the walker falls
+//! back over its heel (issue 11's box stops). Where the profile rises more than
+//! [`CLIMB_MIN_RISE_M`] within [`SeedSettings::obstacle_range_m`] ahead ([`climbs`]), a step whose
+//! own candidates are all spent gets the [`climbing_candidates`] (the swing leg lands bent, and
+//! the new stance knee straightening under the walker lifts it: the thesis' bent knee at impact),
+//! and a lookahead step whose nominal controls do not walk takes the first climbing candidate
+//! that does and lands clear of edges.
+//!
 //! Energies are *local*: 𝒯 + 𝒰 with the potential measured from the stance foot's height
 //! (as the NIP's in Ch. 5), so that walking on a slope or on top of a box at constant speed keeps
 //! a constant energy.
@@ -78,6 +87,10 @@ pub struct SeedSettings {
     pub accumulate_j: f64,
     /// Weight of the controls' deviation from nominal against 1 J of energy error.
     pub control_weight: f64,
+    /// Where the ground rises ahead ([`climbs`]), try the [`climbing_candidates`] at a new step
+    /// after its own and in the lookahead when the nominal step does not walk (the 5-link's;
+    /// the other models have none). `false`: the candidates and lookahead of before.
+    pub climb: bool,
     /// Largest number of evaluations of P for the new steps (candidates and lookahead).
     pub max_rollouts: usize,
     /// Integrator settings of P.
@@ -97,6 +110,7 @@ impl Default for SeedSettings {
             obstacle_range_m: 1.2,
             accumulate_j: 1.0,
             control_weight: 0.2,
+            climb: true,
             max_rollouts: 2000,
             poincare: Settings::default(),
         }
@@ -407,6 +421,50 @@ pub fn candidates_for(kind: ModelKind, u_nom: &[f64], descent: bool) -> Vec<Vec<
     out
 }
 
+/// The 5-link's climbing candidates, tried at a step only after every one of [`candidates_for`]
+/// has failed there, where the profile rises more than [`CLIMB_MIN_RISE_M`] within
+/// [`SeedSettings::obstacle_range_m`] of the step's stance foot ([`climbs`]); empty for the
+/// other models. The swing leg lands bent, l_swing ∈ [`CLIMB_L_SWING`] (the thesis' bent knee
+/// at impact, 6.1.2, Fig 6.5, 7.4: "this bent knee actually acts as a lift-off"): the new stance
+/// knee, position-controlled straight, then extends under the walker and lifts it by
+/// (1 - l_swing) of a leg, M g (1 - l_swing) l of energy the nominal 0.97 (a 1.7 cm lift) does not
+/// give; the foot also comes down higher over a box's face. Times l_step nominal, ± 0.03 and
+/// -0.06 m.
+pub fn climbing_candidates(kind: ModelKind, u_nom: &[f64]) -> Vec<Vec<f64>> {
+    let mut out = Vec::new();
+    if kind != ModelKind::FiveLink || u_nom.len() != 6 {
+        return out;
+    }
+    for &ls in &CLIMB_L_SWING {
+        for ds in [0.0, -0.03, 0.03, -0.06] {
+            let mut u = u_nom.to_vec();
+            u[4] = (u_nom[4] + ds).max(0.1);
+            u[5] = ls;
+            out.push(u);
+        }
+    }
+    out
+}
+
+/// The swing-leg lengths at touchdown of [`climbing_candidates`], fractions of the leg (the
+/// planner's bounds allow 0.85 .. 0.99).
+pub const CLIMB_L_SWING: [f64; 3] = [0.93, 0.9, 0.87];
+
+/// The smallest rise ahead that gives a step [`climbing_candidates`], m.
+pub const CLIMB_MIN_RISE_M: f64 = 0.02;
+
+/// Whether the profile (the slope term excluded) rises more than [`CLIMB_MIN_RISE_M`] above its
+/// height at `a` somewhere over (a, b]: a box or a step up from the stance foot at `a` or ahead.
+pub fn climbs(t: &Terrain, a: f64, b: f64) -> bool {
+    max_rise(t, a, b) > CLIMB_MIN_RISE_M
+}
+
+/// Whether the touchdown x (pre-impact) lands more than [`CLIMB_MIN_RISE_M`] above its stance
+/// foot (the slope term excluded).
+fn steps_up(t: &Terrain, x: &[f64]) -> bool {
+    profile(t, x[0] + x[1]) - profile(t, x[0]) > CLIMB_MIN_RISE_M
+}
+
 /// The stiffest hip PD among the CGW's candidates, N m/rad (kd a tenth of it): the swing leg
 /// then follows the nominal swing closely, so on a ramp or after a step down its foot still comes
 /// down fast at touchdown (issue 11: from the recorded stops at 4° ramps and 4 cm steps down the
@@ -459,6 +517,8 @@ struct Node {
     next: usize,
     /// Why the last candidates were rejected (for the error).
     why: String,
+    /// The step's start state when its [`climbing_candidates`] are still to be evaluated.
+    climb_from: Option<Vec<f64>>,
 }
 
 struct Search<'a, W: Walker> {
@@ -478,16 +538,34 @@ impl<W: Walker> Search<'_, W> {
     }
 
     /// Evaluate every candidate of the step from x (one rollout each); keep the ones that land
-    /// on acceptable ground left of the curve of capture, best first.
+    /// on acceptable ground left of the curve of capture, best first. Where the ground rises
+    /// ahead ([`climbs`]) the node keeps its climbing candidates for when these run out.
     fn expand(&mut self, x: &[f64]) -> Node {
-        let mut cands = Vec::new();
-        let mut why = String::from("no candidate controls");
         let descent = descends(
             self.w.terrain(),
             x[0],
             x[0] + x[1] + self.s.obstacle_range_m,
         );
-        for u in candidates_for(self.w.kind(), &self.u_nom, descent) {
+        let from = x[0] + x[1];
+        let climb = self.s.climb
+            && climbs(self.w.terrain(), from, from + self.s.obstacle_range_m)
+            && !climbing_candidates(self.w.kind(), &self.u_nom).is_empty();
+        let list = candidates_for(self.w.kind(), &self.u_nom, descent);
+        let (cands, why) = self.evaluate(x, list);
+        Node {
+            cands,
+            next: 0,
+            why,
+            climb_from: climb.then(|| x.to_vec()),
+        }
+    }
+
+    /// One rollout of each control in `list` from x; the ones that land on acceptable ground
+    /// left of the curve of capture, best first, and why the last others were rejected.
+    fn evaluate(&mut self, x: &[f64], list: Vec<Vec<f64>>) -> (Vec<Candidate>, String) {
+        let mut cands = Vec::new();
+        let mut why = String::from("no candidate controls");
+        for u in list {
             let x_next = match self.roll(x, &u) {
                 Ok(v) => v,
                 Err(e) => {
@@ -525,11 +603,23 @@ impl<W: Walker> Search<'_, W> {
             });
         }
         cands.sort_by(|a, b| a.score.total_cmp(&b.score));
-        Node {
-            cands,
-            next: 0,
-            why,
+        (cands, why)
+    }
+
+    /// The first of the [`climbing_candidates`] from x that walks to a foothold clear of edges
+    /// and, with `then_nominal`, from which the nominal step walks too.
+    fn climbing_step(&mut self, x: &[f64], then_nominal: bool) -> Option<Vec<f64>> {
+        let u_nom = self.u_nom.clone();
+        for u in climbing_candidates(self.w.kind(), &u_nom) {
+            let Ok(v) = self.roll(x, &u) else { continue };
+            if foothold_problem(self.w.terrain(), v[0] + v[1], self.s).is_some() {
+                continue;
+            }
+            if !then_nominal || self.roll(&v, &u_nom).is_ok() {
+                return Some(v);
+            }
         }
+        None
     }
 
     /// The candidate survives `lookahead` nominal steps (a foot lost in a gap ends the lookahead
@@ -546,19 +636,34 @@ impl<W: Walker> Search<'_, W> {
             Vec::new()
         };
         for k in 0..self.s.lookahead {
-            // the nominal step, or else the first recovery step that walks (the CGW's); a foot
-            // in a gap stays the nominal step's verdict
+            // the nominal step, or else the first recovery step that walks (the CGW's), or
+            // where the ground rises ahead the first climbing step that lands clear of edges
+            // (the 5-link's); a foot in a gap stays the nominal step's verdict
             let u_nom = self.u_nom.clone();
             let mut result = self.roll(&x, &u_nom);
+            let walks = |r: &Result<Vec<f64>, ModelError>| {
+                matches!(r, Ok(_) | Err(ModelError::Fell(Fall::FootInGap { .. })))
+            };
             for u in &recovery {
-                if matches!(
-                    result,
-                    Ok(_) | Err(ModelError::Fell(Fall::FootInGap { .. }))
-                ) {
+                if walks(&result) {
                     break;
                 }
                 if let Ok(v) = self.roll(&x, u) {
                     result = Ok(v);
+                }
+            }
+            let from = x[0] + x[1];
+            if self.s.climb && climbs(self.w.terrain(), from, from + self.s.obstacle_range_m) {
+                // a nominal step up that the walker does not walk on from (it falls back off
+                // the box one step later) needs the climbing step as much as one that falls
+                let falls_after = match &result {
+                    Ok(v) if steps_up(self.w.terrain(), v) => self.roll(v, &u_nom).is_err(),
+                    _ => false,
+                };
+                if falls_after || !walks(&result) {
+                    if let Some(v) = self.climbing_step(&x, falls_after) {
+                        result = Ok(v);
+                    }
                 }
             }
             match result {
@@ -695,6 +800,18 @@ pub fn seed_horizon<W: Walker>(
                 step: first_new + k,
                 reason: nodes[k].why.clone(),
             });
+        }
+        if nodes[k].next == nodes[k].cands.len() {
+            if let Some(from) = nodes[k].climb_from.take() {
+                // the step's own candidates are spent: now its climbing ones
+                let list = climbing_candidates(w.kind(), &search.u_nom);
+                let (more, why) = search.evaluate(&from, list);
+                if more.is_empty() {
+                    nodes[k].why = why;
+                }
+                nodes[k].cands.extend(more);
+                continue;
+            }
         }
         let node = &mut nodes[k];
         if node.next < node.cands.len() {

@@ -428,3 +428,110 @@ fn the_cgw_candidates_lie_within_the_plan_bounds_and_the_five_links_are_unchange
     assert_eq!(c.len(), 28);
     assert_eq!(c[0], u);
 }
+
+/// A touchdown before a safe stop at a box of issue 11's 100-course 5-link campaign at main
+/// aee85f6: the course's profile, the measured x_n and the executed u_n, as recorded.
+struct RecordedBoxStop {
+    seed: u32,
+    profile: &'static str,
+    x_n: [f64; 10],
+    u_n: [f64; 6],
+}
+
+const RECORDED_BOX_STOPS: [RecordedBoxStop; 1] = [
+    // touchdown 7 of course 5, 1.74 m before a 4.5 cm box at 4.657 .. 5.234 m: every candidate
+    // of the new step and the reseed from scratch failed (the walker fell back off the box), 4
+    // steps on the kept plan, then the safe stop
+    RecordedBoxStop {
+        seed: 5,
+        profile: "profile = [[-2.0, 0.0], [4.657, 0.0], [4.657, 0.045], [5.234, 0.045], \
+                  [5.234, 0.0], [7.148, 0.0], [7.148, 0.043], [7.421, 0.043], [7.421, 0.0], \
+                  [11.35, 0.0]]\ngaps = [[9.228, 9.263]]\n",
+        x_n: [
+            2.558190786103878,
+            0.36353600493481464,
+            0.12612724923341112,
+            0.6240659975475062,
+            0.06176598525445011,
+            -1.1046263508606275,
+            -0.558483425809319,
+            1.5211928069873542,
+            -0.788578786501128,
+            -4.499235871920809,
+        ],
+        u_n: [
+            39.9624040388285,
+            29.245119148605028,
+            5.729476200710263,
+            2.1336673230394028,
+            0.3093295790043892,
+            0.9734876306492272,
+        ],
+    },
+];
+
+#[test]
+fn a_recorded_box_stop_now_has_a_seed_that_climbs_onto_the_box() {
+    // at main no candidate sequence got onto the box: the walker stepped onto it and fell back;
+    // the climbing candidates land the swing leg bent and its knee lifts the walker onto it
+    for stop in &RECORDED_BOX_STOPS {
+        let (w, gait) = walker(ModelKind::FiveLink, stop.profile);
+        let physical = w.with_planning_margins(false);
+        let planner = w.with_planning_margins(true);
+        let mut d = StepData::new(&physical);
+        step(
+            &physical,
+            &mut d,
+            &stop.x_n,
+            &stop.u_n,
+            None,
+            &Settings::default(),
+        )
+        .unwrap();
+        let x1 = d.x_next.clone();
+        let s = SeedSettings::for_gait(&planner, &gait);
+        let seed = seed_horizon(&planner, &x1, &[], 5, &s)
+            .unwrap_or_else(|e| panic!("seed {}: {e}", stop.seed));
+        show("box stop", &seed);
+        check_rolls_out(&planner, &seed);
+        check_rolls_out(&physical, &seed);
+        let t = planner.terrain();
+        let face = t.kinks()[0];
+        let on_box = seed
+            .footholds
+            .iter()
+            .any(|&f| f > face + s.edge_margin && t.height(f) > 0.04);
+        assert!(on_box, "seed {}: {:?}", stop.seed, seed.footholds);
+        let climbing = seed
+            .u
+            .iter()
+            .any(|u| u[5] <= footfall_planner::seed::CLIMB_L_SWING[0] + 1e-12);
+        assert!(climbing, "seed {}: {:?}", stop.seed, seed.u);
+    }
+}
+
+#[test]
+fn the_climbing_candidates_are_the_five_links_within_the_plan_bounds() {
+    use footfall_planner::seed::{climbing_candidates, climbs, CLIMB_MIN_RISE_M};
+    let u = footfall_model::gait::five_link_controls();
+    let b = FootholdSettings::for_mpc(ModelKind::FiveLink, 5, 0.0).bounds;
+    let c = climbing_candidates(ModelKind::FiveLink, &u);
+    assert!(!c.is_empty() && c.len() <= 12, "{}", c.len());
+    for v in &c {
+        assert!(v[5] < u[5] - 0.03, "{v:?} does not bend the swing leg");
+        for (j, x) in v.iter().enumerate() {
+            assert!(*x >= b.lower[j] && *x <= b.upper[j], "{v:?} outside the bounds");
+        }
+    }
+    let (_, gait) = walker(ModelKind::Cgw, GAP);
+    assert!(climbing_candidates(ModelKind::Cgw, &gait.u).is_empty());
+    // a 4.5 cm box 1 m ahead climbs, a 1.5 cm step does not, nor the way down off the box
+    let t = Terrain::from_toml_str(BOX_5CM).unwrap();
+    assert!(climbs(&t, 0.6, 1.8));
+    assert!(!climbs(&t, 1.7, 2.9));
+    let low = Terrain::from_toml_str(
+        "profile = [[-2.0, 0.0], [1.6, 0.0], [1.6, 0.015], [12.0, 0.015]]\n",
+    )
+    .unwrap();
+    assert!(CLIMB_MIN_RISE_M > 0.015 && !climbs(&low, 0.6, 1.8));
+}
