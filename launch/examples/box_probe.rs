@@ -152,7 +152,13 @@ fn main() -> Result<()> {
     let u_nom = gait.u.clone();
     // CLIMB=0: the seeder without its climbing candidates (main's)
     let climb = std::env::var("CLIMB").map_or(true, |v| v != "0");
-    println!("gait x {:?} u {:?} step {:.3} period {:.3}", r3(&gait.x), r3(&u_nom), gait.step_length_m, gait.period_s);
+    println!(
+        "gait x {:?} u {:?} step {:.3} period {:.3}",
+        r3(&gait.x),
+        r3(&u_nom),
+        gait.step_length_m,
+        gait.period_s
+    );
     match a.get(1).map(String::as_str) {
         Some("grid") => {
             let hs = parse(&a[2]);

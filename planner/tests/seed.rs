@@ -490,6 +490,12 @@ fn a_recorded_box_stop_now_has_a_seed_that_climbs_onto_the_box() {
         .unwrap();
         let x1 = d.x_next.clone();
         let s = SeedSettings::for_gait(&planner, &gait);
+        // without the climbing candidates: main's stop
+        let main = SeedSettings {
+            climb: false,
+            ..s.clone()
+        };
+        assert!(seed_horizon(&planner, &x1, &[], 5, &main).is_err());
         let seed = seed_horizon(&planner, &x1, &[], 5, &s)
             .unwrap_or_else(|e| panic!("seed {}: {e}", stop.seed));
         show("box stop", &seed);
@@ -520,7 +526,10 @@ fn the_climbing_candidates_are_the_five_links_within_the_plan_bounds() {
     for v in &c {
         assert!(v[5] < u[5] - 0.03, "{v:?} does not bend the swing leg");
         for (j, x) in v.iter().enumerate() {
-            assert!(*x >= b.lower[j] && *x <= b.upper[j], "{v:?} outside the bounds");
+            assert!(
+                *x >= b.lower[j] && *x <= b.upper[j],
+                "{v:?} outside the bounds"
+            );
         }
     }
     let (_, gait) = walker(ModelKind::Cgw, GAP);
@@ -534,4 +543,37 @@ fn the_climbing_candidates_are_the_five_links_within_the_plan_bounds() {
     )
     .unwrap();
     assert!(CLIMB_MIN_RISE_M > 0.015 && !climbs(&low, 0.6, 1.8));
+}
+
+#[test]
+fn from_the_gait_a_4_5_cm_box_gets_a_seed_that_steps_onto_it_only_with_the_climbing_candidates() {
+    // box_probe's grid (BENCHMARKS.md): a 4.5 cm box 0.45 m long, its face 0.7 .. 1.4 m ahead
+    // of the stance foot; main's candidates found no seed at these distances
+    for face in [0.8, 1.1, 1.4] {
+        let text = format!(
+            "profile = [[-2.0, 0.0], [{face}, 0.0], [{face}, 0.045], [{e}, 0.045], [{e}, 0.0], \
+             [12.0, 0.0]]\n",
+            e = face + 0.45
+        );
+        let (w, gait) = walker(ModelKind::FiveLink, &text);
+        let planner = w.with_planning_margins(true);
+        let s = SeedSettings::for_gait(&planner, &gait);
+        let main = SeedSettings {
+            climb: false,
+            ..s.clone()
+        };
+        assert!(
+            seed_horizon(&planner, &gait.x, &[], 5, &main).is_err(),
+            "face {face}"
+        );
+        let seed = seed_horizon(&planner, &gait.x, &[], 5, &s)
+            .unwrap_or_else(|e| panic!("face {face}: {e}"));
+        check_rolls_out(&planner, &seed);
+        away_from_edges(&seed, planner.terrain(), s.edge_margin);
+        assert!(
+            seed.footholds.iter().any(|&f| f > face && f < face + 0.45),
+            "face {face}: {:?}",
+            seed.footholds
+        );
+    }
 }
