@@ -77,6 +77,10 @@ pub enum Fall {
     /// or coming down slowly: a grazing contact whose place a millimetre moves by decimetres.
     /// Only a walker with planning margins reports it.
     Grazing { x: f64, descent: f64 },
+    /// The swing foot met the ground (or went under it) less than a planning margin further
+    /// ahead of the stance foot than the shortest step that counts: a touchdown that a
+    /// millimetre turns into none. Only a walker with planning margins reports it.
+    ShortStep { x: f64, step: f64 },
 }
 
 impl std::fmt::Display for Fall {
@@ -95,6 +99,11 @@ impl std::fmt::Display for Fall {
             Fall::Stalled { t, speed } => write!(
                 f,
                 "the hip slowed to {speed:.3} m/s at t = {t:.3} s, below the planning margin"
+            ),
+            Fall::ShortStep { x, step } => write!(
+                f,
+                "the swing foot met the ground at x = {x:.3} m, {step:.3} m ahead of the stance \
+                 foot: within the planning margin of the shortest step"
             ),
             Fall::Grazing { x, descent } => write!(
                 f,

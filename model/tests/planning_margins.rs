@@ -188,3 +188,58 @@ fn the_foot_approach_is_the_rate_the_clearance_closes_against_finite_differences
     }
     assert_eq!(checked, 10);
 }
+
+#[test]
+fn a_touchdown_within_the_short_step_margin_is_a_fall_when_planning() {
+    // issue 11, seed 4 of the campaign at aee85f6: the touchdown onto a 1.3° ramp down whose
+    // planned braked step (soft gains, a strong front-toe brake) was a 0.150 m catch step that
+    // the sim's foot passed under. Brakes about it: where the physics lands a step shorter than
+    // the shortest step plus the margin, the planning walker calls it a short step; where it
+    // lands a longer one the planning walker lands it too. The stall margin is set to 0 so that
+    // only the touchdown margins act.
+    use footfall_model::models::cgw::PLANNING_SHORT_STEP_M;
+    let terrain = Terrain::from_toml_str(
+        "profile = [[-2.0, 0.0], [7.7, 0.0], [7.7, -0.016], [10.156, -0.016], \
+         [11.25, -0.041057], [13.854, -0.041057]]\n",
+    )
+    .unwrap();
+    let (w, _, _) = flat_cgw();
+    let w = w.on(terrain);
+    let AnyWalker::Cgw(c) = &w else {
+        unreachable!()
+    };
+    let planning = AnyWalker::Cgw(c.clone().with_min_hip_speed(Some(0.0)));
+    let shortest = w.min_step() + PLANNING_SHORT_STEP_M;
+    let s = Settings::default();
+    let x = [9.8692, 0.4985, -1.2768, -0.2259];
+    let (mut short, mut long) = (0, 0);
+    for i in 0..41 {
+        let u = [
+            2.0 + 0.04 * i as f64,
+            3.2524,
+            0.5122,
+            0.1855,
+            3.585,
+            0.0,
+        ];
+        let mut d = StepData::new(&w);
+        if step(&w, &mut d, &x, &u, None, &s).is_err() {
+            continue;
+        }
+        let landed = d.x_next[1];
+        let mut dm = StepData::new(&planning);
+        let r = step(&planning, &mut dm, &x, &u, None, &s);
+        if landed < shortest {
+            let e = r.unwrap_err();
+            assert!(
+                matches!(e, ModelError::Fell(Fall::ShortStep { .. })),
+                "i {i}: a {landed:.3} m step: {e}"
+            );
+            short += 1;
+        } else if r.is_ok() {
+            assert_eq!(dm.x_next, d.x_next);
+            long += 1;
+        }
+    }
+    assert!(short > 0 && long > 0, "short {short}, long {long}");
+}

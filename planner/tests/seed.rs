@@ -428,3 +428,110 @@ fn the_cgw_candidates_lie_within_the_plan_bounds_and_the_five_links_are_unchange
     assert_eq!(c.len(), 28);
     assert_eq!(c[0], u);
 }
+
+/// A touchdown of issue 11's 100-course CGW campaign at aee85f6 (`cgw4-base`) whose replan put
+/// a braked catch step 0.150-0.192 m long on a ramp down, right after it; from the state the
+/// robot measured at that catch step's touchdown the sim's foot passed under the ground and the
+/// walker fell (seeds 4, 26, 94). The course's profile, x_n and u_n as recorded.
+struct RecordedCatch {
+    seed: u32,
+    profile: &'static str,
+    x_n: [f64; 4],
+    u_n: [f64; 6],
+}
+
+const RECORDED_CATCHES: [RecordedCatch; 3] = [
+    RecordedCatch {
+        seed: 4,
+        profile: "profile = [[-2.0, 0.0], [7.7, 0.0], [7.7, -0.016], [10.156, -0.016], \
+                  [11.25, -0.041057], [13.854, -0.041057]]\ngaps = [[4.987, 5.024]]\n",
+        x_n: [
+            9.346542475286547,
+            0.5226798608012526,
+            -1.26703885254076,
+            0.49472360027100004,
+        ],
+        u_n: [
+            1.5552546290508122,
+            6.457518956904022,
+            0.0013059719948914014,
+            0.036240552109806784,
+            0.00624806344471757,
+            0.19375227624624092,
+        ],
+    },
+    RecordedCatch {
+        seed: 26,
+        profile: "profile = [[-2.0, 0.0], [4.633, 0.0], [4.633, -0.031], [9.271, -0.031], \
+                  [10.369, -0.050986], [12.973, -0.050986]]\ngaps = [[6.862, 6.912]]\n",
+        x_n: [
+            8.49127003432814,
+            0.48107200488931134,
+            -1.1599061729914741,
+            0.5625166274339339,
+        ],
+        u_n: [
+            0.41828096779729845,
+            6.381793322721919,
+            0.38900745967929085,
+            4.472069017034909e-9,
+            2.3934449601193884e-10,
+            5.259511965853467,
+        ],
+    },
+    RecordedCatch {
+        seed: 94,
+        profile: "profile = [[-2.0, 0.0], [4.672, 0.0], [4.672, -0.025], [10.833, -0.025], \
+                  [11.467, -0.045803], [14.251, -0.045803], [14.945, -0.074412], \
+                  [17.549, -0.074412]]\ngaps = [[7.873, 7.922]]\n",
+        x_n: [
+            9.987078440476052,
+            0.5114963513703845,
+            -1.2514630495799108,
+            1.1317570735878961,
+        ],
+        u_n: [
+            1.2083661915847708,
+            5.46704138707452,
+            0.42853873804658765,
+            0.21223994949487227,
+            0.27167211034041494,
+            4.827659363985808,
+        ],
+    },
+];
+
+#[test]
+fn recorded_catch_steps_at_ramps_now_keep_the_short_step_margin() {
+    use footfall_model::models::cgw::PLANNING_SHORT_STEP_M;
+    use footfall_planner::mpc::{Mpc, MpcSettings};
+    for rec in &RECORDED_CATCHES {
+        let (w, gait) = walker(ModelKind::Cgw, rec.profile);
+        let terrain = w.terrain().clone();
+        let cloud = CostCloud::from_terrain(&terrain, &DeriveParams::default());
+        let shortest = w.min_step() + PLANNING_SHORT_STEP_M;
+        let physical = w.with_planning_margins(false);
+        let mut mpc = Mpc::new(w, gait, MpcSettings::default());
+        let r = mpc
+            .replan(1, &rec.x_n, &rec.u_n, terrain, &cloud, None)
+            .unwrap();
+        assert!(r.continued_reason.is_none(), "seed {}: {:?}", rec.seed, r);
+        // every planned step (x*_k's step is the one that ends at touchdown k) is longer than
+        // the shortest step by the margin, and the plan walks in the physics
+        for (k, x) in r.plan.x.iter().enumerate().skip(1) {
+            assert!(
+                x[1] >= shortest - 1e-9,
+                "seed {}: step {k} is {:.3} m",
+                rec.seed,
+                x[1]
+            );
+        }
+        let mut d = StepData::new(&physical);
+        let mut x = r.plan.x[0].as_slice().to_vec();
+        for (k, u) in r.plan.u.iter().enumerate() {
+            step(&physical, &mut d, &x, u.as_slice(), None, &Settings::default())
+                .unwrap_or_else(|e| panic!("seed {}: step {k}: {e}", rec.seed));
+            x.copy_from_slice(&d.x_next);
+        }
+    }
+}

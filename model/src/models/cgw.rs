@@ -28,7 +28,7 @@ use super::reference::Reference;
 use super::{distal_impulse, plastic_touchdown, push_direction, FullState, ModelKind, Walker};
 use crate::ad::{c, wrap, Num};
 use crate::chain::{Chain, DhLink};
-use crate::terrain::{Ground, Terrain};
+use crate::terrain::Terrain;
 use crate::{Fall, ModelError, GRAVITY};
 
 /// Physical parameters of the compass gait walker.
@@ -78,6 +78,7 @@ pub struct CompassGait {
     reference: Option<Arc<Reference>>,
     policy_u: Option<PolicyU>,
     min_hip_speed: Option<f64>,
+    gap_clearance: Option<f64>,
 }
 
 /// The hip's forward speed below which a planner's walker calls a step a stall, m/s
@@ -94,13 +95,25 @@ pub const PLANNING_MIN_HIP_SPEED_M_S: f64 = 0.15;
 /// in a gap, or not at all) came down at 0.03-0.11 m/s.
 pub const PLANNING_MIN_DESCENT_M_S: f64 = 0.2;
 
-/// How far above a gap's lips a planner's walker keeps its swing foot, m (set with the stall
-/// margin): lower is a fall into the gap. The straight-legged swing passes its lowest, within
-/// millimetres of the ground, from the stance foot to about 0.3 m ahead of it. 0: at 1 cm the
-/// seeder found no plan before many gaps (issue 11 campaign, seeds 1-22: 6 safe stops and a fall
-/// from a capture step next to a gap, against 1 and 1 without it), so the swing over a gap keeps
-/// only the physics' condition.
-pub const PLANNING_GAP_CLEARANCE_M: f64 = 0.0;
+/// How far above a gap's lips a planner's walker keeps its swing foot along its whole path, m
+/// ([`CompassGait::with_gap_clearance`], [`crate::models::swing_path_in_gap`]). The
+/// straight-legged swing passes its lowest, within millimetres of the ground, over about ±0.12 m
+/// of the stance foot, so where a gap lies there the planned swing cleared its lips by a
+/// millimetre or two and the sim's dropped in (issue 11, seeds 3 and 21 of the 100-course
+/// campaign at aee85f6, with fresh plans).
+pub const PLANNING_GAP_CLEARANCE_M: f64 = 0.003;
+
+/// How much longer than the shortest step that counts ([`Walker::min_step`], 0.15 m) a
+/// planner's walker wants its touchdowns, m (set with the stall margin): a swing foot that meets
+/// the ground, or is under it, less than this beyond the shortest step is a fall
+/// ([`Fall::ShortStep`]). Right at the shortest step a millimetre of ground or of estimate
+/// decides whether the physics counts the contact or lets the foot pass under the ground and the
+/// walker fall over it. Issue 11's campaign at aee85f6 lost four walks that way, with fresh
+/// plans, at ramps and a step down (seeds 4, 26, 45, 94): braked plans whose hip crept over the
+/// stance foot at the stall margin and whose swing foot swung back to a 0.150-0.192 m catch
+/// step; from the state measured at that touchdown the sim's foot passed under the ground at
+/// 0.12-0.14 m and the hip hit the ground.
+pub const PLANNING_SHORT_STEP_M: f64 = 0.05;
 
 /// Policy U of thesis (6.1), (6.2): PD on the inter-leg angle realized by computed torque.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -140,6 +153,7 @@ impl CompassGait {
             reference: None,
             policy_u: None,
             min_hip_speed: None,
+            gap_clearance: None,
         })
     }
 
@@ -163,12 +177,20 @@ impl CompassGait {
 
     /// A planner's walker: a swing whose hip moves forward slower than `speed` (m/s) anywhere is
     /// a fall ([`Fall::Stalled`]), so is a touchdown that comes down slower than
-    /// [`PLANNING_MIN_DESCENT_M_S`] ([`Fall::Grazing`]) and a swing foot less than
-    /// [`PLANNING_GAP_CLEARANCE_M`] above a gap's lips ([`Fall::FootInGap`]), so plans keep a margin from the steps
-    /// that barely make it over the stance foot or barely reach the ground. The physics (the
+    /// [`PLANNING_MIN_DESCENT_M_S`] ([`Fall::Grazing`]) or within [`PLANNING_SHORT_STEP_M`] of
+    /// the shortest step ([`Fall::ShortStep`]), so plans keep a margin from the steps that barely
+    /// make it over the stance foot, barely reach the ground or barely count. The physics (the
     /// sim) has no such margins; `None` removes them.
     pub fn with_min_hip_speed(mut self, speed: Option<f64>) -> Self {
         self.min_hip_speed = speed;
+        self
+    }
+
+    /// A planner's walker: the swing foot must stay `clearance` m above a gap's lips along its
+    /// whole path, between the integration points too ([`Walker::fall_between`]); `None` is the
+    /// physics (a foot below a lip over a gap at a point).
+    pub fn with_gap_clearance(mut self, clearance: Option<f64>) -> Self {
+        self.gap_clearance = clearance;
         self
     }
 
@@ -275,16 +297,23 @@ impl Walker for CompassGait {
         0.15 * self.params.leg_length()
     }
 
-    /// With planning margins, a touchdown must close on the ground at
-    /// [`PLANNING_MIN_DESCENT_M_S`] or faster ([`CompassGait::foot_approach`]: the descent on
-    /// level ground); a slower contact does not count, and [`Walker::fall`] then reports the
-    /// graze.
+    /// With planning margins, a touchdown must be [`PLANNING_SHORT_STEP_M`] longer than the
+    /// shortest step and close on the ground at [`PLANNING_MIN_DESCENT_M_S`] or faster
+    /// ([`CompassGait::foot_approach`]: the descent on level ground); another contact does not
+    /// count, and [`Walker::fall`] then reports the short step or the graze.
     fn counts(&self, q: &FullState<f64>, _u: &[f64]) -> bool {
         let p = self.chain.end_effector(q.base, &q.phi[..2]);
-        if p[0] - q.base[0] < self.min_step() {
+        let ahead = p[0] - q.base[0];
+        if ahead < self.min_step() {
             return false;
         }
-        self.min_hip_speed.is_none() || self.foot_approach(q) >= PLANNING_MIN_DESCENT_M_S
+        self.min_hip_speed.is_none()
+            || (ahead >= self.min_step() + PLANNING_SHORT_STEP_M
+                && self.foot_approach(q) >= PLANNING_MIN_DESCENT_M_S)
+    }
+
+    fn gap_clearance(&self) -> Option<f64> {
+        self.gap_clearance
     }
 
     fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
@@ -296,20 +325,24 @@ impl Walker for CompassGait {
                 return Some(Fall::Stalled { t, speed });
             }
             let foot = self.chain.end_effector(q.base, &q.phi[..2]);
-            if let Ground::Gap { lip_z, .. } = self.terrain.ground(foot[0]) {
-                if foot[1] < lip_z + PLANNING_GAP_CLEARANCE_M {
-                    return Some(Fall::FootInGap { x: foot[0] });
-                }
+            let ahead = foot[0] - q.base[0];
+            if super::clearance(&self.terrain, foot) >= 0.0 || ahead < self.min_step() {
+                return None;
             }
-            // below the ground ahead of the stance foot, not a touchdown, and coming down slowly
-            // or rising: a graze (a scuff that goes on down fast is left to the physics)
-            let below = super::clearance(&self.terrain, foot) < 0.0;
-            let descent = self.foot_approach(q);
-            (below && foot[0] - q.base[0] >= self.min_step() && descent < PLANNING_MIN_DESCENT_M_S)
-                .then_some(Fall::Grazing {
+            // below the ground ahead of the shortest step, not a touchdown: within the margin
+            // of the shortest step, a short step; further, coming down slowly or rising, a
+            // graze (a scuff that goes on down fast is left to the physics)
+            if ahead < self.min_step() + PLANNING_SHORT_STEP_M {
+                return Some(Fall::ShortStep {
                     x: foot[0],
-                    descent,
-                })
+                    step: ahead,
+                });
+            }
+            let descent = self.foot_approach(q);
+            (descent < PLANNING_MIN_DESCENT_M_S).then_some(Fall::Grazing {
+                x: foot[0],
+                descent,
+            })
         })
     }
 

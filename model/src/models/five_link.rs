@@ -21,9 +21,8 @@
 use super::{direction_angle, foothold, hip_from_feet, FullState, ModelKind, Walker};
 use crate::ad::{c, wrap, Num};
 use crate::chain::{Chain, DhLink};
-use crate::terrain::{Ground, Terrain};
-use crate::{Fall, ModelError, GRAVITY};
-use num_dual::Dual64;
+use crate::terrain::Terrain;
+use crate::{ModelError, GRAVITY};
 
 /// The fixed parts of the 5-link controller (not optimized once per step).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -70,10 +69,6 @@ pub struct FiveLink {
 /// one. The path between integration points (4-5 mm of foot travel apart there at the default
 /// tolerance) is checked too, so the check does not depend on the step size.
 pub const PLANNING_GAP_CLEARANCE_M: f64 = 0.004;
-
-/// Points per accepted integration step at which the planning walker checks the swing foot's
-/// path (a cubic in time through both ends' positions and velocities).
-const PATH_SAMPLES: usize = 16;
 
 const STATE: &[&str] = &[
     "x_stance",
@@ -128,17 +123,6 @@ impl FiveLink {
     pub fn with_gap_clearance(mut self, clearance: Option<f64>) -> Self {
         self.gap_clearance = clearance;
         self
-    }
-
-    /// The swing foot's position and velocity.
-    fn foot_motion(&self, q: &FullState<f64>) -> ([f64; 2], [f64; 2]) {
-        let mut phi = [Dual64::from(0.0); 5];
-        for (i, p) in phi.iter_mut().enumerate() {
-            *p = Dual64::new(q.phi[i], q.dphi[i]);
-        }
-        let base = [Dual64::from(q.base[0]), Dual64::from(q.base[1])];
-        let f = self.chain.end_effector(base, &phi);
-        ([f[0].re, f[1].re], [f[0].eps, f[1].eps])
     }
 
     fn a(&self, i: usize) -> f64 {
@@ -269,43 +253,8 @@ impl Walker for FiveLink {
         out.dphi[..5].copy_from_slice(&rates);
     }
 
-    /// With a gap clearance (a planner's walker), the swing foot's path from (t0, q0) to (t1, q1)
-    /// — the cubic Hermite through both ends' foot positions and velocities, at
-    /// [`PATH_SAMPLES`] points — must stay that far above the lips of every gap it passes over.
-    fn fall_between(
-        &self,
-        t0: f64,
-        q0: &FullState<f64>,
-        t1: f64,
-        q1: &FullState<f64>,
-    ) -> Option<Fall> {
-        let margin = self.gap_clearance?;
-        let h = t1 - t0;
-        if self.terrain.gaps.is_empty() || h.is_nan() || h < 0.0 || q0.base != q1.base {
-            return None;
-        }
-        let (p0, v0) = self.foot_motion(q0);
-        let (p1, v1) = self.foot_motion(q1);
-        // the cubic stays within the ends' x range widened by a third of the velocity terms
-        let reach = h * (v0[0].abs() + v1[0].abs()) / 3.0;
-        let (lo, hi) = (p0[0].min(p1[0]) - reach, p0[0].max(p1[0]) + reach);
-        if !self.terrain.gaps.iter().any(|g| g[0] < hi && g[1] > lo) {
-            return None;
-        }
-        for i in 1..=PATH_SAMPLES {
-            let s = i as f64 / PATH_SAMPLES as f64;
-            let (s2, s3) = (s * s, s * s * s);
-            let (h00, h10) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s);
-            let (h01, h11) = (-2.0 * s3 + 3.0 * s2, s3 - s2);
-            let at = |j: usize| h00 * p0[j] + h10 * h * v0[j] + h01 * p1[j] + h11 * h * v1[j];
-            let (x, z) = (at(0), at(1));
-            if let Ground::Gap { lip_z, .. } = self.terrain.ground(x) {
-                if z < lip_z + margin {
-                    return Some(Fall::FootInGap { x });
-                }
-            }
-        }
-        None
+    fn gap_clearance(&self) -> Option<f64> {
+        self.gap_clearance
     }
 
     fn control_force<T: Num>(&self, t: f64, phi: &[T], dphi: &[T], u: &[T], out: &mut [T]) {

@@ -20,6 +20,7 @@ use crate::ad::{c, Num};
 use crate::chain::{cross, solve_dense, Chain};
 use crate::terrain::{Ground, Terrain};
 use crate::{Fall, ModelError, MAX_LINKS};
+use num_dual::Dual64;
 
 pub use cgw::CompassGait;
 pub use five_link::FiveLink;
@@ -191,18 +192,28 @@ pub trait Walker {
     fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
         physical_fall(self, t, q)
     }
+    /// How far above a gap's lips a planner's walker keeps its swing foot along its whole path,
+    /// m ([`Walker::fall_between`]); `None` (the default, and the physics) checks only the
+    /// integration points, against the lips themselves.
+    fn gap_clearance(&self) -> Option<f64> {
+        None
+    }
+
     /// A fall between two consecutive accepted integration points (t0, q0) and (t1, q1), where
     /// [`Walker::fall`] sees only the points: a swing foot that dips into a gap narrower than its
-    /// travel over one integration step passes both. None by default (the physics checks every
-    /// control tick); the 5-link's planning walker checks its swing foot's path over gaps.
+    /// travel over one integration step passes both. With a [`Walker::gap_clearance`] (a
+    /// planner's walker), the swing foot's path ([`swing_path_in_gap`]) must stay that far above
+    /// the lips of the gaps it passes over; none otherwise (the physics checks every control
+    /// tick).
     fn fall_between(
         &self,
-        _t0: f64,
-        _q0: &FullState<f64>,
-        _t1: f64,
-        _q1: &FullState<f64>,
+        t0: f64,
+        q0: &FullState<f64>,
+        t1: f64,
+        q1: &FullState<f64>,
     ) -> Option<Fall> {
-        None
+        let margin = self.gap_clearance()?;
+        swing_path_in_gap(self.chain(), self.terrain(), margin, (t0, q0), (t1, q1))
     }
 
     /// Checks on the controls against the post-impact state before the swing starts (the NIP's
@@ -229,6 +240,61 @@ pub fn physical_fall<W: Walker + ?Sized>(w: &W, t: f64, q: &FullState<f64>) -> O
     if let Ground::Gap { lip_z, .. } = w.terrain().ground(foot[0]) {
         if foot[1] < lip_z {
             return Some(Fall::FootInGap { x: foot[0] });
+        }
+    }
+    None
+}
+
+/// Points per accepted integration step at which [`swing_path_in_gap`] checks the swing foot's
+/// path (a cubic in time through both ends' positions and velocities).
+const PATH_SAMPLES: usize = 16;
+
+/// The swing foot's (the chain's distal end's) position and velocity at a state.
+pub fn foot_motion(chain: &Chain, q: &FullState<f64>) -> ([f64; 2], [f64; 2]) {
+    let mut phi = [Dual64::from(0.0); MAX_LINKS];
+    for (i, p) in phi.iter_mut().enumerate().take(q.n) {
+        *p = Dual64::new(q.phi[i], q.dphi[i]);
+    }
+    let base = [Dual64::from(q.base[0]), Dual64::from(q.base[1])];
+    let f = chain.end_effector(base, &phi[..q.n]);
+    ([f[0].re, f[1].re], [f[0].eps, f[1].eps])
+}
+
+/// Whether the swing foot's path from (t0, q0) to (t1, q1), two consecutive accepted
+/// integration points with the same stance foot, passes less than `margin` above the lips of a
+/// gap of `terrain`: the cubic Hermite in time through both ends' foot positions and velocities,
+/// at [`PATH_SAMPLES`] points (the end point included), checked only where a gap lies within the
+/// step's reach. The planning walkers' [`Walker::fall_between`].
+pub fn swing_path_in_gap(
+    chain: &Chain,
+    terrain: &Terrain,
+    margin: f64,
+    (t0, q0): (f64, &FullState<f64>),
+    (t1, q1): (f64, &FullState<f64>),
+) -> Option<Fall> {
+    let h = t1 - t0;
+    if terrain.gaps.is_empty() || h.is_nan() || h < 0.0 || q0.base != q1.base {
+        return None;
+    }
+    let (p0, v0) = foot_motion(chain, q0);
+    let (p1, v1) = foot_motion(chain, q1);
+    // the cubic stays within the ends' x range widened by a third of the velocity terms
+    let reach = h * (v0[0].abs() + v1[0].abs()) / 3.0;
+    let (lo, hi) = (p0[0].min(p1[0]) - reach, p0[0].max(p1[0]) + reach);
+    if !terrain.gaps.iter().any(|g| g[0] < hi && g[1] > lo) {
+        return None;
+    }
+    for i in 1..=PATH_SAMPLES {
+        let s = i as f64 / PATH_SAMPLES as f64;
+        let (s2, s3) = (s * s, s * s * s);
+        let (h00, h10) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s);
+        let (h01, h11) = (-2.0 * s3 + 3.0 * s2, s3 - s2);
+        let at = |j: usize| h00 * p0[j] + h10 * h * v0[j] + h01 * p1[j] + h11 * h * v1[j];
+        let (x, z) = (at(0), at(1));
+        if let Ground::Gap { lip_z, .. } = terrain.ground(x) {
+            if z < lip_z + margin {
+                return Some(Fall::FootInGap { x });
+            }
         }
     }
     None
@@ -470,15 +536,16 @@ impl AnyWalker {
 }
 
 impl AnyWalker {
-    /// The walker a planner plans with: the CGW with its stall margin
-    /// ([`cgw::PLANNING_MIN_HIP_SPEED_M_S`]) and the 5-link with its swing foot's path kept
-    /// clear of gaps ([`five_link::PLANNING_GAP_CLEARANCE_M`]) when `on`, the physical walker
-    /// otherwise. The NIP is unchanged.
+    /// The walker a planner plans with: the CGW with its stall and graze margins
+    /// ([`cgw::PLANNING_MIN_HIP_SPEED_M_S`]) and both with their swing foot's path kept clear of
+    /// gaps ([`cgw::PLANNING_GAP_CLEARANCE_M`], [`five_link::PLANNING_GAP_CLEARANCE_M`]) when
+    /// `on`, the physical walker otherwise. The NIP is unchanged.
     pub fn with_planning_margins(&self, on: bool) -> AnyWalker {
         match self {
             AnyWalker::Cgw(w) => AnyWalker::Cgw(
                 w.clone()
-                    .with_min_hip_speed(on.then_some(cgw::PLANNING_MIN_HIP_SPEED_M_S)),
+                    .with_min_hip_speed(on.then_some(cgw::PLANNING_MIN_HIP_SPEED_M_S))
+                    .with_gap_clearance(on.then_some(cgw::PLANNING_GAP_CLEARANCE_M)),
             ),
             AnyWalker::FiveLink(w) => AnyWalker::FiveLink(
                 w.clone()
@@ -561,6 +628,9 @@ impl Walker for AnyWalker {
     }
     fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
         delegate!(self, w => w.fall(t, q))
+    }
+    fn gap_clearance(&self) -> Option<f64> {
+        delegate!(self, w => w.gap_clearance())
     }
     fn fall_between(
         &self,
