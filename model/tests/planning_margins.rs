@@ -134,8 +134,15 @@ fn a_touchdown_is_a_graze_exactly_when_the_foot_comes_down_slowly() {
         } else if v_min >= PLANNING_MIN_HIP_SPEED_M_S {
             // the physical touchdown is a graze or follows a skim under the ground ahead: the
             // planner's walker does not count it
+            // (a skim that ends within the margin of the shortest step is a short step)
             let e = r.unwrap_err();
-            assert!(matches!(e, ModelError::Fell(Fall::Grazing { .. })), "{e}");
+            assert!(
+                matches!(
+                    e,
+                    ModelError::Fell(Fall::Grazing { .. } | Fall::ShortStep { .. })
+                ),
+                "{e}"
+            );
             grazes += 1;
         }
     }
@@ -230,12 +237,14 @@ fn a_touchdown_within_the_short_step_margin_is_a_fall_when_planning() {
         let mut dm = StepData::new(&planning);
         let r = step(&planning, &mut dm, &x, &u, None, &s);
         if landed < shortest {
+            // a fall: the short step itself, or, when the foot swings back out of the margin
+            // before the next integration point, the hip over the uncounted contact
             let e = r.unwrap_err();
             assert!(
-                matches!(e, ModelError::Fell(Fall::ShortStep { .. })),
+                matches!(e, ModelError::Fell(_)),
                 "i {i}: a {landed:.3} m step: {e}"
             );
-            short += 1;
+            short += matches!(e, ModelError::Fell(Fall::ShortStep { .. })) as usize;
         } else if r.is_ok() {
             assert_eq!(dm.x_next, d.x_next);
             long += 1;
