@@ -77,7 +77,12 @@ fn model_roll(w: &AnyWalker, x: &[f64], u: &[f64]) -> Profile {
             p.foothold = d.x_next[0] + d.x_next[1];
             p.x_next = d.x_next.clone();
             p.energy = footfall_planner::seed::local_energy(w, &d.x_next).unwrap_or(f64::NAN);
-            p.outcome = format!("lands {:.3} E {:.2} x {:?}", p.foothold, p.energy, r4(&d.x_next));
+            p.outcome = format!(
+                "lands {:.3} E {:.2} x {:?}",
+                p.foothold,
+                p.energy,
+                r4(&d.x_next)
+            );
         }
         Err(e) => p.outcome = e.to_string(),
     }
@@ -222,7 +227,14 @@ fn main() -> Result<()> {
         show("meas/phys", &model_roll(&phys, &imp.x, &imp.u));
         show("meas/marg", &model_roll(&marg, &imp.x, &imp.u));
         show("meas/world", &world_roll(&phys, &imp.x, &imp.u));
-        for (i, d) in [(2, 0.02), (2, -0.02), (3, 0.02), (3, -0.02), (0, 0.003), (0, -0.003)] {
+        for (i, d) in [
+            (2, 0.02),
+            (2, -0.02),
+            (3, 0.02),
+            (3, -0.02),
+            (0, 0.003),
+            (0, -0.003),
+        ] {
             let mut x = imp.x.clone();
             x[i] += d;
             show(&format!("x{i}{d:+}"), &model_roll(&phys, &x, &imp.u));

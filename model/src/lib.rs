@@ -77,10 +77,9 @@ pub enum Fall {
     /// or coming down slowly: a grazing contact whose place a millimetre moves by decimetres.
     /// Only a walker with planning margins reports it.
     Grazing { x: f64, descent: f64 },
-    /// The swing foot met the ground, or came within a planning margin of it, less than a
-    /// planning margin further ahead of the stance foot than the shortest step that counts: a
-    /// touchdown (or a scuff's end) that a millimetre moves across the shortest step. Only a
-    /// walker with planning margins reports it.
+    /// The swing foot met the ground (or went under it) less than a planning margin further
+    /// ahead of the stance foot than the shortest step that counts: a touchdown that a
+    /// millimetre turns into none. Only a walker with planning margins reports it.
     ShortStep { x: f64, step: f64 },
 }
 
@@ -103,9 +102,8 @@ impl std::fmt::Display for Fall {
             ),
             Fall::ShortStep { x, step } => write!(
                 f,
-                "the swing foot met the ground (or came within the planning margin of it) at \
-                 x = {x:.3} m, {step:.3} m ahead of the stance foot: within the planning margin \
-                 of the shortest step"
+                "the swing foot met the ground at x = {x:.3} m, {step:.3} m ahead of the stance \
+                 foot: within the planning margin of the shortest step"
             ),
             Fall::Grazing { x, descent } => write!(
                 f,

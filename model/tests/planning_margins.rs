@@ -221,14 +221,7 @@ fn a_touchdown_within_the_short_step_margin_is_a_fall_when_planning() {
     let x = [9.8692, 0.4985, -1.2768, -0.2259];
     let (mut short, mut long) = (0, 0);
     for i in 0..41 {
-        let u = [
-            2.0 + 0.04 * i as f64,
-            3.2524,
-            0.5122,
-            0.1855,
-            3.585,
-            0.0,
-        ];
+        let u = [2.0 + 0.04 * i as f64, 3.2524, 0.5122, 0.1855, 3.585, 0.0];
         let mut d = StepData::new(&w);
         if step(&w, &mut d, &x, &u, None, &s).is_err() {
             continue;

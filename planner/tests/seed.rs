@@ -529,8 +529,15 @@ fn recorded_catch_steps_at_ramps_now_keep_the_short_step_margin() {
         let mut d = StepData::new(&physical);
         let mut x = r.plan.x[0].as_slice().to_vec();
         for (k, u) in r.plan.u.iter().enumerate() {
-            step(&physical, &mut d, &x, u.as_slice(), None, &Settings::default())
-                .unwrap_or_else(|e| panic!("seed {}: step {k}: {e}", rec.seed));
+            step(
+                &physical,
+                &mut d,
+                &x,
+                u.as_slice(),
+                None,
+                &Settings::default(),
+            )
+            .unwrap_or_else(|e| panic!("seed {}: step {k}: {e}", rec.seed));
             x.copy_from_slice(&d.x_next);
         }
     }

@@ -115,15 +115,6 @@ pub const PLANNING_GAP_CLEARANCE_M: f64 = 0.003;
 /// 0.12-0.14 m and the hip hit the ground.
 pub const PLANNING_SHORT_STEP_M: f64 = 0.05;
 
-/// How far above the ground a planner's walker keeps its swing foot over the
-/// [`PLANNING_SHORT_STEP_M`] beyond the shortest step, m: lower is a short step
-/// ([`Fall::ShortStep`]). A mid-swing scuff that ends there, its foot rising at a shallow angle,
-/// ends a few centimetres earlier or later for a millimetre of ground (issue 11, seed 48 of the
-/// campaign with the short-step margin alone: the scuff planned on the map ended before 0.15 m,
-/// on the true ground at 0.19 m, and the state at the next touchdown was 0.09 rad/s off the
-/// plan's). The same height as the gap margin ([`PLANNING_GAP_CLEARANCE_M`]).
-pub const PLANNING_SHORT_STEP_CLEARANCE_M: f64 = 0.003;
-
 /// Policy U of thesis (6.1), (6.2): PD on the inter-leg angle realized by computed torque.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct PolicyU {
@@ -335,24 +326,17 @@ impl Walker for CompassGait {
             }
             let foot = self.chain.end_effector(q.base, &q.phi[..2]);
             let ahead = foot[0] - q.base[0];
-            let clearance = super::clearance(&self.terrain, foot);
-            if ahead < self.min_step() {
+            if super::clearance(&self.terrain, foot) >= 0.0 || ahead < self.min_step() {
                 return None;
             }
-            // within the margin of the shortest step, the foot near or under the ground: a
-            // short step
-            if ahead < self.min_step() + PLANNING_SHORT_STEP_M
-                && clearance < PLANNING_SHORT_STEP_CLEARANCE_M
-            {
+            // below the ground ahead of the shortest step, not a touchdown: within the margin
+            // of the shortest step, a short step; further, coming down slowly or rising, a
+            // graze (a scuff that goes on down fast is left to the physics)
+            if ahead < self.min_step() + PLANNING_SHORT_STEP_M {
                 return Some(Fall::ShortStep {
                     x: foot[0],
                     step: ahead,
                 });
-            }
-            // under the ground further ahead, not a touchdown, and coming down slowly or
-            // rising: a graze (a scuff that goes on down fast is left to the physics)
-            if clearance >= 0.0 {
-                return None;
             }
             let descent = self.foot_approach(q);
             (descent < PLANNING_MIN_DESCENT_M_S).then_some(Fall::Grazing {
