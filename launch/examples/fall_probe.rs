@@ -197,12 +197,9 @@ fn main() -> Result<()> {
         );
         // the plan the controller executed: the last to arrive before this impact covering n
         let j = impacts.iter().position(|i| i.step == n).unwrap_or(0);
-        let plan = plans
-            .iter()
-            .filter(|(seen, p)| {
-                *seen <= j && p.first_step <= n && n < p.first_step + p.footholds.len() as u64
-            })
-            .last();
+        let plan = plans.iter().rev().find(|(seen, p)| {
+            *seen <= j && p.first_step <= n && n < p.first_step + p.footholds.len() as u64
+        });
         if let Some((_, p)) = plan {
             let (nx, nu) = (p.nx as usize, p.nu as usize);
             let i = (n - p.first_step) as usize;
