@@ -512,6 +512,20 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
             }
         },
     };
+    // a stand of the physics on a plan's controls has no capture step, so no stop reason yet:
+    // give it one, with the planner's word on the step under way (lockstep: wait for it)
+    if ending == Ending::Stood && hooks.topics.record.stop_reason.is_none() {
+        let n = hooks.last_impact;
+        if cfg.clock == Clock::Lockstep && hooks.topics.planner_alive() {
+            let timeout = Duration::from_secs_f64(cfg.plan_timeout_s.clamp(0.0, 30.0));
+            if hooks.topics.newest_plan_from().is_none_or(|b| b < n) {
+                hooks.topics.wait_plan(&mut ctl, n, timeout);
+            }
+        } else {
+            hooks.topics.take_plans(&mut ctl);
+        }
+        hooks.topics.record.stop_reason = Some(hooks.topics.stood_reason(n));
+    }
     hooks.publish_state(hw.world(), &ctl, ending == Ending::Fell)?;
     let SimHooks {
         mut summary,

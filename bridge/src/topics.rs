@@ -339,6 +339,46 @@ impl RobotTopics {
     }
 }
 
+impl RobotTopics {
+    /// Why the walker stood without a capture step (see [`stood_reason`]), from what the robot
+    /// knows of the plans now.
+    pub fn stood_reason(&self, n: u64) -> String {
+        stood_reason(&self.log, &self.record, n)
+    }
+}
+
+/// Why the walker stood without a capture step: the physics' stand (it fell back into double
+/// support in the swing after touchdown `n`, or at that touchdown's impact) on controls the
+/// controller took from a plan, so no stop reason was recorded. Says where those controls came
+/// from and what the planner said of the step under way in its plan made from touchdown `n`
+/// (its prediction of touchdown n + 1 from the measured state), when that plan has arrived.
+fn stood_reason(log: &PlanLog, record: &PlanRecord, n: u64) -> String {
+    // touchdown 0 is the start: step_sources[i] is touchdown i + 1's
+    let source = usize::try_from(n)
+        .ok()
+        .and_then(|n| n.checked_sub(1))
+        .and_then(|i| record.step_sources.get(i))
+        .map_or("nominal", String::as_str);
+    let planned = match source {
+        "plan" => format!(" (the plan made from touchdown {})", n.saturating_sub(1)),
+        "continued_plan" => " (an older plan: see continued_plan_reasons)".to_string(),
+        _ => String::new(),
+    };
+    let planner = match log.made_from.get(&n) {
+        Some((why, _)) if !why.is_empty() => format!("the planner, from touchdown {n}: {why}"),
+        Some(_) => format!(
+            "the planner's prediction from touchdown {n} walked (it sent a new plan for \
+             touchdown {}): the robot's step is not the predicted one",
+            n + 1
+        ),
+        None => format!("no plan made from touchdown {n} had arrived"),
+    };
+    format!(
+        "the walker fell back into double support after touchdown {n}, on {source} controls\
+         {planned}, with no capture step; {planner}"
+    )
+}
+
 /// A network error as the loop's ending.
 pub fn network(e: NetError) -> Stop {
     Stop {
@@ -418,5 +458,52 @@ impl<H: ?Sized> Hooks<H> for BridgeHooks {
         td: &Touchdown,
     ) -> Result<(), Stop> {
         self.topics.touchdown(td, 0, m.t).map_err(network)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stand_without_a_capture_step_says_where_its_controls_came_from_and_what_the_planner_said()
+    {
+        let mut log = PlanLog::default();
+        let record = PlanRecord {
+            step_sources: vec!["plan".into(), "plan".into(), "continued_plan".into()],
+            ..PlanRecord::default()
+        };
+        // no plan from touchdown 2 yet
+        let r = stood_reason(&log, &record, 2);
+        assert!(
+            r.contains("after touchdown 2, on plan controls (the plan made from touchdown 1)"),
+            "{r}"
+        );
+        assert!(
+            r.contains("no plan made from touchdown 2 had arrived"),
+            "{r}"
+        );
+        // the planner's stop: its reason is carried
+        log.made_from.insert(
+            2,
+            (
+                "planning failed (the walker fell: the swing foot fell into a gap): stop".into(),
+                None,
+            ),
+        );
+        let r = stood_reason(&log, &record, 2);
+        assert!(
+            r.contains("the planner, from touchdown 2: planning failed (the walker fell"),
+            "{r}"
+        );
+        // a fresh plan: the prediction walked
+        log.made_from.insert(3, (String::new(), None));
+        let r = stood_reason(&log, &record, 3);
+        assert!(
+            r.contains("on continued_plan controls (an older plan"),
+            "{r}"
+        );
+        assert!(r.contains("prediction from touchdown 3 walked"), "{r}");
+        assert!(!r.is_empty());
     }
 }

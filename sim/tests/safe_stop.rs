@@ -72,7 +72,7 @@ fn the_short_stiff_capture_step_it_replaced_falls_from_the_gait() {
     cfg.capture.five_link_kp4 = 60.0;
     cfg.capture.five_link_catch_step = 0.1;
     match walk(&cfg, 1, 0.0, 11) {
-        Ending::Fell(_) => {}
+        Ending::Fell(reason) => assert!(reason.contains("hip"), "{reason}"),
         other => panic!("the old capture step should fall from the gait: {other:?}"),
     }
 }
