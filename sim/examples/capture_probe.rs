@@ -1,11 +1,24 @@
-//! Scratch probe: the 5-link's capture step from the gait, over a grid of capture settings.
+//! Probe behind BENCHMARKS.md's "The 5-link's safe stop stands it up": the simulated 5-link
+//! from its gait, the planner gone from touchdown 1, 2, 3, 4 or 7, a hip push at 0.2 s, over a
+//! grid of capture settings; prints how many of the walks stand.
+//! `cargo run --release -p footfall-sim --example capture_probe [v]` (v: every walk).
 use footfall_controller::ControllerConfig;
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::Settings;
 use footfall_model::ModelKind;
 use footfall_sim::{Advance, SensorNoise, SimRobot, World};
 
-fn run(step: f64, catch: f64, kp3: f64, kp4: f64, kd3: f64, kd4: f64, push: f64, first: u64) -> String {
+#[allow(clippy::too_many_arguments)]
+fn run(
+    step: f64,
+    catch: f64,
+    kp3: f64,
+    kp4: f64,
+    kd3: f64,
+    kd4: f64,
+    push: f64,
+    first: u64,
+) -> String {
     let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
     let world = World::new(walker, &gait.x, &gait.u).unwrap();
     let mut cfg = ControllerConfig::default();
@@ -29,12 +42,19 @@ fn run(step: f64, catch: f64, kp3: f64, kp4: f64, kd3: f64, kd4: f64, push: f64,
                     r.controller_mut().set_planner_alive(false);
                 }
                 let td = r.touchdown().unwrap();
-                tds.push(format!("{:?}", td.source).chars().take(4).collect::<String>());
+                tds.push(
+                    format!("{:?}", td.source)
+                        .chars()
+                        .take(4)
+                        .collect::<String>(),
+                );
                 if tds.len() > 8 {
                     return format!("walks on {:?}", tds);
                 }
             }
-            Advance::Stood { t } => return format!("STOOD t={t:.2} {:?} x={:.2}", tds, r.world().hip()[0]),
+            Advance::Stood { t } => {
+                return format!("STOOD t={t:.2} {:?} x={:.2}", tds, r.world().hip()[0])
+            }
             Advance::Fell(f) => {
                 let w = r.world();
                 return format!(
@@ -60,7 +80,9 @@ fn main() {
                         for push in [-3.0, -1.5, 0.0, 1.5, 3.0, 9.0] {
                             let r = run(step, catch, kp3, kp4, kd3, kd4, push, first);
                             n += 1;
-                            if r.starts_with("STOOD") { ok += 1; }
+                            if r.starts_with("STOOD") {
+                                ok += 1;
+                            }
                             line += &format!("\n    first {first} push {push:+}: {r}");
                         }
                     }
