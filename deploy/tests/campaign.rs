@@ -71,7 +71,7 @@ fn campaign(model: &str) -> (Value, PathBuf) {
 }
 
 #[test]
-fn a_small_campaign_reports_every_walk_with_a_reason_and_keeps_the_failed_ones() {
+fn a_small_campaign_reports_every_walk_with_a_reason_keeps_the_failed_ones_and_has_no_falls() {
     for model in ["cgw", "five-link"] {
         let (r, out) = campaign(model);
         let walks = r["walks"].as_array().unwrap();
@@ -91,6 +91,15 @@ fn a_small_campaign_reports_every_walk_with_a_reason_and_keeps_the_failed_ones()
                 w["seed"], w["reason"]
             );
             assert!(!w["reason"].as_str().unwrap().is_empty(), "{w:#}");
+            // issue 11's bar: no fall, every walk crosses or stops safely (the baseline fell on
+            // these courses, BENCHMARKS.md "Generated courses"; the stop-23 merge's 100-course
+            // campaigns fell 3 (CGW) and 1 (5-link) times, none on these two seeds per model)
+            assert!(
+                outcome == "crossed" || outcome == "stood",
+                "{model} seed {}: {outcome}: {}",
+                w["seed"],
+                w["reason"]
+            );
             let dir = out.join(format!("{model}-{}", w["seed"]));
             if outcome == "crossed" {
                 assert!(!dir.exists(), "{}", dir.display());
@@ -103,25 +112,5 @@ fn a_small_campaign_reports_every_walk_with_a_reason_and_keeps_the_failed_ones()
             }
         }
         assert!(out.join("campaign.json").is_file());
-    }
-}
-
-/// Issue 11's bar for the planner: zero falls, and every walk crosses or stops safely. The
-/// baseline falls on these courses (BENCHMARKS.md, "Generated courses"); run it with
-/// `--ignored` until the planner, seeder and controller fixes land, then un-ignore it.
-#[test]
-#[ignore = "the baseline planner falls on generated courses (BENCHMARKS.md); issue 11's fix un-ignores it"]
-fn a_small_campaign_has_no_falls_and_every_walk_crosses_or_stops_safely() {
-    for model in ["cgw", "five-link"] {
-        let (r, _) = campaign(model);
-        for w in r["walks"].as_array().unwrap() {
-            let outcome = w["outcome"].as_str().unwrap();
-            assert!(
-                outcome == "crossed" || outcome == "stood",
-                "{model} seed {}: {outcome}: {}",
-                w["seed"],
-                w["reason"]
-            );
-        }
     }
 }
