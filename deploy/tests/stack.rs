@@ -24,6 +24,16 @@ fn run_dir(name: &str) -> PathBuf {
     d
 }
 
+/// Where each touchdown's controls came from, from a `footfall sim --json` summary.
+fn step_sources(summary: &Value) -> Vec<&str> {
+    summary["step_sources"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect()
+}
+
 fn sim(args: &[&str], dir: &Path) -> Value {
     let out = footfall()
         .arg("sim")
@@ -217,12 +227,7 @@ fn a_killed_planner_means_a_safe_stop_and_a_restarted_one_walks_on() {
     );
     assert_eq!(stop["falls"], 0, "{stop:#}");
     assert_eq!(stop["ending"], "stood", "{stop:#}");
-    let sources: Vec<&str> = stop["step_sources"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s.as_str().unwrap())
-        .collect();
+    let sources = step_sources(&stop);
     assert_eq!(sources.last(), Some(&"capture_step"), "{sources:?}");
     assert!(
         sources.contains(&"continued_plan"),
@@ -247,12 +252,7 @@ fn a_killed_planner_means_a_safe_stop_and_a_restarted_one_walks_on() {
     );
     assert_eq!(on["falls"], 0, "{on:#}");
     assert_eq!(on["ending"], "steps_done", "{on:#}");
-    let sources: Vec<&str> = on["step_sources"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s.as_str().unwrap())
-        .collect();
+    let sources = step_sources(&on);
     assert_eq!(
         sources.last(),
         Some(&"plan"),
@@ -278,12 +278,7 @@ fn a_killed_planner_stops_the_five_link_standing() {
     );
     assert_eq!(stop["falls"], 0, "{stop:#}");
     assert_eq!(stop["ending"], "stood", "{stop:#}");
-    let sources: Vec<&str> = stop["step_sources"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s.as_str().unwrap())
-        .collect();
+    let sources = step_sources(&stop);
     assert_eq!(sources.last(), Some(&"capture_step"), "{sources:?}");
 }
 
