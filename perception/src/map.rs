@@ -40,6 +40,14 @@ pub const FLAG_GROUND: u8 = 1;
 /// Cell flag: a gap (no ground).
 pub const FLAG_GAP: u8 = 2;
 
+/// A returning ray's free path (the part that lowers the cells' ceilings) ends this many range
+/// standard deviations short of its hit.
+pub const FREE_PATH_TRIM_SIGMAS: f64 = 4.0;
+
+fn default_free_gap_depth_m() -> f64 {
+    MapConfig::default().free_gap_depth_m
+}
+
 /// Most cells [`ElevationMap::from_cells`] accepts whatever the configuration says.
 pub const MAX_CELLS: usize = 10_000_000;
 
@@ -83,9 +91,15 @@ pub struct MapConfig {
     /// Variance added to a cell when a measurement far below its estimate is dropped, m²
     /// (default 1e-6).
     pub multi_height_noise_m2: f64,
-    /// How far below the neighbouring ground a free ray or a measured height must be for a gap,
-    /// m (default 0.05).
+    /// How far below the neighbouring ground a measured height must be for a gap, m (default
+    /// 0.05).
     pub gap_depth_m: f64,
+    /// How far below the neighbouring ground a free ray must pass for a gap, m (default 0.01).
+    /// A ray's free path ends [`FREE_PATH_TRIM_SIGMAS`] range standard deviations short of its
+    /// hit, so range noise does not carve below the ground; a narrow gap, into which slanted
+    /// rays reach only a few centimetres before they meet its far wall, is still seen.
+    #[serde(default = "default_free_gap_depth_m")]
+    pub free_gap_depth_m: f64,
     /// Half-width of the neighbourhood whose highest ground is a cell's neighbouring level on
     /// each side, m (default 0.2).
     pub neighbour_window_m: f64,
@@ -115,6 +129,7 @@ impl Default for MapConfig {
             mahalanobis_threshold: 4.0,
             multi_height_noise_m2: 1e-6,
             gap_depth_m: 0.05,
+            free_gap_depth_m: 0.01,
             neighbour_window_m: 0.2,
             step_threshold_m: 0.01,
             simplify_tol_m: 0.003,
@@ -148,6 +163,7 @@ impl MapConfig {
             false,
         );
         fix(&mut self.gap_depth_m, d.gap_depth_m, true);
+        fix(&mut self.free_gap_depth_m, d.free_gap_depth_m, true);
         fix(&mut self.neighbour_window_m, d.neighbour_window_m, true);
         fix(&mut self.step_threshold_m, d.step_threshold_m, true);
         fix(&mut self.simplify_tol_m, d.simplify_tol_m, false);
@@ -432,9 +448,20 @@ impl ElevationMap {
             self.fuse(i, zh, meas_var.max(self.cfg.variance_floor_m2));
         }
 
-        // Free space: the ray's lowest height over each cell it crossed before its end cell.
+        // Free space: the ray's lowest height over each cell it crossed before its end cell,
+        // its free path ending a few standard deviations of the hit's position short of it.
         for ray in &rays {
-            self.carve(pose, ray);
+            let trim = if ray.hit {
+                FREE_PATH_TRIM_SIGMAS
+                    * (sr2
+                        + pose_std.x_m.powi(2)
+                        + pose_std.z_m.powi(2)
+                        + (pose_std.pitch_rad * ray.r).powi(2))
+                    .sqrt()
+            } else {
+                0.0
+            };
+            self.carve(pose, ray, trim);
         }
 
         self.classify();
@@ -702,11 +729,12 @@ impl ElevationMap {
     }
 
     /// Lower the ceilings of the cells the ray crossed before its end cell (the end cell too when
-    /// the ray returned nothing).
-    fn carve(&mut self, pose: &SensorPose, ray: &Ray) {
+    /// the ray returned nothing), along its path up to `trim` short of its end.
+    fn carve(&mut self, pose: &SensorPose, ray: &Ray, trim: f64) {
         let (cx, cz) = ray.dir;
         let xe = pose.x + ray.r * cx;
-        let ze = pose.z + ray.r * cz;
+        let free = (ray.r - trim).max(0.0);
+        let (xf, zf) = (pose.x + free * cx, pose.z + free * cz);
         let n = self.mean.len();
         let Some(is) = self.index_of(pose.x) else {
             return;
@@ -719,10 +747,10 @@ impl ElevationMap {
         let skip_end = ray.hit && end_in_grid;
         let vertical = cx.abs() < 1e-12;
         let z_at = |x: f64| pose.z + (x - pose.x) / cx * cz;
-        let (xa, xb) = if pose.x <= xe {
-            (pose.x, xe)
+        let (xa, xb) = if pose.x <= xf {
+            (pose.x, xf)
         } else {
-            (xe, pose.x)
+            (xf, pose.x)
         };
         let (from, to) = if is <= ie { (is, ie) } else { (ie, is) };
         for i in from..=to {
@@ -730,7 +758,7 @@ impl ElevationMap {
                 continue;
             }
             let zmin = if vertical {
-                pose.z.min(ze)
+                pose.z.min(zf)
             } else {
                 let l = self.left_of(i).max(xa);
                 let r = self.left_of(i + 1).min(xb);

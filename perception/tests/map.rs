@@ -485,3 +485,107 @@ fn same_seed_gives_the_same_map() {
         assert!((f[1].0 - 1.9).abs() <= 0.0201 && f[1].2 < f[1].1, "{f:?}");
     }
 }
+
+/// Walk from x = -0.5 to `x_end` in 1.5 cm steps (a scan per 1.5 cm, as a walker at 0.5 m/s with
+/// a 30 Hz camera), the camera 1 m above the ground under it; `each` sees the map after every
+/// scan.
+fn dense_walk(
+    truth: &Terrain,
+    x_end: f64,
+    seed: u64,
+    cfg: MapConfig,
+    mut each: impl FnMut(&ElevationMap, f64),
+) -> ElevationMap {
+    let cam = Camera::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut map = ElevationMap::new(cfg);
+    let mut k = 0;
+    loop {
+        let x = -0.5 + 0.015 * k as f64;
+        if x > x_end + 1e-9 {
+            return map;
+        }
+        let p = pose(x);
+        let p = SensorPose {
+            z: p.z + truth.height(x),
+            ..p
+        };
+        map.integrate(&cast(truth, &p, &cam, &mut rng), &p, &cam);
+        each(&map, x);
+        k += 1;
+    }
+}
+
+/// Slanted rays reach only a centimetre or two into a gap 3-5 cm wide before they meet its far
+/// wall, never the 5 cm below the lips a measured height needs (issue 11: 5-link courses 5 and
+/// 21 planned over 3.5 and 3.7 cm gaps the map did not hold). The free rays find them, with
+/// range noise, from 0.8 m away (the 5-link's next footholds but one).
+#[test]
+fn narrow_gaps_are_mapped_from_most_of_a_metre_away() {
+    for (k, w) in [0.03, 0.035, 0.04, 0.05].into_iter().enumerate() {
+        let g0 = 2.0 + 0.007 * k as f64;
+        let truth = Terrain::new(
+            "narrow gap",
+            vec![[-2.0, 0.0], [10.0, 0.0]],
+            vec![[g0, g0 + w]],
+            0.0,
+        )
+        .unwrap();
+        for seed in 1..=3 {
+            // the camera at x = 1.2: the gap 0.8 m ahead, rays 50 degrees down
+            let map = dense_walk(&truth, 1.2, seed, MapConfig::default(), |_, _| {});
+            let dx = map.cells().1;
+            let gaps = map.gaps();
+            assert_eq!(gaps.len(), 1, "{w} m gap, seed {seed}: {gaps:?}");
+            assert!(
+                gaps[0][0] <= g0 + 1.01 * dx
+                    && gaps[0][0] >= g0 - 1.01 * dx
+                    && gaps[0][1] >= g0 + w - 1.01 * dx
+                    && gaps[0][1] <= g0 + w + 1.01 * dx,
+                "{w} m gap at {g0}, seed {seed}: {gaps:?}"
+            );
+            // with the measured heights' 5 cm for free rays too, the gap is not there
+            let old = MapConfig {
+                free_gap_depth_m: 0.05,
+                ..MapConfig::default()
+            };
+            let map = dense_walk(&truth, 1.2, seed, old, |_, _| {});
+            assert!(map.gaps().is_empty(), "{w} m gap, seed {seed}");
+        }
+    }
+}
+
+/// The free rays' 1 cm gap depth carves no gap into solid ground under range noise: ramps,
+/// steps up and down and boxes of the generated courses' sizes, walked over with 5 mm noise.
+#[test]
+fn noisy_scans_of_solid_ground_map_no_gap() {
+    let courses = [
+        vec![[-2.0, 0.0], [1.0, 0.0], [2.0, -0.07], [10.0, -0.07]],
+        vec![[-2.0, 0.0], [1.5, 0.0], [1.5, -0.05], [10.0, -0.05]],
+        vec![[-2.0, 0.0], [1.5, 0.0], [1.5, 0.03], [10.0, 0.03]],
+        vec![
+            [-2.0, 0.0],
+            [1.5, 0.0],
+            [1.5, 0.05],
+            [1.7, 0.05],
+            [1.7, 0.0],
+            [2.3, 0.0],
+            [2.3, -0.04],
+            [10.0, -0.04],
+        ],
+    ];
+    for (c, profile) in courses.into_iter().enumerate() {
+        let truth = Terrain::new("solid", profile, vec![], 0.0).unwrap();
+        for seed in 1..=4 {
+            // after every scan, not only at the end: the far end of what is seen and the
+            // shadows behind edges are where free rays pass below the last ground seen
+            dense_walk(&truth, 3.0, seed, MapConfig::default(), |map, x| {
+                assert!(
+                    map.gaps().is_empty(),
+                    "course {c}, seed {seed}, camera at {x} m: {:?}",
+                    map.gaps()
+                )
+            });
+        }
+    }
+}

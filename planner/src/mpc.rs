@@ -205,11 +205,7 @@ impl Mpc {
         let mut timing = ReplanTiming::default();
         // the step under way is predicted by the physics; the plan keeps the planning margins
         let physical = self.walker.with_planning_margins(false).on(terrain.clone());
-        let walker = self
-            .walker
-            .with_planning_margins(true)
-            .on(widen_gaps(terrain, self.settings.gap_margin_m));
-        let nu = walker.nu();
+        let widened = widen_gaps(terrain, self.settings.gap_margin_m);
         let mut warnings = Vec::new();
         // 1. the next touchdown, on the terrain as it is
         step(
@@ -221,6 +217,16 @@ impl Mpc {
             &Settings::default(),
         )?;
         let x1 = DVector::from_column_slice(&self.data.x_next);
+        // the stance foot and the touchdown under way are where they are: the gaps' widening
+        // stops short of them (a foot that landed within the margin of a lip would otherwise
+        // leave the planner no state to plan from, and the robot on its stale plan)
+        let committed = [x1[0], x1[0] + x1[1]];
+        let walker = self.walker.with_planning_margins(true).on(clear_of(
+            widened,
+            &physical.terrain().gaps,
+            &committed,
+        ));
+        let nu = walker.nu();
         let one_step = started.elapsed();
         timing.predict_s = one_step.as_secs_f64();
         let seeding = Instant::now();
@@ -481,6 +487,35 @@ fn with_seed_warnings(reason: String, warnings: &[String]) -> String {
     } else {
         format!("{reason} [{}]", seeding.join("; "))
     }
+}
+
+/// The terrain `t` (its gaps widened from `true_gaps`) with each widened gap cut back so that
+/// none of the points `keep` lies in it unless it lies in a true gap: a widened edge that
+/// reaches past a kept point stops at that point.
+pub fn clear_of(mut t: Terrain, true_gaps: &[[f64; 2]], keep: &[f64]) -> Terrain {
+    let in_true = |p: f64| true_gaps.iter().any(|g| p > g[0] && p < g[1]);
+    for g in t.gaps.iter_mut() {
+        for &p in keep {
+            if !(p > g[0] && p < g[1]) || in_true(p) {
+                continue;
+            }
+            // p before every true gap the widened one holds, or past every one (between two
+            // merged ones it stays: a rare case the planner then treats as the gap)
+            let (lo, hi) = (g[0], g[1]);
+            let inside = || {
+                true_gaps
+                    .iter()
+                    .filter(move |tg| tg[0] >= lo && tg[1] <= hi)
+            };
+            if inside().all(|tg| p <= tg[0]) {
+                g[0] = p;
+            } else if inside().all(|tg| p >= tg[1]) {
+                g[1] = p;
+            }
+        }
+    }
+    t.gaps.retain(|g| g[1] > g[0]);
+    t
 }
 
 /// The terrain with every gap widened by `margin` on each side (merged where they meet).

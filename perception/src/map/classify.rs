@@ -3,6 +3,10 @@
 
 use super::*;
 
+/// Cells on each side whose lowest ground a measured cell's ceiling is compared with for the
+/// free rays' gap depth.
+const FREE_NEIGHBOUR_CELLS: usize = 3;
+
 impl ElevationMap {
     /// Recompute the flags and the published heights and variances.
     pub(super) fn classify(&mut self) {
@@ -40,8 +44,10 @@ impl ElevationMap {
         }
     }
 
-    /// Cells lying more than `gap_depth_m` below the neighbouring ground on both sides (by their
-    /// height when known, else by their ceiling), the ground being the `usable` cells.
+    /// Cells lying below the neighbouring ground on both sides, the ground being the `usable`
+    /// cells: by more than `gap_depth_m` by their height (when known, else by their ceiling), or
+    /// by more than `free_gap_depth_m` by their ceiling (a free ray passed there), where ground
+    /// was seen on both sides.
     fn gap_pass(&self, usable: &[bool]) -> Vec<bool> {
         let n = usable.len();
         let w = ((self.cfg.neighbour_window_m / self.cfg.cell_m).ceil() as usize).max(1);
@@ -73,7 +79,7 @@ impl ElevationMap {
                 last = Some(i);
             }
         }
-        let d = self.cfg.gap_depth_m;
+        let (d, free_d) = (self.cfg.gap_depth_m, self.cfg.free_gap_depth_m);
         (0..n)
             .map(|i| {
                 // A ray that passed well below a cell's measured height without a return there
@@ -88,12 +94,41 @@ impl ElevationMap {
                 }
                 let l = level(&mut (i.saturating_sub(w)..i), left_near[i]);
                 let r = level(&mut (i + 1..(i + 1 + w).min(n)), right_near[i]);
-                let reference = match (l, r) {
-                    (Some(a), Some(b)) => a.min(b),
-                    (Some(a), None) | (None, Some(a)) => a,
+                let (reference, both) = match (l, r) {
+                    (Some(a), Some(b)) => (a.min(b), true),
+                    (Some(a), None) | (None, Some(a)) => (a, false),
                     (None, None) => return probe == f64::NEG_INFINITY,
                 };
-                probe < reference - d
+                if probe < reference - d {
+                    return true;
+                }
+                // The free rays' smaller depth needs ground seen on both sides: at the far end
+                // of what is seen, rays pass below the last ground over a step down's shadow.
+                // A cell with a measured height (noisy spill-over from a gap's far wall, or the
+                // top of a face the cell holds) is measured against the lowest ground right
+                // next to it: spill-over raises the highest.
+                if !both || self.ceiling[i] == f64::INFINITY {
+                    return false;
+                }
+                let reference = if self.mean[i].is_nan() {
+                    reference
+                } else {
+                    let lowest = |range: &mut dyn Iterator<Item = usize>| {
+                        range
+                            .filter(|&j| usable[j])
+                            .map(|j| self.mean[j])
+                            .reduce(f64::min)
+                    };
+                    let near = FREE_NEIGHBOUR_CELLS;
+                    match (
+                        lowest(&mut (i.saturating_sub(near)..i)),
+                        lowest(&mut (i + 1..(i + 1 + near).min(n))),
+                    ) {
+                        (Some(a), Some(b)) => a.min(b),
+                        _ => return false,
+                    }
+                };
+                self.ceiling[i] < reference - free_d
             })
             .collect()
     }
