@@ -19,8 +19,9 @@ use crate::output::{check_plot_path, print_json, progress_bar, wrote_plot};
                   footfall-perception and footfall-planner as separate processes on zenoh, lockstep unless \
                   --realtime, --jobs walks at a time. Ends with a table: crossed / stood (the safe stop) / \
                   fell / out of steps / error, the success rate with its 95 % Wilson interval, obstacles \
-                  passed by kind and size, plan times and deadline misses. Every walk that did not cross \
-                  keeps its course file, logs and MCAP recording in --out, for `footfall report FILE --terrain \
+                  passed by kind and size, plan times and deadline misses. Every walk that did not cross, \
+                  or whose planner missed a deadline, keeps its course file, logs and MCAP recording in \
+                  --out (every walk with --keep-all), for `footfall report FILE --terrain \
                   COURSE` and `footfall replay`.\n\n\
                   Examples:\n  \
                   footfall campaign --model cgw --courses 30\n  \
@@ -53,6 +54,10 @@ pub struct CampaignArgs {
     /// under the system temp dir].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Keep every walk's run directory in --out, the crossings too (by default only the walks
+    /// that did not cross and those whose planner missed a deadline).
+    #[arg(long)]
+    pub keep_all: bool,
 }
 
 pub fn run(a: CampaignArgs) -> Result<()> {
@@ -76,6 +81,7 @@ pub fn run(a: CampaignArgs) -> Result<()> {
         realtime: a.realtime,
         jobs,
         out,
+        keep_all: a.keep_all,
     };
     let pb = progress_bar(a.courses);
     let report = campaign::run(&spec, campaign::walk_in_stack, |w, t| {
@@ -173,10 +179,12 @@ fn print_table(r: &CampaignReport) {
             );
         }
     }
-    let failed: Vec<&Walk> = r.walks.iter().filter(|w| w.kept.is_some()).collect();
-    if !failed.is_empty() {
-        println!("  walks that did not cross (course, logs and recording kept):");
-        for w in failed {
+    let kept: Vec<&Walk> = r.walks.iter().filter(|w| w.kept.is_some()).collect();
+    if kept.len() > 30 {
+        println!("  walks kept       {} in {}", kept.len(), s.out.display());
+    } else if !kept.is_empty() {
+        println!("  walks kept (course, logs and recording):");
+        for w in kept {
             println!("{}", walk_line(w));
             if let Some(d) = &w.kept {
                 println!("              {}", d.display());

@@ -4,7 +4,7 @@
 //! as a terrain file, walks it with the `walk` function it is given (the all-in-sim launcher: the
 //! sim, perception and planner as separate processes on zenoh), `jobs` walks at a time, and
 //! classifies each walk as crossed, stood (the safe stop), fell, out of steps or error. Every
-//! walk that did not cross keeps its run directory (course file, node configs and logs, MCAP
+//! walk that did not cross (or whose planner missed a deadline) keeps its run directory (course file, node configs and logs, MCAP
 //! recording) under the output folder; a crossed walk's directory is removed.
 //!
 //! The statistics: the success rate with its 95 % Wilson score interval; per obstacle kind and
@@ -40,6 +40,9 @@ pub struct CampaignSpec {
     pub jobs: usize,
     /// Where failed walks keep their run directories, and `campaign.json`.
     pub out: PathBuf,
+    /// Keep every walk's run directory, the crossings too (by default a crossing is kept only
+    /// when its planner missed a deadline).
+    pub keep_all: bool,
 }
 
 /// One walk for the launcher: the course file to walk, for how many steps, where its run
@@ -362,7 +365,8 @@ where
         .with_context(|| format!("writing {}", course_file.display()))
         .and_then(|()| walk(&ws));
     let mut w = classify(course, result);
-    if w.outcome == Outcome::Crossed {
+    let missed = w.report.as_ref().is_some_and(|r| r.deadline_misses > 0);
+    if w.outcome == Outcome::Crossed && !missed && !spec.keep_all {
         let _ = std::fs::remove_dir_all(&run_dir);
     } else {
         w.kept = Some(run_dir);

@@ -75,6 +75,7 @@ mod tests {
             realtime: false,
             jobs: 1,
             out: dir.clone(),
+            keep_all: false,
         };
         // walks that reach the end without the stack
         let walk = |_: &WalkSpec| -> anyhow::Result<WalkReport> {
