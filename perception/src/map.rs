@@ -14,11 +14,16 @@
 //!   linearized with the local slope of the map.
 //! * **Free space.** A ray passes through the cells before its end point without touching
 //!   anything, so the ground there is below the ray: each cell keeps the lowest such ray height
-//!   (its *ceiling*). Where rays pass well below the ground level on both sides without a
-//!   return (more than [`MapConfig::gap_depth_m`] below the neighbouring ground), there is no
-//!   ground: a gap. A cell whose measured height lies that far below both neighbours (a ray
-//!   that fell into a gap and hit its far wall) is a gap too, and unseen cells that join a gap
-//!   to its lips belong to it.
+//!   (its *ceiling*), along the ray up to [`FREE_PATH_TRIM_SIGMAS`] standard deviations of the
+//!   hit's position short of its end (range noise would otherwise carve below the ground
+//!   there). Where rays pass below the ground seen on both sides without a return (more than
+//!   [`MapConfig::free_gap_depth_m`], 1 cm), there is no ground: a gap. Slanted rays reach
+//!   only a centimetre or two into a narrow gap before they meet its far wall, so the depth is
+//!   small; a cell with a measured height (spill-over from the far wall, or the top of a face
+//!   it holds) is compared with the lowest ground within three cells. A cell whose measured
+//!   height lies more than [`MapConfig::gap_depth_m`] below its neighbours (a ray that fell
+//!   into a gap and hit its far wall), or whose rays passed that far below one side's ground,
+//!   is a gap too, and unseen cells that join a gap to its lips belong to it.
 //!
 //! The map grid is anchored once (cell k spans `[anchor + k dx, anchor + (k + 1) dx)`) and grows
 //! in either direction as the sensor sees new ground, up to [`MapConfig::max_cells`] (the cells
