@@ -643,6 +643,53 @@ mod tests {
     }
 
     #[test]
+    fn crossings_keep_their_run_directory_only_with_a_deadline_miss_or_keep_all() {
+        let dir =
+            std::env::temp_dir().join(format!("footfall-campaign-keep-{}", std::process::id()));
+        // seed 1 crosses cleanly, seed 2 crosses with a deadline miss, seed 3 stands
+        let walk = |w: &WalkSpec| -> Result<WalkReport> {
+            std::fs::write(w.run_dir.join("planner.log"), "a log")?;
+            let crossed = w.seed != 3;
+            Ok(WalkReport {
+                ending: if crossed { "reached_end" } else { "stood" }.into(),
+                footholds: if crossed { vec![0.0, 1e3] } else { vec![0.0] },
+                deadline_misses: u64::from(w.seed == 2),
+                ..Default::default()
+            })
+        };
+        for keep_all in [false, true] {
+            let spec = CampaignSpec {
+                model: ModelKind::Cgw,
+                courses: 3,
+                seed: 1,
+                realtime: true,
+                jobs: 1,
+                out: dir.join(keep_all.to_string()),
+                keep_all,
+            };
+            let r = run(&spec, walk, |_, _| {}).unwrap();
+            for w in &r.walks {
+                let run_dir = spec.out.join(format!("cgw-{}", w.seed));
+                let want = keep_all || w.seed != 1;
+                assert_eq!(
+                    w.kept.is_some(),
+                    want,
+                    "keep_all {keep_all}, seed {}",
+                    w.seed
+                );
+                assert_eq!(
+                    run_dir.join("planner.log").exists(),
+                    want,
+                    "{}",
+                    run_dir.display()
+                );
+            }
+            assert_eq!(r.deadline_misses, 1);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn a_fall_is_blamed_on_the_obstacle_it_happened_at() {
         let c = footfall_model::course::generate(ModelKind::FiveLink, 3).unwrap();
         let geo: Vec<Obstacle> = c
