@@ -4,8 +4,9 @@
 //! as a terrain file, walks it with the `walk` function it is given (the all-in-sim launcher: the
 //! sim, perception and planner as separate processes on zenoh), `jobs` walks at a time, and
 //! classifies each walk as crossed, stood (the safe stop), fell, out of steps or error. Every
-//! walk that did not cross (or whose planner missed a deadline) keeps its run directory (course file, node configs and logs, MCAP
-//! recording) under the output folder; a crossed walk's directory is removed.
+//! walk that did not cross, or whose planner missed a deadline, keeps its run directory (course
+//! file, node configs and logs, MCAP recording) under the output folder; another crossing's
+//! directory is removed unless [`CampaignSpec::keep_all`].
 //!
 //! The statistics: the success rate with its 95 % Wilson score interval; per obstacle kind and
 //! size bin, how many obstacles were passed out of those attempted (see [`attribute`]); plan
@@ -38,7 +39,7 @@ pub struct CampaignSpec {
     pub seed: u64,
     pub realtime: bool,
     pub jobs: usize,
-    /// Where failed walks keep their run directories, and `campaign.json`.
+    /// Where the kept walks' run directories go, and `campaign.json`.
     pub out: PathBuf,
     /// Keep every walk's run directory, the crossings too (by default a crossing is kept only
     /// when its planner missed a deadline).
