@@ -208,13 +208,21 @@ impl RobotTopics {
     }
 
     /// Hand a received plan to the controller and note what became of it. A plan without
-    /// steps is the planner's stop: the controller keeps what it has, which no longer covers
-    /// the next touchdown, and takes its capture step there.
+    /// steps is the planner's stop: nothing it finds walks from touchdown `first_step` on, so
+    /// the controller drops its held steps from there ([`Controller::stop_at`]) and takes its
+    /// capture step at that touchdown.
     fn deliver(&mut self, p: &PlanMsg, ctl: &mut Controller) {
         let log = &mut self.log;
         log.newest = log.newest.max(Some(p.based_on_impact));
         let refused = if p.steps() == 0 {
             self.record.plans_received += 1;
+            if ctl.stop_at(p.first_step) {
+                tracing::warn!(
+                    from = p.first_step,
+                    reason = %p.continued_reason,
+                    "the planner's stop: the held plan's steps from this touchdown on are dropped, the capture step is next"
+                );
+            }
             None
         } else {
             match ctl.set_plan(plan_from_msg(p)) {

@@ -51,6 +51,11 @@ fn report(child: Child) -> Value {
 
 /// A one-step plan for touchdown `first_step` of the 5-link's gait (no feedback gains).
 fn gait_plan(first_step: u64) -> PlanMsg {
+    gait_plan_of(first_step, 1)
+}
+
+/// A plan of `steps` steps of the 5-link's gait from touchdown `first_step` (no feedback gains).
+fn gait_plan_of(first_step: u64, steps: usize) -> PlanMsg {
     let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
     let (nx, nu) = (walker.nx(), walker.nu());
     PlanMsg {
@@ -58,13 +63,13 @@ fn gait_plan(first_step: u64) -> PlanMsg {
         based_on_impact: first_step.saturating_sub(1),
         nx: nx as u32,
         nu: nu as u32,
-        x: gait.x.clone(),
-        u: gait.u.clone(),
-        k: vec![0.0; nx * nu],
+        x: gait.x.repeat(steps),
+        u: gait.u.repeat(steps),
+        k: vec![0.0; steps * nx * nu],
         u_min: gait.u.iter().map(|u| u - 10.0).collect(),
         u_max: gait.u.iter().map(|u| u + 10.0).collect(),
-        footholds: vec![0.4],
-        energy: vec![0.0],
+        footholds: (1..=steps).map(|i| 0.4 * i as f64).collect(),
+        energy: vec![0.0; steps],
         ..Default::default()
     }
 }
@@ -231,4 +236,66 @@ fn over_the_simulated_robot_it_stops_safely_when_the_planner_goes() {
     assert_eq!(r["stop_reason"], "the planner is gone", "{r:#}");
     assert_eq!(r["planner_lost"], 1, "{r:#}");
     assert_eq!(r["plans_received"], 0, "{r:#}");
+}
+
+#[test]
+fn over_the_simulated_robot_the_planners_stop_ends_the_held_plan_at_its_touchdown() {
+    let robot = "bridge-stop";
+    let (own, planner_port) = (free_port().unwrap(), free_port().unwrap());
+    let planner = Node::open("planner", &NetConfig::loopback(robot, planner_port, &[])).unwrap();
+    let impacts = planner.subscriber::<Impact>(Topic::Impact).unwrap();
+    let mut plans = planner.publisher::<PlanMsg>(Topic::Plan).unwrap();
+    let child = bridge(
+        robot,
+        own,
+        &[planner_port],
+        &["--hardware", "sim", "--seconds", "8"],
+    );
+    let mut seen: Vec<Impact> = Vec::new();
+    let (mut sent_plan, mut sent_stop) = (false, false);
+    let end = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < end {
+        while let Some(i) = impacts.try_recv() {
+            seen.push(i);
+        }
+        if !sent_plan && plans.has_subscribers() {
+            // ten steps from touchdown 1: enough to walk past touchdown 4 without a stop
+            plans.publish(&mut gait_plan_of(1, 10), 0).unwrap();
+            sent_plan = true;
+        }
+        if sent_plan && !sent_stop && seen.iter().any(|i| i.step == 2) {
+            // the planner, from touchdown 3 (predicted while the robot swings to it), finds
+            // nothing that walks: its stop, a plan without steps for touchdown 4
+            let mut stop = gait_plan_of(4, 0);
+            stop.continued_reason = "no feasible plan (a test's stop): stop".into();
+            plans.publish(&mut stop, 0).unwrap();
+            sent_stop = true;
+        }
+        if seen.iter().any(|i| i.source == 3) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let r = report(child);
+    // touchdowns from 1 on (impact 0, the start, is published too)
+    let sources: Vec<(u64, u8)> = seen
+        .iter()
+        .filter(|i| i.step > 0)
+        .map(|i| (i.step, i.source))
+        .collect();
+    assert!(
+        sent_stop,
+        "the walk never reached touchdown 2: {sources:?}\n{r:#}"
+    );
+    // 1 from the plan (or nominal, had the plan come late), 2 and 3 continuing it, 4 the
+    // capture step though the plan had a step for it
+    assert!(
+        matches!(sources.first(), Some((1, 0 | 2))),
+        "{sources:?}\n{r:#}"
+    );
+    let want = [(2, 1), (3, 1), (4, 3)];
+    assert_eq!(sources.get(1..4), Some(&want[..]), "{sources:?}\n{r:#}");
+    let why = r["stop_reason"].as_str().unwrap_or_default();
+    assert!(why.contains("a test's stop"), "{r:#}");
+    assert_eq!(r["plans_received"], 2, "{r:#}");
 }

@@ -164,6 +164,29 @@ impl Controller {
         Ok(())
     }
 
+    /// The planner's stop: it found no plan that walks from touchdown `n` on (its message
+    /// without steps, `first_step` = n). The held plan's steps from touchdown `n` on are
+    /// dropped, so that the controller takes its capture step there (or at the next touchdown,
+    /// if `n` has passed) instead of walking on steps the planner no longer finds walking on
+    /// the terrain seen now. A stop older than the plan held (it starts before the held plan's
+    /// first step: a plan made from a later touchdown arrived first) changes nothing; a plan for
+    /// `n` or later that arrives afterwards is taken as usual. Returns whether steps were dropped.
+    pub fn stop_at(&mut self, n: u64) -> bool {
+        let Some(plan) = &mut self.plan else {
+            return false;
+        };
+        if n < plan.first_step {
+            return false;
+        }
+        let keep = usize::try_from(n - plan.first_step).unwrap_or(usize::MAX);
+        if keep >= plan.steps.len() {
+            return false;
+        }
+        // an emptied plan stays held: without one the controller would walk the nominal gait
+        plan.steps.truncate(keep);
+        true
+    }
+
     /// Whether the planner is up. While it is gone the controller finishes the steps it has and
     /// then takes the capture step; when it is back before that, walking goes on with its plans.
     pub fn set_planner_alive(&mut self, alive: bool) {

@@ -163,6 +163,52 @@ fn a_stale_plan_still_covers_later_steps() {
 }
 
 #[test]
+fn the_planners_stop_drops_the_held_steps_from_its_touchdown_on() {
+    let (w, g, mut c) = cgw();
+    // no plan held: a stop has nothing to drop (the nominal gait until a plan arrives)
+    assert!(!c.stop_at(1));
+    c.set_plan(plan(&g, 1, 6, 0.1, 0.0)).unwrap();
+    assert_eq!(touch(&mut c, &w, &g.x, 0.5).source, StepSource::Plan);
+    // the planner found nothing that walks from touchdown 3 on: step 2 of the plan still runs,
+    // touchdown 3 takes the capture step although the plan had steps for it
+    assert!(c.stop_at(3));
+    assert!(
+        !c.stop_at(3),
+        "a second stop for the same touchdown drops nothing more"
+    );
+    assert_eq!(c.plan().map(|p| p.steps.len()), Some(2));
+    let td = touch(&mut c, &w, &g.x, 1.0);
+    assert_eq!((td.step, td.source), (2, StepSource::ContinuedPlan));
+    assert!((td.u[1] - (g.u[1] + 0.11)).abs() < 1e-12);
+    let td = touch(&mut c, &w, &g.x, 1.5);
+    assert_eq!((td.step, td.source), (3, StepSource::CaptureStep));
+    assert_eq!(c.mode(), Mode::SafeStop);
+
+    // a stop for a touchdown already passed: the capture step comes at the next one
+    let (w, g, mut c) = cgw();
+    c.set_plan(plan(&g, 1, 6, 0.1, 0.0)).unwrap();
+    touch(&mut c, &w, &g.x, 0.5);
+    touch(&mut c, &w, &g.x, 1.0);
+    assert!(c.stop_at(2));
+    assert_eq!(c.plan().map(|p| p.steps.len()), Some(1));
+    assert_eq!(touch(&mut c, &w, &g.x, 1.5).source, StepSource::CaptureStep);
+
+    // a stop older than the plan held (made from a later touchdown) changes nothing, and a
+    // plan that arrives after a stop is taken
+    let (w, g, mut c) = cgw();
+    touch(&mut c, &w, &g.x, 0.5);
+    touch(&mut c, &w, &g.x, 1.0);
+    c.set_plan(plan(&g, 3, 4, 0.1, 0.0)).unwrap();
+    assert!(!c.stop_at(2));
+    assert_eq!(c.plan().map(|p| p.steps.len()), Some(4));
+    assert!(c.stop_at(3));
+    assert_eq!(c.plan().map(|p| p.steps.len()), Some(0));
+    c.set_plan(plan(&g, 3, 2, 0.2, 0.0)).unwrap();
+    let td = touch(&mut c, &w, &g.x, 1.5);
+    assert_eq!((td.step, td.source), (3, StepSource::Plan));
+}
+
+#[test]
 fn planner_gone_finishes_its_steps_then_stops_and_back_walks_on() {
     let (w, g, mut c) = cgw();
     c.set_plan(plan(&g, 1, 3, 0.1, 0.0)).unwrap();
