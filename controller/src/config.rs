@@ -32,6 +32,9 @@ pub struct ControllerConfig {
     /// Joint stiffness and damping that hold the pose once stopped, N m/rad and N m s/rad.
     pub hold_kp: f64,
     pub hold_kd: f64,
+    /// The trust region of the plan's feedback law: the largest correction |K (x - x*)| of a
+    /// control, as a fraction of its range ([`footfall_model::feedback::FEEDBACK_LIMIT_FRACTION`]).
+    pub feedback_limit: f64,
     pub capture: CaptureConfig,
 }
 
@@ -51,6 +54,7 @@ impl Default for ControllerConfig {
             standing_time: 0.05,
             hold_kp: 60.0,
             hold_kd: 6.0,
+            feedback_limit: footfall_model::feedback::FEEDBACK_LIMIT_FRACTION,
             capture: CaptureConfig::default(),
         }
     }

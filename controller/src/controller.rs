@@ -237,7 +237,9 @@ impl Controller {
         if self.mode == Mode::Walking {
             if let Some(plan) = &self.plan {
                 let mut u = self.u_nominal.clone();
-                if execute_step(plan, n, x, &mut u) && u.iter().all(|v| v.is_finite()) {
+                if execute_step(plan, n, x, self.cfg.feedback_limit, &mut u)
+                    && u.iter().all(|v| v.is_finite())
+                {
                     let source = if plan.first_step == n {
                         StepSource::Plan
                     } else {

@@ -1,6 +1,9 @@
 //! Executing the planner's steps: the once-per-step feedback law u_n = u*_n + K_n (x_n - x*_n)
 //! of the SLQ solution (thesis 4.2.1, (4.20): the controls and gains of the backward pass),
-//! clipped to the control bounds, and the checks a plan from the network must pass first.
+//! its correction within a trust region and the result clipped to the control bounds
+//! ([`footfall_model::feedback`]), and the checks a plan from the network must pass first.
+
+use footfall_model::feedback::feedback_law;
 
 use crate::{ControllerError, ExecutablePlan};
 
@@ -54,9 +57,11 @@ pub fn validate_plan(plan: &ExecutablePlan, nx: usize, nu: usize) -> Result<(), 
 }
 
 /// The controls of plan step `n` at the measured section state `x`:
-/// u = clip(u*_n + K_n (x - x*_n), u_min, u_max), into `u`. Returns `false` (and leaves `u`
-/// alone) when the plan has no step `n` (it starts later, or its steps ran out). The plan must
-/// have passed [`validate_plan`].
+/// u = clip(u*_n + K_n (x - x*_n), u_min, u_max), into `u`, the correction K_n (x - x*_n) of
+/// each control kept within `limit` of its range
+/// ([`footfall_model::feedback::FEEDBACK_LIMIT_FRACTION`]; infinite: none). Returns `false`
+/// (and leaves `u` alone) when the plan has no step `n` (it starts later, or its steps ran
+/// out). The plan must have passed [`validate_plan`].
 ///
 /// ```
 /// use footfall_controller::{execute_step, ExecutablePlan, StepPlan};
@@ -67,22 +72,26 @@ pub fn validate_plan(plan: &ExecutablePlan, nx: usize, nu: usize) -> Result<(), 
 ///     u_max: vec![1.0],
 /// };
 /// let mut u = [0.0];
-/// assert!(execute_step(&plan, 3, &[1.1], &mut u));
+/// assert!(execute_step(&plan, 3, &[1.1], f64::INFINITY, &mut u));
 /// assert!((u[0] - 0.7).abs() < 1e-12); // 0.5 + 2 (1.1 - 1)
-/// assert!(!execute_step(&plan, 4, &[1.1], &mut u)); // no step 4
+/// assert!(execute_step(&plan, 3, &[1.1], 0.1, &mut u));
+/// assert!((u[0] - 0.6).abs() < 1e-12); // the correction cut to 0.1 of the range
+/// assert!(!execute_step(&plan, 4, &[1.1], 0.1, &mut u)); // no step 4
 /// ```
-pub fn execute_step(plan: &ExecutablePlan, n: u64, x: &[f64], u: &mut [f64]) -> bool {
+pub fn execute_step(plan: &ExecutablePlan, n: u64, x: &[f64], limit: f64, u: &mut [f64]) -> bool {
     let Some(step) = step_of(plan, n) else {
         return false;
     };
-    let nx = step.x.len();
-    for (j, uj) in u.iter_mut().enumerate().take(step.u.len()) {
-        let mut v = step.u[j];
-        for i in 0..nx {
-            v += step.k[j * nx + i] * (x[i] - step.x[i]);
-        }
-        *uj = v.clamp(plan.u_min[j], plan.u_max[j]);
-    }
+    feedback_law(
+        &step.u,
+        &step.k,
+        x,
+        &step.x,
+        &plan.u_min,
+        &plan.u_max,
+        limit,
+        u,
+    );
     true
 }
 

@@ -74,23 +74,23 @@ fn execute_step_is_u_star_plus_k_dx_clipped() {
         u_max: vec![1.0, 1.0],
     };
     let mut u = [9.0, 9.0];
-    assert!(execute_step(&p, 5, &[1.1, 2.05], &mut u));
+    assert!(execute_step(&p, 5, &[1.1, 2.05], f64::INFINITY, &mut u));
     // u0 = 0.5 + 0.1 - 0.1 = 0.5; u1 = 0 + 10 * 0.05 = 0.5
     assert!(
         (u[0] - 0.5).abs() < 1e-12 && (u[1] - 0.5).abs() < 1e-12,
         "{u:?}"
     );
     // clipped on both sides
-    assert!(execute_step(&p, 5, &[3.0, 2.5], &mut u));
+    assert!(execute_step(&p, 5, &[3.0, 2.5], f64::INFINITY, &mut u));
     assert_eq!(u, [1.0, 1.0]);
-    assert!(execute_step(&p, 5, &[-3.0, 1.5], &mut u));
+    assert!(execute_step(&p, 5, &[-3.0, 1.5], f64::INFINITY, &mut u));
     assert_eq!(u, [0.0, -1.0]);
     // steps[n - first_step]
-    assert!(execute_step(&p, 6, &[7.0, 7.0], &mut u));
+    assert!(execute_step(&p, 6, &[7.0, 7.0], f64::INFINITY, &mut u));
     assert_eq!(u, [0.1, 0.2]);
     // before and after the plan: nothing, u untouched
-    assert!(!execute_step(&p, 4, &[0.0, 0.0], &mut u));
-    assert!(!execute_step(&p, 7, &[0.0, 0.0], &mut u));
+    assert!(!execute_step(&p, 4, &[0.0, 0.0], f64::INFINITY, &mut u));
+    assert!(!execute_step(&p, 7, &[0.0, 0.0], f64::INFINITY, &mut u));
     assert_eq!(u, [0.1, 0.2]);
 }
 
@@ -108,7 +108,9 @@ fn nominal_then_plan_then_continued_then_capture_and_stop() {
     x[3] += 0.05;
     let td = touch(&mut c, &w, &x, 1.0);
     assert_eq!((td.step, td.source), (2, StepSource::Plan));
-    let expected0 = (g.u[0] + 0.2 + 3.0 * (td.x[3] - g.x[3])).clamp(-1.0, 5.0);
+    // the correction within its trust region (a quarter of the range [-1, 5])
+    let r = c.config().feedback_limit * 6.0;
+    let expected0 = (g.u[0] + 0.2 + (3.0 * (td.x[3] - g.x[3])).clamp(-r, r)).clamp(-1.0, 5.0);
     assert!(
         (td.u[0] - expected0).abs() < 1e-9,
         "{} vs {expected0}",
@@ -160,6 +162,38 @@ fn a_stale_plan_still_covers_later_steps() {
     let td = touch(&mut c, &w, &g.x, 2.0);
     assert_eq!((td.step, td.source), (4, StepSource::Plan));
     assert!((td.u[1] - (g.u[1] + 0.3)).abs() < 1e-12);
+}
+
+#[test]
+fn the_feedback_correction_stays_within_its_trust_region() {
+    // gains of hundreds, as SLQ returns for a near-passive step (CGW course 36): a deviation of
+    // 0.02 in x[3] asks for a correction of 8, the trust region allows a quarter of the range
+    let (w, g, mut c) = cgw();
+    let limit = c.config().feedback_limit;
+    assert_eq!(limit, footfall_model::feedback::FEEDBACK_LIMIT_FRACTION);
+    c.set_plan(plan(&g, 1, 2, 0.0, 400.0)).unwrap();
+    let mut x = g.x.clone();
+    x[3] += 0.02;
+    let td = touch(&mut c, &w, &x, 0.5);
+    assert_eq!(td.source, StepSource::Plan);
+    let range = 5.0 - -1.0;
+    let asked = 400.0 * (td.x[3] - g.x[3]);
+    assert!(asked > limit * range, "the deviation asks for {asked}");
+    let want = (g.u[0] + limit * range).clamp(-1.0, 5.0);
+    assert!((td.u[0] - want).abs() < 1e-9, "{} vs {want}", td.u[0]);
+    // the other controls have no gain: as planned
+    assert!((td.u[1] - g.u[1]).abs() < 1e-12);
+    // without a trust region the law is the plain one, clipped to the bounds
+    let cfg = ControllerConfig {
+        feedback_limit: f64::INFINITY,
+        ..ControllerConfig::default()
+    };
+    let q = common::q_plus(&w, &g);
+    let mut c = Controller::new(w.clone(), cfg, &q, g.u.clone());
+    c.set_plan(plan(&g, 1, 2, 0.0, 400.0)).unwrap();
+    let td = touch(&mut c, &w, &x, 0.5);
+    let want = (g.u[0] + 400.0 * (td.x[3] - g.x[3])).clamp(-1.0, 5.0);
+    assert!((td.u[0] - want).abs() < 1e-9, "{} vs {want}", td.u[0]);
 }
 
 #[test]

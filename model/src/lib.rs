@@ -34,6 +34,7 @@ pub mod ad;
 pub mod camera;
 pub mod chain;
 pub mod course;
+pub mod feedback;
 pub mod gait;
 pub mod integrate;
 pub mod jacobian_accuracy;

@@ -20,6 +20,7 @@
 
 use std::time::{Duration, Instant};
 
+use footfall_model::feedback::{feedback_law, FEEDBACK_LIMIT_FRACTION};
 use footfall_model::gait::Gait;
 use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
 use footfall_model::terrain::Terrain;
@@ -28,7 +29,7 @@ use nalgebra::DVector;
 
 use crate::foothold_problem::{foothold_problem, FootholdSettings};
 use crate::seed::{seed_horizon, SeedError, SeedSettings};
-use crate::slq::{self, SlqSolution, Status, WarmStart};
+use crate::slq::{self, Bounds, SlqSolution, Status, WarmStart};
 use crate::terrain_cost::CostCloud;
 use crate::PlanError;
 
@@ -162,12 +163,19 @@ pub struct Mpc {
     /// The terrain the last plan was made on (gaps widened).
     last_terrain: Option<Terrain>,
     data: StepData,
+    /// The control bounds the robot clips the executed controls to.
+    bounds: Bounds,
+    /// The last replan's prediction of the touchdown under way: (its index, x).
+    predicted: Option<(u64, Vec<f64>)>,
 }
 
 impl Mpc {
     pub fn new(walker: AnyWalker, gait: Gait, settings: MpcSettings) -> Mpc {
         let data = StepData::new(&walker);
+        let bounds = FootholdSettings::for_mpc(walker.kind(), 1, 0.0).bounds;
         Mpc {
+            bounds,
+            predicted: None,
             walker,
             gait,
             settings,
@@ -183,6 +191,18 @@ impl Mpc {
 
     pub fn gait(&self) -> &Gait {
         &self.gait
+    }
+
+    /// max |x_n - x̂_n| over the section coordinates: the measured touchdown `n` against the
+    /// prediction of it the last replan started from (`None` without one for `n`). Large where
+    /// the robot's step was not the one planned.
+    pub fn touchdown_error(&self, n: u64, x_n: &[f64]) -> Option<f64> {
+        let (m, x) = self.predicted.as_ref()?;
+        (*m == n && x.len() == x_n.len()).then(|| {
+            x.iter()
+                .zip(x_n)
+                .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()))
+        })
     }
 
     /// The last plan and the touchdown its step 0 is for.
@@ -217,6 +237,7 @@ impl Mpc {
             &Settings::default(),
         )?;
         let x1 = DVector::from_column_slice(&self.data.x_next);
+        self.predicted = Some((n + 1, self.data.x_next.clone()));
         // the stance foot and the touchdown under way are where they are: the gaps' widening
         // stops short of them (a foot that landed within the margin of a lip would otherwise
         // leave the planner no state to plan from, and the robot on its stale plan)
@@ -357,11 +378,32 @@ impl Mpc {
             // the next touchdown gets another try
             // only as far as it walks on the terrain seen now
             if let Some((f, prev)) = &self.last {
-                if *f + prev.u.len() as u64 > first && prefix_walks > 0 {
+                let covers = *f + prev.u.len() as u64 > first;
+                // with the planning margins nothing walks: the steps that still walk in the
+                // physics with only the swing foot's clearance over the gaps as mapped (the
+                // robot's own feedback law from the predicted touchdown) are kept, one replan
+                // at a time, rather than a stop that ends a walk the other margins and the
+                // gaps' widening alone rule out; none: the stop
+                let (more, margins) = if !covers || prefix_walks > 0 {
+                    (prefix_walks, "")
+                } else {
+                    let skip = (first - f) as usize;
+                    let n = physically_walking_steps(
+                        &physical.with_gap_clearance_only(KEPT_STEP_GAP_CLEARANCE_M),
+                        &mut self.data,
+                        &x1s,
+                        prev,
+                        skip,
+                        &self.bounds,
+                    );
+                    (n, " (they walk in the physics with the swing foot clear of the gaps as mapped, not with all the planning margins)")
+                };
+                if covers && more > 0 {
+                    let prefix_walks = more;
                     let keep = (first - f) as usize + prefix_walks;
                     let reason = format!(
                         "no feasible plan ({why}); the robot keeps the plan made for touchdown \
-                         {f}, {prefix_walks} more steps"
+                         {f}, {prefix_walks} more steps{margins}"
                     );
                     warnings.push(reason.clone());
                     let mut kept = prev.clone();
@@ -410,6 +452,51 @@ impl Mpc {
             timing,
         })
     }
+}
+
+/// How far above a gap's lips (as mapped, not widened) the swing foot's path must stay for a
+/// step of the previous plan to be kept when no plan walks with the planning margins, m. The
+/// prediction of a swing from the predicted touchdown is off by millimetres near the stance
+/// foot, where the straight-legged swing is lowest: at 3 mm (the planning margin) CGW course 193
+/// kept a step whose swing the sim dropped into a 3.4 cm gap.
+pub const KEPT_STEP_GAP_CLEARANCE_M: f64 = 0.01;
+
+/// How many of `prev`'s steps from step `skip` on walk for `w` from the touchdown state `x`,
+/// each executed as the controller does ([`feedback_law`] with the default trust region).
+pub fn physically_walking_steps<W: Walker>(
+    w: &W,
+    data: &mut StepData,
+    x: &[f64],
+    prev: &SlqSolution,
+    skip: usize,
+    bounds: &Bounds,
+) -> usize {
+    let mut x = x.to_vec();
+    let mut u = vec![0.0; w.nu()];
+    let mut k = Vec::new();
+    let mut walked = 0;
+    for i in skip..prev.u.len().min(prev.k_fb.len()).min(prev.x.len()) {
+        // K row-major, as the plan message carries it
+        let kf = &prev.k_fb[i];
+        k.clear();
+        k.extend((0..kf.nrows()).flat_map(|r| (0..kf.ncols()).map(move |c| kf[(r, c)])));
+        feedback_law(
+            prev.u[i].as_slice(),
+            &k,
+            &x,
+            prev.x[i].as_slice(),
+            bounds.lower.as_slice(),
+            bounds.upper.as_slice(),
+            FEEDBACK_LIMIT_FRACTION,
+            &mut u,
+        );
+        if step(w, data, &x, &u, None, &Settings::default()).is_err() {
+            break;
+        }
+        x.copy_from_slice(&data.x_next);
+        walked += 1;
+    }
+    walked
 }
 
 /// The seeder's budget of evaluations of P with a `deadline`: its share of the time left, at

@@ -555,6 +555,23 @@ impl AnyWalker {
         }
     }
 
+    /// The physical walker with one planning margin only: its swing foot's path kept
+    /// `clearance` above the lips of the gaps it passes over (without the CGW's stall, graze
+    /// and short-step margins). The NIP is unchanged.
+    pub fn with_gap_clearance_only(&self, clearance: f64) -> AnyWalker {
+        match self {
+            AnyWalker::Cgw(w) => AnyWalker::Cgw(
+                w.clone()
+                    .with_min_hip_speed(None)
+                    .with_gap_clearance(Some(clearance)),
+            ),
+            AnyWalker::FiveLink(w) => {
+                AnyWalker::FiveLink(w.clone().with_gap_clearance(Some(clearance)))
+            }
+            other => other.clone(),
+        }
+    }
+
     /// The same walker (parameters, controller, reference gait) on another terrain.
     pub fn on(&self, terrain: Terrain) -> AnyWalker {
         match self {

@@ -192,6 +192,13 @@ impl PlannerNode {
         let started = Instant::now();
         let deadline = self.deadline();
         let on_terrain = self.mpc.walker().on(terrain.clone());
+        if let Some(e) = self.mpc.touchdown_error(impact.step, &impact.x) {
+            tracing::info!(
+                step = impact.step,
+                touchdown_error = e,
+                "the measured touchdown against the prediction planned from"
+            );
+        }
         let result = self.mpc.replan(
             impact.step,
             &impact.x,
