@@ -377,6 +377,7 @@ impl Mpc {
             // keep the last plan that walked: the robot goes on with its remaining steps, and
             // the next touchdown gets another try
             // only as far as it walks on the terrain seen now
+            let mut kept_fails = None;
             if let Some((f, prev)) = &self.last {
                 let covers = *f + prev.u.len() as u64 > first;
                 // with the planning margins nothing walks: the steps that still walk in the
@@ -388,7 +389,7 @@ impl Mpc {
                     (prefix_walks, "")
                 } else {
                     let skip = (first - f) as usize;
-                    let n = physically_walking_steps(
+                    let (n, fails) = physically_walking_steps(
                         &physical.with_gap_clearance_only(KEPT_STEP_GAP_CLEARANCE_M),
                         &mut self.data,
                         &x1s,
@@ -396,7 +397,12 @@ impl Mpc {
                         skip,
                         &self.bounds,
                     );
-                    (n, " (they walk in the physics with the swing foot clear of the gaps as mapped, not with all the planning margins)")
+                    kept_fails = fails;
+                    (
+                        n,
+                        " (they walk in the physics with the swing foot clear of the gaps as \
+                         mapped, not with all the planning margins)",
+                    )
                 };
                 if covers && more > 0 {
                     let prefix_walks = more;
@@ -425,8 +431,16 @@ impl Mpc {
             }
             // nothing left that walks: no steps at all, so the robot takes its capture step
             // instead of a seed that falls in the planner's own model
-            let reason =
-                format!("no feasible plan ({why}) and no previous plan that walks from here: stop");
+            let kept = match kept_fails {
+                Some(e) => format!(
+                    " (its next step, in the physics with {KEPT_STEP_GAP_CLEARANCE_M} m over the \
+                     gaps as mapped: {e})"
+                ),
+                None => String::new(),
+            };
+            let reason = format!(
+                "no feasible plan ({why}) and no previous plan that walks from here{kept}: stop"
+            );
             warnings.push(reason.clone());
             let mut stop = plan;
             stop.u.clear();
@@ -462,7 +476,8 @@ impl Mpc {
 pub const KEPT_STEP_GAP_CLEARANCE_M: f64 = 0.01;
 
 /// How many of `prev`'s steps from step `skip` on walk for `w` from the touchdown state `x`,
-/// each executed as the controller does ([`feedback_law`] with the default trust region).
+/// each executed as the controller does ([`feedback_law`] with the default trust region), and
+/// why the first that does not walk fails (`None` when all walk).
 pub fn physically_walking_steps<W: Walker>(
     w: &W,
     data: &mut StepData,
@@ -470,7 +485,7 @@ pub fn physically_walking_steps<W: Walker>(
     prev: &SlqSolution,
     skip: usize,
     bounds: &Bounds,
-) -> usize {
+) -> (usize, Option<String>) {
     let mut x = x.to_vec();
     let mut u = vec![0.0; w.nu()];
     let mut k = Vec::new();
@@ -490,13 +505,13 @@ pub fn physically_walking_steps<W: Walker>(
             FEEDBACK_LIMIT_FRACTION,
             &mut u,
         );
-        if step(w, data, &x, &u, None, &Settings::default()).is_err() {
-            break;
+        if let Err(e) = step(w, data, &x, &u, None, &Settings::default()) {
+            return (walked, Some(e.to_string()));
         }
         x.copy_from_slice(&data.x_next);
         walked += 1;
     }
-    walked
+    (walked, None)
 }
 
 /// The seeder's budget of evaluations of P with a `deadline`: its share of the time left, at

@@ -36,13 +36,13 @@ fn the_steps_kept_are_those_that_walk_up_to_the_first_that_does_not() {
         let w = walker
             .on(t)
             .with_gap_clearance_only(KEPT_STEP_GAP_CLEARANCE_M);
-        physically_walking_steps(&w, data, &x0, plan, 0, &bounds)
+        physically_walking_steps(&w, data, &x0, plan, 0, &bounds).0
     };
     // on the ground it was planned on, every step walks, and from a later step the rest
     assert_eq!(check(terrain.clone(), &mut data), n);
     let w = walker.on(terrain.clone());
     assert_eq!(
-        physically_walking_steps(&w, &mut data, plan.x[2].as_slice(), plan, 2, &bounds),
+        physically_walking_steps(&w, &mut data, plan.x[2].as_slice(), plan, 2, &bounds).0,
         n - 2
     );
     // a gap under the third planned foothold: the first two steps walk
@@ -54,7 +54,12 @@ fn the_steps_kept_are_those_that_walk_up_to_the_first_that_does_not() {
         0.0,
     )
     .unwrap();
-    assert_eq!(check(gap, &mut data), 2);
+    assert_eq!(check(gap.clone(), &mut data), 2);
+    let w = walker
+        .on(gap)
+        .with_gap_clearance_only(KEPT_STEP_GAP_CLEARANCE_M);
+    let (_, why) = physically_walking_steps(&w, &mut data, &x0, plan, 0, &bounds);
+    assert!(why.as_deref().is_some_and(|e| e.contains("gap")), "{why:?}");
     // a narrow gap the third swing passes low over, 1.5 cm past its stance foot: the physics
     // alone lets it pass, the clearance kept on gaps does not
     let s = plan.footholds[1];
@@ -66,7 +71,7 @@ fn the_steps_kept_are_those_that_walk_up_to_the_first_that_does_not() {
     )
     .unwrap();
     let bare = walker.on(low.clone()).with_planning_margins(false);
-    let physics = physically_walking_steps(&bare, &mut data, &x0, plan, 0, &bounds);
+    let physics = physically_walking_steps(&bare, &mut data, &x0, plan, 0, &bounds).0;
     let kept = check(low, &mut data);
     assert!(
         physics > 2,
