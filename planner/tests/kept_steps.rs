@@ -6,7 +6,7 @@
 
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::{Settings, StepData};
-use footfall_model::{ModelKind, Terrain, Walker};
+use footfall_model::{ModelKind, Terrain};
 use footfall_planner::foothold_problem::FootholdSettings;
 use footfall_planner::mpc::{
     physically_walking_steps, Mpc, MpcSettings, KEPT_STEP_GAP_CLEARANCE_M,
