@@ -40,14 +40,18 @@ pub fn feedback_law(
 ) {
     let nx = x_star.len();
     for (j, uj) in u.iter_mut().enumerate().take(u_star.len()) {
-        let mut du = 0.0;
+        // summed onto u* term by term: where the trust region does not bind, the same bits as
+        // the plain law
+        let mut v = u_star[j];
         for i in 0..nx {
-            du += k[j * nx + i] * (x[i] - x_star[i]);
+            v += k[j * nx + i] * (x[i] - x_star[i]);
         }
         let r = limit * (u_max[j] - u_min[j]);
-        if r.is_finite() {
-            du = du.clamp(-r, r);
+        if v - u_star[j] > r {
+            v = u_star[j] + r;
+        } else if v - u_star[j] < -r {
+            v = u_star[j] - r;
         }
-        *uj = (u_star[j] + du).clamp(u_min[j], u_max[j]);
+        *uj = v.clamp(u_min[j], u_max[j]);
     }
 }
