@@ -3,7 +3,9 @@
 //!
 //! - [`Measurement`]: what the sensors give at each control tick.
 //! - [`ExecutablePlan`]: the planner's N steps, executed one per touchdown as u_n = u*_n + K_n (x_n - x*_n),
-//!   clipped to the bounds ([`execute_step`], thesis 4.2.1).
+//!   the correction within a trust region, clipped to the bounds ([`execute_step`], thesis
+//!   4.2.1, [`footfall_model::feedback`]). The planner's stop (a plan without steps) ends the
+//!   held plan at its touchdown ([`Controller::stop_at`]): the capture step comes there.
 //! - [`Estimator`]: the EKF on encoders, IMU and the impact map (thesis 7.3.1).
 //! - [`Controller`]: estimation, the step state machine, plan execution and the safe stop
 //!   ([`capture`]).
