@@ -1,9 +1,14 @@
-//! The CGW's planning margins (issue 11): a planner's walker calls a step that crawls over the
-//! stance foot a stall and a touchdown that barely reaches the ground a graze; the physics is
-//! unchanged.
+//! The planning margins (issue 11): a planner's walker calls a step that crawls over the
+//! stance foot a stall (CGW and 5-link) and a CGW touchdown that barely reaches the ground a
+//! graze; the physics is unchanged.
 
 use footfall_model::gait::starting_gait;
 use footfall_model::models::cgw::{PLANNING_MIN_DESCENT_M_S, PLANNING_MIN_HIP_SPEED_M_S};
+use footfall_model::models::five_link::{
+    PLANNING_MIN_HIP_SPEED_M_S as FIVE_LINK_MIN_HIP_SPEED_M_S,
+    PLANNING_SHORT_STEP_M as FIVE_LINK_SHORT_STEP_M,
+};
+use footfall_model::models::joint_motion;
 use footfall_model::poincare::{step, trajectory, Settings, StepData};
 use footfall_model::{AnyWalker, Fall, ModelError, ModelKind, Terrain, Walker};
 
@@ -244,4 +249,154 @@ fn a_touchdown_within_the_short_step_margin_is_a_fall_when_planning() {
         }
     }
     assert!(short > 0 && long > 0, "short {short}, long {long}");
+}
+
+/// The generated 5-link course of seed 5 (issue 11's campaign) as far as its second box.
+fn five_link_box_course() -> Terrain {
+    Terrain::from_toml_str(
+        "name = \"five-link course, seed 5, to its second box\"\n\
+         profile = [[-2.0, 0.0], [4.657, 0.0], [4.657, 0.045], [5.234, 0.045], [5.234, 0.0],\n\
+                    [7.148, 0.0], [7.148, 0.043], [7.421, 0.043], [7.421, 0.0], [11.35, 0.0]]\n",
+    )
+    .unwrap()
+}
+
+/// The slowest forward hip speed over a 5-link step in the physics, and whether it walked.
+fn slowest_five_link_hip(w: &AnyWalker, x: &[f64], u: &[f64]) -> (f64, bool) {
+    let s = Settings::default();
+    let mut v_min = f64::INFINITY;
+    let r = trajectory(w, x, u, &s.tol, &mut |_, q, _| {
+        let (_, v) = joint_motion(w.chain(), q, w.hip_joint());
+        v_min = v_min.min(v[0]);
+    });
+    (v_min, r.is_ok())
+}
+
+#[test]
+fn the_five_link_stall_margin_leaves_its_gait_alone() {
+    let (w, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
+    let m = w.with_planning_margins(true);
+    let s = Settings::default();
+    let (mut a, mut b) = (StepData::new(&w), StepData::new(&m));
+    step(&w, &mut a, &gait.x, &gait.u, None, &s).unwrap();
+    step(&m, &mut b, &gait.x, &gait.u, None, &s).unwrap();
+    assert_eq!(a.x_next, b.x_next);
+    assert_eq!(a.t_c, b.t_c);
+    let (v, ok) = slowest_five_link_hip(&w, &gait.x, &gait.u);
+    assert!(
+        ok && v > 2.0 * FIVE_LINK_MIN_HIP_SPEED_M_S,
+        "slowest hip {v}"
+    );
+    // the physical walker and the kept steps' check have no stall margin
+    assert!(matches!(
+        w.with_gap_clearance_only(0.01),
+        AnyWalker::FiveLink(ref f) if f.min_hip_speed.is_none()
+    ));
+}
+
+#[test]
+fn a_recorded_five_link_step_that_crept_onto_a_box_is_a_stall() {
+    // issue 11's 5-link campaign, lockstep seed 5, touchdown 19 (measured x, executed u): the
+    // step onto the 4.3 cm box walked in the planner's model and took the sim 1.25 s, its hip
+    // going backwards; the walker was left too slow for any plan, and stood
+    let (w, _) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
+    let w = w.on(five_link_box_course());
+    let m = w.with_planning_margins(true);
+    let s = Settings::default();
+    let x = [
+        6.887696091639321,
+        0.431731432212513,
+        0.12533561833900242,
+        0.8201437394465936,
+        0.04640559221795609,
+        -1.029801624838045,
+        -0.6347974271016106,
+        1.5589953659459108,
+        -1.2277312298210135,
+        -4.465794309396388,
+    ];
+    let u = [
+        40.17679562865522,
+        37.1713540259309,
+        4.574976027873604,
+        0.4908204038228023,
+        0.37060117640221424,
+        0.9774005066461485,
+    ];
+    let (v_min, walks) = slowest_five_link_hip(&w, &x, &u);
+    assert!(walks, "the physics completes the step");
+    assert!(v_min < FIVE_LINK_MIN_HIP_SPEED_M_S, "slowest hip {v_min}");
+    let mut d = StepData::new(&m);
+    let e = step(&m, &mut d, &x, &u, None, &s).unwrap_err();
+    match e {
+        ModelError::Fell(Fall::Stalled { speed, .. }) => {
+            assert!(speed < FIVE_LINK_MIN_HIP_SPEED_M_S, "{speed}")
+        }
+        e => panic!("not a stall: {e}"),
+    }
+}
+
+#[test]
+fn a_five_link_touchdown_within_the_short_step_margin_is_a_fall_when_planning() {
+    // issue 11's 5-link campaign (stall margin alone), lockstep seed 3, the plan from touchdown
+    // 12 for touchdown 13 (its x*, u*): over the mapped 3.9 cm box (heights within a millimetre
+    // of the truth) a 0.072 m step, a scuff just past the shortest step that the sim's foot
+    // missed by a hair and swung on to a 0.46 m step and a fall. A millimetre of box height
+    // decides between the two; the planner's walker takes neither short step.
+    let (w, _) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
+    let s = Settings::default();
+    let x = [
+        4.531056337582489,
+        0.3697615789889399,
+        0.1157293562483569,
+        0.8458816062579175,
+        0.03969403187733731,
+        -1.0858612037122226,
+        -0.4142596355301633,
+        1.5020236929258073,
+        -0.8330074893167426,
+        -4.682107366260322,
+    ];
+    let u = [
+        28.892348077684154,
+        39.14048990674602,
+        2.1657007582420107,
+        0.9489633051645286,
+        0.2018696441756287,
+        0.9899999999983357,
+    ];
+    let short = w.min_step() + FIVE_LINK_SHORT_STEP_M;
+    let (mut short_in_physics, mut long_in_physics, mut short_steps) = (0, 0, 0);
+    for i in 0..=16 {
+        let h = 0.038 + 0.000_25 * i as f64;
+        let course = format!(
+            "name = \"five-link course, seed 3, to its step down\"\n\
+             profile = [[-2.0, 0.0], [4.75, 0.0], [4.75, {h}], [5.135, {h}],\n\
+                        [5.135, 0.0], [6.847, 0.0], [6.847, -0.01], [8.0, -0.01]]\n"
+        );
+        let w = w.on(Terrain::from_toml_str(&course).unwrap());
+        let m = w.with_planning_margins(true);
+        let mut d = StepData::new(&w);
+        if step(&w, &mut d, &x, &u, None, &s).is_ok() {
+            if d.x_next[1] < short {
+                short_in_physics += 1;
+            } else {
+                long_in_physics += 1;
+            }
+        }
+        let mut dm = StepData::new(&m);
+        match step(&m, &mut dm, &x, &u, None, &s) {
+            Err(ModelError::Fell(Fall::ShortStep { step, .. })) => {
+                assert!(step >= w.min_step() && step < short, "box {h}: {step}");
+                short_steps += 1;
+            }
+            Err(_) => {}
+            Ok(_) => assert!(dm.x_next[1] >= short, "box {h}: step {}", dm.x_next[1]),
+        }
+    }
+    assert!(
+        short_in_physics > 0 && long_in_physics > 0,
+        "the physics' steps: {short_in_physics} short, {long_in_physics} long"
+    );
+    assert!(short_steps >= short_in_physics, "{short_steps} short steps");
 }

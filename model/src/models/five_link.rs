@@ -22,7 +22,7 @@ use super::{direction_angle, foothold, hip_from_feet, FullState, ModelKind, Walk
 use crate::ad::{c, wrap, Num};
 use crate::chain::{Chain, DhLink};
 use crate::terrain::Terrain;
-use crate::{ModelError, GRAVITY};
+use crate::{Fall, ModelError, GRAVITY};
 
 /// The fixed parts of the 5-link controller (not optimized once per step).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -60,6 +60,9 @@ pub struct FiveLink {
     /// A planner's walker: how far above a gap's lips the swing foot must stay along its whole
     /// path, m ([`FiveLink::with_gap_clearance`]); `None` for the physics.
     pub gap_clearance: Option<f64>,
+    /// A planner's walker: the hip's forward speed below which a step is a stall, m/s
+    /// ([`FiveLink::with_min_hip_speed`]); `None` for the physics.
+    pub min_hip_speed: Option<f64>,
 }
 
 /// How far above a gap's lips a 5-link planner's walker keeps its swing foot along its path, m.
@@ -69,6 +72,28 @@ pub struct FiveLink {
 /// one. The path between integration points (4-5 mm of foot travel apart there at the default
 /// tolerance) is checked too, so the check does not depend on the step size.
 pub const PLANNING_GAP_CLEARANCE_M: f64 = 0.004;
+
+/// The hip's forward speed below which a 5-link planner's walker calls a step a stall, m/s
+/// ([`FiveLink::with_min_hip_speed`]). The nominal gait's hip never goes slower than about
+/// 0.45 m/s, and the steps onto and off boxes of the walks that crossed dip to 0.19-0.3 m/s; the
+/// planned steps onto boxes that the sim did not complete (issue 11: lockstep seeds 5, 71, 81
+/// stood, the walker falling back into double support or left too slow to plan from) crept
+/// over the stance foot, where the sim's hip went backwards (to -0.5 to -0.8 m/s).
+pub const PLANNING_MIN_HIP_SPEED_M_S: f64 = 0.15;
+
+/// With the stall margin, a planner's touchdown must be this much longer than the shortest
+/// step that counts ([`Walker::min_step`], 0.058 m), m; a contact within it is a fall
+/// ([`Fall::ShortStep`]). SLQ found touchdowns there, a scuff of the swing foot just past the
+/// shortest step (issue 11, lockstep seeds 3 and 81: planned steps of 0.072 m and 0.058 m on
+/// boxes), which the sim's foot then missed by a hair and swung on: 0.46 m and 0.2 m further,
+/// the walker falling forward or left too fast to plan from.
+pub const PLANNING_SHORT_STEP_M: f64 = 0.04;
+
+/// The stall margin holds from this time into the swing on, s: just after the impact the hip
+/// slows for a few hundredths of a second (to 0.15-0.5 m/s in steps that walk on, whatever
+/// comes after); the stall is the hip stopping, or turning back, later in the swing (seed 5's
+/// at 0.39 s, over the stance foot).
+pub const STALL_CHECK_FROM_S: f64 = 0.1;
 
 const STATE: &[&str] = &[
     "x_stance",
@@ -114,6 +139,7 @@ impl FiveLink {
             gains: FiveLinkGains::DEFAULT,
             friction,
             gap_clearance: None,
+            min_hip_speed: None,
         })
     }
 
@@ -122,6 +148,13 @@ impl FiveLink {
     /// physics (a foot below a lip over a gap at a point).
     pub fn with_gap_clearance(mut self, clearance: Option<f64>) -> Self {
         self.gap_clearance = clearance;
+        self
+    }
+
+    /// A planner's walker: a swing in which the hip's forward speed drops below `speed` m/s is
+    /// a fall ([`Fall::Stalled`]); `None` is the physics.
+    pub fn with_min_hip_speed(mut self, speed: Option<f64>) -> Self {
+        self.min_hip_speed = speed;
         self
     }
 
@@ -255,6 +288,37 @@ impl Walker for FiveLink {
 
     fn gap_clearance(&self) -> Option<f64> {
         self.gap_clearance
+    }
+
+    /// With the planning margins (set with the stall margin), a touchdown must be
+    /// [`PLANNING_SHORT_STEP_M`] longer than the shortest step; a contact short of that does
+    /// not count, and [`Walker::fall`] then reports the short step.
+    fn counts(&self, q: &FullState<f64>, _u: &[f64]) -> bool {
+        let p = self.chain.end_effector(q.base, &q.phi[..q.n]);
+        let margin = self.min_hip_speed.map_or(0.0, |_| PLANNING_SHORT_STEP_M);
+        p[0] - q.base[0] >= self.min_step() + margin
+    }
+
+    fn fall(&self, t: f64, q: &FullState<f64>) -> Option<Fall> {
+        super::physical_fall(self, t, q).or_else(|| {
+            let v_min = self.min_hip_speed?;
+            let foot = self.chain.end_effector(q.base, &q.phi[..q.n]);
+            let ahead = foot[0] - q.base[0];
+            if ahead >= self.min_step()
+                && ahead < self.min_step() + PLANNING_SHORT_STEP_M
+                && super::clearance(&self.terrain, foot) < 0.0
+            {
+                return Some(Fall::ShortStep {
+                    x: foot[0],
+                    step: ahead,
+                });
+            }
+            if t < STALL_CHECK_FROM_S {
+                return None;
+            }
+            let (_, v) = super::joint_motion(&self.chain, q, self.hip_joint());
+            (v[0] < v_min).then_some(Fall::Stalled { t, speed: v[0] })
+        })
     }
 
     fn control_force<T: Num>(&self, t: f64, phi: &[T], dphi: &[T], u: &[T], out: &mut [T]) {

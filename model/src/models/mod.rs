@@ -249,6 +249,17 @@ pub fn physical_fall<W: Walker + ?Sized>(w: &W, t: f64, q: &FullState<f64>) -> O
 /// path (a cubic in time through both ends' positions and velocities).
 const PATH_SAMPLES: usize = 16;
 
+/// Joint `j`'s position and velocity at a state.
+pub fn joint_motion(chain: &Chain, q: &FullState<f64>, j: usize) -> ([f64; 2], [f64; 2]) {
+    let mut phi = [Dual64::from(0.0); MAX_LINKS];
+    for (i, p) in phi.iter_mut().enumerate().take(q.n) {
+        *p = Dual64::new(q.phi[i], q.dphi[i]);
+    }
+    let base = [Dual64::from(q.base[0]), Dual64::from(q.base[1])];
+    let p = chain.joint(base, &phi[..q.n], j);
+    ([p[0].re, p[1].re], [p[0].eps, p[1].eps])
+}
+
 /// The swing foot's (the chain's distal end's) position and velocity at a state.
 pub fn foot_motion(chain: &Chain, q: &FullState<f64>) -> ([f64; 2], [f64; 2]) {
     let mut phi = [Dual64::from(0.0); MAX_LINKS];
@@ -537,7 +548,8 @@ impl AnyWalker {
 
 impl AnyWalker {
     /// The walker a planner plans with: the CGW with its stall and graze margins
-    /// ([`cgw::PLANNING_MIN_HIP_SPEED_M_S`]) and both with their swing foot's path kept clear of
+    /// ([`cgw::PLANNING_MIN_HIP_SPEED_M_S`]), the 5-link with its stall margin
+    /// ([`five_link::PLANNING_MIN_HIP_SPEED_M_S`]), and both with their swing foot's path kept clear of
     /// gaps ([`cgw::PLANNING_GAP_CLEARANCE_M`], [`five_link::PLANNING_GAP_CLEARANCE_M`]) when
     /// `on`, the physical walker otherwise. The NIP is unchanged.
     pub fn with_planning_margins(&self, on: bool) -> AnyWalker {
@@ -549,6 +561,7 @@ impl AnyWalker {
             ),
             AnyWalker::FiveLink(w) => AnyWalker::FiveLink(
                 w.clone()
+                    .with_min_hip_speed(on.then_some(five_link::PLANNING_MIN_HIP_SPEED_M_S))
                     .with_gap_clearance(on.then_some(five_link::PLANNING_GAP_CLEARANCE_M)),
             ),
             other => other.clone(),
@@ -556,8 +569,8 @@ impl AnyWalker {
     }
 
     /// The physical walker with one planning margin only: its swing foot's path kept
-    /// `clearance` above the lips of the gaps it passes over (without the CGW's stall, graze
-    /// and short-step margins). The NIP is unchanged.
+    /// `clearance` above the lips of the gaps it passes over (without the stall margins and the
+    /// CGW's graze and short-step margins). The NIP is unchanged.
     pub fn with_gap_clearance_only(&self, clearance: f64) -> AnyWalker {
         match self {
             AnyWalker::Cgw(w) => AnyWalker::Cgw(
@@ -565,9 +578,11 @@ impl AnyWalker {
                     .with_min_hip_speed(None)
                     .with_gap_clearance(Some(clearance)),
             ),
-            AnyWalker::FiveLink(w) => {
-                AnyWalker::FiveLink(w.clone().with_gap_clearance(Some(clearance)))
-            }
+            AnyWalker::FiveLink(w) => AnyWalker::FiveLink(
+                w.clone()
+                    .with_min_hip_speed(None)
+                    .with_gap_clearance(Some(clearance)),
+            ),
             other => other.clone(),
         }
     }
