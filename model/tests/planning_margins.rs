@@ -261,6 +261,17 @@ fn five_link_box_course() -> Terrain {
     .unwrap()
 }
 
+/// The 5-link planner's walker with its stall and short-step margins on (they are not on in
+/// `with_planning_margins` yet: BENCHMARKS.md, stop 26).
+fn five_link_with_margins(w: &AnyWalker) -> AnyWalker {
+    match w.with_planning_margins(true) {
+        AnyWalker::FiveLink(f) => {
+            AnyWalker::FiveLink(f.with_min_hip_speed(Some(FIVE_LINK_MIN_HIP_SPEED_M_S)))
+        }
+        _ => unreachable!(),
+    }
+}
+
 /// The slowest forward hip speed over a 5-link step in the physics, and whether it walked.
 fn slowest_five_link_hip(w: &AnyWalker, x: &[f64], u: &[f64]) -> (f64, bool) {
     let s = Settings::default();
@@ -275,7 +286,7 @@ fn slowest_five_link_hip(w: &AnyWalker, x: &[f64], u: &[f64]) -> (f64, bool) {
 #[test]
 fn the_five_link_stall_margin_leaves_its_gait_alone() {
     let (w, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
-    let m = w.with_planning_margins(true);
+    let m = five_link_with_margins(&w);
     let s = Settings::default();
     let (mut a, mut b) = (StepData::new(&w), StepData::new(&m));
     step(&w, &mut a, &gait.x, &gait.u, None, &s).unwrap();
@@ -301,7 +312,7 @@ fn a_recorded_five_link_step_that_crept_onto_a_box_is_a_stall() {
     // going backwards; the walker was left too slow for any plan, and stood
     let (w, _) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
     let w = w.on(five_link_box_course());
-    let m = w.with_planning_margins(true);
+    let m = five_link_with_margins(&w);
     let s = Settings::default();
     let x = [
         6.887696091639321,
@@ -375,7 +386,7 @@ fn a_five_link_touchdown_within_the_short_step_margin_is_a_fall_when_planning() 
                         [5.135, 0.0], [6.847, 0.0], [6.847, -0.01], [8.0, -0.01]]\n"
         );
         let w = w.on(Terrain::from_toml_str(&course).unwrap());
-        let m = w.with_planning_margins(true);
+        let m = five_link_with_margins(&w);
         let mut d = StepData::new(&w);
         if step(&w, &mut d, &x, &u, None, &s).is_ok() {
             if d.x_next[1] < short {

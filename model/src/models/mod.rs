@@ -548,8 +548,7 @@ impl AnyWalker {
 
 impl AnyWalker {
     /// The walker a planner plans with: the CGW with its stall and graze margins
-    /// ([`cgw::PLANNING_MIN_HIP_SPEED_M_S`]), the 5-link with its stall margin
-    /// ([`five_link::PLANNING_MIN_HIP_SPEED_M_S`]), and both with their swing foot's path kept clear of
+    /// ([`cgw::PLANNING_MIN_HIP_SPEED_M_S`]) and both with their swing foot's path kept clear of
     /// gaps ([`cgw::PLANNING_GAP_CLEARANCE_M`], [`five_link::PLANNING_GAP_CLEARANCE_M`]) when
     /// `on`, the physical walker otherwise. The NIP is unchanged.
     pub fn with_planning_margins(&self, on: bool) -> AnyWalker {
@@ -559,9 +558,12 @@ impl AnyWalker {
                     .with_min_hip_speed(on.then_some(cgw::PLANNING_MIN_HIP_SPEED_M_S))
                     .with_gap_clearance(on.then_some(cgw::PLANNING_GAP_CLEARANCE_M)),
             ),
+            // the 5-link's stall and short-step margins (`FiveLink::with_min_hip_speed`) are not
+            // on: in lockstep they took issue 11's campaign from 97 to 100 crossings, in real
+            // time from 94 to 91, the seeder's failing searches growing past the deadline
+            // (BENCHMARKS.md, stop 26)
             AnyWalker::FiveLink(w) => AnyWalker::FiveLink(
                 w.clone()
-                    .with_min_hip_speed(on.then_some(five_link::PLANNING_MIN_HIP_SPEED_M_S))
                     .with_gap_clearance(on.then_some(five_link::PLANNING_GAP_CLEARANCE_M)),
             ),
             other => other.clone(),
