@@ -249,26 +249,29 @@ pub fn physical_fall<W: Walker + ?Sized>(w: &W, t: f64, q: &FullState<f64>) -> O
 /// path (a cubic in time through both ends' positions and velocities).
 const PATH_SAMPLES: usize = 16;
 
-/// Joint `j`'s position and velocity at a state.
-pub fn joint_motion(chain: &Chain, q: &FullState<f64>, j: usize) -> ([f64; 2], [f64; 2]) {
+/// A point of the chain (`at` of the base and the angles) and its velocity at a state: the
+/// angles carry their rates as dual parts.
+fn point_motion(
+    q: &FullState<f64>,
+    at: impl Fn([Dual64; 2], &[Dual64]) -> [Dual64; 2],
+) -> ([f64; 2], [f64; 2]) {
     let mut phi = [Dual64::from(0.0); MAX_LINKS];
     for (i, p) in phi.iter_mut().enumerate().take(q.n) {
         *p = Dual64::new(q.phi[i], q.dphi[i]);
     }
     let base = [Dual64::from(q.base[0]), Dual64::from(q.base[1])];
-    let p = chain.joint(base, &phi[..q.n], j);
+    let p = at(base, &phi[..q.n]);
     ([p[0].re, p[1].re], [p[0].eps, p[1].eps])
+}
+
+/// Joint `j`'s position and velocity at a state.
+pub fn joint_motion(chain: &Chain, q: &FullState<f64>, j: usize) -> ([f64; 2], [f64; 2]) {
+    point_motion(q, |base, phi| chain.joint(base, phi, j))
 }
 
 /// The swing foot's (the chain's distal end's) position and velocity at a state.
 pub fn foot_motion(chain: &Chain, q: &FullState<f64>) -> ([f64; 2], [f64; 2]) {
-    let mut phi = [Dual64::from(0.0); MAX_LINKS];
-    for (i, p) in phi.iter_mut().enumerate().take(q.n) {
-        *p = Dual64::new(q.phi[i], q.dphi[i]);
-    }
-    let base = [Dual64::from(q.base[0]), Dual64::from(q.base[1])];
-    let f = chain.end_effector(base, &phi[..q.n]);
-    ([f[0].re, f[1].re], [f[0].eps, f[1].eps])
+    point_motion(q, |base, phi| chain.end_effector(base, phi))
 }
 
 /// Whether the swing foot's path from (t0, q0) to (t1, q1), two consecutive accepted
