@@ -55,6 +55,13 @@ pub struct MpcSettings {
     /// turned the seeder's long searches where a box comes into view into safe stops (fewer
     /// deadline misses, fewer crossings, as many falls).
     pub budget_seeder: bool,
+    /// With a deadline d after the replan's start, the seeder's searches give up at this many
+    /// d after the start (`None`: no limit but [`SeedSettings::max_rollouts`]). At the planner
+    /// node's deadline of half a nominal step period the default 4 is two periods: a seed
+    /// found later comes after the touchdowns it starts with, and the failing searches of the
+    /// 5-link before a box, 2000 evaluations of P (about 3 s), left the robot 4-7 touchdowns
+    /// behind its planner (BENCHMARKS.md, stop 27). Lockstep plans have no deadline.
+    pub seed_time_limit: Option<f64>,
 }
 
 /// How far the ground may differ between the previous plan's terrain and the one seen now, m,
@@ -82,6 +89,7 @@ impl Default for MpcSettings {
             warm_start: true,
             reuse_tol: None,
             budget_seeder: false,
+            seed_time_limit: Some(4.0),
         }
     }
 }
@@ -278,6 +286,9 @@ impl Mpc {
             ss.max_rollouts
         };
         timing.seed_budget = budget(&mut ss);
+        if let (Some(d), Some(limit)) = (deadline, self.settings.seed_time_limit) {
+            ss.deadline = Some(started + d.saturating_duration_since(started).mul_f64(limit));
+        }
         let x1s = x1.as_slice().to_vec();
         // how many of the previous plan's remaining steps still walk on the terrain seen now
         let mut prefix_walks = prefix.len();

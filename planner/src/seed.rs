@@ -93,6 +93,12 @@ pub struct SeedSettings {
     pub climb: bool,
     /// Largest number of evaluations of P for the new steps (candidates and lookahead).
     pub max_rollouts: usize,
+    /// The search gives up at this instant ([`SeedError::OutOfTime`]); `None`: only
+    /// [`SeedSettings::max_rollouts`] bounds it. A real-time planner's seed that comes later
+    /// than the touchdowns it starts with is of no use to the robot (the MPC's
+    /// [`crate::mpc::MpcSettings::seed_time_limit`]).
+    #[serde(skip)]
+    pub deadline: Option<std::time::Instant>,
     /// Integrator settings of P.
     pub poincare: Settings,
 }
@@ -112,6 +118,7 @@ impl Default for SeedSettings {
             control_weight: 0.2,
             climb: true,
             max_rollouts: 2000,
+            deadline: None,
             poincare: Settings::default(),
         }
     }
@@ -198,6 +205,12 @@ pub enum SeedError {
     NoFeasibleStep { step: usize, reason: String },
     #[error("no seed within {rollouts} evaluations of P (stuck at step {step}: {reason})")]
     Budget {
+        rollouts: usize,
+        step: usize,
+        reason: String,
+    },
+    #[error("no seed in the time given ({rollouts} evaluations of P; stuck at step {step}: {reason})")]
+    OutOfTime {
         rollouts: usize,
         step: usize,
         reason: String,
@@ -796,6 +809,13 @@ pub fn seed_horizon<W: Walker>(
         }
         if search.rollouts > s.max_rollouts {
             return Err(SeedError::Budget {
+                rollouts: search.rollouts,
+                step: first_new + k,
+                reason: nodes[k].why.clone(),
+            });
+        }
+        if s.deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+            return Err(SeedError::OutOfTime {
                 rollouts: search.rollouts,
                 step: first_new + k,
                 reason: nodes[k].why.clone(),

@@ -208,6 +208,44 @@ fn an_impassable_gap_is_no_feasible_step_not_a_panic() {
 }
 
 #[test]
+fn a_search_past_its_deadline_gives_up_and_one_before_it_is_unchanged() {
+    // the impassable gap: a search that would spend its whole budget
+    let (w, gait) = walker(
+        ModelKind::Cgw,
+        "profile = [[-2.0, 0.0], [12.0, 0.0]]\ngaps = [[1.0, 2.2]]\n",
+    );
+    let s = SeedSettings {
+        max_rollouts: 3000,
+        ..SeedSettings::for_gait(&w, &gait)
+    };
+    let now = std::time::Instant::now();
+    let late = SeedSettings {
+        deadline: Some(now),
+        ..s.clone()
+    };
+    match seed_horizon(&w, &gait.x, &[], 6, &late) {
+        Err(SeedError::OutOfTime {
+            rollouts, reason, ..
+        }) => {
+            // one new step's candidates evaluated, then the clock is read
+            assert!(rollouts > 0 && rollouts < 100, "{rollouts} rollouts");
+            assert!(!reason.is_empty());
+        }
+        other => panic!("expected out of time, got {other:?}"),
+    }
+    // a deadline that does not come changes nothing, on a course that seeds
+    let (w, gait) = walker(ModelKind::FiveLink, BOX);
+    let s = SeedSettings::for_gait(&w, &gait);
+    let later = SeedSettings {
+        deadline: Some(now + std::time::Duration::from_secs(3600)),
+        ..s.clone()
+    };
+    let a = seed_horizon(&w, &gait.x, &[], 6, &s).unwrap();
+    let b = seed_horizon(&w, &gait.x, &[], 6, &later).unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
 fn slq_from_the_seed_does_not_raise_the_cost() {
     for (kind, text, n) in [(ModelKind::Cgw, BOX_5CM, 8), (ModelKind::FiveLink, BOX, 6)] {
         let (w, gait) = walker(kind, text);

@@ -44,6 +44,10 @@ pub struct PlannerConfig {
     pub gap_margin_m: f64,
     /// Realtime: the solve's deadline as a fraction of the nominal step period.
     pub deadline_fraction: f64,
+    /// Realtime: the energy-method seeder gives up this many deadlines after the solve starts
+    /// (4 at the default deadline: two nominal step periods); `null`: it searches up to its
+    /// evaluation budget however long that takes.
+    pub seed_time_limit: Option<f64>,
     /// Warm starts reuse the previous plan's Jacobians of steps that start within this of where
     /// they were computed (section coordinates; controls relative; 0: only at the very point);
     /// `null`: the model's default (`footfall_planner::mpc::default_reuse_tol`).
@@ -63,6 +67,7 @@ impl Default for PlannerConfig {
             max_iterations: 20,
             gap_margin_m: 0.05,
             deadline_fraction: 0.5,
+            seed_time_limit: MpcSettings::default().seed_time_limit,
             reuse_tol: None,
             clock: Clock::Lockstep,
             map_wait_s: 10.0,
@@ -147,6 +152,7 @@ impl PlannerNode {
                 warm_start: true,
                 reuse_tol: cfg.reuse_tol,
                 budget_seeder: false,
+                seed_time_limit: cfg.seed_time_limit,
             },
         );
         Ok(PlannerNode {
