@@ -261,15 +261,14 @@ fn five_link_box_course() -> Terrain {
     .unwrap()
 }
 
-/// The 5-link planner's walker with its stall and short-step margins on (they are not on in
-/// `with_planning_margins` yet: BENCHMARKS.md, stop 26).
+/// The 5-link planner's walker: its stall and short-step margins are on.
 fn five_link_with_margins(w: &AnyWalker) -> AnyWalker {
-    match w.with_planning_margins(true) {
-        AnyWalker::FiveLink(f) => {
-            AnyWalker::FiveLink(f.with_min_hip_speed(Some(FIVE_LINK_MIN_HIP_SPEED_M_S)))
-        }
+    let m = w.with_planning_margins(true);
+    match &m {
+        AnyWalker::FiveLink(f) => assert_eq!(f.min_hip_speed, Some(FIVE_LINK_MIN_HIP_SPEED_M_S)),
         _ => unreachable!(),
     }
+    m
 }
 
 /// The slowest forward hip speed over a 5-link step in the physics, and whether it walked.
@@ -410,4 +409,67 @@ fn a_five_link_touchdown_within_the_short_step_margin_is_a_fall_when_planning() 
         "the physics' steps: {short_in_physics} short, {long_in_physics} long"
     );
     assert!(short_steps >= short_in_physics, "{short_steps} short steps");
+}
+
+/// Issue 11's held-out 5-link course 116 (seed 116) to the end of its box.
+fn seed_116_course() -> Terrain {
+    Terrain::from_toml_str(
+        "profile = [[-2.0, 0.0], [4.793, 0.0], [4.793, 0.024], [6.708, 0.024], [6.708, 0.058],\n\
+                    [7.193, 0.058], [7.193, 0.024], [11.3, 0.024]]\n",
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_recorded_five_link_step_that_caught_a_box_corner_is_a_stall() {
+    // seed 116, lockstep, touchdown 17 (measured x, executed u), planned without the margins
+    // onto the 3.4 cm box 6.6 cm past its face: the sim's swing foot caught the corner at
+    // 6.708 m, 2.5 mm under the top, and the walker, left on the face, fell two steps later.
+    // In the model the foot skims the corner and walks on over the box; the hip crawls first.
+    let x = [
+        6.063255287650272,
+        0.4357560158662661,
+        0.13443191542772318,
+        0.5882015742504834,
+        0.05221435512521533,
+        -1.6540576556093738,
+        -0.0846517439688268,
+        2.222390146385215,
+        -1.004118655729136,
+        -5.751545671074757,
+    ];
+    let u = [
+        40.79559686630719,
+        28.0572115101144,
+        6.561797299152687,
+        2.667140098259506,
+        0.25504732541288955,
+        0.9274649734953642,
+    ];
+    let (w, _) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
+    let w = w.on(seed_116_course());
+    let s = Settings::default();
+    let mut lowest = f64::INFINITY;
+    trajectory(&w, &x, &u, &s.tol, &mut |_, q, _| {
+        let foot = w.chain().end_effector(q.base, &q.phi[..q.n]);
+        if (foot[0] - 6.708).abs() <= 0.02 {
+            lowest = lowest.min(foot[1] - 0.058);
+        }
+    })
+    .unwrap();
+    assert!(lowest.abs() < 2e-3, "lowest near the corner {lowest}");
+    let mut d = StepData::new(&w);
+    step(&w, &mut d, &x, &u, None, &s).unwrap();
+    assert!(d.x_next[0] + d.x_next[1] > 6.9, "{:?}", d.x_next);
+    let m = five_link_with_margins(&w);
+    let mut d = StepData::new(&m);
+    match step(&m, &mut d, &x, &u, None, &s) {
+        Err(ModelError::Fell(Fall::Stalled { speed, t })) => {
+            assert!(
+                speed < FIVE_LINK_MIN_HIP_SPEED_M_S && t > 0.3,
+                "{speed} at {t}"
+            )
+        }
+        other => panic!("expected a stall, got {other:?}"),
+    }
 }

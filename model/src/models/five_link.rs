@@ -154,8 +154,8 @@ impl FiveLink {
     /// A planner's walker: a swing in which the hip's forward speed drops below `speed` m/s
     /// from [`STALL_CHECK_FROM_S`] on is a fall ([`Fall::Stalled`]), and so is a contact within
     /// [`PLANNING_SHORT_STEP_M`] past the shortest step ([`Fall::ShortStep`]); `None` is the
-    /// physics. Not on in [`crate::AnyWalker::with_planning_margins`] yet: it made the
-    /// lockstep campaign cross more and the real-time one less (BENCHMARKS.md, stop 26).
+    /// physics. On in [`crate::AnyWalker::with_planning_margins`] (BENCHMARKS.md, stops 26
+    /// and 27).
     pub fn with_min_hip_speed(mut self, speed: Option<f64>) -> Self {
         self.min_hip_speed = speed;
         self

@@ -561,12 +561,13 @@ impl AnyWalker {
                     .with_min_hip_speed(on.then_some(cgw::PLANNING_MIN_HIP_SPEED_M_S))
                     .with_gap_clearance(on.then_some(cgw::PLANNING_GAP_CLEARANCE_M)),
             ),
-            // the 5-link's stall and short-step margins (`FiveLink::with_min_hip_speed`) are not
-            // on: in lockstep they took issue 11's campaign from 97 to 100 crossings, in real
-            // time from 94 to 91, the seeder's failing searches growing past the deadline
-            // (BENCHMARKS.md, stop 26)
+            // the 5-link's stall and short-step margins (`FiveLink::with_min_hip_speed`): in
+            // lockstep they took issue 11's campaign from 97 to 100 crossings; in real time
+            // from 94 to 91 until the seeder's searches got a time limit, then to 95
+            // (BENCHMARKS.md, stops 26 and 27)
             AnyWalker::FiveLink(w) => AnyWalker::FiveLink(
                 w.clone()
+                    .with_min_hip_speed(on.then_some(five_link::PLANNING_MIN_HIP_SPEED_M_S))
                     .with_gap_clearance(on.then_some(five_link::PLANNING_GAP_CLEARANCE_M)),
             ),
             other => other.clone(),
