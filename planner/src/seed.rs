@@ -99,6 +99,10 @@ pub struct SeedSettings {
     /// [`crate::mpc::MpcSettings::seed_time_limit`]).
     #[serde(skip)]
     pub deadline: Option<std::time::Instant>,
+    /// Threads that evaluate a new step's candidates (one rollout each, independent): the
+    /// machine's cores by default; 1 evaluates them on the caller's thread. The seed does not
+    /// depend on it.
+    pub threads: usize,
     /// Integrator settings of P.
     pub poincare: Settings,
 }
@@ -119,6 +123,7 @@ impl Default for SeedSettings {
             climb: true,
             max_rollouts: 2000,
             deadline: None,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             poincare: Settings::default(),
         }
     }
@@ -209,7 +214,9 @@ pub enum SeedError {
         step: usize,
         reason: String,
     },
-    #[error("no seed in the time given ({rollouts} evaluations of P; stuck at step {step}: {reason})")]
+    #[error(
+        "no seed in the time given ({rollouts} evaluations of P; stuck at step {step}: {reason})"
+    )]
     OutOfTime {
         rollouts: usize,
         step: usize,
@@ -534,7 +541,7 @@ struct Node {
     climb_from: Option<Vec<f64>>,
 }
 
-struct Search<'a, W: Walker> {
+struct Search<'a, W: Walker + Sync> {
     w: &'a W,
     s: &'a SeedSettings,
     u_nom: Vec<f64>,
@@ -543,7 +550,7 @@ struct Search<'a, W: Walker> {
     rollouts: usize,
 }
 
-impl<W: Walker> Search<'_, W> {
+impl<W: Walker + Sync> Search<'_, W> {
     fn roll(&mut self, x: &[f64], u: &[f64]) -> Result<Vec<f64>, ModelError> {
         self.rollouts += 1;
         step(self.w, &mut self.data, x, u, None, &self.s.poincare)?;
@@ -574,46 +581,44 @@ impl<W: Walker> Search<'_, W> {
     }
 
     /// One rollout of each control in `list` from x; the ones that land on acceptable ground
-    /// left of the curve of capture, best first, and why the last others were rejected.
+    /// left of the curve of capture, best first, and why the last others were rejected. With
+    /// [`SeedSettings::threads`] > 1 the rollouts run on that many threads, each with its own
+    /// [`StepData`]; the verdicts are taken in `list`'s order, as on one thread.
     fn evaluate(&mut self, x: &[f64], list: Vec<Vec<f64>>) -> (Vec<Candidate>, String) {
+        self.rollouts += list.len();
+        let (w, s, u_nom, e_nom) = (self.w, self.s, self.u_nom.as_slice(), self.e_nom);
+        let threads = s.threads.clamp(1, list.len().max(1));
+        let verdicts: Vec<Result<Candidate, String>> = if threads == 1 {
+            list.into_iter()
+                .map(|u| judge(w, s, u_nom, e_nom, &mut self.data, x, u))
+                .collect()
+        } else {
+            let chunk = list.len().div_ceil(threads);
+            std::thread::scope(|scope| {
+                let workers: Vec<_> = list
+                    .chunks(chunk)
+                    .map(|part| {
+                        scope.spawn(move || {
+                            let mut data = StepData::new(w);
+                            part.iter()
+                                .map(|u| judge(w, s, u_nom, e_nom, &mut data, x, u.clone()))
+                                .collect::<Vec<_>>()
+                        })
+                    })
+                    .collect();
+                workers
+                    .into_iter()
+                    .flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+                    .collect()
+            })
+        };
         let mut cands = Vec::new();
         let mut why = String::from("no candidate controls");
-        for u in list {
-            let x_next = match self.roll(x, &u) {
-                Ok(v) => v,
-                Err(e) => {
-                    why = format!("every candidate failed; the last: {e}");
-                    continue;
-                }
-            };
-            let f = x_next[0] + x_next[1];
-            if let Some(p) = foothold_problem(self.w.terrain(), f, self.s) {
-                why = p;
-                continue;
+        for v in verdicts {
+            match v {
+                Ok(c) => cands.push(c),
+                Err(e) => why = e,
             }
-            let (Ok(energy), Ok(margin)) = (
-                local_energy(self.w, &x_next),
-                capture_margin(self.w, &x_next, &self.u_nom),
-            ) else {
-                why = format!("the touchdown at {f:.3} m cannot be rebuilt");
-                continue;
-            };
-            if margin < self.s.capture_margin_j {
-                why = format!(
-                    "touchdown at {f:.3} m beyond the curve of capture (margin {margin:.3} J)"
-                );
-                continue;
-            }
-            let target = energy_target_from(self.w, Some(x_next[0]), f, self.e_nom, self.s);
-            let score =
-                (energy - target).abs() + self.s.control_weight * control_distance(&u, &self.u_nom);
-            cands.push(Candidate {
-                u,
-                x_next,
-                energy,
-                target,
-                score,
-            });
         }
         cands.sort_by(|a, b| a.score.total_cmp(&b.score));
         (cands, why)
@@ -697,6 +702,45 @@ impl<W: Walker> Search<'_, W> {
     }
 }
 
+/// One candidate control `u` of a new step from x: rolled out through P, kept if it lands on
+/// acceptable ground left of the curve of capture (scored against its energy target), else why
+/// not.
+fn judge<W: Walker>(
+    w: &W,
+    s: &SeedSettings,
+    u_nom: &[f64],
+    e_nom: f64,
+    data: &mut StepData,
+    x: &[f64],
+    u: Vec<f64>,
+) -> Result<Candidate, String> {
+    step(w, data, x, &u, None, &s.poincare)
+        .map_err(|e| format!("every candidate failed; the last: {e}"))?;
+    let x_next = data.x_next.clone();
+    let f = x_next[0] + x_next[1];
+    if let Some(p) = foothold_problem(w.terrain(), f, s) {
+        return Err(p);
+    }
+    let (Ok(energy), Ok(margin)) = (local_energy(w, &x_next), capture_margin(w, &x_next, u_nom))
+    else {
+        return Err(format!("the touchdown at {f:.3} m cannot be rebuilt"));
+    };
+    if margin < s.capture_margin_j {
+        return Err(format!(
+            "touchdown at {f:.3} m beyond the curve of capture (margin {margin:.3} J)"
+        ));
+    }
+    let target = energy_target_from(w, Some(x_next[0]), f, e_nom, s);
+    let score = (energy - target).abs() + s.control_weight * control_distance(&u, u_nom);
+    Ok(Candidate {
+        u,
+        x_next,
+        energy,
+        target,
+        score,
+    })
+}
+
 /// Stitch a seed (6.2, Fig 6.1, 6.6): execute `prefix` (the previous plan's remaining controls,
 /// may be empty) from `x0`, then choose controls for the remaining steps up to `n_steps` total by
 /// the energy method over `w.terrain()` (module docs). Every returned step rolls out through P
@@ -713,7 +757,7 @@ impl<W: Walker> Search<'_, W> {
 /// let seed = seed_horizon(&w, &gait.x, &[], 4, &s).unwrap();
 /// assert_eq!((seed.u.len(), seed.x.len(), seed.footholds.len()), (4, 5, 4));
 /// ```
-pub fn seed_horizon<W: Walker>(
+pub fn seed_horizon<W: Walker + Sync>(
     w: &W,
     x0: &[f64],
     prefix: &[Vec<f64>],

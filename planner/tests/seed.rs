@@ -246,6 +246,34 @@ fn a_search_past_its_deadline_gives_up_and_one_before_it_is_unchanged() {
 }
 
 #[test]
+fn the_seed_does_not_depend_on_the_threads_that_evaluate_its_candidates() {
+    for (kind, text) in [
+        (ModelKind::FiveLink, BOX),
+        (ModelKind::FiveLink, BOX_5CM),
+        (ModelKind::Cgw, GAP),
+    ] {
+        let (w, gait) = walker(kind, text);
+        let one = SeedSettings {
+            threads: 1,
+            ..SeedSettings::for_gait(&w, &gait)
+        };
+        let seeds: Vec<_> = [1, 2, 3]
+            .into_iter()
+            .map(|threads| {
+                let s = SeedSettings {
+                    threads,
+                    ..one.clone()
+                };
+                seed_horizon(&w, &gait.x, &[], 6, &s)
+            })
+            .collect();
+        assert!(seeds[0].is_ok(), "{kind:?}: {:?}", seeds[0]);
+        assert_eq!(seeds[0], seeds[1], "{kind:?}");
+        assert_eq!(seeds[0], seeds[2], "{kind:?}");
+    }
+}
+
+#[test]
 fn slq_from_the_seed_does_not_raise_the_cost() {
     for (kind, text, n) in [(ModelKind::Cgw, BOX_5CM, 8), (ModelKind::FiveLink, BOX, 6)] {
         let (w, gait) = walker(kind, text);
