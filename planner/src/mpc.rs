@@ -13,8 +13,9 @@
 //! from n on and its remaining steps seed this one, over ground perceived the same): SLQ then
 //! reuses that plan's A_n, B_n for the steps that start within [`MpcSettings::reuse_tol`] of
 //! where they were computed ([`slq::solve_seeded`]), and linearizes only the others (at least
-//! the new last step). With a deadline and [`MpcSettings::budget_seeder`], the energy-method
-//! seeder gets an evaluation budget from the time left.
+//! the new last step). With a deadline the energy-method seeder gives up at
+//! [`MpcSettings::seed_time_limit`] deadlines after the start; with [`MpcSettings::budget_seeder`]
+//! it also gets an evaluation budget from the time left.
 //!
 //! No I/O: the planner node feeds it messages and publishes what it returns.
 

@@ -39,7 +39,9 @@
 //!
 //! Candidates are tried best first; when none of a step's candidates survives, the seeder backs
 //! up one new step and takes that step's next candidate (a depth-first search over the new
-//! steps), within [`SeedSettings::max_rollouts`] evaluations of P. The prefix is never changed.
+//! steps), within [`SeedSettings::max_rollouts`] evaluations of P and, in real time, by
+//! [`SeedSettings::deadline`]. The prefix is never changed. A step's candidates are rolled out
+//! on [`SeedSettings::threads`] threads; the search over them is sequential.
 //!
 //! **Climbing** (the 5-link, [`SeedSettings::climb`]). A rise needs M g h more than the walker
 //! can carry at its gait's speed: on a 4-5 cm box the step onto it lands, and the walker falls
