@@ -8,6 +8,9 @@
 //!    controls for the steps beyond it (the gait's, or the energy method's when it finds them);
 //! 3. SLQ over N steps from x_{n+1}, within a deadline: past it the best iterate is returned;
 //!    a seed that SLQ cannot improve is returned as it is. Something is always returned.
+//! 4. for the CGW, the first step's feedback gains K_0 at touchdowns a few millimetres and
+//!    hundredths of a rad/s off x*_{n+1} ([`first_step_gain_check`]): gains that make the
+//!    walker fall there, where smaller ones do not, are scaled down before the plan is sent.
 //!
 //! The replan is warm when the previous plan still applies (it was made for the touchdowns
 //! from n on and its remaining steps seed this one, over ground perceived the same): SLQ then
@@ -63,6 +66,11 @@ pub struct MpcSettings {
     /// 5-link before a box, 2000 evaluations of P (about 3 s), left the robot 4-7 touchdowns
     /// behind its planner (BENCHMARKS.md, stop 27). Lockstep plans have no deadline.
     pub seed_time_limit: Option<f64>,
+    /// Check the new plan's first step's feedback gains at touchdowns perturbed from the
+    /// predicted one by [`gain_check_deltas`] (for the models that have them): where the
+    /// feedback law falls in the physics and smaller gains fall less, K_0 is scaled down
+    /// ([`first_step_gain_check`]).
+    pub gain_check: bool,
 }
 
 /// How far the ground may differ between the previous plan's terrain and the one seen now, m,
@@ -91,6 +99,7 @@ impl Default for MpcSettings {
             reuse_tol: None,
             budget_seeder: false,
             seed_time_limit: Some(4.0),
+            gain_check: true,
         }
     }
 }
@@ -149,6 +158,8 @@ pub struct ReplanTiming {
     pub prediction_error: Option<f64>,
     /// Leading steps over ground perceived as the previous plan saw it (those may reuse).
     pub same_ground_steps: usize,
+    /// The first step's feedback-gain check ([`first_step_gain_check`]), when it ran.
+    pub gain_check: Option<GainCheck>,
 }
 
 impl Replan {
@@ -467,6 +478,44 @@ impl Mpc {
                 timing,
             });
         }
+        // 4. the first step's feedback gains, checked at touchdowns off the prediction
+        if let Some(deltas) =
+            gain_check_deltas(self.walker.kind()).filter(|_| self.settings.gain_check)
+        {
+            let check = match (plan.x.first(), plan.u.first(), plan.k_fb.first()) {
+                (Some(x0), Some(u0), Some(k0)) => {
+                    // K row-major, as the plan message carries it
+                    let k: Vec<f64> = (0..k0.nrows())
+                        .flat_map(|r| (0..k0.ncols()).map(move |c| k0[(r, c)]))
+                        .collect();
+                    Some(first_step_gain_check(
+                        &physical,
+                        &mut self.data,
+                        x0.as_slice(),
+                        u0.as_slice(),
+                        &k,
+                        &self.bounds,
+                        deltas,
+                    ))
+                }
+                _ => None,
+            };
+            if let Some(check) = check.as_ref().filter(|c| c.scale < 1.0) {
+                if let Some(k) = plan.k_fb.first_mut() {
+                    *k *= check.scale;
+                }
+                warnings.push(format!(
+                    "the first step's feedback gains scaled by {}: at full gain the walker fell \
+                     from {} of {} touchdowns off the prediction ({}), at this scale from {}",
+                    check.scale,
+                    check.falls_at_full_gain,
+                    check.trials,
+                    check.first_fall.as_deref().unwrap_or("-"),
+                    check.falls
+                ));
+            }
+            timing.gain_check = check;
+        }
         self.last = Some((first, plan.clone()));
         self.last_terrain = Some(planned_on);
         Ok(Replan {
@@ -524,6 +573,117 @@ pub fn physically_walking_steps<W: Walker>(
         walked += 1;
     }
     (walked, None)
+}
+
+/// How far, per section coordinate, the touchdowns at which [`first_step_gain_check`] tries a
+/// plan's first feedback gains lie from the predicted one (each coordinate alone, both signs);
+/// `None`: the model's gains are not checked.
+///
+/// CGW: 5 mm on the stance foot and the step, 0.03 and 0.05 rad/s on the rates, about the p90
+/// of the measured touchdown's distance from its prediction in real time (0.05, max over the
+/// coordinates). Its SLQ gains run to hundreds on near-passive steps: on generated course 66 in
+/// real time a touchdown 4.7 mm short and 0.049 rad/s fast of the prediction turned the planned
+/// front-toe impulse of 0.55 N s into 0 and the rear one from 6.3 into 7.2 N s, and the walker
+/// fell back 1.07 s later, where the plan's own controls walk (`planner/tests/gain_check.rs`).
+/// 5-link: not checked (its 20 perturbations would cost about 14 ms of a replan that is short
+/// of time already, and no 5-link fall of this kind has been seen).
+pub fn gain_check_deltas(kind: ModelKind) -> Option<&'static [f64]> {
+    match kind {
+        ModelKind::Cgw => Some(&[0.005, 0.005, 0.03, 0.05]),
+        ModelKind::FiveLink | ModelKind::Nip => None,
+    }
+}
+
+/// The scales of K_0 that [`first_step_gain_check`] tries, largest first (0: the plan's own
+/// controls at any touchdown).
+pub const GAIN_SCALES: [f64; 4] = [1.0, 0.5, 0.25, 0.0];
+
+/// What [`first_step_gain_check`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GainCheck {
+    /// The scale chosen for K_0.
+    pub scale: f64,
+    /// Perturbed touchdowns from which the walker fell at the chosen scale, and at full gain.
+    pub falls: usize,
+    pub falls_at_full_gain: usize,
+    /// Perturbed touchdowns tried per scale.
+    pub trials: usize,
+    /// Why the first fall at full gain fell.
+    pub first_fall: Option<String>,
+}
+
+/// The scale of the plan's first feedback gains K_0 (of [`GAIN_SCALES`]) at which the walker
+/// `w` falls from the fewest touchdowns x*_0 ± δ_i e_i, each step executed as the controller
+/// executes it ([`feedback_law`] with the default trust region and `bounds`): the largest scale
+/// with no fall, else the one with the fewest (the larger on a tie). Costs 2 n_x evaluations
+/// of P when the full gains fall nowhere.
+///
+/// The gains are those of the plan's linearization; near a fall the map is far from linear and
+/// the correction they ask for can be what makes the walker fall. The check asks the model
+/// at the errors a touchdown actually has.
+///
+/// `x0`, `u0` and `k0` are x*_0, u*_0 and K_0 (row-major, n_u × n_x, as the plan message
+/// carries it).
+pub fn first_step_gain_check<W: Walker>(
+    w: &W,
+    data: &mut StepData,
+    x0: &[f64],
+    u0: &[f64],
+    k0: &[f64],
+    bounds: &Bounds,
+    deltas: &[f64],
+) -> GainCheck {
+    let nx = x0.len().min(deltas.len());
+    let (mut k, mut x, mut u) = (Vec::new(), x0.to_vec(), vec![0.0; u0.len()]);
+    let mut best: Option<GainCheck> = None;
+    let mut first_fall = None;
+    let mut falls_at_full_gain = 0;
+    for (si, &scale) in GAIN_SCALES.iter().enumerate() {
+        k.clear();
+        k.extend(k0.iter().map(|v| scale * v));
+        let mut falls = 0;
+        for i in 0..nx {
+            for sign in [-1.0, 1.0] {
+                x.copy_from_slice(x0);
+                x[i] += sign * deltas[i];
+                feedback_law(
+                    u0,
+                    &k,
+                    &x,
+                    x0,
+                    bounds.lower.as_slice(),
+                    bounds.upper.as_slice(),
+                    FEEDBACK_LIMIT_FRACTION,
+                    &mut u,
+                );
+                if let Err(e) = step(w, data, &x, &u, None, &Settings::default()) {
+                    falls += 1;
+                    if si == 0 && first_fall.is_none() {
+                        first_fall = Some(format!("x{i} {:+}: {e}", sign * deltas[i]));
+                    }
+                }
+            }
+        }
+        if si == 0 {
+            falls_at_full_gain = falls;
+        }
+        if best.as_ref().is_none_or(|b| falls < b.falls) {
+            best = Some(GainCheck {
+                scale,
+                falls,
+                falls_at_full_gain,
+                trials: 2 * nx,
+                first_fall: None,
+            });
+        }
+        if falls == 0 {
+            break;
+        }
+    }
+    let mut best = best.expect("GAIN_SCALES is not empty");
+    best.falls_at_full_gain = falls_at_full_gain;
+    best.first_fall = first_fall;
+    best
 }
 
 /// The seeder's budget of evaluations of P with a `deadline`: its share of the time left, at

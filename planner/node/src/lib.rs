@@ -48,6 +48,10 @@ pub struct PlannerConfig {
     /// (4 at the default deadline: two nominal step periods); `null`: it searches up to its
     /// evaluation budget however long that takes.
     pub seed_time_limit: Option<f64>,
+    /// Check the first step's feedback gains at touchdowns off the prediction and scale them
+    /// down where they make the walker fall (`footfall_planner::mpc::first_step_gain_check`;
+    /// the CGW's; the 5-link's are not checked).
+    pub gain_check: bool,
     /// Warm starts reuse the previous plan's Jacobians of steps that start within this of where
     /// they were computed (section coordinates; controls relative; 0: only at the very point);
     /// `null`: the model's default (`footfall_planner::mpc::default_reuse_tol`).
@@ -68,6 +72,7 @@ impl Default for PlannerConfig {
             gap_margin_m: 0.05,
             deadline_fraction: 0.5,
             seed_time_limit: MpcSettings::default().seed_time_limit,
+            gain_check: MpcSettings::default().gain_check,
             reuse_tol: None,
             clock: Clock::Lockstep,
             map_wait_s: 10.0,
@@ -153,6 +158,7 @@ impl PlannerNode {
                 reuse_tol: cfg.reuse_tol,
                 budget_seeder: false,
                 seed_time_limit: cfg.seed_time_limit,
+                gain_check: cfg.gain_check,
             },
         );
         Ok(PlannerNode {
@@ -342,6 +348,8 @@ pub fn run(cfg: &PlannerConfig, stop: &AtomicBool) -> Result<(), NodeError> {
                         reused = t.reused_linearizations,
                         same_ground = t.same_ground_steps,
                         prediction_error = t.prediction_error.unwrap_or(f64::NAN),
+                        gain_scale = t.gain_check.as_ref().map_or(f64::NAN, |g| g.scale),
+                        gain_falls = t.gain_check.as_ref().map_or(0, |g| g.falls_at_full_gain),
                         "replan timing"
                     );
                 }
