@@ -484,10 +484,7 @@ impl Mpc {
         {
             let check = match (plan.x.first(), plan.u.first(), plan.k_fb.first()) {
                 (Some(x0), Some(u0), Some(k0)) => {
-                    // K row-major, as the plan message carries it
-                    let k: Vec<f64> = (0..k0.nrows())
-                        .flat_map(|r| (0..k0.ncols()).map(move |c| k0[(r, c)]))
-                        .collect();
+                    let k: Vec<f64> = row_major(k0).collect();
                     Some(first_step_gain_check(
                         &physical,
                         &mut self.data,
@@ -552,10 +549,8 @@ pub fn physically_walking_steps<W: Walker>(
     let mut k = Vec::new();
     let mut walked = 0;
     for i in skip..prev.u.len().min(prev.k_fb.len()).min(prev.x.len()) {
-        // K row-major, as the plan message carries it
-        let kf = &prev.k_fb[i];
         k.clear();
-        k.extend((0..kf.nrows()).flat_map(|r| (0..kf.ncols()).map(move |c| kf[(r, c)])));
+        k.extend(row_major(&prev.k_fb[i]));
         feedback_law(
             prev.u[i].as_slice(),
             &k,
@@ -684,6 +679,11 @@ pub fn first_step_gain_check<W: Walker>(
     best.falls_at_full_gain = falls_at_full_gain;
     best.first_fall = first_fall;
     best
+}
+
+/// The entries of `k` row by row: K as the plan message and the feedback law carry it.
+fn row_major(k: &nalgebra::DMatrix<f64>) -> impl Iterator<Item = f64> + '_ {
+    (0..k.nrows()).flat_map(move |r| (0..k.ncols()).map(move |c| k[(r, c)]))
 }
 
 /// The seeder's budget of evaluations of P with a `deadline`: its share of the time left, at
