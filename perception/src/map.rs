@@ -23,7 +23,10 @@
 //!   it holds) is compared with the lowest ground within three cells. A cell whose measured
 //!   height lies more than [`MapConfig::gap_depth_m`] below its neighbours (a ray that fell
 //!   into a gap and hit its far wall), or whose rays passed that far below one side's ground,
-//!   is a gap too, and unseen cells that join a gap to its lips belong to it.
+//!   is a gap too, and unseen cells that join a gap to its lips belong to it. From further away
+//!   the rays that fall into a narrow gap hit its far wall only millimetres below the lips: a
+//!   cell whose height lies [`MapConfig::dip_gap_depth_m`] (3 mm) and [`DIP_SIGMAS`] standard
+//!   deviations below the lowest ground right next to it on both sides is a gap as well.
 //!
 //! The map grid is anchored once (cell k spans `[anchor + k dx, anchor + (k + 1) dx)`) and grows
 //! in either direction as the sensor sees new ground, up to [`MapConfig::max_cells`] (the cells
@@ -52,6 +55,14 @@ pub const FREE_PATH_TRIM_SIGMAS: f64 = 4.0;
 fn default_free_gap_depth_m() -> f64 {
     MapConfig::default().free_gap_depth_m
 }
+
+fn default_dip_gap_depth_m() -> f64 {
+    MapConfig::default().dip_gap_depth_m
+}
+
+/// A cell's dip below its neighbours' ground ([`MapConfig::dip_gap_depth_m`]) must also be this
+/// many standard deviations of the difference of the two height estimates.
+pub const DIP_SIGMAS: f64 = 3.0;
 
 /// Most cells [`ElevationMap::from_cells`] accepts whatever the configuration says.
 pub const MAX_CELLS: usize = 10_000_000;
@@ -105,6 +116,14 @@ pub struct MapConfig {
     /// rays reach only a few centimetres before they meet its far wall, is still seen.
     #[serde(default = "default_free_gap_depth_m")]
     pub free_gap_depth_m: f64,
+    /// How far a cell's measured height must lie below the lowest ground of the cells right
+    /// next to it on both sides for a gap, m (default 0.003), and by at least
+    /// [`DIP_SIGMAS`] standard deviations of the difference. Rays that fall into a narrow gap
+    /// from afar hit its far wall a few millimetres below the lips: a cell lower than the
+    /// ground on both sides, which solid ground (flat, ramps, steps, boxes) never is. It maps a
+    /// 3 cm gap from about 1.3 m away, where the free rays need 0.8 m.
+    #[serde(default = "default_dip_gap_depth_m")]
+    pub dip_gap_depth_m: f64,
     /// Half-width of the neighbourhood whose highest ground is a cell's neighbouring level on
     /// each side, m (default 0.2).
     pub neighbour_window_m: f64,
@@ -135,6 +154,7 @@ impl Default for MapConfig {
             multi_height_noise_m2: 1e-6,
             gap_depth_m: 0.05,
             free_gap_depth_m: 0.01,
+            dip_gap_depth_m: 0.003,
             neighbour_window_m: 0.2,
             step_threshold_m: 0.01,
             simplify_tol_m: 0.003,
@@ -169,6 +189,7 @@ impl MapConfig {
         );
         fix(&mut self.gap_depth_m, d.gap_depth_m, true);
         fix(&mut self.free_gap_depth_m, d.free_gap_depth_m, true);
+        fix(&mut self.dip_gap_depth_m, d.dip_gap_depth_m, true);
         fix(&mut self.neighbour_window_m, d.neighbour_window_m, true);
         fix(&mut self.step_threshold_m, d.step_threshold_m, true);
         fix(&mut self.simplify_tol_m, d.simplify_tol_m, false);

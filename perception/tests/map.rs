@@ -544,9 +544,11 @@ fn narrow_gaps_are_mapped_from_most_of_a_metre_away() {
                     && gaps[0][1] <= g0 + w + 1.01 * dx,
                 "{w} m gap at {g0}, seed {seed}: {gaps:?}"
             );
-            // with the measured heights' 5 cm for free rays too, the gap is not there
+            // with the measured heights' 5 cm for free rays too (and no dip), the gap is not
+            // there
             let old = MapConfig {
                 free_gap_depth_m: 0.05,
+                dip_gap_depth_m: 1.0,
                 ..MapConfig::default()
             };
             let map = dense_walk(&truth, 1.2, seed, old, |_, _| {});
@@ -586,6 +588,49 @@ fn noisy_scans_of_solid_ground_map_no_gap() {
                     map.gaps()
                 )
             });
+        }
+    }
+}
+
+/// From further than the free rays reach, the rays that fall into a narrow gap meet its far
+/// wall millimetres below the lips: the cell is lower than the ground on both sides (issue 11:
+/// CGW courses 44, 22, 93 of the 100-course campaign saw 3-5 cm gaps 1.1-1.3 m ahead, after
+/// the foothold next to them was committed). With the dip, every gap is mapped from more than
+/// 3 m away, where the camera's 3.5 m range first shows it; with the free rays alone, later.
+#[test]
+fn narrow_gaps_are_mapped_as_they_come_into_view() {
+    for w in [0.03, 0.035, 0.04, 0.05] {
+        let g0 = 3.0;
+        let truth = Terrain::new(
+            "narrow gap",
+            vec![[-2.0, 0.0], [10.0, 0.0]],
+            vec![[g0, g0 + w]],
+            0.0,
+        )
+        .unwrap();
+        for seed in 1..=3 {
+            let first_seen = |cfg: MapConfig| {
+                let mut first = None;
+                dense_walk(&truth, 2.5, seed, cfg, |m, x| {
+                    if first.is_none() && !m.gaps().is_empty() {
+                        first = Some((g0 - x, m.gaps()));
+                    }
+                });
+                first
+            };
+            let (ahead, gaps) = first_seen(MapConfig::default()).expect("the gap is mapped");
+            assert!(ahead > 3.0, "{w} m gap, seed {seed}: seen {ahead} m ahead");
+            assert_eq!(gaps.len(), 1, "{w} m gap, seed {seed}: {gaps:?}");
+            assert!(
+                gaps[0][0] >= g0 - 0.0201 && gaps[0][1] <= g0 + w + 0.0201,
+                "{w} m gap, seed {seed}: {gaps:?}"
+            );
+            let no_dip = MapConfig {
+                dip_gap_depth_m: 1.0,
+                ..MapConfig::default()
+            };
+            let later = first_seen(no_dip).map_or(0.0, |(a, _)| a);
+            assert!(later < ahead, "{w} m gap, seed {seed}: {later} vs {ahead}");
         }
     }
 }

@@ -46,8 +46,9 @@ impl ElevationMap {
 
     /// Cells lying below the neighbouring ground on both sides, the ground being the `usable`
     /// cells: by more than `gap_depth_m` by their height (when known, else by their ceiling), or
-    /// by more than `free_gap_depth_m` by their ceiling (a free ray passed there), where ground
-    /// was seen on both sides.
+    /// by more than `free_gap_depth_m` by their ceiling (a free ray passed there), or by more
+    /// than `dip_gap_depth_m` (and [`DIP_SIGMAS`]) by their height below the lowest ground right
+    /// next to them, where ground was seen on both sides.
     fn gap_pass(&self, usable: &[bool]) -> Vec<bool> {
         let n = usable.len();
         let w = ((self.cfg.neighbour_window_m / self.cfg.cell_m).ceil() as usize).max(1);
@@ -80,6 +81,14 @@ impl ElevationMap {
             }
         }
         let (d, free_d) = (self.cfg.gap_depth_m, self.cfg.free_gap_depth_m);
+        let dip = self.cfg.dip_gap_depth_m;
+        // the usable cell of least height among `range`
+        let lowest = |range: &mut dyn Iterator<Item = usize>| {
+            range
+                .filter(|&j| usable[j])
+                .min_by(|&a, &b| self.mean[a].total_cmp(&self.mean[b]))
+        };
+        let near = FREE_NEIGHBOUR_CELLS;
         (0..n)
             .map(|i| {
                 // A ray that passed well below a cell's measured height without a return there
@@ -102,29 +111,36 @@ impl ElevationMap {
                 if probe < reference - d {
                     return true;
                 }
+                if !both {
+                    return false;
+                }
+                // A measured height below the lowest ground right next to it on both sides:
+                // rays that fell into a narrow gap and met its far wall.
+                let sides = (
+                    lowest(&mut (i.saturating_sub(near)..i)),
+                    lowest(&mut (i + 1..(i + 1 + near).min(n))),
+                );
+                if let (true, (Some(a), Some(b))) = (self.mean[i].is_finite(), sides) {
+                    let j = if self.mean[a] <= self.mean[b] { a } else { b };
+                    let depth = self.mean[j] - self.mean[i];
+                    let var = self.var[i] + self.var[j];
+                    if depth > dip && depth * depth > DIP_SIGMAS * DIP_SIGMAS * var {
+                        return true;
+                    }
+                }
                 // The free rays' smaller depth needs ground seen on both sides: at the far end
                 // of what is seen, rays pass below the last ground over a step down's shadow.
                 // A cell with a measured height (noisy spill-over from a gap's far wall, or the
                 // top of a face the cell holds) is measured against the lowest ground right
                 // next to it: spill-over raises the highest.
-                if !both || self.ceiling[i] == f64::INFINITY {
+                if self.ceiling[i] == f64::INFINITY {
                     return false;
                 }
                 let reference = if self.mean[i].is_nan() {
                     reference
                 } else {
-                    let lowest = |range: &mut dyn Iterator<Item = usize>| {
-                        range
-                            .filter(|&j| usable[j])
-                            .map(|j| self.mean[j])
-                            .reduce(f64::min)
-                    };
-                    let near = FREE_NEIGHBOUR_CELLS;
-                    match (
-                        lowest(&mut (i.saturating_sub(near)..i)),
-                        lowest(&mut (i + 1..(i + 1 + near).min(n))),
-                    ) {
-                        (Some(a), Some(b)) => a.min(b),
+                    match sides {
+                        (Some(a), Some(b)) => self.mean[a].min(self.mean[b]),
                         _ => return false,
                     }
                 };
