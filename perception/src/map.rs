@@ -26,7 +26,7 @@
 //!   is a gap too, and unseen cells that join a gap to its lips belong to it. From further away
 //!   the rays that fall into a narrow gap hit its far wall only millimetres below the lips: a
 //!   cell whose height lies [`MapConfig::dip_gap_depth_m`] (3 mm) and [`DIP_SIGMAS`] standard
-//!   deviations below the lowest ground right next to it on both sides is a gap as well.
+//!   deviations below the ground on both sides (each side's median) is a gap as well.
 //!
 //! The map grid is anchored once (cell k spans `[anchor + k dx, anchor + (k + 1) dx)`) and grows
 //! in either direction as the sensor sees new ground, up to [`MapConfig::max_cells`] (the cells
@@ -116,8 +116,9 @@ pub struct MapConfig {
     /// rays reach only a few centimetres before they meet its far wall, is still seen.
     #[serde(default = "default_free_gap_depth_m")]
     pub free_gap_depth_m: f64,
-    /// How far a cell's measured height must lie below the lowest ground of the cells right
-    /// next to it on both sides for a gap, m (default 0.003), and by at least
+    /// How far a cell's measured height must lie below the ground on both sides (the median
+    /// height of each side's [`MapConfig::neighbour_window_m`]) for a gap, m (default 0.003),
+    /// and by at least
     /// [`DIP_SIGMAS`] standard deviations of the difference. Rays that fall into a narrow gap
     /// from afar hit its far wall a few millimetres below the lips: a cell lower than the
     /// ground on both sides, which solid ground (flat, ramps, steps, boxes) never is. It maps a
@@ -222,6 +223,13 @@ pub struct ElevationMap {
     out_h: Vec<f64>,
     out_var: Vec<f64>,
     extent: Option<(f64, f64)>,
+    /// Cells (by k) that were gaps: they stay gaps until their height is seen back within half
+    /// the dip depth ([`MapConfig::dip_gap_depth_m`]) of the ground on both sides, with
+    /// [`DIP_SIGMAS`] of its own deviation within half of it too (a hysteresis: a narrow gap's
+    /// dip hovers about the threshold as the scans come in, a hit on its far wall's top edge
+    /// replaces a cell's height, and at the far end of what is seen one side's ground and the
+    /// free rays come and go).
+    held_gaps: std::collections::BTreeSet<i64>,
 }
 
 /// One usable ray of a scan, in the world frame.
@@ -249,6 +257,7 @@ impl ElevationMap {
             out_h: Vec::new(),
             out_var: Vec::new(),
             extent: None,
+            held_gaps: Default::default(),
         }
     }
 

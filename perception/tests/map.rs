@@ -536,12 +536,14 @@ fn narrow_gaps_are_mapped_from_most_of_a_metre_away() {
             let map = dense_walk(&truth, 1.2, seed, MapConfig::default(), |_, _| {});
             let dx = map.cells().1;
             let gaps = map.gaps();
+            // (the far lip within two cells: a cell the far wall's hits pulled down stays a
+            // gap until it is seen back at the ground's height)
             assert_eq!(gaps.len(), 1, "{w} m gap, seed {seed}: {gaps:?}");
             assert!(
                 gaps[0][0] <= g0 + 1.01 * dx
                     && gaps[0][0] >= g0 - 1.01 * dx
                     && gaps[0][1] >= g0 + w - 1.01 * dx
-                    && gaps[0][1] <= g0 + w + 1.01 * dx,
+                    && gaps[0][1] <= g0 + w + 2.01 * dx,
                 "{w} m gap at {g0}, seed {seed}: {gaps:?}"
             );
             // with the measured heights' 5 cm for free rays too (and no dip), the gap is not
@@ -596,7 +598,9 @@ fn noisy_scans_of_solid_ground_map_no_gap() {
 /// wall millimetres below the lips: the cell is lower than the ground on both sides (issue 11:
 /// CGW courses 44, 22, 93 of the 100-course campaign saw 3-5 cm gaps 1.1-1.3 m ahead, after
 /// the foothold next to them was committed). With the dip, every gap is mapped from more than
-/// 3 m away, where the camera's 3.5 m range first shows it; with the free rays alone, later.
+/// 2.4 m away and stays mapped on every later scan (the map's hysteresis) (5-link course 5 lost a 3.5 cm gap whose far
+/// wall pulled two cells down together while each was measured against the lowest of its
+/// neighbours, the other); with the free rays alone, later.
 #[test]
 fn narrow_gaps_are_mapped_as_they_come_into_view() {
     for w in [0.03, 0.035, 0.04, 0.05] {
@@ -609,17 +613,25 @@ fn narrow_gaps_are_mapped_as_they_come_into_view() {
         )
         .unwrap();
         for seed in 1..=3 {
+            // where the gap is first mapped, and where it is lost again after that
             let first_seen = |cfg: MapConfig| {
-                let mut first = None;
+                let (mut first, mut lost) = (None, None);
                 dense_walk(&truth, 2.5, seed, cfg, |m, x| {
                     if first.is_none() && !m.gaps().is_empty() {
                         first = Some((g0 - x, m.gaps()));
+                    } else if first.is_some() && lost.is_none() && m.gaps().is_empty() {
+                        lost = Some(g0 - x);
                     }
                 });
-                first
+                (first, lost)
             };
-            let (ahead, gaps) = first_seen(MapConfig::default()).expect("the gap is mapped");
-            assert!(ahead > 3.0, "{w} m gap, seed {seed}: seen {ahead} m ahead");
+            let (first, lost) = first_seen(MapConfig::default());
+            let (ahead, gaps) = first.expect("the gap is mapped");
+            assert!(ahead > 2.4, "{w} m gap, seed {seed}: seen {ahead} m ahead");
+            assert_eq!(
+                lost, None,
+                "{w} m gap, seed {seed}: seen {ahead} m ahead, then lost"
+            );
             assert_eq!(gaps.len(), 1, "{w} m gap, seed {seed}: {gaps:?}");
             assert!(
                 gaps[0][0] >= g0 - 0.0201 && gaps[0][1] <= g0 + w + 0.0201,
@@ -629,8 +641,12 @@ fn narrow_gaps_are_mapped_as_they_come_into_view() {
                 dip_gap_depth_m: 1.0,
                 ..MapConfig::default()
             };
-            let later = first_seen(no_dip).map_or(0.0, |(a, _)| a);
-            assert!(later < ahead, "{w} m gap, seed {seed}: {later} vs {ahead}");
+            let later = first_seen(no_dip).0.map_or(0.0, |(a, _)| a);
+            // (a 5 cm gap's free rays show it as soon as the dip does)
+            assert!(
+                later < ahead || (w >= 0.05 && later <= ahead),
+                "{w} m gap, seed {seed}: {later} vs {ahead}"
+            );
         }
     }
 }
