@@ -374,7 +374,10 @@ impl Mpc {
             .unwrap_or_else(|| default_reuse_tol(self.walker.kind()));
         debug_assert!(seed.iter().all(|u| u.len() == nu));
         let solving = Instant::now();
-        let mut plan = slq::solve_seeded(
+        // a model error in the solve (e.g. a grazing touchdown where a linearization needs the
+        // impact time's gradient) is a plan that does not walk: the previous plan is kept as
+        // far as it walks, as for any other, rather than a stop from the error
+        let mut plan = match slq::solve_seeded(
             &mut problem.model,
             &problem.cost,
             &problem.x0,
@@ -382,7 +385,11 @@ impl Mpc {
             &problem.options,
             &[],
             warm,
-        )?;
+        ) {
+            Ok(plan) => plan,
+            Err(PlanError::Model(e)) => failed_solve(&problem.x0, &e),
+            Err(e) => return Err(e),
+        };
         timing.solve_s = solving.elapsed().as_secs_f64();
         if warm.is_some() {
             if let Some(l) = plan.log.first() {
@@ -523,6 +530,27 @@ impl Mpc {
             continued_reason: None,
             timing,
         })
+    }
+}
+
+/// The plan of a solve that ended in a model error: no steps, x*_0 only, infeasible with the
+/// error as its reason.
+fn failed_solve(x0: &DVector<f64>, e: &footfall_model::ModelError) -> SlqSolution {
+    SlqSolution {
+        x: vec![x0.clone()],
+        u: Vec::new(),
+        k_fb: Vec::new(),
+        footholds: Vec::new(),
+        energy: Vec::new(),
+        step_period: Vec::new(),
+        cost: f64::NAN,
+        status: Status::Infeasible(format!("the solve failed: {e}")),
+        log: Vec::new(),
+        solve_time_s: 0.0,
+        constraint_violation: 0.0,
+        a: Vec::new(),
+        b: Vec::new(),
+        linearized_at: Vec::new(),
     }
 }
 
