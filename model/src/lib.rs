@@ -82,6 +82,10 @@ pub enum Fall {
     /// ahead of the stance foot than the shortest step that counts: a touchdown that a
     /// millimetre turns into none. Only a walker with planning margins reports it.
     ShortStep { x: f64, step: f64 },
+    /// The swing foot met the ground (or went under it) within a planning margin of a vertical
+    /// face (a step's edge), where a centimetre of the map decides on which side it lands. Only
+    /// a walker with planning margins reports it.
+    AtFace { x: f64, face: f64 },
 }
 
 impl std::fmt::Display for Fall {
@@ -105,6 +109,11 @@ impl std::fmt::Display for Fall {
                 f,
                 "the swing foot met the ground at x = {x:.3} m, {step:.3} m ahead of the stance \
                  foot: within the planning margin of the shortest step"
+            ),
+            Fall::AtFace { x, face } => write!(
+                f,
+                "the swing foot met the ground at x = {x:.3} m, within the planning margin of \
+                 the vertical face at {face:.3} m"
             ),
             Fall::Grazing { x, descent } => write!(
                 f,

@@ -236,6 +236,17 @@ impl Terrain {
         out
     }
 
+    /// The vertical face (a repeated x of the profile with two heights) nearest to `x` within
+    /// `margin`, if any.
+    pub fn face_within(&self, x: f64, margin: f64) -> Option<f64> {
+        self.profile
+            .windows(2)
+            .filter(|w| w[0][0] == w[1][0] && w[0][1] != w[1][1])
+            .map(|w| w[0][0])
+            .filter(|f| (x - f).abs() <= margin)
+            .min_by(|a, b| (x - a).abs().total_cmp(&(x - b).abs()))
+    }
+
     /// Profile height at x without the slope term (see [`Terrain::height`]).
     fn profile_height(&self, x: f64) -> f64 {
         let p = &self.profile;

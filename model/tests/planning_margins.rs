@@ -473,3 +473,51 @@ fn a_recorded_five_link_step_that_caught_a_box_corner_is_a_stall() {
         other => panic!("expected a stall, got {other:?}"),
     }
 }
+
+/// A CGW touchdown within the face margin of a step down's edge is a fall for the planner's
+/// walker (the map places an edge to within a cell; real-time course 1 of stop 29 fell after a
+/// touchdown planned at the mapped edge came down on the lower level) and a touchdown for the
+/// physics; the same step with the edge a margin away walks for both.
+#[test]
+fn a_touchdown_at_a_step_edge_is_a_fall_for_the_planner() {
+    use footfall_model::models::cgw::PLANNING_FACE_MARGIN_M;
+    let (w, x, u) = flat_cgw();
+    let s = Settings::default();
+    let mut data = StepData::new(&w);
+    step(&w, &mut data, &x, &u, None, &s).unwrap();
+    let foothold = data.x_next[0] + data.x_next[1];
+    let stepped = |edge: f64| {
+        Terrain::new(
+            "a step down",
+            vec![[-2.0, 0.0], [edge, 0.0], [edge, -0.02], [20.0, -0.02]],
+            vec![],
+            0.0,
+        )
+        .unwrap()
+    };
+    for (edge, at_face) in [
+        (foothold + 0.01, true),
+        (foothold - 0.01, true),
+        (foothold + 0.6 * PLANNING_FACE_MARGIN_M, true),
+        (foothold + 0.05, false),
+        (foothold - 0.06, false),
+    ] {
+        let t = stepped(edge);
+        let physics = w.on(t.clone());
+        let planner = physics.with_planning_margins(true);
+        let mut d = StepData::new(&physics);
+        assert!(
+            step(&physics, &mut d, &x, &u, None, &s).is_ok(),
+            "edge {edge}"
+        );
+        let r = step(&planner, &mut d, &x, &u, None, &s);
+        match r {
+            Err(ModelError::Fell(Fall::AtFace { face, .. })) => {
+                assert!(at_face, "edge {edge} (foothold {foothold})");
+                assert_eq!(face, edge);
+            }
+            Ok(_) => assert!(!at_face, "edge {edge} (foothold {foothold}) walks"),
+            Err(e) => panic!("edge {edge} (foothold {foothold}): {e}"),
+        }
+    }
+}

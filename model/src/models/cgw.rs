@@ -115,6 +115,13 @@ pub const PLANNING_GAP_CLEARANCE_M: f64 = 0.003;
 /// 0.12-0.14 m and the hip hit the ground.
 pub const PLANNING_SHORT_STEP_M: f64 = 0.05;
 
+/// How far from a vertical face (a step's edge) of the planned-on terrain a planner's walker
+/// keeps its touchdowns, m (set with the stall margin; [`Fall::AtFace`]). The map places a face
+/// to within a cell (2 cm): real-time CGW course 1 (stop 29) planned every touchdown near a 2.3 cm
+/// step down at the mapped edge, 10.38 m, 9 mm past the true one; the robot's foot came down on
+/// the lower level, 0.75 off the prediction, and the walker fell two steps later.
+pub const PLANNING_FACE_MARGIN_M: f64 = 0.025;
+
 /// Policy U of thesis (6.1), (6.2): PD on the inter-leg angle realized by computed torque.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct PolicyU {
@@ -299,8 +306,9 @@ impl Walker for CompassGait {
 
     /// With planning margins, a touchdown must be [`PLANNING_SHORT_STEP_M`] longer than the
     /// shortest step and close on the ground at [`PLANNING_MIN_DESCENT_M_S`] or faster
-    /// ([`CompassGait::foot_approach`]: the descent on level ground); another contact does not
-    /// count, and [`Walker::fall`] then reports the short step or the graze.
+    /// ([`CompassGait::foot_approach`]: the descent on level ground), [`PLANNING_FACE_MARGIN_M`]
+    /// or further from a vertical face; another contact does not count, and [`Walker::fall`]
+    /// then reports the short step, the face or the graze.
     fn counts(&self, q: &FullState<f64>, _u: &[f64]) -> bool {
         let p = self.chain.end_effector(q.base, &q.phi[..2]);
         let ahead = p[0] - q.base[0];
@@ -309,7 +317,11 @@ impl Walker for CompassGait {
         }
         self.min_hip_speed.is_none()
             || (ahead >= self.min_step() + PLANNING_SHORT_STEP_M
-                && self.foot_approach(q) >= PLANNING_MIN_DESCENT_M_S)
+                && self.foot_approach(q) >= PLANNING_MIN_DESCENT_M_S
+                && self
+                    .terrain
+                    .face_within(p[0], PLANNING_FACE_MARGIN_M)
+                    .is_none())
     }
 
     fn gap_clearance(&self) -> Option<f64> {
@@ -337,6 +349,9 @@ impl Walker for CompassGait {
                     x: foot[0],
                     step: ahead,
                 });
+            }
+            if let Some(face) = self.terrain.face_within(foot[0], PLANNING_FACE_MARGIN_M) {
+                return Some(Fall::AtFace { x: foot[0], face });
             }
             let descent = self.foot_approach(q);
             (descent < PLANNING_MIN_DESCENT_M_S).then_some(Fall::Grazing {
