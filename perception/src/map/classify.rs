@@ -104,6 +104,8 @@ impl ElevationMap {
         };
         let near = FREE_NEIGHBOUR_CELLS;
         let mut dipped = vec![false; n];
+        // the side windows' ground cells, one buffer for every cell's dip test
+        let scratch = std::cell::RefCell::new(Vec::with_capacity(w));
         let gap = (0..n)
             .map(|i| {
                 // A ray that passed well below a cell's measured height without a return there
@@ -136,7 +138,9 @@ impl ElevationMap {
                 // variance; at the far end of what is seen, one side's ground comes and goes).
                 let held = self.held_gaps.contains(&(self.k0 + i as i64));
                 let side_median = |range: std::ops::Range<usize>| {
-                    let mut side: Vec<usize> = range.filter(|&j| usable[j]).collect();
+                    let mut side = scratch.borrow_mut();
+                    side.clear();
+                    side.extend(range.filter(|&j| usable[j]));
                     if side.len() < DIP_SIDE_CELLS {
                         return None;
                     }
