@@ -7,8 +7,9 @@
 //!
 //! One tick at the control rate: sensors → controller → physics, with the touchdown handled at
 //! its exact instant. Two clocks:
-//! - **real time**: the loop sleeps to keep sim time on the wall clock and takes whatever plan
-//!   has arrived by each touchdown;
+//! - **real time**: after the first plan (made from the start state, touchdown 0, while the
+//!   robot waits as a standing robot would), the loop sleeps to keep sim time on the wall clock
+//!   and takes whatever plan has arrived by each touchdown;
 //! - **lockstep**: as fast as possible, but at touchdown n+1 it waits for the plan made from
 //!   touchdown n (while the planner is alive), so a run does not depend on the machine's speed.
 
@@ -484,6 +485,16 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
     hooks
         .topics
         .publish_impact(0, &x0, &gait.u, StepSource::Nominal, seq, 0.0)?;
+    // real time too waits at the start state for the first plan, as a robot standing still
+    // waits for its planner before it walks: the planner makes it without a deadline (the cold
+    // solve of the whole horizon), and the walk's clock starts when it has arrived
+    if cfg.clock == Clock::Realtime && hooks.topics.planner_alive() {
+        let timeout = Duration::from_secs_f64(cfg.plan_timeout_s.clamp(0.0, 30.0));
+        if !hooks.topics.wait_plan(&mut ctl, 0, timeout) {
+            hooks.summary.plan_waits_timed_out += 1;
+        }
+        hooks.wall = Instant::now();
+    }
     let options = LoopOptions {
         period: Duration::from_secs_f64(dt),
         paced: false,

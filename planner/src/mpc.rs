@@ -18,7 +18,9 @@
 //! where they were computed ([`slq::solve_seeded`]), and linearizes only the others (at least
 //! the new last step). With a deadline the energy-method seeder gives up at
 //! [`MpcSettings::seed_time_limit`] deadlines after the start; with [`MpcSettings::budget_seeder`]
-//! it also gets an evaluation budget from the time left.
+//! it also gets an evaluation budget from the time left. In real time a replan waits for its
+//! seed search [`SEED_INLINE_SHARE`] of its deadline at most; a longer search goes on in the
+//! background and seeds the replan after it ends ([`seeding`]).
 //!
 //! No I/O: the planner node feeds it messages and publishes what it returns.
 
@@ -32,10 +34,38 @@ use footfall_model::{AnyWalker, ModelKind, Walker};
 use nalgebra::DVector;
 
 use crate::foothold_problem::{foothold_problem, FootholdSettings};
-use crate::seed::{seed_horizon, SeedError, SeedSettings};
+use crate::seed::SeedSettings;
 use crate::slq::{self, Bounds, SlqSolution, Status, WarmStart};
 use crate::terrain_cost::CostCloud;
 use crate::PlanError;
+
+mod seeding;
+
+pub use seeding::SEED_INLINE_SHARE;
+use seeding::{Looked, Pending, SeedOutcome};
+
+/// When a real-time replan must be done.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Deadline {
+    /// At this instant.
+    At(Instant),
+    /// `fraction` of the predicted duration of the step under way after `since` (when its
+    /// touchdown was received): the plan is for the touchdown that ends that step, so a long
+    /// step leaves more time and a short one less.
+    OfStep { since: Instant, fraction: f64 },
+}
+
+impl Deadline {
+    /// The instant, for a step under way predicted to take `t_c` seconds.
+    pub fn resolve(self, t_c: f64) -> Instant {
+        match self {
+            Deadline::At(d) => d,
+            Deadline::OfStep { since, fraction } => {
+                since + Duration::from_secs_f64((fraction * t_c).max(0.0))
+            }
+        }
+    }
+}
 
 /// How the horizon is planned.
 #[derive(Debug, Clone, PartialEq)]
@@ -61,10 +91,11 @@ pub struct MpcSettings {
     pub budget_seeder: bool,
     /// With a deadline d after the replan's start, the seeder's searches give up at this many
     /// d after the start (`None`: no limit but [`SeedSettings::max_rollouts`]). At the planner
-    /// node's deadline of half a nominal step period the default 4 is two periods: a seed
-    /// found later comes after the touchdowns it starts with, and the failing searches of the
-    /// 5-link before a box, 2000 evaluations of P (about 3 s), left the robot 4-7 touchdowns
-    /// behind its planner (BENCHMARKS.md, stop 27). Lockstep plans have no deadline.
+    /// node's deadline of 0.75 of the step under way the default 2.5 is about two periods: a
+    /// seed found later comes after the touchdowns it starts with, and the failing searches of
+    /// the 5-link before a box, 2000 evaluations of P (about 3 s), left the robot 4-7
+    /// touchdowns behind its planner (BENCHMARKS.md, stop 27). A search past the replan's wait
+    /// goes on in the background ([`seeding`]). Lockstep plans have no deadline.
     pub seed_time_limit: Option<f64>,
     /// Check the new plan's first step's feedback gains at touchdowns perturbed from the
     /// predicted one by [`gain_check_deltas`] (for the models that have them): where the
@@ -98,7 +129,7 @@ impl Default for MpcSettings {
             warm_start: true,
             reuse_tol: None,
             budget_seeder: false,
-            seed_time_limit: Some(4.0),
+            seed_time_limit: Some(2.5),
             gain_check: true,
         }
     }
@@ -160,6 +191,13 @@ pub struct ReplanTiming {
     pub same_ground_steps: usize,
     /// The first step's feedback-gain check ([`first_step_gain_check`]), when it ran.
     pub gain_check: Option<GainCheck>,
+    /// Real time: the replan's deadline.
+    pub deadline: Option<Instant>,
+    /// Real time: a seed search was left running in the background (this replan's, or an
+    /// earlier one's still going); the new steps were seeded with the gait.
+    pub seed_pending: bool,
+    /// The prefix came from the seed a background search started at this touchdown found.
+    pub seed_from_background: Option<u64>,
 }
 
 impl Replan {
@@ -187,6 +225,8 @@ pub struct Mpc {
     bounds: Bounds,
     /// The last replan's prediction of the touchdown under way: (its index, x).
     predicted: Option<(u64, Vec<f64>)>,
+    /// Real time: a seed search that outlived its replan's wait ([`seeding`]).
+    pending: Option<Pending>,
 }
 
 impl Mpc {
@@ -196,6 +236,7 @@ impl Mpc {
         Mpc {
             bounds,
             predicted: None,
+            pending: None,
             walker,
             gait,
             settings,
@@ -230,8 +271,20 @@ impl Mpc {
         self.last.as_ref()
     }
 
+    /// Real time: the touchdown whose replan left a seed search running in the background, if
+    /// one was left and the replan after it has not yet looked.
+    pub fn seed_search_pending(&self) -> Option<u64> {
+        self.pending.as_ref().map(|p| p.first)
+    }
+
+    /// Wait at most `timeout` for a seed search left in the background to end; whether none
+    /// is left running.
+    pub fn wait_for_seed_search(&mut self, timeout: Duration) -> bool {
+        self.pending.as_mut().is_none_or(|p| p.wait(timeout))
+    }
+
     /// Plan touchdowns n+1 .. n+N from touchdown n's measured state `x_n` and executed `u_n`,
-    /// over the perceived `terrain` and its `cloud`.
+    /// over the perceived `terrain` and its `cloud`; in real time by `deadline` (lockstep: none).
     pub fn replan(
         &mut self,
         n: u64,
@@ -239,7 +292,7 @@ impl Mpc {
         u_n: &[f64],
         terrain: Terrain,
         cloud: &CostCloud,
-        deadline: Option<Instant>,
+        deadline: Option<Deadline>,
     ) -> Result<Replan, PlanError> {
         let started = Instant::now();
         let mut timing = ReplanTiming::default();
@@ -258,6 +311,8 @@ impl Mpc {
         )?;
         let x1 = DVector::from_column_slice(&self.data.x_next);
         self.predicted = Some((n + 1, self.data.x_next.clone()));
+        let deadline = deadline.map(|d| d.resolve(self.data.t_c));
+        timing.deadline = deadline;
         // the stance foot and the touchdown under way are where they are: the gaps' widening
         // stops short of them (a foot that landed within the margin of a lip would otherwise
         // leave the planner no state to plan from, and the robot on its stale plan)
@@ -291,49 +346,116 @@ impl Mpc {
         let nominal = DVector::from_column_slice(&self.gait.u);
         let mut ss = SeedSettings::for_gait(&walker, &self.gait);
         let full_budget = ss.max_rollouts;
-        let budget = |ss: &mut SeedSettings| {
-            if let Some(d) = deadline.filter(|_| self.settings.budget_seeder) {
-                ss.max_rollouts = seed_budget(d, one_step, full_budget);
-            }
-            ss.max_rollouts
-        };
-        timing.seed_budget = budget(&mut ss);
+        if let Some(d) = deadline.filter(|_| self.settings.budget_seeder) {
+            ss.max_rollouts = seed_budget(d, one_step, full_budget);
+        }
         if let (Some(d), Some(limit)) = (deadline, self.settings.seed_time_limit) {
             ss.deadline = Some(started + d.saturating_duration_since(started).mul_f64(limit));
         }
         let x1s = x1.as_slice().to_vec();
-        // how many of the previous plan's remaining steps still walk on the terrain seen now
-        let mut prefix_walks = prefix.len();
-        let (seed, stitched) = match seed_horizon(&walker, &x1s, &prefix, n_steps, &ss) {
-            Ok(s) => {
-                timing.seed_rollouts = s.rollouts;
-                (s.controls(), prefix.len())
-            }
-            Err(e) => {
-                if let SeedError::PrefixFalls { step, .. } = &e {
-                    prefix_walks = *step;
-                }
-                let fresh = if prefix.is_empty() {
-                    Err(e)
-                } else {
-                    warnings.push(format!(
-                        "the previous plan does not walk on the terrain seen now ({e}); reseeded"
-                    ));
-                    timing.seed_budget = budget(&mut ss);
-                    seed_horizon(&walker, &x1s, &[], n_steps, &ss)
-                };
-                match fresh {
-                    Ok(s) => {
-                        timing.seed_rollouts = s.rollouts;
-                        (s.controls(), 0)
+        let rebudget = deadline
+            .filter(|_| self.settings.budget_seeder)
+            .map(|d| (d, one_step, full_budget));
+        // real time: a search that outlived an earlier replan's wait, if it has ended, gives
+        // this horizon its prefix (the steps lockstep's seed would have had); while it runs, no
+        // other starts
+        let mut prefix_from_last = true;
+        if let Some(p) = self.pending.take() {
+            match p.look() {
+                Looked::Running(p) => self.pending = Some(p),
+                Looked::Done(f, out) if out.found && f <= first => {
+                    let skip = (first - f) as usize;
+                    if skip < out.controls.len() {
+                        prefix = out
+                            .controls
+                            .iter()
+                            .skip(skip)
+                            .take(n_steps.saturating_sub(1))
+                            .map(|u| u.as_slice().to_vec())
+                            .collect();
+                        prefix_from_last = false;
+                        timing.seed_from_background = Some(f);
                     }
-                    Err(e) => {
-                        warnings.push(format!("no energy-method seed ({e}); seeded with the gait"));
-                        (vec![nominal.clone(); n_steps], 0)
+                }
+                Looked::Done(f, out) => warnings.push(format!(
+                    "the seed search started at touchdown {f} found nothing ({})",
+                    out.warnings.join("; ")
+                )),
+                Looked::Lost(f) => warnings.push(format!(
+                    "the seed search started at touchdown {f} ended without a result"
+                )),
+            }
+        }
+        let out: SeedOutcome = match deadline {
+            None => seeding::seed_now(&walker, &x1s, &prefix, n_steps, &mut ss, &nominal, None),
+            Some(_) if self.pending.is_some() => {
+                let (since, running) = self.pending.as_ref().map_or((first, 0.0), |p| {
+                    (p.first, p.started.elapsed().as_secs_f64())
+                });
+                timing.seed_pending = true;
+                seeding::seed_without_search(
+                    &walker,
+                    &mut self.data,
+                    &x1s,
+                    &prefix,
+                    n_steps,
+                    &nominal,
+                    format!(
+                        "the seed search started at touchdown {since} is still running ({:.0} \
+                         ms); the new steps seeded with the gait",
+                        running * 1e3
+                    ),
+                )
+            }
+            Some(d) => {
+                let until = started
+                    + d.saturating_duration_since(started)
+                        .mul_f64(SEED_INLINE_SHARE);
+                match seeding::seed_until(
+                    walker.clone(),
+                    x1s.clone(),
+                    prefix.clone(),
+                    n_steps,
+                    ss.clone(),
+                    nominal.clone(),
+                    rebudget,
+                    first,
+                    until,
+                ) {
+                    Ok(out) => out,
+                    Err(pending) => {
+                        let why = if pending.is_some() {
+                            timing.seed_pending = true;
+                            format!(
+                                "the seed search goes on in the background past {:.0} ms; the \
+                                 new steps seeded with the gait",
+                                until.saturating_duration_since(started).as_secs_f64() * 1e3
+                            )
+                        } else {
+                            "the seed search could not run; the new steps seeded with the gait"
+                                .to_string()
+                        };
+                        self.pending = pending;
+                        seeding::seed_without_search(
+                            &walker,
+                            &mut self.data,
+                            &x1s,
+                            &prefix,
+                            n_steps,
+                            &nominal,
+                            why,
+                        )
                     }
                 }
             }
         };
+        timing.seed_rollouts = out.rollouts;
+        timing.seed_budget = out.budget;
+        // how many of the previous plan's remaining steps still walk on the terrain seen now
+        let prefix_walks = out.prefix_walks;
+        let stitched = out.stitched;
+        warnings.extend(out.warnings);
+        let seed = out.controls;
         timing.seed_s = seeding.elapsed().as_secs_f64();
         // 3. SLQ from x_{n+1}, warm when the previous plan applies: it covers the touchdowns
         //    from n+1 on, its remaining steps are this seed's prefix, and the ground under the
@@ -350,7 +472,7 @@ impl Mpc {
                 timing.prediction_error = Some(e);
             }
             if let Some(old) = &self.last_terrain {
-                if self.settings.warm_start && *f < first && stitched > 0 {
+                if self.settings.warm_start && *f < first && stitched > 0 && prefix_from_last {
                     let steps = same_ground_steps(old, &planned_on, prev, shift);
                     timing.same_ground_steps = steps;
                     warm = Some(WarmStart {

@@ -5,7 +5,7 @@
 //! The node has the shape every footfall node has:
 //! - [`PerceptionConfig`]: its public serde configuration, `Default` the one source of defaults;
 //! - [`Perception::on_scan`]: the pure step from a `sensor/scan` message to the `terrain/map` and
-//!   `terrain/cost` messages (none when nothing changed, in real time), tested without a network;
+//!   `terrain/cost` messages, tested without a network;
 //! - [`run`]: the zenoh loop around it, until `stop` is set.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -24,8 +24,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PerceptionConfig {
-    /// lockstep: publish after every scan (a lockstep planner waits for the map of exactly the
-    /// scans before a touchdown); realtime: publish when the map changed.
+    /// Recorded in the node's announced config. Both clocks publish after every scan: the
+    /// planner plans a touchdown on the map of exactly the scans before it (lockstep waits for
+    /// it; real time waits a bounded moment), so that the same walk gets the same map either way.
     pub clock: Clock,
     pub map: MapConfig,
     /// The ground assumed where nothing has been seen: flat at 0, or this slope (rad).
@@ -62,7 +63,6 @@ pub struct Update {
 
 /// Perception's state: the elevation map fused so far.
 pub struct Perception {
-    clock: Clock,
     prior: Terrain,
     map: ElevationMap,
     derive: DeriveParams,
@@ -76,7 +76,6 @@ impl Perception {
             Terrain::sloped(cfg.prior_slope)
         };
         Perception {
-            clock: cfg.clock,
             prior,
             map: ElevationMap::new(cfg.map),
             derive: DeriveParams::default(),
@@ -88,8 +87,8 @@ impl Perception {
         &self.map
     }
 
-    /// Fuse one scan (placed with the pose it carries); the messages to publish, if any.
-    pub fn on_scan(&mut self, scan: &Scan) -> Option<Update> {
+    /// Fuse one scan (placed with the pose it carries); the messages to publish.
+    pub fn on_scan(&mut self, scan: &Scan) -> Update {
         let cam = Camera {
             range_max_m: scan.range_max,
             fov_rad: scan.fov,
@@ -107,10 +106,7 @@ impl Perception {
             angles: scan.angles.clone(),
             ranges: scan.ranges.clone(),
         };
-        let changed = self.map.integrate(&s, &pose, &cam);
-        if !changed && self.clock == Clock::Realtime {
-            return None;
-        }
+        self.map.integrate(&s, &pose, &cam);
         let (x0, dx, heights, variances) = self.map.cells();
         let flags = self.map.flags().to_vec();
         let (e0, e1) = self.map.extent().unwrap_or((0.0, 0.0));
@@ -143,7 +139,7 @@ impl Perception {
             last_scan_seq: scan.header.seq,
             ..Default::default()
         };
-        Some(Update { map, cost })
+        Update { map, cost }
     }
 }
 
@@ -162,9 +158,7 @@ pub fn run(cfg: &PerceptionConfig, stop: &AtomicBool) -> Result<(), NetError> {
         let Some(scan) = sub_scan.recv_timeout(Duration::from_millis(100)) else {
             continue;
         };
-        let Some(Update { mut map, mut cost }) = perception.on_scan(&scan) else {
-            continue;
-        };
+        let Update { mut map, mut cost } = perception.on_scan(&scan);
         pub_map.publish(&mut map, scan.header.stamp_ns)?;
         pub_cost.publish(&mut cost, scan.header.stamp_ns)?;
         published += 1;

@@ -43,9 +43,7 @@ fn scan_of_a_box(seq: u64) -> Scan {
 #[test]
 fn a_scan_of_a_box_maps_the_box_and_costs_its_edges() {
     let mut p = Perception::new(&PerceptionConfig::default());
-    let u = p
-        .on_scan(&scan_of_a_box(7))
-        .expect("a first scan publishes");
+    let u = p.on_scan(&scan_of_a_box(7));
     assert_eq!(u.map.last_scan_seq, 7);
     assert_eq!(u.cost.last_scan_seq, 7);
     // the walkable profile has the box top at 4 cm between its faces
@@ -75,20 +73,20 @@ fn a_scan_of_a_box_maps_the_box_and_costs_its_edges() {
 }
 
 #[test]
-fn lockstep_publishes_after_every_scan_and_realtime_only_on_change() {
-    let mut lock = Perception::new(&PerceptionConfig::default());
-    let mut real = Perception::new(&PerceptionConfig {
-        clock: Clock::Realtime,
-        ..PerceptionConfig::default()
-    });
-    assert!(lock.on_scan(&scan_of_a_box(0)).is_some());
-    assert!(real.on_scan(&scan_of_a_box(0)).is_some());
-    // the same exact scan again adds nothing new
-    let again = lock
-        .on_scan(&scan_of_a_box(1))
-        .expect("lockstep publishes every scan");
-    assert_eq!(again.map.last_scan_seq, 1);
-    assert!(real.on_scan(&scan_of_a_box(1)).is_none());
+fn both_clocks_publish_after_every_scan() {
+    // a real-time planner plans a touchdown on the map of exactly the scans before it, as a
+    // lockstep one does: a scan that changes nothing still gets its map
+    for clock in [Clock::Lockstep, Clock::Realtime] {
+        let mut p = Perception::new(&PerceptionConfig {
+            clock,
+            ..PerceptionConfig::default()
+        });
+        assert_eq!(p.on_scan(&scan_of_a_box(0)).map.last_scan_seq, 0);
+        // the same exact scan again adds nothing new
+        let again = p.on_scan(&scan_of_a_box(1));
+        assert_eq!(again.map.last_scan_seq, 1, "{clock}");
+        assert_eq!(again.cost.last_scan_seq, 1);
+    }
 }
 
 #[test]

@@ -22,7 +22,7 @@ use footfall_msgs::net::{NetError, Node};
 use footfall_msgs::node::NodeConfig;
 use footfall_msgs::{Clock, Impact, PlanMsg, PlannerStatus, TerrainCost, TerrainMap, Topic};
 use footfall_planner::foothold_problem::FootholdSettings;
-use footfall_planner::mpc::{Mpc, MpcSettings, ReplanTiming};
+use footfall_planner::mpc::{Deadline, Mpc, MpcSettings, ReplanTiming};
 use footfall_planner::Bounds;
 use serde::{Deserialize, Serialize};
 
@@ -42,11 +42,13 @@ pub struct PlannerConfig {
     pub max_iterations: usize,
     /// Gaps are planned this much wider on each side, m.
     pub gap_margin_m: f64,
-    /// Realtime: the solve's deadline as a fraction of the nominal step period.
+    /// Realtime: the replan's deadline, from the touchdown's arrival, as a fraction of the
+    /// predicted duration of the step under way (the plan is for the touchdown that ends it).
     pub deadline_fraction: f64,
     /// Realtime: the energy-method seeder gives up this many deadlines after the solve starts
-    /// (4 at the default deadline: two nominal step periods); `null`: it searches up to its
-    /// evaluation budget however long that takes.
+    /// (2.5 at the default deadline: about two step periods; past 0.4 of the deadline it goes
+    /// on in the background); `null`: it searches up to its evaluation budget however long
+    /// that takes.
     pub seed_time_limit: Option<f64>,
     /// Check the first step's feedback gains at touchdowns off the prediction and scale them
     /// down where they make the walker fall (`footfall_planner::mpc::first_step_gain_check`;
@@ -57,8 +59,13 @@ pub struct PlannerConfig {
     /// `null`: the model's default (`footfall_planner::mpc::default_reuse_tol`).
     pub reuse_tol: Option<f64>,
     pub clock: Clock,
-    /// Lockstep: how long to wait for the map a touchdown needs, s.
+    /// Lockstep: how long to wait for the map a touchdown needs (of exactly the scans published
+    /// before it), s.
     pub map_wait_s: f64,
+    /// Real time: how long to wait for that map, s, counted in the deadline; then the newest map
+    /// is planned on. Perception publishes a map a few milliseconds after each scan, so in the
+    /// common case a real-time replan plans on the lockstep one's map.
+    pub realtime_map_wait_s: f64,
     pub net: NetConfig,
 }
 
@@ -70,12 +77,13 @@ impl Default for PlannerConfig {
             steps: 5,
             max_iterations: 20,
             gap_margin_m: 0.05,
-            deadline_fraction: 0.5,
+            deadline_fraction: 0.75,
             seed_time_limit: MpcSettings::default().seed_time_limit,
             gain_check: MpcSettings::default().gain_check,
             reuse_tol: None,
             clock: Clock::Lockstep,
             map_wait_s: 10.0,
+            realtime_map_wait_s: 0.02,
             net: NetConfig::default(),
         }
     }
@@ -183,26 +191,42 @@ impl PlannerNode {
         self.period_s
     }
 
-    /// The solve's deadline after it starts: none in lockstep, `deadline_fraction` of the step
-    /// period in real time.
-    pub fn deadline(&self) -> Option<Duration> {
-        (self.cfg.clock == Clock::Realtime)
-            .then(|| Duration::from_secs_f64(self.cfg.deadline_fraction * self.period_s))
+    /// The deadline of the replan from touchdown `step`, received at `since`: none in lockstep,
+    /// `deadline_fraction` of the step under way in real time, except from touchdown 0, the
+    /// start, for which the robot waits (the simulated robot in both clocks).
+    pub fn deadline(&self, step: u64, since: Instant) -> Option<Deadline> {
+        (self.cfg.clock == Clock::Realtime && step > 0).then_some(Deadline::OfStep {
+            since,
+            fraction: self.cfg.deadline_fraction,
+        })
     }
 
     /// One planning cycle: from touchdown `impact` and the map and cost to plan on (none: the
     /// prior ground), the `plan` and `planner/status` messages. `warnings` are carried into the
-    /// status. Deterministic in lockstep; in real time the solve stops at [`Self::deadline`].
+    /// status. Deterministic in lockstep; in real time the solve stops at [`Self::deadline`]
+    /// after now.
     pub fn on_impact(
         &mut self,
         impact: &Impact,
         map: Option<&TerrainMap>,
         cost: Option<&TerrainCost>,
+        warnings: Vec<String>,
+    ) -> Cycle {
+        self.on_impact_since(impact, map, cost, warnings, Instant::now())
+    }
+
+    /// [`Self::on_impact`] with the deadline (and the reported solve time) counted from
+    /// `started`, the impact's arrival: what the node spent waiting for its map counts.
+    pub fn on_impact_since(
+        &mut self,
+        impact: &Impact,
+        map: Option<&TerrainMap>,
+        cost: Option<&TerrainCost>,
         mut warnings: Vec<String>,
+        started: Instant,
     ) -> Cycle {
         let (terrain, cloud) = perceived(map, cost, self.cfg.slope, &mut warnings);
-        let started = Instant::now();
-        let deadline = self.deadline();
+        let deadline = self.deadline(impact.step, started);
         let on_terrain = self.mpc.walker().on(terrain.clone());
         if let Some(e) = self.mpc.touchdown_error(impact.step, &impact.x) {
             tracing::info!(
@@ -211,16 +235,15 @@ impl PlannerNode {
                 "the measured touchdown against the prediction planned from"
             );
         }
-        let result = self.mpc.replan(
-            impact.step,
-            &impact.x,
-            &impact.u,
-            terrain,
-            &cloud,
-            deadline.map(|d| started + d),
-        );
+        let result = self
+            .mpc
+            .replan(impact.step, &impact.x, &impact.u, terrain, &cloud, deadline);
         let solve = started.elapsed().as_secs_f64();
-        let deadline_s = deadline.map_or(0.0, |d| d.as_secs_f64());
+        let deadline_s = result
+            .as_ref()
+            .ok()
+            .and_then(|r| r.timing.deadline)
+            .map_or(0.0, |d| d.saturating_duration_since(started).as_secs_f64());
         let mut status = PlannerStatus {
             step: impact.step,
             solve_time_s: solve,
@@ -298,34 +321,40 @@ pub fn run(cfg: &PlannerConfig, stop: &AtomicBool) -> Result<(), NodeError> {
             continue;
         }
         maps.pull(sub_map.drain(), sub_cost.drain());
+        let received = Instant::now();
         let mut warnings = Vec::new();
-        // lockstep: the map made from exactly the scans published before this touchdown, so the
-        // plan does not depend on how far perception has got since
-        let (map, cost) = if lockstep {
-            let want = impact.last_scan_seq;
-            let end = Instant::now() + Duration::from_secs_f64(cfg.map_wait_s);
-            while maps.exact(want).is_none() && Instant::now() < end {
-                std::thread::sleep(Duration::from_millis(2));
-                maps.pull(sub_map.drain(), sub_cost.drain());
-            }
-            match maps.exact(want) {
-                Some((m, c)) => (Some(m.clone()), Some(c.clone())),
-                None => {
-                    warnings.push(format!(
-                        "no map of scan {want} after {:.1} s; planning on the newest",
-                        cfg.map_wait_s
-                    ));
-                    (maps.map.back().cloned(), maps.cost.back().cloned())
-                }
-            }
+        // the map made from exactly the scans published before this touchdown, so that the plan
+        // does not depend on how far perception has got since: lockstep waits for it, real time
+        // a bounded moment inside its deadline
+        let want = impact.last_scan_seq;
+        let wait_s = if lockstep {
+            cfg.map_wait_s
         } else {
-            (maps.map.back().cloned(), maps.cost.back().cloned())
+            cfg.realtime_map_wait_s
+        };
+        let end = received + Duration::from_secs_f64(wait_s.max(0.0));
+        while maps.exact(want).is_none() && Instant::now() < end {
+            std::thread::sleep(Duration::from_millis(1));
+            maps.pull(sub_map.drain(), sub_cost.drain());
+        }
+        let (map, cost) = match maps.exact(want) {
+            Some((m, c)) => (Some(m.clone()), Some(c.clone())),
+            None => {
+                let newest = maps.map.back().map_or_else(
+                    || "none yet: the prior ground".to_string(),
+                    |m| format!("that of scan {}", m.last_scan_seq),
+                );
+                warnings.push(format!(
+                    "no map of scan {want} after {wait_s:.3} s; planning on the newest ({newest})"
+                ));
+                (maps.map.back().cloned(), maps.cost.back().cloned())
+            }
         };
         let Cycle {
             plan,
             mut status,
             timing,
-        } = planner.on_impact(&impact, map.as_ref(), cost.as_ref(), warnings);
+        } = planner.on_impact_since(&impact, map.as_ref(), cost.as_ref(), warnings, received);
         match plan {
             Some(mut msg) => {
                 pub_plan.publish(&mut msg, impact.header.stamp_ns)?;
@@ -350,6 +379,9 @@ pub fn run(cfg: &PlannerConfig, stop: &AtomicBool) -> Result<(), NodeError> {
                         prediction_error = t.prediction_error.unwrap_or(f64::NAN),
                         gain_scale = t.gain_check.as_ref().map_or(f64::NAN, |g| g.scale),
                         gain_falls = t.gain_check.as_ref().map_or(0, |g| g.falls_at_full_gain),
+                        deadline_ms = status.deadline_s * 1e3,
+                        seed_pending = t.seed_pending,
+                        seed_from = t.seed_from_background.map_or(-1, |f| f as i64),
                         "replan timing"
                     );
                 }

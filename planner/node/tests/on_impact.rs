@@ -85,21 +85,35 @@ fn a_mapped_gap_under_a_nominal_foothold_moves_the_foothold_out_of_it() {
 }
 
 #[test]
-fn realtime_has_a_deadline_of_its_fraction_of_the_step_period() {
+fn realtime_has_a_deadline_of_its_fraction_of_the_step_under_way() {
     let cfg = PlannerConfig {
         clock: Clock::Realtime,
         ..PlannerConfig::default()
     };
-    let planner = PlannerNode::new(cfg.clone()).unwrap();
-    let d = planner
-        .deadline()
-        .expect("a deadline in real time")
-        .as_secs_f64();
-    assert!((d - cfg.deadline_fraction * planner.period_s()).abs() < 1e-9);
-    assert!(PlannerNode::new(PlannerConfig::default())
-        .unwrap()
-        .deadline()
-        .is_none());
+    let mut planner = PlannerNode::new(cfg.clone()).unwrap();
+    let now = std::time::Instant::now();
+    // the start, touchdown 0, has none: the robot waits for its first plan
+    assert!(planner.deadline(0, now).is_none());
+    let d = planner.deadline(1, now).expect("a deadline in real time");
+    // resolved with the step under way's predicted duration
+    let t_c = 0.6;
+    let at = d.resolve(t_c).duration_since(now).as_secs_f64();
+    assert!((at - cfg.deadline_fraction * t_c).abs() < 1e-6, "{at}");
+    // from the nominal touchdown the step under way takes the nominal period
+    let (mut impact, _) = touchdown_at_nominal();
+    impact.step = 1;
+    let cycle = planner.on_impact(&impact, None, None, Vec::new());
+    let want = cfg.deadline_fraction * planner.period_s();
+    assert!(
+        (cycle.status.deadline_s - want).abs() < 0.02 * want,
+        "deadline {} s, want {want} s",
+        cycle.status.deadline_s
+    );
+    let mut lockstep = PlannerNode::new(PlannerConfig::default()).unwrap();
+    assert!(lockstep.deadline(1, now).is_none());
+    let cycle = lockstep.on_impact(&impact, None, None, Vec::new());
+    assert_eq!(cycle.status.deadline_s, 0.0);
+    assert!(!cycle.status.deadline_missed);
 }
 
 #[test]
