@@ -361,11 +361,28 @@ impl Mpc {
         // other starts
         let mut prefix_from_last = true;
         if let Some(p) = self.pending.take() {
+            let (prefix_len, last_first) = (p.prefix_len, self.last.as_ref().map(|l| l.0));
             match p.look() {
                 Looked::Running(p) => self.pending = Some(p),
                 Looked::Done(f, out) if out.found && f <= first => {
                     let skip = (first - f) as usize;
-                    if skip < out.controls.len() {
+                    // the search extended the prefix the plan made at f was optimized from:
+                    // that plan's steps, then the new ones; else the search's own steps
+                    let extended = out.stitched > 0
+                        && out.stitched == prefix_len
+                        && last_first == Some(f)
+                        && self
+                            .last
+                            .as_ref()
+                            .is_some_and(|l| l.1.u.len() == prefix_len);
+                    if extended && skip <= prefix_len {
+                        let new = out.controls[prefix_len..]
+                            .iter()
+                            .map(|u| u.as_slice().to_vec());
+                        prefix.extend(new);
+                        prefix.truncate(n_steps.saturating_sub(1));
+                        timing.seed_from_background = Some(f);
+                    } else if skip < out.controls.len() {
                         prefix = out
                             .controls
                             .iter()
@@ -402,7 +419,7 @@ impl Mpc {
                     &nominal,
                     format!(
                         "the seed search started at touchdown {since} is still running ({:.0} \
-                         ms); the new steps seeded with the gait",
+                         ms); planned as far as the previous plan's steps walk",
                         running * 1e3
                     ),
                 )
@@ -427,12 +444,13 @@ impl Mpc {
                         let why = if pending.is_some() {
                             timing.seed_pending = true;
                             format!(
-                                "the seed search goes on in the background past {:.0} ms; the \
-                                 new steps seeded with the gait",
+                                "the seed search goes on in the background past {:.0} ms; \
+                                 planned as far as the previous plan's steps walk",
                                 until.saturating_duration_since(started).as_secs_f64() * 1e3
                             )
                         } else {
-                            "the seed search could not run; the new steps seeded with the gait"
+                            "the seed search could not run; planned as far as the previous \
+                             plan's steps walk"
                                 .to_string()
                         };
                         self.pending = pending;
@@ -451,11 +469,14 @@ impl Mpc {
         };
         timing.seed_rollouts = out.rollouts;
         timing.seed_budget = out.budget;
-        // how many of the previous plan's remaining steps still walk on the terrain seen now
+        // how many of the prefix's steps still walk on the terrain seen now (when the prefix was
+        // not the previous plan's, counted for that plan below if it is needed)
         let prefix_walks = out.prefix_walks;
         let stitched = out.stitched;
         warnings.extend(out.warnings);
         let seed = out.controls;
+        // shorter than N while a search for the new steps runs in the background
+        let horizon = seed.len();
         timing.seed_s = seeding.elapsed().as_secs_f64();
         // 3. SLQ from x_{n+1}, warm when the previous plan applies: it covers the touchdowns
         //    from n+1 on, its remaining steps are this seed's prefix, and the ground under the
@@ -483,8 +504,8 @@ impl Mpc {
                 }
             }
         }
-        let mut ws = FootholdSettings::for_mpc(walker.kind(), n_steps, x1[0]);
-        ws.steps = n_steps;
+        let mut ws = FootholdSettings::for_mpc(walker.kind(), horizon, x1[0]);
+        ws.steps = horizon;
         let gaps = planned_on.gaps.clone();
         let mut problem = foothold_problem(walker, &self.gait, cloud, &ws, self.settings.method)?;
         problem.x0 = x1.clone();
@@ -515,7 +536,7 @@ impl Mpc {
         timing.solve_s = solving.elapsed().as_secs_f64();
         if warm.is_some() {
             if let Some(l) = plan.log.first() {
-                timing.reused_linearizations = n_steps.saturating_sub(l.linearizations);
+                timing.reused_linearizations = horizon.saturating_sub(l.linearizations);
             }
         }
         // the step after the horizon is not rolled out: a last foothold just past a gap would
@@ -537,10 +558,26 @@ impl Mpc {
                 // robot's own feedback law from the predicted touchdown) are kept, one replan
                 // at a time, rather than a stop that ends a walk the other margins and the
                 // gaps' widening alone rule out; none: the stop
+                let skip = first.saturating_sub(*f) as usize;
+                let prefix_walks = if prefix_from_last {
+                    prefix_walks
+                } else {
+                    let w = self
+                        .walker
+                        .with_planning_margins(true)
+                        .on(planned_on.clone());
+                    let rest: Vec<&[f64]> = prev
+                        .u
+                        .iter()
+                        .skip(skip)
+                        .take(n_steps.saturating_sub(1))
+                        .map(|u| u.as_slice())
+                        .collect();
+                    seeding::walking_prefix(&w, &mut self.data, &x1s, &rest)
+                };
                 let (more, margins) = if !covers || prefix_walks > 0 {
                     (prefix_walks, "")
                 } else {
-                    let skip = (first - f) as usize;
                     let (n, fails) = physically_walking_steps(
                         &physical.with_gap_clearance_only(KEPT_STEP_GAP_CLEARANCE_M),
                         &mut self.data,

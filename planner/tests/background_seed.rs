@@ -78,3 +78,53 @@ fn a_long_seed_search_goes_on_in_the_background_and_seeds_the_replan_after_it() 
     assert_eq!(mpc.seed_search_pending(), None);
     assert!(!r2.timing.seed_pending);
 }
+
+#[test]
+fn while_a_search_runs_the_horizon_is_the_previous_plans_steps_then_the_found_ones_join() {
+    let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
+    let flat = Terrain::new("flat", vec![[-2.0, 0.0], [20.0, 0.0]], vec![], 0.0).unwrap();
+    let cloud = CostCloud::from_terrain(&flat, &DeriveParams::default());
+    let mut mpc = Mpc::new(
+        walker,
+        gait.clone(),
+        MpcSettings {
+            seed_time_limit: None,
+            ..MpcSettings::default()
+        },
+    );
+    let n = MpcSettings::default().steps;
+    // touchdown 0 without a deadline (the robot waits for its first plan)
+    let r0 = mpc
+        .replan(0, &gait.x, &gait.u, flat.clone(), &cloud, None)
+        .unwrap();
+    assert_eq!(r0.plan.u.len(), n);
+    // touchdown 1: the search for the new last step is left running, so the plan covers the
+    // previous plan's remaining steps only, and ends where they end
+    let x1 = r0.plan.x[0].as_slice().to_vec();
+    let soon = Deadline::At(Instant::now() + Duration::from_millis(1));
+    let r1 = mpc
+        .replan(
+            1,
+            &x1,
+            r0.plan.u[0].as_slice(),
+            flat.clone(),
+            &cloud,
+            Some(soon),
+        )
+        .unwrap();
+    assert!(r1.timing.seed_pending, "{:?}", r1.warnings);
+    assert_eq!(r1.continued_reason, None, "{:?}", r1.warnings);
+    assert_eq!((r1.first_step, r1.plan.u.len()), (2, n - 1));
+    assert_eq!(mpc.seed_search_pending(), Some(2));
+    // touchdown 2: the search extended those steps by one; the replan takes the plan's
+    // remaining steps and that one, and plans the whole horizon again
+    assert!(mpc.wait_for_seed_search(Duration::from_secs(60)));
+    let x2 = r1.plan.x[0].as_slice().to_vec();
+    let r2 = mpc
+        .replan(2, &x2, r1.plan.u[0].as_slice(), flat.clone(), &cloud, None)
+        .unwrap();
+    assert_eq!(r2.timing.seed_from_background, Some(2), "{:?}", r2.warnings);
+    assert_eq!((r2.first_step, r2.plan.u.len()), (3, n));
+    assert_eq!(r2.stitched_steps, n - 1);
+    assert!(!r2.timing.seed_pending);
+}

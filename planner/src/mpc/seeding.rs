@@ -101,7 +101,8 @@ pub(super) fn seed_now(
 }
 
 /// The seed of a replan that does not wait for a search: the prefix's steps that walk from
-/// `x1`, then the gait's controls.
+/// `x1`, and no more (the replan plans a horizon that much shorter; the new steps join when a
+/// search has found them); none walking: the gait's controls for the whole horizon.
 pub(super) fn seed_without_search(
     walker: &AnyWalker,
     data: &mut StepData,
@@ -111,20 +112,15 @@ pub(super) fn seed_without_search(
     nominal: &DVector<f64>,
     why: String,
 ) -> SeedOutcome {
-    let mut x = x1.to_vec();
-    let mut walks = 0;
-    for u in prefix.iter().take(n_steps) {
-        if step(walker, data, &x, u, None, &Settings::default()).is_err() {
-            break;
-        }
-        x.copy_from_slice(&data.x_next);
-        walks += 1;
-    }
-    let mut controls: Vec<DVector<f64>> = prefix[..walks]
-        .iter()
-        .map(|u| DVector::from_column_slice(u))
-        .collect();
-    controls.resize(n_steps, nominal.clone());
+    let walks = walking_prefix(walker, data, x1, &prefix[..prefix.len().min(n_steps)]);
+    let controls: Vec<DVector<f64>> = if walks == 0 {
+        vec![nominal.clone(); n_steps]
+    } else {
+        prefix[..walks]
+            .iter()
+            .map(|u| DVector::from_column_slice(u))
+            .collect()
+    };
     SeedOutcome {
         controls,
         stitched: walks,
@@ -136,10 +132,29 @@ pub(super) fn seed_without_search(
     }
 }
 
+/// How many of `controls` walk for `walker` one after the other from `x1`.
+pub(super) fn walking_prefix<U: AsRef<[f64]>>(
+    walker: &AnyWalker,
+    data: &mut StepData,
+    x1: &[f64],
+    controls: &[U],
+) -> usize {
+    let mut x = x1.to_vec();
+    for (k, u) in controls.iter().enumerate() {
+        if step(walker, data, &x, u.as_ref(), None, &Settings::default()).is_err() {
+            return k;
+        }
+        x.copy_from_slice(&data.x_next);
+    }
+    controls.len()
+}
+
 /// A seed search running in the background for the horizon from touchdown `first`.
 pub(super) struct Pending {
     pub first: u64,
     pub started: Instant,
+    /// The length of the prefix the search was given.
+    pub prefix_len: usize,
     rx: Receiver<SeedOutcome>,
     done: Option<Box<SeedOutcome>>,
 }
@@ -193,6 +208,7 @@ pub(super) fn seed_until(
 ) -> Result<SeedOutcome, Option<Pending>> {
     let (tx, rx) = mpsc::channel();
     let started = Instant::now();
+    let prefix_len = prefix.len();
     let spawned = std::thread::Builder::new()
         .name("seed-search".into())
         .spawn(move || {
@@ -208,6 +224,7 @@ pub(super) fn seed_until(
         Err(RecvTimeoutError::Timeout) => Err(Some(Pending {
             first,
             started,
+            prefix_len,
             rx,
             done: None,
         })),
