@@ -97,6 +97,16 @@ pub struct MpcSettings {
     /// touchdowns behind its planner (BENCHMARKS.md, stop 27). A search past the replan's wait
     /// goes on in the background ([`seeding`]). Lockstep plans have no deadline.
     pub seed_time_limit: Option<f64>,
+    /// Real time: a seed search still running at [`SEED_INLINE_SHARE`] of the deadline goes on
+    /// in the background and the replan keeps the previous plan ([`seeding`]); off (the
+    /// default), the replan waits for its search, up to [`MpcSettings::seed_time_limit`], and
+    /// its plan may come after the deadline. Off because on this 2-core machine the 5-link's
+    /// long searches (0.3-0.9 s, mostly failing ones before gaps) then end a step or two
+    /// later than the late plan would have come, and real-time walks stood more often
+    /// (BENCHMARKS.md, stop 30: 85 / 15 / 0 with it against 97 / 3 / 0 without, seeds 1-100);
+    /// where the cores keep up (a laptop planning for the robot) it removes the seeder's
+    /// deadline misses.
+    pub seed_in_background: bool,
     /// Check the new plan's first step's feedback gains at touchdowns perturbed from the
     /// predicted one by [`gain_check_deltas`] (for the models that have them): where the
     /// feedback law falls in the physics and smaller gains fall less, K_0 is scaled down
@@ -130,6 +140,7 @@ impl Default for MpcSettings {
             reuse_tol: None,
             budget_seeder: false,
             seed_time_limit: Some(2.5),
+            seed_in_background: false,
             gain_check: true,
         }
     }
@@ -360,7 +371,13 @@ impl Mpc {
         // this horizon its prefix (the steps lockstep's seed would have had); while it runs, no
         // other starts
         let mut prefix_from_last = true;
-        if let Some(p) = self.pending.take() {
+        if let Some(mut p) = self.pending.take() {
+            // the search this replan would run is most likely that one: wait for it a while
+            if let Some(d) = deadline {
+                let budget = d.saturating_duration_since(started);
+                let until = started + budget.mul_f64(0.5 * SEED_INLINE_SHARE);
+                p.wait(until.saturating_duration_since(Instant::now()));
+            }
             let (prefix_len, last_first) = (p.prefix_len, self.last.as_ref().map(|l| l.0));
             match p.look() {
                 Looked::Running(p) => self.pending = Some(p),
@@ -403,8 +420,9 @@ impl Mpc {
                 )),
             }
         }
-        let out: SeedOutcome = match deadline {
-            None => seeding::seed_now(&walker, &x1s, &prefix, n_steps, &mut ss, &nominal, None),
+        let background = deadline.filter(|_| self.settings.seed_in_background);
+        let out: SeedOutcome = match background {
+            None => seeding::seed_now(&walker, &x1s, &prefix, n_steps, &mut ss, &nominal, rebudget),
             Some(_) if self.pending.is_some() => {
                 let (since, running) = self.pending.as_ref().map_or((first, 0.0), |p| {
                     (p.first, p.started.elapsed().as_secs_f64())
@@ -419,7 +437,7 @@ impl Mpc {
                     &nominal,
                     format!(
                         "the seed search started at touchdown {since} is still running ({:.0} \
-                         ms); planned as far as the previous plan's steps walk",
+                         ms); the previous plan kept",
                         running * 1e3
                     ),
                 )
@@ -445,13 +463,11 @@ impl Mpc {
                             timing.seed_pending = true;
                             format!(
                                 "the seed search goes on in the background past {:.0} ms; \
-                                 planned as far as the previous plan's steps walk",
+                                 the previous plan kept",
                                 until.saturating_duration_since(started).as_secs_f64() * 1e3
                             )
                         } else {
-                            "the seed search could not run; planned as far as the previous \
-                             plan's steps walk"
-                                .to_string()
+                            "the seed search could not run; the previous plan kept".to_string()
                         };
                         self.pending = pending;
                         seeding::seed_without_search(
@@ -520,18 +536,27 @@ impl Mpc {
         // a model error in the solve (e.g. a grazing touchdown where a linearization needs the
         // impact time's gradient) is a plan that does not walk: the previous plan is kept as
         // far as it walks, as for any other, rather than a stop from the error
-        let mut plan = match slq::solve_seeded(
-            &mut problem.model,
-            &problem.cost,
-            &problem.x0,
-            &seed,
-            &problem.options,
-            &[],
-            warm,
-        ) {
-            Ok(plan) => plan,
-            Err(PlanError::Model(e)) => failed_solve(&problem.x0, &e),
-            Err(e) => return Err(e),
+        // while the seed search runs in the background, no solve: the robot keeps the previous
+        // plan as far as it walks (below), and the search has the cores
+        let mut plan = if timing.seed_pending {
+            no_solve(
+                &problem.x0,
+                "the energy-method seed of the new steps is still being searched".into(),
+            )
+        } else {
+            match slq::solve_seeded(
+                &mut problem.model,
+                &problem.cost,
+                &problem.x0,
+                &seed,
+                &problem.options,
+                &[],
+                warm,
+            ) {
+                Ok(plan) => plan,
+                Err(PlanError::Model(e)) => no_solve(&problem.x0, format!("the solve failed: {e}")),
+                Err(e) => return Err(e),
+            }
         };
         timing.solve_s = solving.elapsed().as_secs_f64();
         if warm.is_some() {
@@ -692,9 +717,9 @@ impl Mpc {
     }
 }
 
-/// The plan of a solve that ended in a model error: no steps, x*_0 only, infeasible with the
-/// error as its reason.
-fn failed_solve(x0: &DVector<f64>, e: &footfall_model::ModelError) -> SlqSolution {
+/// The plan of a solve that did not run or ended in a model error: no steps, x*_0 only,
+/// infeasible with `why` as its reason.
+fn no_solve(x0: &DVector<f64>, why: String) -> SlqSolution {
     SlqSolution {
         x: vec![x0.clone()],
         u: Vec::new(),
@@ -703,7 +728,7 @@ fn failed_solve(x0: &DVector<f64>, e: &footfall_model::ModelError) -> SlqSolutio
         energy: Vec::new(),
         step_period: Vec::new(),
         cost: f64::NAN,
-        status: Status::Infeasible(format!("the solve failed: {e}")),
+        status: Status::Infeasible(why),
         log: Vec::new(),
         solve_time_s: 0.0,
         constraint_violation: 0.0,

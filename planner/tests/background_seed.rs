@@ -35,6 +35,7 @@ fn a_long_seed_search_goes_on_in_the_background_and_seeds_the_replan_after_it() 
         MpcSettings {
             // the search is not cut however slow the machine: only the wait is short
             seed_time_limit: None,
+            seed_in_background: true,
             ..MpcSettings::default()
         },
     );
@@ -54,7 +55,7 @@ fn a_long_seed_search_goes_on_in_the_background_and_seeds_the_replan_after_it() 
         r0.warnings
     );
     assert_eq!(mpc.seed_search_pending(), Some(1));
-    // the next replan comes while it runs: no second search, the gait seeds the new steps
+    // the next replan comes while it runs: no second search
     let x1 = r0.plan.x[0].as_slice().to_vec();
     let r1 = mpc
         .replan(1, &x1, &gait.u, terrain.clone(), &cloud, Some(soon()))
@@ -80,7 +81,7 @@ fn a_long_seed_search_goes_on_in_the_background_and_seeds_the_replan_after_it() 
 }
 
 #[test]
-fn while_a_search_runs_the_horizon_is_the_previous_plans_steps_then_the_found_ones_join() {
+fn while_a_search_runs_the_previous_plan_is_kept_and_the_found_steps_join_after_it() {
     let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
     let flat = Terrain::new("flat", vec![[-2.0, 0.0], [20.0, 0.0]], vec![], 0.0).unwrap();
     let cloud = CostCloud::from_terrain(&flat, &DeriveParams::default());
@@ -89,6 +90,7 @@ fn while_a_search_runs_the_horizon_is_the_previous_plans_steps_then_the_found_on
         gait.clone(),
         MpcSettings {
             seed_time_limit: None,
+            seed_in_background: true,
             ..MpcSettings::default()
         },
     );
@@ -98,8 +100,8 @@ fn while_a_search_runs_the_horizon_is_the_previous_plans_steps_then_the_found_on
         .replan(0, &gait.x, &gait.u, flat.clone(), &cloud, None)
         .unwrap();
     assert_eq!(r0.plan.u.len(), n);
-    // touchdown 1: the search for the new last step is left running, so the plan covers the
-    // previous plan's remaining steps only, and ends where they end
+    // touchdown 1: the search for the new last step is left running, so no solve: the robot
+    // keeps the previous plan (all of whose steps walk)
     let x1 = r0.plan.x[0].as_slice().to_vec();
     let soon = Deadline::At(Instant::now() + Duration::from_millis(1));
     let r1 = mpc
@@ -113,15 +115,17 @@ fn while_a_search_runs_the_horizon_is_the_previous_plans_steps_then_the_found_on
         )
         .unwrap();
     assert!(r1.timing.seed_pending, "{:?}", r1.warnings);
-    assert_eq!(r1.continued_reason, None, "{:?}", r1.warnings);
-    assert_eq!((r1.first_step, r1.plan.u.len()), (2, n - 1));
+    let why = r1.continued_reason.as_deref().unwrap_or_default();
+    assert!(why.contains("still being searched"), "{why}");
+    assert_eq!((r1.first_step, r1.plan.u.len()), (1, n));
+    assert_eq!(r1.plan.u, r0.plan.u);
     assert_eq!(mpc.seed_search_pending(), Some(2));
-    // touchdown 2: the search extended those steps by one; the replan takes the plan's
-    // remaining steps and that one, and plans the whole horizon again
+    // touchdown 2: the search extended that plan's remaining steps by one; the replan takes
+    // them and plans the whole horizon again
     assert!(mpc.wait_for_seed_search(Duration::from_secs(60)));
-    let x2 = r1.plan.x[0].as_slice().to_vec();
+    let x2 = r0.plan.x[1].as_slice().to_vec();
     let r2 = mpc
-        .replan(2, &x2, r1.plan.u[0].as_slice(), flat.clone(), &cloud, None)
+        .replan(2, &x2, r0.plan.u[1].as_slice(), flat.clone(), &cloud, None)
         .unwrap();
     assert_eq!(r2.timing.seed_from_background, Some(2), "{:?}", r2.warnings);
     assert_eq!((r2.first_step, r2.plan.u.len()), (3, n));

@@ -50,6 +50,10 @@ pub struct PlannerConfig {
     /// on in the background); `null`: it searches up to its evaluation budget however long
     /// that takes.
     pub seed_time_limit: Option<f64>,
+    /// Realtime: a seed search still running at 0.4 of the deadline goes on in the background
+    /// while the robot keeps its plan (`footfall_planner::mpc::MpcSettings::seed_in_background`;
+    /// off: the plan waits for the search and may miss its deadline).
+    pub seed_in_background: bool,
     /// Check the first step's feedback gains at touchdowns off the prediction and scale them
     /// down where they make the walker fall (`footfall_planner::mpc::first_step_gain_check`;
     /// the CGW's; the 5-link's are not checked).
@@ -79,6 +83,7 @@ impl Default for PlannerConfig {
             gap_margin_m: 0.05,
             deadline_fraction: 0.75,
             seed_time_limit: MpcSettings::default().seed_time_limit,
+            seed_in_background: MpcSettings::default().seed_in_background,
             gain_check: MpcSettings::default().gain_check,
             reuse_tol: None,
             clock: Clock::Lockstep,
@@ -166,6 +171,7 @@ impl PlannerNode {
                 reuse_tol: cfg.reuse_tol,
                 budget_seeder: false,
                 seed_time_limit: cfg.seed_time_limit,
+                seed_in_background: cfg.seed_in_background,
                 gain_check: cfg.gain_check,
             },
         );
@@ -248,7 +254,9 @@ impl PlannerNode {
             step: impact.step,
             solve_time_s: solve,
             deadline_s,
-            deadline_missed: deadline.is_some() && solve > deadline_s,
+            // a replan that failed before its deadline was set (the step under way falls in
+            // the prediction: the robot is stopping) missed nothing
+            deadline_missed: deadline.is_some() && deadline_s > 0.0 && solve > deadline_s,
             ..Default::default()
         };
         let timing = result.as_ref().ok().map(|r| r.timing.clone());

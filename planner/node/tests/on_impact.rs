@@ -109,6 +109,14 @@ fn realtime_has_a_deadline_of_its_fraction_of_the_step_under_way() {
         "deadline {} s, want {want} s",
         cycle.status.deadline_s
     );
+    // a touchdown the step under way cannot be predicted from (as when it falls: the robot is
+    // stopping) fails before a deadline is set, and misses none
+    let mut falling = impact.clone();
+    falling.step = 2;
+    falling.x[3] = f64::NAN;
+    let cycle = planner.on_impact(&falling, None, None, Vec::new());
+    assert_eq!(cycle.status.status, "failed", "{:?}", cycle.status.warnings);
+    assert!(!cycle.status.deadline_missed);
     let mut lockstep = PlannerNode::new(PlannerConfig::default()).unwrap();
     assert!(lockstep.deadline(1, now).is_none());
     let cycle = lockstep.on_impact(&impact, None, None, Vec::new());

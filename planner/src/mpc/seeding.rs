@@ -2,12 +2,13 @@
 //!
 //! Lockstep seeds inline, however long the search takes. In real time the search runs on a
 //! thread of its own and the replan waits for it at most [`SEED_INLINE_SHARE`] of its deadline:
-//! a search still running then goes on in the background while this replan is seeded with what
-//! it has (the previous plan's steps that still walk, the gait's controls after them), and the
-//! first replan after the search ends takes the found seed's remaining steps as its prefix, as
-//! lockstep's next replan would have (its own search then only extends them). No second search
-//! starts while one runs. A search that ends within the wait gives exactly lockstep's seed: the
-//! same search on the same inputs.
+//! a search still running then goes on in the background, and the replan keeps the previous
+//! plan as far as its steps walk without a solve (the robot does that with a late plan too, and
+//! the search gets the cores). The next replan waits for it a while longer, and the first
+//! replan after it ends takes the found seed's steps as its prefix, as lockstep's next replan
+//! would have (its own search then only extends them). No second search starts while one runs.
+//! A search that ends within the wait gives exactly lockstep's seed: the same search on the same
+//! inputs.
 
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, TryRecvError};
 use std::time::{Duration, Instant};
@@ -101,8 +102,8 @@ pub(super) fn seed_now(
 }
 
 /// The seed of a replan that does not wait for a search: the prefix's steps that walk from
-/// `x1`, and no more (the replan plans a horizon that much shorter; the new steps join when a
-/// search has found them); none walking: the gait's controls for the whole horizon.
+/// `x1`, and no more (a horizon that much shorter, if it is solved at all; the new steps join
+/// when a search has found them); none walking: the gait's controls for the whole horizon.
 pub(super) fn seed_without_search(
     walker: &AnyWalker,
     data: &mut StepData,
