@@ -18,9 +18,10 @@
 //! where they were computed ([`slq::solve_seeded`]), and linearizes only the others (at least
 //! the new last step). With a deadline the energy-method seeder gives up at
 //! [`MpcSettings::seed_time_limit`] deadlines after the start; with [`MpcSettings::budget_seeder`]
-//! it also gets an evaluation budget from the time left. In real time a replan waits for its
-//! seed search [`SEED_INLINE_SHARE`] of its deadline at most; a longer search goes on in the
-//! background and seeds the replan after it ends ([`seeding`]).
+//! it also gets an evaluation budget from the time left. With
+//! [`MpcSettings::seed_in_background`] a real-time replan waits for its seed search
+//! [`SEED_INLINE_SHARE`] of its deadline at most; a longer search goes on in the background
+//! while the robot keeps its plan, and seeds the replan after it ends (`seeding`).
 //!
 //! No I/O: the planner node feeds it messages and publishes what it returns.
 
@@ -94,16 +95,17 @@ pub struct MpcSettings {
     /// node's deadline of 0.75 of the step under way the default 2.5 is about two periods: a
     /// seed found later comes after the touchdowns it starts with, and the failing searches of
     /// the 5-link before a box, 2000 evaluations of P (about 3 s), left the robot 4-7
-    /// touchdowns behind its planner (BENCHMARKS.md, stop 27). A search past the replan's wait
-    /// goes on in the background ([`seeding`]). Lockstep plans have no deadline.
+    /// touchdowns behind its planner (BENCHMARKS.md, stop 27). With
+    /// [`MpcSettings::seed_in_background`] the limit holds for the background search. Lockstep
+    /// plans have no deadline.
     pub seed_time_limit: Option<f64>,
     /// Real time: a seed search still running at [`SEED_INLINE_SHARE`] of the deadline goes on
-    /// in the background and the replan keeps the previous plan ([`seeding`]); off (the
+    /// in the background and the replan keeps the previous plan (module `seeding`); off (the
     /// default), the replan waits for its search, up to [`MpcSettings::seed_time_limit`], and
     /// its plan may come after the deadline. Off because on this 2-core machine the 5-link's
     /// long searches (0.3-0.9 s, mostly failing ones before gaps) then end a step or two
     /// later than the late plan would have come, and real-time walks stood more often
-    /// (BENCHMARKS.md, stop 30: 85 / 15 / 0 with it against 97 / 3 / 0 without, seeds 1-100);
+    /// (BENCHMARKS.md, stop 30, 5-link seeds 1-100: 85 / 15 / 0 with it, 98 / 1 / 1 without);
     /// where the cores keep up (a laptop planning for the robot) it removes the seeder's
     /// deadline misses.
     pub seed_in_background: bool,
@@ -205,7 +207,7 @@ pub struct ReplanTiming {
     /// Real time: the replan's deadline.
     pub deadline: Option<Instant>,
     /// Real time: a seed search was left running in the background (this replan's, or an
-    /// earlier one's still going); the new steps were seeded with the gait.
+    /// earlier one's still going); the previous plan was kept.
     pub seed_pending: bool,
     /// The prefix came from the seed a background search started at this touchdown found.
     pub seed_from_background: Option<u64>,
@@ -236,7 +238,7 @@ pub struct Mpc {
     bounds: Bounds,
     /// The last replan's prediction of the touchdown under way: (its index, x).
     predicted: Option<(u64, Vec<f64>)>,
-    /// Real time: a seed search that outlived its replan's wait ([`seeding`]).
+    /// Real time: a seed search that outlived its replan's wait (module `seeding`).
     pending: Option<Pending>,
 }
 
