@@ -422,33 +422,28 @@ impl Mpc {
                 )),
             }
         }
+        // the seed search's outcome, or why this replan goes on without one
         let background = deadline.filter(|_| self.settings.seed_in_background);
-        let out: SeedOutcome = match background {
-            None => seeding::seed_now(&walker, &x1s, &prefix, n_steps, &mut ss, &nominal, rebudget),
+        let searched: Result<SeedOutcome, String> = match background {
+            None => Ok(seeding::seed_now(
+                &walker, &x1s, &prefix, n_steps, &mut ss, &nominal, rebudget,
+            )),
             Some(_) if self.pending.is_some() => {
                 let (since, running) = self.pending.as_ref().map_or((first, 0.0), |p| {
                     (p.first, p.started.elapsed().as_secs_f64())
                 });
                 timing.seed_pending = true;
-                seeding::seed_without_search(
-                    &walker,
-                    &mut self.data,
-                    &x1s,
-                    &prefix,
-                    n_steps,
-                    &nominal,
-                    format!(
-                        "the seed search started at touchdown {since} is still running ({:.0} \
-                         ms); the previous plan kept",
-                        running * 1e3
-                    ),
-                )
+                Err(format!(
+                    "the seed search started at touchdown {since} is still running ({:.0} ms); \
+                     the previous plan kept",
+                    running * 1e3
+                ))
             }
             Some(d) => {
                 let until = started
                     + d.saturating_duration_since(started)
                         .mul_f64(SEED_INLINE_SHARE);
-                match seeding::seed_until(
+                seeding::seed_until(
                     walker.clone(),
                     x1s.clone(),
                     prefix.clone(),
@@ -458,33 +453,36 @@ impl Mpc {
                     rebudget,
                     first,
                     until,
-                ) {
-                    Ok(out) => out,
-                    Err(pending) => {
-                        let why = if pending.is_some() {
-                            timing.seed_pending = true;
-                            format!(
-                                "the seed search goes on in the background past {:.0} ms; \
-                                 the previous plan kept",
-                                until.saturating_duration_since(started).as_secs_f64() * 1e3
-                            )
-                        } else {
-                            "the seed search could not run; the previous plan kept".to_string()
-                        };
-                        self.pending = pending;
-                        seeding::seed_without_search(
-                            &walker,
-                            &mut self.data,
-                            &x1s,
-                            &prefix,
-                            n_steps,
-                            &nominal,
-                            why,
+                )
+                .map_err(|pending| {
+                    let why = if pending.is_some() {
+                        timing.seed_pending = true;
+                        format!(
+                            "the seed search goes on in the background past {:.0} ms; the \
+                             previous plan kept",
+                            until.saturating_duration_since(started).as_secs_f64() * 1e3
                         )
-                    }
-                }
+                    } else {
+                        "the seed search could not run; planned as far as the previous plan's \
+                         steps walk"
+                            .to_string()
+                    };
+                    self.pending = pending;
+                    why
+                })
             }
         };
+        let out = searched.unwrap_or_else(|why| {
+            seeding::seed_without_search(
+                &walker,
+                &mut self.data,
+                &x1s,
+                &prefix,
+                n_steps,
+                &nominal,
+                why,
+            )
+        });
         timing.seed_rollouts = out.rollouts;
         timing.seed_budget = out.budget;
         // how many of the prefix's steps still walk on the terrain seen now (when the prefix was

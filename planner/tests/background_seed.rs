@@ -5,15 +5,34 @@
 
 use std::time::{Duration, Instant};
 
-use footfall_model::gait::starting_gait;
+use footfall_model::gait::{starting_gait, Gait};
 use footfall_model::poincare::Settings;
 use footfall_model::{ModelKind, Terrain};
 use footfall_planner::mpc::{Deadline, Mpc, MpcSettings};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
 
+/// The 5-link's planner with the seed search in the background, the search not cut however
+/// slow the machine (only the wait is short), its gait and `terrain`'s cost.
+fn background_planner(terrain: &Terrain) -> (Mpc, Gait, CostCloud) {
+    let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
+    let mpc = Mpc::new(
+        walker,
+        gait.clone(),
+        MpcSettings {
+            seed_time_limit: None,
+            seed_in_background: true,
+            ..MpcSettings::default()
+        },
+    );
+    (
+        mpc,
+        gait,
+        CostCloud::from_terrain(terrain, &DeriveParams::default()),
+    )
+}
+
 #[test]
 fn a_long_seed_search_goes_on_in_the_background_and_seeds_the_replan_after_it() {
-    let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
     let terrain = Terrain::new(
         "a box ahead",
         vec![
@@ -28,17 +47,7 @@ fn a_long_seed_search_goes_on_in_the_background_and_seeds_the_replan_after_it() 
         0.0,
     )
     .unwrap();
-    let cloud = CostCloud::from_terrain(&terrain, &DeriveParams::default());
-    let mut mpc = Mpc::new(
-        walker,
-        gait.clone(),
-        MpcSettings {
-            // the search is not cut however slow the machine: only the wait is short
-            seed_time_limit: None,
-            seed_in_background: true,
-            ..MpcSettings::default()
-        },
-    );
+    let (mut mpc, gait, cloud) = background_planner(&terrain);
     // a deadline a millisecond away: the wait for the search (0.4 ms) ends long before the
     // search of five new steps (about 150 evaluations of P) can
     let soon = || Deadline::At(Instant::now() + Duration::from_millis(1));
@@ -82,18 +91,8 @@ fn a_long_seed_search_goes_on_in_the_background_and_seeds_the_replan_after_it() 
 
 #[test]
 fn while_a_search_runs_the_previous_plan_is_kept_and_the_found_steps_join_after_it() {
-    let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
     let flat = Terrain::new("flat", vec![[-2.0, 0.0], [20.0, 0.0]], vec![], 0.0).unwrap();
-    let cloud = CostCloud::from_terrain(&flat, &DeriveParams::default());
-    let mut mpc = Mpc::new(
-        walker,
-        gait.clone(),
-        MpcSettings {
-            seed_time_limit: None,
-            seed_in_background: true,
-            ..MpcSettings::default()
-        },
-    );
+    let (mut mpc, gait, cloud) = background_planner(&flat);
     let n = MpcSettings::default().steps;
     // touchdown 0 without a deadline (the robot waits for its first plan)
     let r0 = mpc
