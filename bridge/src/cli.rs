@@ -43,8 +43,10 @@ execution, safe stop) at feedback rate over the 5-link robot's HEBI actuators, o
 imitation group to run the same code without hardware, or over the simulated 5-link on flat \
 ground in real time. libhebi is loaded at run time from \
 --libhebi, else FOOTFALL_LIBHEBI, else the system's loader (tools/libhebi.sh fetches it from the \
-hebi-py wheel). The command lifetime is always set, efforts are clamped to the configured limits, \
-and lost feedback, a bad reading, a non-finite estimate or Ctrl-C end the loop with zero effort \
+hebi-py wheel). The hips take efforts, the knees position references on the modules' own \
+position loops (knee_control in the config; set the modules' position gains first). The command \
+lifetime is always set, efforts and positions are clamped to the configured limits, and lost \
+feedback, a bad reading, a non-finite estimate or Ctrl-C end the loop with zero effort \
 commanded.\n\nOn zenoh (peer mode; multicast scouting off unless --multicast) it publishes \
 robot/feedback every tick, robot/state at --state-hz and robot/impact at every touchdown under \
 footfall/<robot>/, executes the plans it receives on `plan`, and watches the planner's liveliness: \

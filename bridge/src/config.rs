@@ -13,6 +13,7 @@
 //!   },
 //!   imu: { module: "left_hip", axis: "y", sign: 1 },
 //!   contacts: { left: { module: "left_knee", bank: "b", pin: 1 }, right: { module: "right_knee", bank: "b", pin: 1 } },
+//!   knee_control: "position",   // the modules' position loops on the controller's knee references
 //! }
 //! ```
 
@@ -169,6 +170,23 @@ pub struct BridgeConfig {
     /// The leg in stance at start (default left).
     #[serde(default = "default_stance")]
     pub initial_stance: Leg,
+    /// How the knees are commanded (default `position`, the thesis' way).
+    #[serde(default)]
+    pub knee_control: KneeControl,
+}
+
+/// How the bridge commands the knees.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum KneeControl {
+    /// The modules' own position loops track the controller's knee references (angle and rate;
+    /// [`footfall_controller::Controller::position_loops`]), as the thesis runs its knees
+    /// (7.3.1): the modules close the loop at their own rate, with the position gains set on
+    /// the modules (HEBI Scope or a gains file), not by the bridge.
+    #[default]
+    Position,
+    /// The bridge closes the knee loops itself and commands their efforts, like the hips'.
+    Effort,
 }
 
 impl BridgeConfig {
@@ -281,6 +299,13 @@ mod tests {
         assert_eq!(c.command_lifetime_ms, 50);
         assert_eq!(c.loop_hz, 1000.0);
         assert_eq!(c.joints.right_hip.sign, -1.0);
+        assert_eq!(c.knee_control, KneeControl::Position, "the thesis' knees");
+        let effort = EXAMPLE.replacen("family:", "knee_control: \"effort\", family:", 1);
+        let c2 = BridgeConfig::parse(&effort, "effort").unwrap();
+        assert_eq!(c2.knee_control, KneeControl::Effort);
+        let bad = EXAMPLE.replacen("family:", "knee_control: \"torque\", family:", 1);
+        let err = BridgeConfig::parse(&bad, "bad").unwrap_err().to_string();
+        assert!(err.contains("torque") && err.contains("position"), "{err}");
         assert_eq!(
             c.module_names(),
             ["left_hip", "left_knee", "right_hip", "right_knee"]

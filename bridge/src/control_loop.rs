@@ -280,7 +280,7 @@ pub fn run_with<H: Hardware + ?Sized>(
         if let Err(h) = hooks.after_control(hardware, controller, &m, &force) {
             break (h.ending, h.reason);
         }
-        match hardware.send(&force) {
+        match hardware.send(&force, &controller.position_loops()) {
             Ok(clamped) => {
                 s.commands_sent += 1;
                 s.clamped_commands += u64::from(clamped);

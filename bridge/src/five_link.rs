@@ -15,11 +15,16 @@
 //! swing thigh, φ4 swing shank; relative coordinates θ0 = φ0 and θi = φi − φi−1. So
 //! θ1 = −knee_stance, θ2 = −hip_stance, θ3 = hip_swing + π, θ4 = knee_swing. The IMU measures
 //! the torso (φ2, φ̇2); the stance shank's absolute angle, which the controller's EKF takes as
-//! its IMU input, is φ0 = φ2 − θ1 − θ2. Generalized force τi acts on θi, so the joint efforts
-//! are knee_stance −τ1, hip_stance −τ2, hip_swing τ3, knee_swing τ4 (the power Σ τi θ̇i is the
-//! same on both sides); τ0, at the unactuated ankle, has no actuator.
+//! its IMU input, is φ0 = φ2 − θ1 − θ2. The controller's generalized forces Q are in the
+//! absolute coordinates φ (Q_b = τ_b − τ_{b+1} for the joint torques τi acting on θi, so
+//! τ4 = Q4 and τi = Qi + τi+1); the joint efforts are knee_stance −τ1, hip_stance −τ2,
+//! hip_swing τ3, knee_swing τ4 (the power Σ Qi φ̇i = Σ τi θ̇i is the same on both sides); τ0,
+//! at the unactuated ankle, has no actuator. A position loop on θi (the knees', see
+//! [`footfall_model::PositionLoop`]) maps the same way: the stance knee's reference is −θ1's,
+//! the swing knee's θ4's.
 
 use footfall_controller::Measurement;
+use footfall_model::PositionLoops;
 use serde::{Deserialize, Serialize};
 
 use crate::joints::JointReading;
@@ -125,17 +130,62 @@ impl BodyReading {
     }
 }
 
-/// The joint efforts `(left, right)` for the controller's generalized forces `force` (one per
-/// chain coordinate θ0..θ4) with `stance` as the stance leg.
+/// The joint efforts `(left, right)` for the controller's generalized forces `force` (absolute
+/// coordinates φ0..φ4, as [`footfall_controller::Controller::tick`] writes them) with `stance`
+/// as the stance leg.
 pub fn leg_efforts(stance: Leg, force: &[f64; 5]) -> (LegEfforts, LegEfforts) {
+    let mut tau = *force;
+    for b in (0..4).rev() {
+        tau[b] += tau[b + 1];
+    }
     let st = LegEfforts {
-        hip: -force[2],
-        knee: -force[1],
+        hip: -tau[2],
+        knee: -tau[1],
     };
     let sw = LegEfforts {
-        hip: force[3],
-        knee: force[4],
+        hip: tau[3],
+        knee: tau[4],
     };
+    by_leg(stance, st, sw)
+}
+
+/// A joint's position reference in the joint convention: angle, rad, and rate, rad/s.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointTarget {
+    pub angle: f64,
+    pub rate: f64,
+}
+
+/// One leg's position references, where the controller runs the joint as a position loop.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LegTargets {
+    pub hip: Option<JointTarget>,
+    pub knee: Option<JointTarget>,
+}
+
+/// The position references `(left, right)` of the controller's position loops (on the chain's
+/// relative angles θ1..θ4) with `stance` as the stance leg, in the joint convention.
+pub fn leg_targets(stance: Leg, loops: &PositionLoops) -> (LegTargets, LegTargets) {
+    // joint = sign · θ + offset
+    let target = |i: usize, sign: f64, offset: f64| {
+        loops[i].map(|l| JointTarget {
+            angle: sign * l.angle + offset,
+            rate: sign * l.rate,
+        })
+    };
+    let st = LegTargets {
+        hip: target(2, -1.0, 0.0),
+        knee: target(1, -1.0, 0.0),
+    };
+    let sw = LegTargets {
+        hip: target(3, 1.0, -std::f64::consts::PI),
+        knee: target(4, 1.0, 0.0),
+    };
+    by_leg(stance, st, sw)
+}
+
+/// `(left, right)` from `(stance, swing)`.
+fn by_leg<T>(stance: Leg, st: T, sw: T) -> (T, T) {
     match stance {
         Leg::Left => (st, sw),
         Leg::Right => (sw, st),
@@ -205,19 +255,14 @@ mod tests {
     fn joint_efforts_deliver_the_power_of_the_generalized_forces() {
         let phi = [0.21, 0.35, -0.12, 2.74, 3.04];
         let dphi = [-1.1, -0.7, 0.3, 2.0, 1.4];
-        let force = [0.0, 3.0, -7.5, 4.25, -1.5];
+        // joint torques on θ0..θ4 (none at the free ankle), as the controller's law makes
+        // them, and its absolute-coordinate forces Q from them
+        let tau = [0.0, 3.0, -7.5, 4.25, -1.5];
+        let mut force = [0.0; 5];
+        footfall_model::Chain::add_joint_torques(&tau, &mut force);
         for stance in [Leg::Left, Leg::Right] {
             let r = reading(phi, dphi, stance);
-            let theta_dot: Vec<f64> = (0..5)
-                .map(|i| {
-                    if i == 0 {
-                        dphi[0]
-                    } else {
-                        dphi[i] - dphi[i - 1]
-                    }
-                })
-                .collect();
-            let generalized: f64 = (0..5).map(|i| force[i] * theta_dot[i]).sum();
+            let generalized: f64 = (0..5).map(|i| force[i] * dphi[i]).sum();
             let (l, rt) = leg_efforts(stance, &force);
             let joints = l.hip * r.left.hip.velocity
                 + l.knee * r.left.knee.velocity
@@ -227,6 +272,57 @@ mod tests {
                 (joints - generalized).abs() < 1e-12,
                 "{stance:?}: {joints} vs {generalized}"
             );
+            let (st, sw) = if stance == Leg::Left {
+                (l, rt)
+            } else {
+                (rt, l)
+            };
+            let want = [-tau[2], -tau[1], tau[3], tau[4]];
+            let got = [st.hip, st.knee, sw.hip, sw.knee];
+            for (g, w) in got.iter().zip(want) {
+                assert!((g - w).abs() < 1e-12, "{stance:?}: {got:?} vs {want:?}");
+            }
         }
+    }
+
+    #[test]
+    fn position_targets_are_the_loops_angles_in_the_joint_convention() {
+        let phi = [0.21, 0.35, -0.12, 2.74, 3.04];
+        let mut loops = [None; footfall_model::MAX_LINKS];
+        for i in 1..5 {
+            loops[i] = Some(footfall_model::PositionLoop {
+                angle: phi[i] - phi[i - 1],
+                rate: 0.5 * i as f64,
+                kp: 1.0,
+                kd: 0.1,
+            });
+        }
+        for stance in [Leg::Left, Leg::Right] {
+            // a robot at the loops' angles reads them back as its joints
+            let r = reading(phi, [0.0; 5], stance);
+            let (l, rt) = leg_targets(stance, &loops);
+            let pairs = [
+                (l.hip, r.left.hip),
+                (l.knee, r.left.knee),
+                (rt.hip, r.right.hip),
+                (rt.knee, r.right.knee),
+            ];
+            for (target, joint) in pairs {
+                let target = target.expect("every joint has a loop here");
+                assert!(
+                    (target.angle - joint.position).abs() < 1e-12,
+                    "{stance:?}: {target:?} vs {joint:?}"
+                );
+            }
+            let (st, sw) = if stance == Leg::Left {
+                (l, rt)
+            } else {
+                (rt, l)
+            };
+            let rates = [st.knee, st.hip, sw.hip, sw.knee].map(|t| t.unwrap().rate);
+            assert_eq!(rates, [-0.5, -1.0, 1.5, 2.0], "{stance:?}");
+        }
+        let none = [None; footfall_model::MAX_LINKS];
+        assert_eq!(leg_targets(Leg::Left, &none), Default::default());
     }
 }

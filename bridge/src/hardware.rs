@@ -4,10 +4,13 @@
 
 use std::time::{Duration, Instant};
 
-use crate::config::BridgeConfig;
+use crate::config::{BridgeConfig, KneeControl};
 use footfall_controller::{Measurement, Touchdown};
+use footfall_model::PositionLoops;
 
-use crate::five_link::{leg_efforts, BodyReading, Leg, LegEfforts, LegReading};
+use crate::five_link::{
+    leg_efforts, leg_targets, BodyReading, Leg, LegEfforts, LegReading, LegTargets,
+};
 use crate::hebi::{Group, GroupCommand, GroupFeedback, Hebi, HebiError, ModuleCommand};
 use crate::joints::{JointCommand, JointReading};
 
@@ -49,8 +52,11 @@ pub trait Hardware {
     /// applies its impact map with `touchdown.u`; a real one relabels its legs).
     fn touchdown(&mut self, touchdown: &Touchdown) -> Result<(), HardwareError>;
     /// Commands the generalized forces `force` (one per dynamic link, the controller's output),
-    /// clamped to the actuators' limits; returns whether any was clamped.
-    fn send(&mut self, force: &[f64]) -> Result<bool, HardwareError>;
+    /// clamped to the actuators' limits; returns whether any was clamped. `loops` are the
+    /// joints whose part of `force` is a position loop, with their references
+    /// ([`Controller::position_loops`](footfall_controller::Controller::position_loops)): an
+    /// actuator that closes such a loop itself takes the reference instead of the torque.
+    fn send(&mut self, force: &[f64], loops: &PositionLoops) -> Result<bool, HardwareError>;
     /// Commands zero effort on every actuator: the last command before the process exits (the
     /// modules' command lifetime then lapses).
     fn stop(&mut self) -> Result<(), HardwareError>;
@@ -140,6 +146,11 @@ impl HebiHardware {
     /// The group, to read its lifetime and feedback rate back.
     pub fn group(&self) -> &Group {
         &self.group
+    }
+
+    /// The group's feedback of the last reading, as the modules sent it (actuator space).
+    pub fn feedback(&self) -> &GroupFeedback {
+        &self.feedback
     }
 
     fn joint(&self, i: usize) -> Result<JointReading, HardwareError> {
@@ -233,20 +244,51 @@ impl HebiHardware {
         left: LegEfforts,
         right: LegEfforts,
     ) -> Result<bool, HardwareError> {
-        let efforts = [left.hip, left.knee, right.hip, right.knee];
+        let none = LegTargets::default();
+        self.send_joints((left, none), (right, none))
+    }
+
+    /// Commands each joint of the legs (left, right): a joint with a position target runs the
+    /// module's position loop on it (angle and rate, no effort), any other its effort; all
+    /// clamped to the joints' limits.
+    pub fn send_joints(
+        &mut self,
+        left: (LegEfforts, LegTargets),
+        right: (LegEfforts, LegTargets),
+    ) -> Result<bool, HardwareError> {
+        let joints = [
+            (left.0.hip, left.1.hip),
+            (left.0.knee, left.1.knee),
+            (right.0.hip, right.1.hip),
+            (right.0.knee, right.1.knee),
+        ];
         let mut clamped = false;
         for (i, (_, joint)) in self.config.joints.in_order().into_iter().enumerate() {
-            let a = joint.to_actuator(&JointCommand {
-                effort: Some(efforts[i]),
-                position: self.imitation.as_ref().map(|im| im.pose[i]),
-                velocity: None,
-            });
+            let (effort, target) = joints[i];
+            let command = match target {
+                Some(t) => JointCommand {
+                    position: Some(t.angle),
+                    velocity: Some(t.rate),
+                    effort: None,
+                },
+                None => JointCommand {
+                    effort: Some(effort),
+                    position: self.imitation.as_ref().map(|im| im.pose[i]),
+                    velocity: None,
+                },
+            };
+            let a = joint.to_actuator(&command);
             clamped |= a.clamped;
             self.command.set(
                 i,
                 &ModuleCommand {
                     position: a.position,
-                    effort: Some(a.effort.unwrap_or(0.0) as f32),
+                    velocity: a.velocity.map(|v| v as f32),
+                    effort: if target.is_some() {
+                        None
+                    } else {
+                        Some(a.effort.unwrap_or(0.0) as f32)
+                    },
                     ..Default::default()
                 },
             )?;
@@ -286,7 +328,9 @@ impl Hardware for HebiHardware {
         Ok(())
     }
 
-    fn send(&mut self, force: &[f64]) -> Result<bool, HardwareError> {
+    /// The hips take their efforts; the knees, under [`KneeControl::Position`], their position
+    /// loops' references (the module closes the loop), else their efforts too.
+    fn send(&mut self, force: &[f64], loops: &PositionLoops) -> Result<bool, HardwareError> {
         let force: &[f64; 5] = force.try_into().map_err(|_| {
             HardwareError::Hebi(HebiError::Argument(format!(
                 "{} generalized forces for the 5-link's 5 links",
@@ -294,7 +338,15 @@ impl Hardware for HebiHardware {
             )))
         })?;
         let (left, right) = leg_efforts(self.stance, force);
-        self.send_efforts(left, right)
+        let (mut lt, mut rt) = leg_targets(self.stance, loops);
+        // the hips always take efforts (the torso and step PD laws with the plan's gains)
+        lt.hip = None;
+        rt.hip = None;
+        if self.config.knee_control == KneeControl::Effort {
+            lt.knee = None;
+            rt.knee = None;
+        }
+        self.send_joints((left, lt), (right, rt))
     }
 
     fn stop(&mut self) -> Result<(), HardwareError> {

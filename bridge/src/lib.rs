@@ -34,8 +34,10 @@ pub mod sim_hardware;
 pub mod sim_node;
 pub mod topics;
 
-pub use config::{BridgeConfig, ConfigError};
-pub use five_link::{leg_efforts, BodyReading, Leg, LegEfforts, LegReading};
+pub use config::{BridgeConfig, ConfigError, KneeControl};
+pub use five_link::{
+    leg_efforts, leg_targets, BodyReading, JointTarget, Leg, LegEfforts, LegReading, LegTargets,
+};
 pub use hebi::{
     Group, GroupCommand, GroupFeedback, Hebi, HebiError, LibrarySource, ModuleCommand,
     ModuleFeedback,

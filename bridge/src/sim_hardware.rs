@@ -7,6 +7,7 @@
 use std::time::Duration;
 
 use footfall_controller::{Measurement, Touchdown};
+use footfall_model::PositionLoops;
 use footfall_sim::{measure_into, Advance, PushSchedule, SensorNoise, World};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -97,7 +98,9 @@ impl Hardware for SimHardware {
         Ok(())
     }
 
-    fn send(&mut self, force: &[f64]) -> Result<bool, HardwareError> {
+    /// The simulated joints take the whole force: their position loops are the model's law,
+    /// which `force` holds.
+    fn send(&mut self, force: &[f64], _loops: &PositionLoops) -> Result<bool, HardwareError> {
         self.last = self.world.advance(self.dt, force);
         Ok(false)
     }

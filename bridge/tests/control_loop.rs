@@ -7,10 +7,13 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use footfall_bridge::config::THESIS_ROBOT;
-use footfall_bridge::control_loop::{run, Ending, LoopOptions};
+use footfall_bridge::control_loop::{run, run_with, Ending, Hooks, LoopOptions, Stop};
 use footfall_bridge::hardware::{Event, Hardware, HardwareError, HebiHardware};
-use footfall_bridge::{initial_pose, thesis_controller, BridgeConfig, Leg};
-use footfall_controller::{Measurement, Touchdown};
+use footfall_bridge::{
+    initial_pose, leg_efforts, leg_targets, thesis_controller, BridgeConfig, KneeControl, Leg,
+};
+use footfall_controller::{Controller, Measurement, Touchdown};
+use footfall_model::PositionLoops;
 
 mod common;
 use common::hebi;
@@ -58,9 +61,9 @@ impl Hardware for Faulty {
     fn touchdown(&mut self, td: &Touchdown) -> Result<(), HardwareError> {
         self.inner.touchdown(td)
     }
-    fn send(&mut self, force: &[f64]) -> Result<bool, HardwareError> {
+    fn send(&mut self, force: &[f64], loops: &PositionLoops) -> Result<bool, HardwareError> {
         self.last_sent = Some(force.to_vec());
-        self.inner.send(force)
+        self.inner.send(force, loops)
     }
     fn stop(&mut self) -> Result<(), HardwareError> {
         self.last_sent = Some(Vec::new());
@@ -173,4 +176,132 @@ fn ctrl_c_stops_the_loop_with_zero_effort() {
     assert_eq!(s.ending, Ending::Interrupted, "{s:?}");
     assert!(s.seconds < 5.0, "{s:?}");
     assert_eq!(hw.last_sent, Some(Vec::new()));
+}
+
+/// After every command, reads the imitation group's mirror of it and checks each joint got what
+/// its control mode says: the knees (under position control) the controller's position-loop
+/// references and no effort, the hips their efforts.
+struct CheckCommands {
+    knees: KneeControl,
+    checked: u64,
+    knee_moving: u64,
+    force: Vec<f64>,
+}
+
+impl Hooks<HebiHardware> for CheckCommands {
+    fn after_control(
+        &mut self,
+        _hw: &mut HebiHardware,
+        _ctl: &Controller,
+        _m: &Measurement,
+        force: &[f64],
+    ) -> Result<(), Stop> {
+        self.force = force.to_vec();
+        Ok(())
+    }
+
+    fn after_send(&mut self, hw: &mut HebiHardware, ctl: &Controller) -> Result<(), Stop> {
+        let config = config();
+        let stance = hw.stance();
+        let force: [f64; 5] = self.force.clone().try_into().unwrap();
+        let (le, re) = leg_efforts(stance, &force);
+        let (lt, rt) = leg_targets(stance, &ctl.position_loops());
+        let body = hw.read_body(Duration::from_millis(10)).unwrap().unwrap();
+        let joints = [
+            ("left_hip", le.hip, None, body.left.hip),
+            ("left_knee", le.knee, lt.knee, body.left.knee),
+            ("right_hip", re.hip, None, body.right.hip),
+            ("right_knee", re.knee, rt.knee, body.right.knee),
+        ];
+        for (i, ((name, joint), (_, effort, target, read))) in
+            config.joints.in_order().into_iter().zip(joints).enumerate()
+        {
+            let raw = hw.feedback().module(i).unwrap();
+            let knee = name.ends_with("knee");
+            assert_eq!(knee, target.is_some(), "{name}: a loop on the knees only");
+            if knee && self.knees == KneeControl::Position {
+                let t = target.unwrap();
+                assert_eq!(raw.effort, None, "{name}: no effort under position control");
+                let [lo, hi] = joint.position_limits_rad;
+                let angle = t.angle.clamp(lo, hi);
+                assert!(
+                    (read.position - angle).abs() < 1e-6,
+                    "{name}: position {} read back for the reference {angle}",
+                    read.position
+                );
+                let act = joint.sign * joint.gear * angle + joint.zero_offset_rad;
+                assert!(
+                    (raw.position.unwrap() - act).abs() < 1e-6,
+                    "{name}: {raw:?}"
+                );
+                assert!(
+                    (read.velocity - t.rate).abs() < 1e-5 * (1.0 + t.rate.abs()),
+                    "{name}: rate {} read back for {}",
+                    read.velocity,
+                    t.rate
+                );
+                self.knee_moving += u64::from(t.rate.abs() > 0.5);
+            } else {
+                let e = effort.clamp(-joint.effort_limit_nm, joint.effort_limit_nm);
+                assert!(
+                    (read.effort - e).abs() < 1e-4 * (1.0 + e.abs()),
+                    "{name}: effort {} read back for {e}",
+                    read.effort
+                );
+                assert_eq!(raw.velocity, None, "{name}: an effort command, no velocity");
+            }
+        }
+        self.checked += 1;
+        Ok(())
+    }
+}
+
+fn check_commands(knees: KneeControl) -> (CheckCommands, u64) {
+    let mut config = config();
+    config.knee_control = knees;
+    let (mut ctl, q0) = thesis_controller().unwrap();
+    let mut hw =
+        HebiHardware::imitation(&hebi(), &config, initial_pose(&q0, config.initial_stance))
+            .unwrap();
+    let mut hooks = CheckCommands {
+        knees,
+        checked: 0,
+        knee_moving: 0,
+        force: Vec::new(),
+    };
+    let s = run_with(
+        &mut hw,
+        &mut ctl,
+        &options(0.25),
+        &AtomicBool::new(false),
+        &mut hooks,
+    );
+    assert_eq!(s.ending, Ending::Duration, "{s:?}");
+    (hooks, s.commands_sent)
+}
+
+#[test]
+fn the_knees_track_the_controllers_references_on_the_modules_position_loops() {
+    let (hooks, sent) = check_commands(KneeControl::Position);
+    assert!(
+        hooks.checked >= 50 && hooks.checked + 1 == sent,
+        "{} of {sent}",
+        hooks.checked
+    );
+    assert!(
+        hooks.knee_moving >= 20,
+        "the swing knee's reference moves through its bend: {} ticks",
+        hooks.knee_moving
+    );
+}
+
+#[test]
+fn knee_control_effort_sends_the_knees_efforts_like_the_hips() {
+    let (hooks, sent) = check_commands(KneeControl::Effort);
+    assert!(
+        hooks.checked >= 50 && hooks.checked + 1 == sent,
+        "{} of {sent}",
+        hooks.checked
+    );
+    assert_eq!(hooks.knee_moving, 0);
 }

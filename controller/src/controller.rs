@@ -11,7 +11,7 @@
 
 use footfall_model::chain::Chain;
 use footfall_model::models::{FullState, Walker};
-use footfall_model::{AnyWalker, MAX_LINKS};
+use footfall_model::{AnyWalker, PositionLoop, PositionLoops, MAX_LINKS};
 use serde::{Deserialize, Serialize};
 
 use crate::capture::{capture_controls, catch_controls};
@@ -328,6 +328,34 @@ impl Controller {
         }
         if self.force.iter().any(|v| !v.is_finite()) {
             self.force.iter_mut().for_each(|v| *v = 0.0);
+        }
+    }
+
+    /// The joints the force of the last tick runs as position loops (see
+    /// [`Walker::position_loops`]), with their references now: while walking (or stopping
+    /// safely) the walker's, once stopped the hold pose's (the same joints, at their held angle,
+    /// with the hold gains). A robot whose actuators close these loops (the 5-link's knees)
+    /// sends the references in place of those joints' torques. Allocates nothing.
+    pub fn position_loops(&self) -> PositionLoops {
+        let loops = self
+            .walker
+            .position_loops(self.t - self.t_step_start, &self.u);
+        match self.mode {
+            Mode::Walking | Mode::SafeStop => loops,
+            Mode::Stopped => {
+                let mut held = [None; MAX_LINKS];
+                for (i, l) in loops.iter().enumerate() {
+                    if l.is_some() {
+                        held[i] = Some(PositionLoop {
+                            angle: self.hold[i],
+                            rate: 0.0,
+                            kp: self.cfg.hold_kp,
+                            kd: self.cfg.hold_kd,
+                        });
+                    }
+                }
+                held
+            }
         }
     }
 

@@ -362,3 +362,55 @@ fn bad_measurements_are_counted_not_used() {
     assert_eq!(c.rejected_measurements(), 2);
     assert!(c.estimate().dphi[0].is_finite() && force.iter().all(|f| f.is_finite()));
 }
+
+/// The knees' position loops the 5-link controller reports: the walker's references at the
+/// controller's time into the step while walking, the held pose with the hold gains once
+/// stopped; and the force of that tick has at those joints exactly the loops' torques.
+#[test]
+fn position_loops_follow_the_step_then_the_held_pose() {
+    let (w, g) = common::gait(ModelKind::FiveLink);
+    let q0 = common::q_plus(&w, &g);
+    let mut c = Controller::new(w.clone(), ControllerConfig::default(), &q0, g.u.clone());
+    let mut force = [0.0; 5];
+    let knee_torques = |c: &Controller, force: &[f64; 5]| {
+        // joint torques from the absolute-coordinate forces: τ4 = Q4, τi = Qi + τi+1
+        let mut tau = *force;
+        for b in (0..4).rev() {
+            tau[b] += tau[b + 1];
+        }
+        let q = c.estimate();
+        let mut checked = 0;
+        for (i, l) in c.position_loops().iter().enumerate() {
+            let Some(l) = l else { continue };
+            let (th, dth) = (q.phi[i] - q.phi[i - 1], q.dphi[i] - q.dphi[i - 1]);
+            let law = -(l.kp * (th - l.angle) + l.kd * dth);
+            assert!(
+                (tau[i] - law).abs() < 1e-9 * (1.0 + law.abs()),
+                "θ{i}: {tau:?} vs {law}"
+            );
+            checked += 1;
+        }
+        assert_eq!(checked, 2, "the two knees");
+    };
+    let m = common::exact_measurement(&q0, 0.12, [true, false]);
+    c.tick(&m, &mut force);
+    assert_eq!(c.position_loops(), w.position_loops(0.12, &g.u));
+    knee_torques(&c, &force);
+    // the planner gone at a touchdown: the capture step, then both feet down: stopped
+    c.set_planner_alive(false);
+    c.touchdown(&m);
+    assert_eq!(c.mode(), Mode::SafeStop);
+    let q = *c.estimate();
+    for i in 0..100 {
+        let m = common::exact_measurement(&q, 0.2 + 0.001 * i as f64, [true, true]);
+        c.tick(&m, &mut force);
+    }
+    assert_eq!(c.mode(), Mode::Stopped);
+    let cfg = c.config().clone();
+    let loops = c.position_loops();
+    for i in [1, 4] {
+        let l = loops[i].expect("the knees");
+        assert_eq!((l.rate, l.kp, l.kd), (0.0, cfg.hold_kp, cfg.hold_kd));
+    }
+    knee_torques(&c, &force);
+}

@@ -47,7 +47,7 @@ pub mod terrain_cost;
 pub mod text;
 
 pub use chain::{Chain, DhLink};
-pub use models::{AnyWalker, FullState, ModelKind, Walker};
+pub use models::{AnyWalker, FullState, ModelKind, PositionLoop, PositionLoops, Walker};
 pub use poincare::{JacobianMethod, StepData, StepOutcome};
 pub use terrain::Terrain;
 

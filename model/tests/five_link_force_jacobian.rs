@@ -197,3 +197,56 @@ fn map_jacobians_with_the_closed_form_match_those_by_dual_numbers() {
         "[A | B] closed form vs dual numbers: {worst:e}"
     );
 }
+
+/// The joint torques τ of a generalized force Q (absolute coordinates): Q_b = τ_b − τ_{b+1}.
+fn joint_torques(q: &[f64]) -> Vec<f64> {
+    let mut tau = q.to_vec();
+    for b in (0..q.len() - 1).rev() {
+        tau[b] += tau[b + 1];
+    }
+    tau
+}
+
+/// The knees' position loops are the knee torques of the control law (their defining equation,
+/// τᵢ = −(kp (θᵢ − angle) + kd θ̇ᵢ)), their rates are the references' time derivatives, and
+/// the models without position loops list none.
+#[test]
+fn the_knees_position_loops_are_the_laws_knee_torques() {
+    let (w, g) = common::gait(ModelKind::FiveLink);
+    let (mut checked, mut moving) = (0, 0);
+    for (t, phi, dphi, u) in points(&w, &g.x, &g.u) {
+        let loops = w.position_loops(t, &u);
+        let joints: Vec<usize> = (0..loops.len()).filter(|&i| loops[i].is_some()).collect();
+        assert_eq!(joints, [1, 4], "the knees, and only they");
+        let tau = joint_torques(&force(&w, t, &phi, &dphi, &u));
+        for i in joints {
+            let l = loops[i].unwrap();
+            let (th, dth) = (phi[i] - phi[i - 1], dphi[i] - dphi[i - 1]);
+            let law = -(l.kp * (th - l.angle) + l.kd * dth);
+            assert!(
+                (tau[i] - law).abs() <= 1e-9 * (1.0 + law.abs()),
+                "joint {i} at t = {t}: the law gives {} N·m, the loop {law}",
+                tau[i]
+            );
+            let h = 1e-6;
+            let fd = (w.position_loops(t + h, &u)[i].unwrap().angle
+                - w.position_loops(t - h, &u)[i].unwrap().angle)
+                / (2.0 * h);
+            assert!(
+                (l.rate - fd).abs() <= 1e-4 * (1.0 + fd.abs()),
+                "joint {i} at t = {t}: rate {} against central differences {fd}",
+                l.rate
+            );
+            moving += usize::from(l.rate.abs() > 0.1);
+            checked += 1;
+        }
+    }
+    assert!(
+        checked >= 10 && moving >= 3,
+        "{checked} loops, {moving} moving"
+    );
+    for kind in [ModelKind::Nip, ModelKind::Cgw] {
+        let (w, g) = common::gait(kind);
+        assert!(w.position_loops(0.1, &g.u).iter().all(Option::is_none));
+    }
+}

@@ -18,11 +18,14 @@
 //!   knee bends for foot clearance during the swing and extends to the angle that makes the swing
 //!   leg `l_swing` of its full length at touchdown (Fig 7.11).
 
-use super::{direction_angle, foothold, hip_from_feet, FullState, ModelKind, Walker};
+use super::{
+    direction_angle, foothold, hip_from_feet, FullState, ModelKind, PositionLoop, PositionLoops,
+    Walker,
+};
 use crate::ad::{c, wrap, Num};
 use crate::chain::{Chain, DhLink};
 use crate::terrain::Terrain;
-use crate::{Fall, ModelError, GRAVITY};
+use crate::{Fall, ModelError, GRAVITY, MAX_LINKS};
 
 /// The fixed parts of the 5-link controller (not optimized once per step).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -180,6 +183,29 @@ impl FiveLink {
             return c(0.0);
         }
         cos.acos()
+    }
+
+    /// The swing knee's reference θ4 at time `t` after impact for the touchdown leg length
+    /// `frac` (u5), and its rate: the knee angle of that length plus a sin² bend of
+    /// `knee_bend` over `swing_time` for clearance.
+    pub fn swing_knee_reference<T: Num>(&self, t: f64, frac: T) -> (T, f64) {
+        let (knee_td, bump, rate) = self.swing_knee_parts(t, frac);
+        (knee_td + c::<T>(bump), rate)
+    }
+
+    /// [`FiveLink::swing_knee_reference`] in parts: the touchdown knee angle, the bend, the rate
+    /// (the control law subtracts the two parts in turn, as it always has).
+    fn swing_knee_parts<T: Num>(&self, t: f64, frac: T) -> (T, f64, f64) {
+        let g = &self.gains;
+        let s = (t / g.swing_time).clamp(0.0, 1.0);
+        let pi = std::f64::consts::PI;
+        let bump = (pi * s).sin().powi(2) * g.knee_bend;
+        let rate = if t > 0.0 && t < g.swing_time {
+            g.knee_bend * pi / g.swing_time * (2.0 * pi * s).sin()
+        } else {
+            0.0
+        };
+        (self.knee_for_length(frac), bump, rate)
     }
 
     /// Offset between a leg's first link and its foot-to-hip line, for knee angle θ.
@@ -341,9 +367,7 @@ impl Walker for FiveLink {
         // stance hip holds the torso
         tau[2] = -(u[0] * (phi[2] - c::<T>(g.torso_ref)) + u[2] * dphi[2]);
         // swing knee: bend mid-swing, extend to the touchdown length
-        let knee_td = self.knee_for_length(u[5]);
-        let s = (t / g.swing_time).clamp(0.0, 1.0);
-        let bump = (std::f64::consts::PI * s).sin().powi(2) * g.knee_bend;
+        let (knee_td, bump, _) = self.swing_knee_parts(t, u[5]);
         tau[4] = -((th(4) - knee_td - c::<T>(bump)) * g.knee_kp + dth(4) * g.knee_kd);
         // swing hip: the swing leg's hip-to-foot angle ψ towards the touchdown angle
         let psi = phi[3] + Self::leg_offset(a4, a5, th(4));
@@ -355,6 +379,28 @@ impl Walker for FiveLink {
             *v = c(0.0);
         }
         Chain::add_joint_torques(&tau, &mut out[..5]);
+    }
+
+    /// The knees are position loops (thesis 7.3.1): the stance knee held straight, the swing
+    /// knee on [`FiveLink::swing_knee_reference`].
+    fn position_loops(&self, t: f64, u: &[f64]) -> PositionLoops {
+        let g = &self.gains;
+        let (kp, kd) = (g.knee_kp, g.knee_kd);
+        let (angle, rate) = self.swing_knee_reference(t, u[5]);
+        let mut loops = [None; MAX_LINKS];
+        loops[1] = Some(PositionLoop {
+            angle: 0.0,
+            rate: 0.0,
+            kp,
+            kd,
+        });
+        loops[4] = Some(PositionLoop {
+            angle,
+            rate,
+            kp,
+            kd,
+        });
+        loops
     }
 
     fn control_force_jacobian(

@@ -123,6 +123,25 @@ impl std::str::FromStr for ModelKind {
     }
 }
 
+/// A joint whose part of [`Walker::control_force`] is a position loop on its relative angle θᵢ:
+/// τᵢ = −(kp (θᵢ − angle) + kd θ̇ᵢ), the damping on the joint's rate alone. A robot whose
+/// actuators close such loops themselves (the thesis' 5-link runs its knees position-controlled,
+/// 7.3.1) sends `angle` and `rate` in place of τᵢ.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionLoop {
+    /// The reference angle, rad.
+    pub angle: f64,
+    /// The reference's rate of change, rad/s.
+    pub rate: f64,
+    /// The loop's stiffness, N·m/rad.
+    pub kp: f64,
+    /// The loop's damping, N·m·s/rad.
+    pub kd: f64,
+}
+
+/// Per relative joint θᵢ (index i): the position loop the controller runs there, if any.
+pub type PositionLoops = [Option<PositionLoop>; MAX_LINKS];
+
 /// A planar walking model: its chain, its section D / D⁻¹, its impact map M with impulses, its
 /// continuous controller parameterized by u, and its guard.
 pub trait Walker {
@@ -157,6 +176,12 @@ pub trait Walker {
     /// Generalized forces (absolute coordinates, dynamic links) of the continuous controller
     /// (4.2) at time `t` after impact.
     fn control_force<T: Num>(&self, t: f64, phi: &[T], dphi: &[T], u: &[T], out: &mut [T]);
+
+    /// The joints whose torque in [`Walker::control_force`] at time `t` after impact under
+    /// controls `u` is a [`PositionLoop`], with the loop's reference then. Default: none.
+    fn position_loops(&self, _t: f64, _u: &[f64]) -> PositionLoops {
+        [None; MAX_LINKS]
+    }
 
     /// Closed-form Jacobians of [`Walker::control_force`] (row-major k×k, k×k, k×n_u), for
     /// models that provide them; returning `false` makes the caller use dual numbers instead.
@@ -645,6 +670,9 @@ impl Walker for AnyWalker {
     }
     fn guard<T: Num>(&self, q: &FullState<T>, u: &[T]) -> T {
         delegate!(self, w => w.guard(q, u))
+    }
+    fn position_loops(&self, t: f64, u: &[f64]) -> PositionLoops {
+        delegate!(self, w => w.position_loops(t, u))
     }
     fn control_force_jacobian(
         &self,
