@@ -46,8 +46,9 @@ ground in real time. libhebi is loaded at run time from \
 hebi-py wheel). The hips take efforts, the knees position references on the modules' own \
 position loops (knee_control in the config; set the modules' position gains first). The command \
 lifetime is always set, efforts and positions are clamped to the configured limits, and lost \
-feedback, a bad reading, a non-finite estimate or Ctrl-C end the loop with zero effort \
-commanded.\n\nOn zenoh (peer mode; multicast scouting off unless --multicast) it publishes \
+feedback, a bad reading, a joint read or estimated out of its range (the configured limits \
+widened by range_margin_rad, max_joint_rate_rad_s), a non-finite estimate or Ctrl-C end the loop \
+with zero effort commanded.\n\nOn zenoh (peer mode; multicast scouting off unless --multicast) it publishes \
 robot/feedback every tick, robot/state at --state-hz and robot/impact at every touchdown under \
 footfall/<robot>/, executes the plans it receives on `plan`, and watches the planner's liveliness: \
 while the planner is gone the controller finishes the steps it has, then takes the capture step \

@@ -173,6 +173,20 @@ pub struct BridgeConfig {
     /// How the knees are commanded (default `position`, the thesis' way).
     #[serde(default)]
     pub knee_control: KneeControl,
+    /// A joint read or estimated further than this outside its position limits ends the walk
+    /// (a wrong sign or offset, a broken encoder, a diverged estimate), rad (default 0.25).
+    #[serde(default = "default_range_margin")]
+    pub range_margin_rad: f64,
+    /// A joint rate read or estimated above this ends the walk, rad/s (default 40).
+    #[serde(default = "default_max_joint_rate")]
+    pub max_joint_rate_rad_s: f64,
+}
+
+fn default_range_margin() -> f64 {
+    0.25
+}
+fn default_max_joint_rate() -> f64 {
+    40.0
 }
 
 /// How the bridge commands the knees.
@@ -211,6 +225,29 @@ impl BridgeConfig {
             source,
         })?;
         BridgeConfig::parse(&text, &name)
+    }
+
+    /// Why the joint angles `angle` and rates `rate` (group order, joint convention) are no
+    /// state the robot can be in, naming the first joint out of its range; `what` says whose
+    /// they are ("read", "estimated").
+    pub fn out_of_range(&self, what: &str, angle: &[f64; 4], rate: &[f64; 4]) -> Option<String> {
+        let margin = self.range_margin_rad;
+        for (i, (name, joint)) in self.joints.in_order().into_iter().enumerate() {
+            let [lo, hi] = joint.position_limits_rad;
+            if !(lo - margin..=hi + margin).contains(&angle[i]) {
+                return Some(format!(
+                    "{name} {what} at {:.3} rad, more than {margin} rad outside its limits [{lo}, {hi}]",
+                    angle[i]
+                ));
+            }
+            if rate[i].abs() > self.max_joint_rate_rad_s {
+                return Some(format!(
+                    "{name} {what} turning at {:.1} rad/s, faster than max_joint_rate_rad_s {}",
+                    rate[i], self.max_joint_rate_rad_s
+                ));
+            }
+        }
+        None
     }
 
     /// The module names in the group's order (see [`Joints::in_order`]).
@@ -273,6 +310,18 @@ impl BridgeConfig {
         if self.lost_feedback_periods == 0 {
             return Err("lost_feedback_periods must be at least 1".into());
         }
+        if !(self.range_margin_rad.is_finite() && self.range_margin_rad >= 0.0) {
+            return Err(format!(
+                "range_margin_rad must be 0 or more, not {}",
+                self.range_margin_rad
+            ));
+        }
+        if !(self.max_joint_rate_rad_s.is_finite() && self.max_joint_rate_rad_s > 0.0) {
+            return Err(format!(
+                "max_joint_rate_rad_s must be positive, not {}",
+                self.max_joint_rate_rad_s
+            ));
+        }
         Ok(())
     }
 }
@@ -315,6 +364,29 @@ mod tests {
             doc.contains(&EXAMPLE.lines().nth(3).unwrap()[6..]),
             "the module doc shows this example"
         );
+    }
+
+    #[test]
+    fn a_joint_out_of_its_range_is_named() {
+        let c = BridgeConfig::parse(EXAMPLE, "example").unwrap();
+        let rate = [0.0; 4];
+        assert_eq!(c.out_of_range("read", &[0.0, 1.0, 0.0, 1.0], &rate), None);
+        // the limits widened by the 0.25 rad margin
+        assert_eq!(c.out_of_range("read", &[1.4, 1.0, -1.4, 2.0], &rate), None);
+        let why = c
+            .out_of_range("read", &[0.0, 1.0, 0.0, 2.1], &rate)
+            .unwrap();
+        assert!(why.contains("right_knee read at 2.100 rad"), "{why}");
+        let why = c
+            .out_of_range("estimated", &[0.0; 4], &[0.0, -41.0, 0.0, 0.0])
+            .unwrap();
+        assert!(
+            why.contains("left_knee estimated turning at -41.0"),
+            "{why}"
+        );
+        let bad = EXAMPLE.replacen("family:", "range_margin_rad: -1, family:", 1);
+        let err = BridgeConfig::parse(&bad, "bad").unwrap_err().to_string();
+        assert!(err.contains("range_margin_rad"), "{err}");
     }
 
     #[test]

@@ -6,7 +6,8 @@
 //!
 //! It ends, commanding zero effort last, on: the duration, a stop request (Ctrl-C), lost
 //! feedback (no reading for `lost_feedback_periods` periods), a bad reading, a non-finite
-//! estimate, a hardware error, or a [`Hooks`] method saying so; the summary says which and why.
+//! estimate or one out of the robot's range ([`Hardware::check_estimate`]), a hardware error,
+//! or a [`Hooks`] method saying so; the summary says which and why.
 //!
 //! [`Hooks`] are where a process adds what its robot needs around the loop without a loop of its
 //! own: the zenoh topics (plans in before the controller, feedback and state out after it, the
@@ -275,6 +276,15 @@ pub fn run_with<H: Hardware + ?Sized>(
             break (
                 Ending::BadEstimate,
                 format!("the state estimate went non-finite at t = {:.3} s", m.t),
+            );
+        }
+        if let Some(why) = hardware.check_estimate(q) {
+            break (
+                Ending::BadEstimate,
+                format!(
+                    "at t = {:.3} s the state estimate left the robot's range: {why}",
+                    m.t
+                ),
             );
         }
         if let Err(h) = hooks.after_control(hardware, controller, &m, &force) {

@@ -24,7 +24,7 @@
 //! the swing knee's θ4's.
 
 use footfall_controller::Measurement;
-use footfall_model::PositionLoops;
+use footfall_model::{FullState, PositionLoops};
 use serde::{Deserialize, Serialize};
 
 use crate::joints::JointReading;
@@ -147,6 +147,18 @@ pub fn leg_efforts(stance: Leg, force: &[f64; 5]) -> (LegEfforts, LegEfforts) {
         knee: tau[4],
     };
     by_leg(stance, st, sw)
+}
+
+/// The joint angles and rates (left hip, left knee, right hip, right knee; joint convention) of
+/// the 5-link state `q` (absolute angles) with `stance` as the stance leg.
+pub fn joints_of(q: &FullState<f64>, stance: Leg) -> ([f64; 4], [f64; 4]) {
+    let of = |p: &[f64], offset: f64| {
+        let st = [p[1] - p[2], p[0] - p[1]];
+        let sw = [p[3] - p[2] - offset, p[4] - p[3]];
+        let (l, r) = by_leg(stance, st, sw);
+        [l[0], l[1], r[0], r[1]]
+    };
+    (of(&q.phi, std::f64::consts::PI), of(&q.dphi, 0.0))
 }
 
 /// A joint's position reference in the joint convention: angle, rad, and rate, rad/s.

@@ -6,10 +6,10 @@ use std::time::{Duration, Instant};
 
 use crate::config::{BridgeConfig, KneeControl};
 use footfall_controller::{Measurement, Touchdown};
-use footfall_model::PositionLoops;
+use footfall_model::{FullState, PositionLoops};
 
 use crate::five_link::{
-    leg_efforts, leg_targets, BodyReading, Leg, LegEfforts, LegReading, LegTargets,
+    joints_of, leg_efforts, leg_targets, BodyReading, Leg, LegEfforts, LegReading, LegTargets,
 };
 use crate::hebi::{Group, GroupCommand, GroupFeedback, Hebi, HebiError, ModuleCommand};
 use crate::joints::{JointCommand, JointReading};
@@ -60,6 +60,12 @@ pub trait Hardware {
     /// Commands zero effort on every actuator: the last command before the process exits (the
     /// modules' command lifetime then lapses).
     fn stop(&mut self) -> Result<(), HardwareError>;
+    /// Why the controller's estimate `q` is no state this robot can be in (a joint far outside
+    /// its limits, turning implausibly fast), if it is not; the loop then ends. Default: any
+    /// finite estimate will do.
+    fn check_estimate(&self, _q: &FullState<f64>) -> Option<String> {
+        None
+    }
 }
 
 /// The robot's four HEBI modules, in the order left hip, left knee, right hip, right knee.
@@ -79,6 +85,8 @@ pub struct HebiHardware {
     min_step_time: f64,
     /// HEBI's imitation group: no dynamics, and feedback only of what the latest command held.
     imitation: Option<Imitation>,
+    /// Whether [`Hardware::check_estimate`] checks (not by default over the imitation group).
+    check_estimates: bool,
 }
 
 /// What the imitation group cannot give and the bridge supplies, so that the same code runs:
@@ -139,8 +147,18 @@ impl HebiHardware {
             stance: config.initial_stance,
             last_touchdown: 0.0,
             min_step_time: 0.1,
+            check_estimates: imitation.is_none(),
             imitation,
         })
+    }
+
+    /// Turns [`Hardware::check_estimate`] on or off. It is off over the imitation group: its
+    /// robot stands still at the start pose while the controller starts from the gait's moving
+    /// touchdown 0, so the estimate of joint rates runs far past any real robot's within a few
+    /// ticks (the same would end a walk on modules held still: a standing start is not there yet).
+    pub fn check_estimates(mut self, on: bool) -> HebiHardware {
+        self.check_estimates = on;
+        self
     }
 
     /// The group, to read its lifetime and feedback rate back.
@@ -190,6 +208,14 @@ impl HebiHardware {
         let leg = |hip, knee| LegReading { hip, knee };
         let left = leg(self.joint(0)?, self.joint(1)?);
         let right = leg(self.joint(2)?, self.joint(3)?);
+        let joints = [left.hip, left.knee, right.hip, right.knee];
+        if let Some(why) = self.config.out_of_range(
+            "read",
+            &joints.map(|j| j.position),
+            &joints.map(|j| j.velocity),
+        ) {
+            return Err(HardwareError::BadReading(why));
+        }
         let imu = self.feedback.module(self.imu).expect("4 modules");
         let (torso_angle, torso_rate) = match (imu.orientation, imu.gyro, &self.imitation) {
             (Some(q), Some(g), _) => self.config.imu.torso(q, g),
@@ -355,5 +381,15 @@ impl Hardware for HebiHardware {
             knee: 0.0,
         };
         self.send_efforts(zero, zero).map(|_| ())
+    }
+
+    /// Each joint of the estimate within its limits (widened by `range_margin_rad`) and below
+    /// `max_joint_rate_rad_s`.
+    fn check_estimate(&self, q: &FullState<f64>) -> Option<String> {
+        if !self.check_estimates {
+            return None;
+        }
+        let (angle, rate) = joints_of(q, self.stance);
+        self.config.out_of_range("estimated", &angle, &rate)
     }
 }

@@ -36,7 +36,8 @@ pub mod topics;
 
 pub use config::{BridgeConfig, ConfigError, KneeControl};
 pub use five_link::{
-    leg_efforts, leg_targets, BodyReading, JointTarget, Leg, LegEfforts, LegReading, LegTargets,
+    joints_of, leg_efforts, leg_targets, BodyReading, JointTarget, Leg, LegEfforts, LegReading,
+    LegTargets,
 };
 pub use hebi::{
     Group, GroupCommand, GroupFeedback, Hebi, HebiError, LibrarySource, ModuleCommand,
@@ -79,11 +80,5 @@ pub fn thesis_controller() -> Result<(Controller, FullState<f64>), BridgeError> 
 /// The joint angles (left hip, left knee, right hip, right knee; joint convention) of the
 /// 5-link state `q` with `stance` as the stance leg.
 pub fn initial_pose(q: &FullState<f64>, stance: Leg) -> [f64; 4] {
-    let p = &q.phi;
-    let (st_hip, st_knee) = (p[1] - p[2], p[0] - p[1]);
-    let (sw_hip, sw_knee) = (p[3] - p[2] - std::f64::consts::PI, p[4] - p[3]);
-    match stance {
-        Leg::Left => [st_hip, st_knee, sw_hip, sw_knee],
-        Leg::Right => [sw_hip, sw_knee, st_hip, st_knee],
-    }
+    five_link::joints_of(q, stance).0
 }

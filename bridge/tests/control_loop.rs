@@ -13,7 +13,7 @@ use footfall_bridge::{
     initial_pose, leg_efforts, leg_targets, thesis_controller, BridgeConfig, KneeControl, Leg,
 };
 use footfall_controller::{Controller, Measurement, Touchdown};
-use footfall_model::PositionLoops;
+use footfall_model::{FullState, PositionLoops};
 
 mod common;
 use common::hebi;
@@ -36,6 +36,8 @@ enum Fault {
     None,
     Silence,
     NanImu,
+    /// The estimate's swing knee 3 rad off (as a diverged filter's).
+    WildEstimate,
 }
 
 impl Hardware for Faulty {
@@ -50,7 +52,7 @@ impl Hardware for Faulty {
             return Ok(e);
         }
         Ok(match self.fault {
-            Fault::None => e,
+            Fault::None | Fault::WildEstimate => e,
             Fault::Silence => None,
             Fault::NanImu => {
                 m.imu_angle = f64::NAN;
@@ -69,13 +71,28 @@ impl Hardware for Faulty {
         self.last_sent = Some(Vec::new());
         self.inner.stop()
     }
+    fn check_estimate(&self, q: &FullState<f64>) -> Option<String> {
+        match self.fault {
+            // the range check (on for this fault) of the estimate's angles with the swing knee
+            // 3 rad off, not of its run-off rates
+            Fault::WildEstimate if self.reads > self.after => {
+                let mut q = *q;
+                q.phi[4] += 3.0;
+                q.dphi = [0.0; footfall_model::MAX_LINKS];
+                self.inner.check_estimate(&q)
+            }
+            Fault::WildEstimate => None,
+            _ => self.inner.check_estimate(q),
+        }
+    }
 }
 
 fn faulty(fault: Fault, after: u64) -> Faulty {
     let (_, q0) = thesis_controller().unwrap();
     let config = config();
     let inner = HebiHardware::imitation(&hebi(), &config, initial_pose(&q0, config.initial_stance))
-        .unwrap();
+        .unwrap()
+        .check_estimates(matches!(fault, Fault::WildEstimate));
     Faulty {
         inner,
         after,
@@ -157,6 +174,40 @@ fn a_non_finite_measurement_stops_the_loop_naming_it() {
     let s = run(&mut hw, &mut ctl, &options(5.0), &AtomicBool::new(false));
     assert_eq!(s.ending, Ending::BadReading, "{s:?}");
     assert!(s.reason.contains("IMU"), "{}", s.reason);
+    assert_eq!(s.commands_sent, 11, "10 good ticks, then the stop: {s:?}");
+    assert_eq!(hw.last_sent, Some(Vec::new()));
+}
+
+#[test]
+fn an_estimate_out_of_the_robots_range_stops_the_loop_naming_the_joint() {
+    let mut hw = faulty(Fault::None, 0);
+    hw.inner = hw.inner.check_estimates(true);
+    let (ctl, _) = thesis_controller().unwrap();
+    let q0 = *ctl.estimate();
+    assert_eq!(hw.inner.check_estimate(&q0), None, "the start is in range");
+    // the left leg stands: the swing knee is the right one
+    let mut q = q0;
+    q.phi[4] += 3.0;
+    let why = hw
+        .inner
+        .check_estimate(&q)
+        .expect("a knee bent 3 rad further");
+    assert!(why.contains("right_knee estimated at"), "{why}");
+    let mut q = q0;
+    q.dphi[2] += 60.0;
+    let why = hw
+        .inner
+        .check_estimate(&q)
+        .expect("a torso turning at 60 rad/s");
+    assert!(why.contains("left_hip estimated turning at"), "{why}");
+
+    // the imitation group's frozen robot makes the estimate's rates run off (checks are off
+    // over it by default); the fault bends the estimate's swing knee after 10 readings
+    let mut hw = faulty(Fault::WildEstimate, 10);
+    let (mut ctl, _) = thesis_controller().unwrap();
+    let s = run(&mut hw, &mut ctl, &options(5.0), &AtomicBool::new(false));
+    assert_eq!(s.ending, Ending::BadEstimate, "{s:?}");
+    assert!(s.reason.contains("right_knee"), "{}", s.reason);
     assert_eq!(s.commands_sent, 11, "10 good ticks, then the stop: {s:?}");
     assert_eq!(hw.last_sent, Some(Vec::new()));
 }
