@@ -5,16 +5,19 @@
 //! - [`Publisher::publish`] stamps the header (time of validity, sequence number, source) and
 //!   sends CDR; control-path topics go out at real-time priority and are dropped rather than
 //!   queued when the link is congested.
-//! - [`Subscriber`] decodes and validates every sample: an invalid one is counted, logged with
-//!   its key and reason, and dropped. Control-path subscribers keep only the newest samples
-//!   (drop-oldest ring buffer): a late plan is worth nothing once a newer one has arrived.
+//! - [`Subscriber`] decodes and validates every sample as it arrives, before it is queued: an
+//!   invalid one is counted, logged with its key and reason, and dropped without taking a slot,
+//!   so garbage on a topic cannot evict valid messages. Control-path subscribers keep only the
+//!   newest valid messages (drop-oldest, [`CONTROL_DEPTH`]): a late plan is worth nothing once a
+//!   newer one has arrived; the others queue up to [`FIFO_DEPTH`] and then hold the sender back.
 
+use std::collections::VecDeque;
 use std::marker::PhantomData;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
-use std::time::Duration;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
 
-use zenoh::handlers::{FifoChannel, FifoChannelHandler, RingChannel, RingChannelHandler};
+use zenoh::handlers::{FifoChannel, FifoChannelHandler};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Subscriber as ZSubscriber;
 use zenoh::qos::{CongestionControl, Priority};
@@ -137,20 +140,48 @@ impl Node {
         })
     }
 
-    /// A typed subscriber on `topic`.
-    pub fn subscriber<M: Message>(&self, topic: Topic) -> Result<Subscriber<M>, NetError> {
+    /// A typed subscriber on `topic`: samples are decoded and validated on arrival (on zenoh's
+    /// thread) and only valid messages are queued.
+    pub fn subscriber<M: Message + Send + 'static>(
+        &self,
+        topic: Topic,
+    ) -> Result<Subscriber<M>, NetError> {
         let key = topic.key(&self.robot);
-        let b = self.session.declare_subscriber(key.clone());
-        let rx = if topic.is_control_path() {
-            Rx::Ring(b.with(RingChannel::new(CONTROL_DEPTH)).wait().map_err(z)?)
+        let (depth, drop_oldest) = if topic.is_control_path() {
+            (CONTROL_DEPTH, true)
         } else {
-            Rx::Fifo(b.with(FifoChannel::new(FIFO_DEPTH)).wait().map_err(z)?)
+            (FIFO_DEPTH, false)
         };
+        let queue = Arc::new(Queue {
+            items: Mutex::new(VecDeque::new()),
+            arrived: Condvar::new(),
+            space: Condvar::new(),
+            depth,
+            drop_oldest,
+            closed: AtomicBool::new(false),
+        });
+        let counts = Arc::new(Counts::default());
+        let (q, c) = (queue.clone(), counts.clone());
+        let inner = self
+            .session
+            .declare_subscriber(key.clone())
+            .callback(move |s: Sample| {
+                let bytes = s.payload().to_bytes();
+                match decode::<M>(&bytes) {
+                    Ok(m) => {
+                        c.received.fetch_add(1, Ordering::Relaxed);
+                        q.push(m);
+                    }
+                    Err(e) => reject::<M>(&c, s.key_expr().as_str(), &e),
+                }
+            })
+            .wait()
+            .map_err(z)?;
         Ok(Subscriber {
-            rx,
+            queue,
+            _inner: inner,
             key,
-            counts: Arc::new(Counts::default()),
-            _m: PhantomData,
+            counts,
         })
     }
 
@@ -313,11 +344,6 @@ impl<M: Message> Publisher<M> {
     }
 }
 
-enum Rx {
-    Ring(ZSubscriber<RingChannelHandler<Sample>>),
-    Fifo(ZSubscriber<FifoChannelHandler<Sample>>),
-}
-
 /// Received and dropped message counts of one subscriber.
 #[derive(Debug, Default)]
 pub struct Counts {
@@ -325,56 +351,97 @@ pub struct Counts {
     pub invalid: AtomicU64,
 }
 
-/// A typed subscriber that validates every sample.
+/// Logs an invalid message: the first, then every 1000th (a flood must not flood the log too).
+fn reject<M: Message>(counts: &Counts, key: &str, e: &Invalid) {
+    let n = counts.invalid.fetch_add(1, Ordering::Relaxed) + 1;
+    if n == 1 || n % 1000 == 0 {
+        tracing::warn!(key, reason = %e, dropped = n, "invalid {} dropped", M::TYPE_NAME);
+    }
+}
+
+/// The valid messages waiting for a subscriber's reader.
+struct Queue<M> {
+    items: Mutex<VecDeque<M>>,
+    arrived: Condvar,
+    space: Condvar,
+    depth: usize,
+    /// Full: drop the oldest (control path), or hold the sender until there is room.
+    drop_oldest: bool,
+    /// The reader is gone: a held sender lets go.
+    closed: AtomicBool,
+}
+
+impl<M> Queue<M> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, VecDeque<M>> {
+        self.items.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn push(&self, m: M) {
+        let mut items = self.lock();
+        while items.len() >= self.depth {
+            if self.drop_oldest {
+                items.pop_front();
+            } else if self.closed.load(Ordering::Relaxed) {
+                return;
+            } else {
+                items = self
+                    .space
+                    .wait_timeout(items, Duration::from_millis(100))
+                    .unwrap_or_else(|p| p.into_inner())
+                    .0;
+            }
+        }
+        items.push_back(m);
+        self.arrived.notify_one();
+    }
+
+    fn pop(&self) -> Option<M> {
+        let m = self.lock().pop_front();
+        if m.is_some() {
+            self.space.notify_one();
+        }
+        m
+    }
+
+    fn pop_until(&self, end: Instant) -> Option<M> {
+        let mut items = self.lock();
+        loop {
+            if let Some(m) = items.pop_front() {
+                self.space.notify_one();
+                return Some(m);
+            }
+            let now = Instant::now();
+            if now >= end {
+                return None;
+            }
+            items = self
+                .arrived
+                .wait_timeout(items, end - now)
+                .unwrap_or_else(|p| p.into_inner())
+                .0;
+        }
+    }
+}
+
+/// A typed subscriber that validates every sample before queueing it.
 pub struct Subscriber<M> {
-    rx: Rx,
+    queue: Arc<Queue<M>>,
+    _inner: ZSubscriber<()>,
     key: String,
     counts: Arc<Counts>,
-    _m: PhantomData<M>,
+}
+
+impl<M> Drop for Subscriber<M> {
+    fn drop(&mut self) {
+        self.queue.closed.store(true, Ordering::Relaxed);
+        self.queue.space.notify_all();
+    }
 }
 
 impl<M: Message> Subscriber<M> {
-    fn accept(&self, s: Sample) -> Option<M> {
-        let bytes = s.payload().to_bytes();
-        match decode::<M>(&bytes) {
-            Ok(m) => {
-                self.counts.received.fetch_add(1, Ordering::Relaxed);
-                Some(m)
-            }
-            Err(e) => {
-                self.reject(s.key_expr().as_str(), &e);
-                None
-            }
-        }
-    }
-
-    fn reject(&self, key: &str, e: &Invalid) {
-        let n = self.counts.invalid.fetch_add(1, Ordering::Relaxed) + 1;
-        tracing::warn!(key, reason = %e, dropped = n, "invalid {} dropped", M::TYPE_NAME);
-    }
-
-    fn raw_try(&self) -> Option<Sample> {
-        match &self.rx {
-            Rx::Ring(r) => r.try_recv().ok().flatten(),
-            Rx::Fifo(r) => r.try_recv().ok().flatten(),
-        }
-    }
-
-    fn raw_timeout(&self, d: Duration) -> Option<Sample> {
-        match &self.rx {
-            Rx::Ring(r) => r.recv_timeout(d).ok().flatten(),
-            Rx::Fifo(r) => r.recv_timeout(d).ok().flatten(),
-        }
-    }
-
     /// The next valid message, if one is waiting.
     pub fn try_recv(&self) -> Option<M> {
-        while let Some(s) = self.raw_try() {
-            if let Some(m) = self.accept(s) {
-                return Some(m);
-            }
-        }
-        None
+        self.queue.pop()
     }
 
     /// Every valid message waiting, oldest first.
@@ -393,20 +460,7 @@ impl<M: Message> Subscriber<M> {
 
     /// Wait at most `timeout` for the next valid message.
     pub fn recv_timeout(&self, timeout: Duration) -> Option<M> {
-        let end = std::time::Instant::now() + timeout;
-        loop {
-            if let Some(m) = self.try_recv() {
-                return Some(m);
-            }
-            let now = std::time::Instant::now();
-            if now >= end {
-                return None;
-            }
-            let s = self.raw_timeout(end - now)?;
-            if let Some(m) = self.accept(s) {
-                return Some(m);
-            }
-        }
+        self.queue.pop_until(Instant::now() + timeout)
     }
 
     pub fn key(&self) -> &str {

@@ -84,6 +84,47 @@ fn invalid_messages_are_counted_and_dropped_and_the_subscriber_goes_on() {
     assert_eq!(sub.received(), 1);
 }
 
+/// The flood of issue 15: garbage on `plan` from a peer that may publish there must not crowd
+/// the valid plan out of the subscriber's drop-oldest queue of 8 (it did when samples were
+/// queued before they were validated).
+#[test]
+fn garbage_on_a_control_path_topic_cannot_evict_a_valid_message() {
+    let (a, b) = pair("t6");
+    let sub = b.subscriber::<PlanMsg>(Topic::Plan).unwrap();
+    let mut publ = a.publisher::<PlanMsg>(Topic::Plan).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let mut ok = PlanMsg {
+        nx: 1,
+        nu: 1,
+        u_min: vec![0.0],
+        u_max: vec![1.0],
+        step_period_s: 0.7,
+        ..Default::default()
+    };
+    publ.publish(&mut ok, 5).unwrap();
+    let key = Topic::Plan.key("t6");
+    for i in 0..10_000u32 {
+        a.put_raw(&key, i.to_le_bytes().to_vec()).unwrap();
+    }
+    // wait for the flood to arrive (puts may be dropped under congestion: not all need to)
+    std::thread::sleep(Duration::from_millis(1000));
+    let (mut seen, mut still) = (sub.invalid(), 0);
+    while still < 10 {
+        std::thread::sleep(Duration::from_millis(100));
+        let n = sub.invalid();
+        still = if n == seen { still + 1 } else { 0 };
+        seen = n;
+    }
+    let m = sub.latest().expect("the valid plan survives the flood");
+    assert_eq!(m.step_period_s, 0.7);
+    assert_eq!(sub.received(), 1);
+    assert!(
+        sub.invalid() >= 100 * net::CONTROL_DEPTH as u64,
+        "only {} of the garbage arrived",
+        sub.invalid()
+    );
+}
+
 #[test]
 fn liveliness_tells_when_a_node_goes_away() {
     let (a, b) = pair("t3");
