@@ -354,7 +354,7 @@ pub struct Counts {
 /// Logs an invalid message: the first, then every 1000th (a flood must not flood the log too).
 fn reject<M: Message>(counts: &Counts, key: &str, e: &Invalid) {
     let n = counts.invalid.fetch_add(1, Ordering::Relaxed) + 1;
-    if n == 1 || n % 1000 == 0 {
+    if n == 1 || n.is_multiple_of(1000) {
         tracing::warn!(key, reason = %e, dropped = n, "invalid {} dropped", M::TYPE_NAME);
     }
 }
