@@ -54,8 +54,10 @@ footfall/<robot>/, executes the plans it receives on `plan`, and watches the pla
 while the planner is gone the controller finishes the steps it has, then takes the capture step \
 (the safe stop), also when no planner is up at the start; --no-planner walks the nominal gait \
 without one.\n\nExample: footfall-bridge --hardware imitation --seconds 3 --json\n\
-Laptop + robot: footfall-bridge --hardware hebi --robot biped --listen tcp/0.0.0.0:7447 on the \
-robot, the planner with --robot biped --connect tcp/<robot>:7447 on the laptop."
+Laptop + robot: footfall certs --out certs, then footfall-bridge --hardware hebi --robot biped \
+--tls certs --listen tls/0.0.0.0:7447 on the robot, the planner with the laptop's role of the same \
+certificates (its config's net.tls: { dir: \"certs\", role: \"laptop\" }) and --connect \
+tls/<robot>:7447 on the laptop."
 )]
 pub struct Args {
     /// What to run over.
@@ -85,9 +87,13 @@ pub struct Args {
     /// Multicast scouting (off by default).
     #[arg(long)]
     pub multicast: bool,
-    /// A full zenoh configuration (JSON5) to start from, e.g. with TLS; the flags above override it.
+    /// A full zenoh configuration (JSON5) to start from; the flags above override it.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
+    /// Mutual TLS and the robot's access control with the certificates of `footfall certs
+    /// --out DIR` (listen on a tls/ endpoint): only the laptop's certificate may put plans.
+    #[arg(long, value_name = "DIR")]
+    pub tls: Option<PathBuf>,
     /// Walk the nominal gait whatever the planner does: its liveliness is not the controller's
     /// (bring-up, benchmarks). By default a planner that is not up means the safe stop.
     #[arg(long)]
@@ -134,6 +140,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         net.robot.clone_from(r);
     }
     net.override_endpoints(args.listen.clone(), args.connect.clone());
+    net.tls = args.tls.clone().map(|dir| footfall_msgs::secure::Tls {
+        dir,
+        role: footfall_msgs::secure::Role::Robot,
+    });
     let (mut controller, q0) =
         crate::thesis_controller().context("setting up the 5-link controller")?;
     let (walker, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default())?;

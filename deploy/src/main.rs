@@ -103,6 +103,11 @@ enum Command {
     Bench(bench_cmd::BenchCommand),
     /// The robot-side process: the controller over HEBI modules, their imitation, or the sim.
     Bridge(footfall_bridge::cli::Args),
+    /// Make a laptop + robot deployment's certificates (a CA, one certificate per role).
+    Certs(footfall_launch::certs::CertsArgs),
+    /// Configurations: `config show` prints a role's effective zenoh configuration.
+    #[command(subcommand)]
+    Config(footfall_launch::certs::ConfigCmd),
     /// One node of the stack in this process (what `footfall sim` starts when the node binaries
     /// are not installed next to `footfall`).
     #[command(hide = true)]
@@ -124,6 +129,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Report(a) => recorder_cmd::report(a),
         Command::Bench(c) => bench_cmd::run(c),
         Command::Bridge(a) => footfall_bridge::cli::run(a),
+        Command::Certs(a) => footfall_launch::certs::run(a),
+        Command::Config(c) => footfall_launch::certs::run_config(c),
         Command::Node(a) => footfall_launch::nodes::run_cmd(a),
     }
 }

@@ -1210,3 +1210,38 @@ fn bridge_with_a_missing_libhebi_says_which_path_failed() {
     assert!(e.contains("/nonexistent/libhebi.so.2"), "{e}");
     assert!(!e.contains("panicked"), "{e}");
 }
+
+#[test]
+fn certs_then_config_show_prints_the_roles_access_control() {
+    let dir = std::env::temp_dir().join(format!("footfall-cli-certs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    let o = footfall(&["certs", "--out", d, "--robot-host", "biped.local"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("CN footfall-robot"), "{}", stdout(&o));
+    let again = footfall(&["certs", "--out", d]);
+    assert!(!again.status.success());
+    assert!(stderr(&again).contains("--force"), "{}", stderr(&again));
+    let o = footfall(&[
+        "config", "show", "--role", "laptop", "--tls", d, "--robot", "biped",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c = json(&o);
+    let acl = &c["access_control"];
+    assert_eq!(acl["enabled"], true);
+    assert_eq!(acl["default_permission"], "deny");
+    assert_eq!(acl["subjects"][0]["cert_common_names"][0], "footfall-robot");
+    let puts = acl["rules"][1]["key_exprs"].to_string();
+    assert!(
+        puts.contains("footfall/biped/plan"),
+        "the laptop sends plans: {puts}"
+    );
+    assert_eq!(c["transport"]["link"]["tls"]["enable_mtls"], true);
+    let none = footfall(&["config", "show", "--role", "robot", "--tls", "/nonexistent"]);
+    assert!(!none.status.success());
+    assert!(
+        stderr(&none).contains("footfall certs --out"),
+        "{}",
+        stderr(&none)
+    );
+}

@@ -28,6 +28,7 @@ pub mod bench_jacobians;
 pub mod bench_plan;
 pub mod campaign;
 pub mod campaign_figure;
+pub mod certs;
 pub mod grid;
 pub mod nodes;
 pub mod replay_check;

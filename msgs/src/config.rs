@@ -4,6 +4,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
 
+use crate::secure::{access_control, Tls};
+
 /// Why a configuration could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -18,6 +20,8 @@ pub enum ConfigError {
     ZenohFile { path: PathBuf, source: zenoh::Error },
     #[error("zenoh configuration: {0}")]
     Zenoh(#[source] zenoh::Error),
+    #[error(transparent)]
+    Secure(#[from] crate::secure::SecureError),
 }
 
 /// The zenoh session of a node. The defaults are the all-in-sim setup: peer mode, multicast
@@ -35,9 +39,12 @@ pub struct NetConfig {
     pub connect: Vec<String>,
     /// Multicast scouting (off by default: loopback setups need none).
     pub multicast: bool,
-    /// A full zenoh configuration file (JSON5) to start from, e.g. with TLS and access control
-    /// for laptop + robot; `listen`/`connect`/`mode` above override its fields when non-empty.
+    /// A full zenoh configuration file (JSON5) to start from; `listen`/`connect`/`mode` above
+    /// override its fields when non-empty.
     pub zenoh_config: Option<PathBuf>,
+    /// Mutual TLS with the certificates of a `footfall certs` folder, and the access control of
+    /// the role ([`crate::secure`]), applied over `zenoh_config`.
+    pub tls: Option<Tls>,
 }
 
 impl Default for NetConfig {
@@ -49,6 +56,7 @@ impl Default for NetConfig {
             connect: Vec::new(),
             multicast: false,
             zenoh_config: None,
+            tls: None,
         }
     }
 }
@@ -95,6 +103,14 @@ impl NetConfig {
         }
         if !self.connect.is_empty() {
             c.insert_json5("connect/endpoints", &json(&self.connect))
+                .map_err(z)?;
+        }
+        if let Some(tls) = &self.tls {
+            let names = tls.names()?;
+            c.insert_json5("transport/link/tls", &tls.transport().to_string())
+                .map_err(z)?;
+            let acl = access_control(tls.role, &self.robot, names.of(tls.role.peer()));
+            c.insert_json5("access_control", &acl.to_string())
                 .map_err(z)?;
         }
         Ok(c)

@@ -13,6 +13,7 @@ pub mod config;
 pub mod net;
 pub mod node;
 pub mod process;
+pub mod secure;
 mod types;
 
 pub use node::{Clock, NodeArgs};
