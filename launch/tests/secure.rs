@@ -10,19 +10,23 @@ use footfall_msgs::net::{free_port, Node};
 use footfall_msgs::secure::{cert_files, Role, Tls};
 use footfall_msgs::{PlanMsg, RobotState, Topic};
 
-/// A fresh certificate folder under the target dir.
-fn certs(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("footfall-certs-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    make(&CertsArgs {
-        out: dir.clone(),
-        robot_name: "footfall-robot".into(),
-        laptop_name: "footfall-laptop".into(),
+/// `footfall certs --out out --robot-name robot --laptop-name laptop --days 2`.
+fn args(out: PathBuf, robot: &str, laptop: &str) -> CertsArgs {
+    CertsArgs {
+        out,
+        robot_name: robot.into(),
+        laptop_name: laptop.into(),
         robot_host: vec![],
         force: false,
         days: 2,
-    })
-    .unwrap();
+    }
+}
+
+/// A fresh certificate folder in the temporary directory.
+fn certs(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("footfall-certs-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    make(&args(dir.clone(), "footfall-robot", "footfall-laptop")).unwrap();
     dir
 }
 
@@ -94,30 +98,16 @@ fn certs_have_the_roles_common_names_private_keys_and_refuse_to_be_overwritten()
             assert_eq!(mode, 0o600, "{}", key.display());
         }
     }
-    let again = make(&CertsArgs {
-        out: dir.clone(),
-        robot_name: "footfall-robot".into(),
-        laptop_name: "footfall-laptop".into(),
-        robot_host: vec![],
-        force: false,
-        days: 2,
-    })
-    .unwrap_err()
-    .to_string();
+    let again = make(&args(dir.clone(), "footfall-robot", "footfall-laptop"))
+        .unwrap_err()
+        .to_string();
     assert!(
         again.contains("--force") && again.contains("robot-key.pem"),
         "{again}"
     );
-    let same = make(&CertsArgs {
-        out: dir.join("x"),
-        robot_name: "same".into(),
-        laptop_name: "same".into(),
-        robot_host: vec![],
-        force: false,
-        days: 2,
-    })
-    .unwrap_err()
-    .to_string();
+    let same = make(&args(dir.join("x"), "same", "same"))
+        .unwrap_err()
+        .to_string();
     assert!(same.contains("different common names"), "{same}");
     let missing = Tls {
         dir: dir.join("nowhere"),
