@@ -354,7 +354,7 @@ impl Hooks<SimHardware> for SimHooks<'_> {
     fn after_touchdown(
         &mut self,
         hw: &mut SimHardware,
-        _ctl: &Controller,
+        ctl: &Controller,
         m: &Measurement,
         td: &Touchdown,
     ) -> Result<(), Stop> {
@@ -363,7 +363,7 @@ impl Hooks<SimHardware> for SimHooks<'_> {
         self.summary.footholds.push(world.stance_foot()[0]);
         self.last_impact = td.step;
         self.topics
-            .touchdown(td, self.last_scan_seq, m.t)
+            .touchdown(td, ctl.ground_stop(), self.last_scan_seq, m.t)
             .map_err(network)?;
         let world = hw.world();
         tracing::info!(

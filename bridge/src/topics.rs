@@ -10,11 +10,11 @@ use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 use footfall_controller::{
-    Controller, ExecutablePlan, Measurement, Mode, StepPlan, StepSource, Touchdown,
+    Controller, ExecutablePlan, GroundMap, Measurement, Mode, StepPlan, StepSource, Touchdown,
 };
 use footfall_model::Walker;
 use footfall_msgs::net::{Liveliness, NetError, Node, Publisher, Subscriber};
-use footfall_msgs::{Feedback, Impact, PlanMsg, RobotState, Topic};
+use footfall_msgs::{Feedback, Impact, PlanMsg, RobotState, TerrainMap, Topic};
 use serde::{Deserialize, Serialize};
 
 use crate::control_loop::{Ending, Hooks, Stop};
@@ -124,6 +124,8 @@ pub struct RobotTopics {
     state: Publisher<RobotState>,
     impact: Publisher<Impact>,
     plans: Subscriber<PlanMsg>,
+    /// Perception's map: the steps walked without a planner are checked against it.
+    maps: Subscriber<TerrainMap>,
     planner: Liveliness,
     log: PlanLog,
     /// The planner's liveliness as the controller was last told it.
@@ -141,6 +143,7 @@ impl RobotTopics {
             state: node.publisher(Topic::State)?,
             impact: node.publisher(Topic::Impact)?,
             plans: node.subscriber(Topic::Plan)?,
+            maps: node.subscriber(Topic::Map)?,
             planner: node.watch("planner")?,
             log: PlanLog::default(),
             told_alive: false,
@@ -168,8 +171,10 @@ impl RobotTopics {
         self.log.newest
     }
 
-    /// Hand every plan that has arrived to the controller, and the planner's liveliness.
+    /// Hand the newest map, every plan that has arrived and the planner's liveliness to the
+    /// controller.
     pub fn take_plans(&mut self, ctl: &mut Controller) {
+        self.take_map(ctl);
         while let Some(p) = self.plans.try_recv() {
             self.deliver(&p, ctl);
         }
@@ -179,11 +184,23 @@ impl RobotTopics {
                 self.record.planner_up += 1;
             } else {
                 self.record.planner_lost += 1;
-                tracing::warn!("the planner is gone: the controller finishes its steps, then takes the capture step");
+                tracing::warn!("the planner is gone: the controller walks on the steps it has whose footholds the map shows as ground, then takes the capture step");
             }
             self.told_alive = alive;
         }
         ctl.set_planner_alive(alive);
+    }
+
+    /// Hand the newest map that has arrived (if any) to the controller.
+    pub fn take_map(&mut self, ctl: &mut Controller) {
+        if let Some(m) = self.maps.latest() {
+            ctl.set_ground(GroundMap {
+                x0: m.x0,
+                dx: m.dx,
+                heights: m.heights,
+                flags: m.flags,
+            });
+        }
     }
 
     /// Wait at most `timeout` for a plan made from touchdown `based_on` or later, handing the
@@ -193,6 +210,9 @@ impl RobotTopics {
         let end = Instant::now() + timeout;
         while Instant::now() < end {
             if let Some(p) = self.plans.recv_timeout(Duration::from_millis(50)) {
+                // the map the plan was made on has come first (perception publishes it before
+                // the planner plans on it)
+                self.take_map(ctl);
                 let fresh = p.based_on_impact >= based_on;
                 self.deliver(&p, ctl);
                 if fresh {
@@ -321,6 +341,7 @@ impl RobotTopics {
     pub fn touchdown(
         &mut self,
         td: &Touchdown,
+        ground_stop: Option<&str>,
         last_scan_seq: u64,
         t: f64,
     ) -> Result<(), NetError> {
@@ -337,6 +358,9 @@ impl RobotTopics {
             StepSource::CaptureStep if self.record.stop_reason.is_none() => {
                 self.record.stop_reason = Some(if self.planner.alive() {
                     self.log.reason(td.step)
+                } else if let Some(why) = ground_stop {
+                    tracing::warn!(step = td.step, %why, "the planner is gone and the next step of its last plan is not on mapped ground: the capture step");
+                    format!("the planner is gone; {why}")
                 } else {
                     "the planner is gone".into()
                 });
@@ -461,11 +485,13 @@ impl<H: ?Sized> Hooks<H> for BridgeHooks {
     fn after_touchdown(
         &mut self,
         _hw: &mut H,
-        _ctl: &Controller,
+        ctl: &Controller,
         m: &Measurement,
         td: &Touchdown,
     ) -> Result<(), Stop> {
-        self.topics.touchdown(td, 0, m.t).map_err(network)
+        self.topics
+            .touchdown(td, ctl.ground_stop(), 0, m.t)
+            .map_err(network)
     }
 }
 

@@ -36,6 +36,11 @@ pub struct ControllerConfig {
     /// control, as a fraction of its range ([`footfall_model::feedback::FEEDBACK_LIMIT_FRACTION`]).
     pub feedback_limit: f64,
     pub capture: CaptureConfig,
+    /// Without a planner, a step of the last plan is walked only if its foothold ± this lies
+    /// on mapped ground (see [`crate::ground`]), m.
+    pub foothold_half_width: f64,
+    /// ... at the height it had when the plan arrived, within this, m.
+    pub ground_change_tolerance: f64,
 }
 
 impl Default for ControllerConfig {
@@ -56,6 +61,8 @@ impl Default for ControllerConfig {
             hold_kd: 6.0,
             feedback_limit: footfall_model::feedback::FEEDBACK_LIMIT_FRACTION,
             capture: CaptureConfig::default(),
+            foothold_half_width: 0.03,
+            ground_change_tolerance: 0.02,
         }
     }
 }

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::capture::{capture_controls, catch_controls};
 use crate::plan::{execute_step, last_step, step_of, validate_plan};
-use crate::{ControllerConfig, ControllerError, Estimator, ExecutablePlan, Measurement};
+use crate::{ControllerConfig, ControllerError, Estimator, ExecutablePlan, GroundMap, Measurement};
 
 /// What the controller is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -95,6 +95,11 @@ pub struct Controller {
     /// Joint angles held once stopped.
     hold: [f64; MAX_LINKS],
     rejected: u64,
+    /// The newest terrain map, and the one there was when the held plan arrived.
+    ground: Option<GroundMap>,
+    plan_ground: Option<GroundMap>,
+    /// Why a step of the last plan was not walked without a planner (the capture step instead).
+    ground_stop: Option<String>,
 }
 
 impl Controller {
@@ -133,6 +138,9 @@ impl Controller {
             both_since: None,
             hold: [0.0; MAX_LINKS],
             rejected: 0,
+            ground: None,
+            plan_ground: None,
+            ground_stop: None,
             walker,
             cfg,
         };
@@ -161,7 +169,45 @@ impl Controller {
             }
         }
         self.plan = Some(plan);
+        self.plan_ground.clone_from(&self.ground);
         Ok(())
+    }
+
+    /// The newest terrain map (perception's), against which the steps of the last plan are
+    /// checked while the planner is gone ([`crate::ground`]).
+    pub fn set_ground(&mut self, map: GroundMap) {
+        self.ground = Some(map);
+    }
+
+    /// Why the controller took its capture step instead of a step of the last plan while the
+    /// planner was gone, if it did: where that step would have landed.
+    pub fn ground_stop(&self) -> Option<&str> {
+        self.ground_stop.as_deref()
+    }
+
+    /// Why the step of the held plan from touchdown `n` must not be walked without a planner:
+    /// its foothold (the plan's touchdown `n + 1`) is not on mapped ground as the plan saw it.
+    /// `None` also when the plan holds no step `n` (there is nothing to walk).
+    fn stale_step_unsafe(&self, n: u64) -> Option<String> {
+        let plan = self.plan.as_ref()?;
+        step_of(plan, n)?;
+        let Some(next) = step_of(plan, n + 1) else {
+            return Some(format!(
+                "the last plan ends at touchdown {n}: where its step lands is not known"
+            ));
+        };
+        let Some(ground) = &self.ground else {
+            return Some("no terrain map has arrived to check the step against".into());
+        };
+        let foothold = next.x[0] + next.x[1];
+        ground
+            .unsafe_foothold(
+                foothold,
+                self.cfg.foothold_half_width,
+                self.plan_ground.as_ref(),
+                self.cfg.ground_change_tolerance,
+            )
+            .map(|why| format!("step {n} of the last plan: {why}"))
     }
 
     /// The planner's stop: it found no plan that walks from touchdown `n` on (its message
@@ -187,8 +233,10 @@ impl Controller {
         true
     }
 
-    /// Whether the planner is up. While it is gone the controller finishes the steps it has and
-    /// then takes the capture step; when it is back before that, walking goes on with its plans.
+    /// Whether the planner is up. While it is gone the controller walks on the steps it has
+    /// whose footholds lie on mapped ground as the plan saw it ([`Controller::set_ground`]),
+    /// then takes the capture step; when the planner is back before that, walking goes on with
+    /// its plans.
     pub fn set_planner_alive(&mut self, alive: bool) {
         self.planner_alive = alive;
     }
@@ -213,7 +261,15 @@ impl Controller {
         let n = self.step + 1;
         let mut x = vec![0.0; self.walker.nx()];
         self.walker.project(self.est.state(), &self.u, &mut x);
-        let (u, source) = self.choose_controls(n, &x);
+        let blocked = if !self.planner_alive && self.mode == Mode::Walking {
+            self.stale_step_unsafe(n)
+        } else {
+            None
+        };
+        let (u, source) = self.choose_controls(n, &x, blocked.is_some());
+        if blocked.is_some() && self.ground_stop.is_none() {
+            self.ground_stop = blocked;
+        }
         self.est.impact(&self.walker, &u);
         self.step = n;
         self.t_step_start = self.t;
@@ -233,8 +289,8 @@ impl Controller {
     }
 
     /// u_n for touchdown `n` at the measured section state `x`.
-    fn choose_controls(&self, n: u64, x: &[f64]) -> (Vec<f64>, StepSource) {
-        if self.mode == Mode::Walking {
+    fn choose_controls(&self, n: u64, x: &[f64], blocked: bool) -> (Vec<f64>, StepSource) {
+        if self.mode == Mode::Walking && !blocked {
             if let Some(plan) = &self.plan {
                 let mut u = self.u_nominal.clone();
                 if execute_step(plan, n, x, self.cfg.feedback_limit, &mut u)

@@ -20,12 +20,14 @@ pub mod capture;
 mod config;
 mod controller;
 mod estimator;
+pub mod ground;
 mod plan;
 mod types;
 
 pub use config::{CaptureConfig, ControllerConfig};
 pub use controller::{Controller, Mode, StepSource, Touchdown};
 pub use estimator::Estimator;
+pub use ground::GroundMap;
 pub use plan::{execute_step, last_step, step_of, validate_plan};
 pub use types::*;
 

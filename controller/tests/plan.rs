@@ -245,6 +245,8 @@ fn the_planners_stop_drops_the_held_steps_from_its_touchdown_on() {
 #[test]
 fn planner_gone_finishes_its_steps_then_stops_and_back_walks_on() {
     let (w, g, mut c) = cgw();
+    // the steps land on mapped ground (see without_a_planner_only_steps_onto_mapped_ground_are_walked)
+    c.set_ground(ground_map(None));
     c.set_plan(plan(&g, 1, 3, 0.1, 0.0)).unwrap();
     c.set_planner_alive(false);
     assert_eq!(touch(&mut c, &w, &g.x, 0.5).source, StepSource::Plan);
@@ -413,4 +415,79 @@ fn position_loops_follow_the_step_then_the_held_pose() {
         assert_eq!((l.rate, l.kp, l.kd), (0.0, cfg.hold_kp, cfg.hold_kd));
     }
     knee_torques(&c, &force);
+}
+
+/// Without a planner, a step of the last plan is walked only if where it lands is mapped ground,
+/// as it was when the plan arrived; else the capture step, with the reason.
+#[test]
+fn without_a_planner_only_steps_onto_mapped_ground_are_walked() {
+    let (w, g, _) = cgw();
+    // every step of these plans lands at the gait's x_stance + step
+    let foothold = g.x[0] + g.x[1];
+    let ground = |gap: bool| ground_map(gap.then_some(foothold));
+    let walk = |map: Option<footfall_controller::GroundMap>| {
+        let (_, _, mut c) = cgw();
+        if let Some(m) = map {
+            c.set_ground(m);
+        }
+        c.set_plan(plan(&g, 1, 3, 0.1, 0.0)).unwrap();
+        c.set_planner_alive(false);
+        let sources: Vec<StepSource> = (1..=3)
+            .map(|n| touch(&mut c, &w, &g.x, 0.5 * n as f64).source)
+            .collect();
+        (sources, c.ground_stop().map(str::to_string))
+    };
+    // mapped ground: steps 1 and 2 walked; step 3 is the plan's last, where it lands unknown
+    let (sources, why) = walk(Some(ground(false)));
+    assert_eq!(
+        sources,
+        [
+            StepSource::Plan,
+            StepSource::ContinuedPlan,
+            StepSource::CaptureStep
+        ]
+    );
+    assert!(why.unwrap().contains("ends at touchdown 3"));
+    // a gap where the steps land: the capture step at once
+    let (sources, why) = walk(Some(ground(true)));
+    assert_eq!(sources[0], StepSource::CaptureStep);
+    let why = why.unwrap();
+    assert!(
+        why.contains("step 1 of the last plan") && why.contains("gap"),
+        "{why}"
+    );
+    // no map at all
+    let (sources, why) = walk(None);
+    assert_eq!(sources[0], StepSource::CaptureStep);
+    assert!(why.unwrap().contains("no terrain map"));
+    // the ground moved since the plan arrived: refused too
+    let (_, _, mut c) = cgw();
+    c.set_ground(ground(false));
+    c.set_plan(plan(&g, 1, 3, 0.1, 0.0)).unwrap();
+    let mut risen = ground(false);
+    risen.heights.iter_mut().for_each(|h| *h = 0.05);
+    c.set_ground(risen);
+    c.set_planner_alive(false);
+    assert_eq!(touch(&mut c, &w, &g.x, 0.5).source, StepSource::CaptureStep);
+    assert!(c.ground_stop().unwrap().contains("moved by +0.050"));
+    // with the planner up, the map changes nothing
+    let (_, _, mut c) = cgw();
+    c.set_ground(ground(true));
+    c.set_plan(plan(&g, 1, 3, 0.1, 0.0)).unwrap();
+    assert_eq!(touch(&mut c, &w, &g.x, 0.5).source, StepSource::Plan);
+    assert_eq!(c.ground_stop(), None);
+}
+
+/// Mapped flat ground from -1 to 9 m, with a gap cell at `gap`.
+fn ground_map(gap: Option<f64>) -> footfall_controller::GroundMap {
+    let mut flags = vec![footfall_controller::ground::GROUND; 200];
+    if let Some(x) = gap {
+        flags[((x + 1.0) / 0.05).round() as usize] = footfall_controller::ground::GAP;
+    }
+    footfall_controller::GroundMap {
+        x0: -1.0,
+        dx: 0.05,
+        heights: vec![0.0; 200],
+        flags,
+    }
 }

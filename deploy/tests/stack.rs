@@ -260,6 +260,35 @@ fn a_killed_planner_means_a_safe_stop_and_a_restarted_one_walks_on() {
     );
 }
 
+/// Issue 15: killed at touchdown 6 of the default course, the planner's last plan held steps
+/// over the gap it had not seen yet, and the CGW walked them into it. Now, without a planner,
+/// the robot walks a step of the last plan only if the plan says where it lands and perception's
+/// map shows ground there as the plan saw it: killed at any touchdown before the gap, it stops
+/// short of it or steps over it as planned, and never into it.
+#[test]
+fn a_planner_killed_at_any_touchdown_never_walks_the_robot_into_the_gap() {
+    for k in 1..=11 {
+        let dir = run_dir(&format!("kill-gap-{k}"));
+        let v = sim(&["--kill-planner-at", &k.to_string()], &dir);
+        assert_eq!(v["falls"], 0, "killed at touchdown {k}: {v:#}");
+        assert_eq!(v["ending"], "stood", "killed at touchdown {k}: {v:#}");
+        let footholds = footholds(&v);
+        assert!(
+            footholds.iter().all(|&x| !(6.35..=6.45).contains(&x)),
+            "killed at touchdown {k}: {footholds:?}"
+        );
+        // the sim node's own summary says why it stopped where it did
+        let summary: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("sim-summary.json")).unwrap())
+                .unwrap();
+        let why = summary["stop_reason"].as_str().unwrap_or_default();
+        assert!(
+            why.starts_with("the planner is gone; ") && why.contains("step"),
+            "killed at touchdown {k}: the reason names the step it would not walk: {why}"
+        );
+    }
+}
+
 #[test]
 fn a_killed_planner_stops_the_five_link_standing() {
     // the 5-link's capture step used to vault it over its stance foot: a fall 2 steps later
