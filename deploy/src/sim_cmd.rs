@@ -146,6 +146,11 @@ pub struct SimArgs {
     /// Record every topic to this MCAP file [default: footfall-sim-<time>.mcap in the run directory].
     #[arg(long, value_name = "FILE", conflicts_with = "no_record")]
     pub record: Option<PathBuf>,
+    /// Run it as a laptop + robot deployment does: mutual TLS between the robot's side (sim,
+    /// perception) and the laptop's (planner) with throw-away certificates in the run directory,
+    /// and the generated access control.
+    #[arg(long, conflicts_with = "peer")]
+    pub secure: bool,
     /// Do not record the session.
     #[arg(long)]
     pub no_record: bool,
@@ -191,6 +196,7 @@ pub fn main(a: SimArgs) -> Result<()> {
         peer: a.peer.clone(),
         kill_planner_at: a.kill_planner_at,
         restart_planner_at: a.restart_planner_at,
+        secure: a.secure,
     };
     let report = stack::run(&req, &mut |e| {
         if !a.json {

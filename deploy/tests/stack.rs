@@ -136,6 +136,31 @@ fn the_walker_crosses_a_course_seen_only_online_and_the_plan_adapts() {
     assert_eq!(course["sim_time_s"], before["sim_time_s"]);
 }
 
+/// `footfall sim --secure`: the robot's side and the laptop's over mutual TLS with the
+/// generated access control walk the default course exactly as the plain stack does (the
+/// fixture above), so nothing the walk needs is denied.
+#[test]
+fn the_stack_over_mutual_tls_and_access_control_walks_the_course_bit_for_bit() {
+    let dir = run_dir("secure");
+    let secure = sim(&["--secure", "--no-record"], &dir);
+    assert_eq!(secure["reached_end"], true, "{secure:#}");
+    assert_eq!(secure["plans_invalid"], 0, "{secure:#}");
+    let before: Value =
+        serde_json::from_str(include_str!("fixtures/course-footholds.json")).unwrap();
+    let (f, b) = (footholds(&secure), footholds(&before));
+    assert_eq!(f.len(), b.len(), "steps: secure {f:?}, plain {b:?}");
+    assert!(
+        f.iter().zip(&b).all(|(s, p)| s.to_bits() == p.to_bits()),
+        "secure {f:?}\nplain {b:?}"
+    );
+    // the planner reached the robot over TLS only: its config listens and connects on tls/
+    // for the robot's side, with the laptop's certificate
+    let planner = std::fs::read_to_string(dir.join("planner.json5")).unwrap();
+    for want in ["\"role\": \"laptop\"", "tls/127.0.0.1:"] {
+        assert!(planner.contains(want), "{want} not in {planner}");
+    }
+}
+
 #[test]
 fn the_five_link_walks_on_flat_ground_and_over_the_box_course() {
     use footfall_model::gait::starting_gait;

@@ -314,6 +314,7 @@ pub fn walk_in_stack(ws: &WalkSpec) -> Result<WalkReport> {
         peer: None,
         kill_planner_at: None,
         restart_planner_at: None,
+        secure: false,
         record: Some(ws.record.clone()),
     };
     let r = stack::run(&req, &mut |_| {})?;

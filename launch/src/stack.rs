@@ -11,6 +11,7 @@ use anyhow::{bail, Context, Result};
 use footfall_bridge::sim_node::SimConfig;
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{free_port, Node};
+use footfall_msgs::secure::{Role, Tls};
 use footfall_msgs::{Clock, Impact, PlannerStatus, SimTruth, Topic};
 use footfall_perception_node::PerceptionConfig;
 use footfall_planner_node::PlannerConfig;
@@ -38,6 +39,11 @@ pub struct SimRequest {
     pub restart_planner_at: Option<u64>,
     /// Record every topic to this MCAP file (None: no recording).
     pub record: Option<PathBuf>,
+    /// Run the robot's side (the simulated robot, perception) and the laptop's (the planner)
+    /// as a laptop + robot deployment does: between the sides mutual TLS with throw-away
+    /// certificates (`footfall certs` into `<run_dir>/certs`) and the generated access control;
+    /// within a side, plain TCP on loopback.
+    pub secure: bool,
 }
 
 /// Seconds since the Unix epoch (0 if the clock is before it), to name runs by.
@@ -210,7 +216,13 @@ pub struct Ports {
     pub planner: u16,
     pub perception: u16,
     pub sim: u16,
+    /// The TLS listeners of the planner, perception and the sim in a secure run.
+    pub tls: [u16; 3],
 }
+
+/// The side of a secure run a node is on, and the TLS port of each node: the planner is the
+/// laptop's, perception and the simulated robot the robot's.
+const SIDES: [Role; 3] = [Role::Laptop, Role::Robot, Role::Robot];
 
 impl Ports {
     pub fn free() -> Result<Ports> {
@@ -220,8 +232,47 @@ impl Ports {
             planner: free_port()?,
             perception: free_port()?,
             sim: free_port()?,
+            tls: [free_port()?, free_port()?, free_port()?],
         })
     }
+
+    /// A node's network in a secure run (`own` its plain port, `certs` the certificates):
+    /// listen on plain TCP for this machine's tools and its own side, and on TLS for the other
+    /// side; connect to the tools and the own side's nodes over TCP, to the other side's over
+    /// TLS. The monitor and the recorder (not a side: `own` is theirs) connect over TCP only.
+    pub fn secure_net(&self, robot: &str, own: u16, certs: &Path) -> NetConfig {
+        let nodes = [self.planner, self.perception, self.sim];
+        let me = nodes.iter().position(|p| *p == own);
+        let tcp = |p: u16| format!("tcp/127.0.0.1:{p}");
+        let tls = |p: u16| format!("tls/127.0.0.1:{p}");
+        let mut n = NetConfig::loopback(robot, own, &[]);
+        for p in [self.monitor, self.recorder] {
+            if p != own {
+                n.connect.push(tcp(p));
+            }
+        }
+        let Some(me) = me else {
+            n.connect.extend(nodes.iter().map(|p| tcp(*p)));
+            return n;
+        };
+        n.listen.push(tls(self.tls[me]));
+        for (i, p) in nodes.iter().enumerate() {
+            if i == me {
+                continue;
+            }
+            n.connect.push(if SIDES[i] == SIDES[me] {
+                tcp(*p)
+            } else {
+                tls(self.tls[i])
+            });
+        }
+        n.tls = Some(Tls {
+            dir: certs.to_owned(),
+            role: SIDES[me],
+        });
+        n
+    }
+
     fn all(&self) -> [u16; 5] {
         [
             self.monitor,
@@ -253,6 +304,13 @@ pub fn node_configs(
     };
     let terrain = std::fs::canonicalize(&req.terrain)
         .with_context(|| format!("terrain file {}", req.terrain.display()))?;
+    let net = |own: u16| {
+        if req.secure {
+            ports.secure_net(robot, own, &certs_dir(req))
+        } else {
+            ports.net(robot, own, req.peer.as_deref())
+        }
+    };
     let sim = SimConfig {
         model: req.model.clone(),
         terrain: Some(terrain),
@@ -261,22 +319,36 @@ pub fn node_configs(
         seed: req.seed,
         summary: Some(req.run_dir.join("sim-summary.json")),
         pushes: req.pushes.clone(),
-        net: ports.net(robot, ports.sim, req.peer.as_deref()),
+        net: net(ports.sim),
         ..SimConfig::default()
     };
     let planner = PlannerConfig {
         model: req.model.clone(),
         steps: req.horizon,
         clock,
-        net: ports.net(robot, ports.planner, req.peer.as_deref()),
+        net: net(ports.planner),
         ..PlannerConfig::default()
     };
     let perception = PerceptionConfig {
         clock,
-        net: ports.net(robot, ports.perception, req.peer.as_deref()),
+        net: net(ports.perception),
         ..PerceptionConfig::default()
     };
     Ok((sim, planner, perception))
+}
+
+/// Where a secure run keeps its throw-away certificates.
+pub fn certs_dir(req: &SimRequest) -> PathBuf {
+    req.run_dir.join("certs")
+}
+
+/// The network of the monitor or the recorder on `own`.
+fn tool_net(req: &SimRequest, ports: &Ports, robot: &str, own: u16) -> NetConfig {
+    if req.secure {
+        ports.secure_net(robot, own, &certs_dir(req))
+    } else {
+        ports.net(robot, own, req.peer.as_deref())
+    }
 }
 
 /// Write the three nodes' configs into the run directory; returns their paths.
@@ -310,16 +382,13 @@ fn start(
 ) -> Result<Started, StartError> {
     let [sim_cfg, planner_cfg, perception_cfg] =
         write_configs(req, &ports, robot).map_err(classify)?;
-    let monitor = Node::open(
-        "monitor",
-        &ports.net(robot, ports.monitor, req.peer.as_deref()),
-    )
-    .map_err(classify)?;
+    let monitor =
+        Node::open("monitor", &tool_net(req, &ports, robot, ports.monitor)).map_err(classify)?;
     // the recorder subscribes before any node publishes, so the file holds the whole session
     let recorder = match &req.record {
         Some(out) => Some(
             footfall_recorder::Recorder::start(&footfall_recorder::RecordOptions::new(
-                ports.net(robot, ports.recorder, req.peer.as_deref()),
+                tool_net(req, &ports, robot, ports.recorder),
                 out.clone(),
             ))
             .with_context(|| format!("starting the recorder on {}", out.display()))
@@ -451,6 +520,20 @@ pub fn run_with(
     let exes = [nodes("planner")?, nodes("perception")?, nodes("sim")?];
     if !req.terrain.exists() {
         bail!("terrain file {} does not exist", req.terrain.display());
+    }
+    if req.secure {
+        if req.peer.is_some() {
+            bail!("--peer and --secure: an outside peer has no certificate of the run's throw-away CA");
+        }
+        crate::certs::make(&crate::certs::CertsArgs {
+            out: certs_dir(req),
+            robot_name: "footfall-robot".into(),
+            laptop_name: "footfall-laptop".into(),
+            robot_host: Vec::new(),
+            force: true,
+            days: 1,
+        })
+        .context("making the run's throw-away certificates")?;
     }
     let mut attempt = 0;
     let started = loop {

@@ -112,6 +112,10 @@ impl NetConfig {
             let acl = access_control(tls.role, &self.robot, names.of(tls.role.peer()));
             c.insert_json5("access_control", &acl.to_string())
                 .map_err(z)?;
+            // no connections but the configured ones: a locator learned by gossip could be a
+            // plain-TCP one on this machine, which the access control trusts
+            c.insert_json5("scouting/gossip/enabled", "false")
+                .map_err(z)?;
         }
         Ok(c)
     }
