@@ -40,6 +40,8 @@ pub struct PlanRecord {
     /// How often the planner's liveliness token was seen to come up, and to go away.
     pub planner_up: u64,
     pub planner_lost: u64,
+    /// How long each outage of the planner lasted until it came back, s (wall clock).
+    pub planner_outages_s: Vec<f64>,
 }
 
 /// What the robot knows of the plans made from each touchdown: the planner's reason when the
@@ -130,6 +132,8 @@ pub struct RobotTopics {
     log: PlanLog,
     /// The planner's liveliness as the controller was last told it.
     told_alive: bool,
+    /// Since when the planner is gone (after it had been up).
+    lost_since: Option<Instant>,
     /// Where the steps' controls came from.
     pub record: PlanRecord,
 }
@@ -147,6 +151,7 @@ impl RobotTopics {
             planner: node.watch("planner")?,
             log: PlanLog::default(),
             told_alive: false,
+            lost_since: None,
             record: PlanRecord::default(),
         })
     }
@@ -182,8 +187,17 @@ impl RobotTopics {
         if alive != self.told_alive {
             if alive {
                 self.record.planner_up += 1;
+                if let Some(since) = self.lost_since.take() {
+                    let s = since.elapsed().as_secs_f64();
+                    self.record.planner_outages_s.push(s);
+                    tracing::warn!(
+                        outage_s = s,
+                        "the planner is back after {s:.2} s: its plans are taken again"
+                    );
+                }
             } else {
                 self.record.planner_lost += 1;
+                self.lost_since = Some(Instant::now());
                 tracing::warn!("the planner is gone: the controller walks on the steps it has whose footholds the map shows as ground, then takes the capture step");
             }
             self.told_alive = alive;

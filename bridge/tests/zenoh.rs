@@ -299,3 +299,58 @@ fn over_the_simulated_robot_the_planners_stop_ends_the_held_plan_at_its_touchdow
     assert!(why.contains("a test's stop"), "{r:#}");
     assert_eq!(r["plans_received"], 2, "{r:#}");
 }
+
+/// The planner goes away and comes back: the bridge counts and times the outage.
+#[test]
+fn a_planner_outage_is_logged_with_its_length() {
+    let lib = common::libhebi_path();
+    let robot = "bridge-outage";
+    let own = free_port().unwrap();
+    let child = bridge(
+        robot,
+        own,
+        &[],
+        &[
+            "--hardware",
+            "imitation",
+            "--seconds",
+            "4",
+            "--no-planner",
+            "--libhebi",
+            lib.to_str().unwrap(),
+        ],
+    );
+    // the planner's sessions connect to the bridge
+    let planner = || {
+        Node::open(
+            "planner",
+            &NetConfig::loopback(robot, free_port().unwrap(), &[own]),
+        )
+        .unwrap()
+    };
+    let first = planner();
+    let feedback = first.subscriber::<Feedback>(Topic::Feedback).unwrap();
+    assert!(
+        feedback.recv_timeout(Duration::from_secs(10)).is_some(),
+        "the bridge never published"
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    first.close().unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    let again = planner();
+    std::thread::sleep(Duration::from_millis(500));
+    let r = report(child);
+    drop(again);
+    assert_eq!(
+        (r["planner_up"].as_u64(), r["planner_lost"].as_u64()),
+        (Some(2), Some(1)),
+        "{r:#}"
+    );
+    let outages = r["planner_outages_s"].as_array().expect("the outages");
+    assert_eq!(outages.len(), 1, "{r:#}");
+    let s = outages[0].as_f64().unwrap();
+    assert!(
+        (0.5..3.0).contains(&s),
+        "an outage of about 0.8 s lasted {s} s"
+    );
+}
