@@ -105,6 +105,10 @@ enum Command {
     Bridge(footfall_bridge::cli::Args),
     /// Make a laptop + robot deployment's certificates (a CA, one certificate per role).
     Certs(footfall_launch::certs::CertsArgs),
+    /// The robot side of a laptop + robot deployment (mutual TLS): the simulated robot.
+    Robot(footfall_launch::roles::RobotArgs),
+    /// The laptop side of a laptop + robot deployment (mutual TLS): planner and perception.
+    Laptop(footfall_launch::roles::LaptopArgs),
     /// Configurations: `config show` prints a role's effective zenoh configuration.
     #[command(subcommand)]
     Config(footfall_launch::certs::ConfigCmd),
@@ -130,6 +134,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bench(c) => bench_cmd::run(c),
         Command::Bridge(a) => footfall_bridge::cli::run(a),
         Command::Certs(a) => footfall_launch::certs::run(a),
+        Command::Robot(a) => footfall_launch::roles::run_robot(a),
+        Command::Laptop(a) => footfall_launch::roles::run_laptop(a),
         Command::Config(c) => footfall_launch::certs::run_config(c),
         Command::Node(a) => footfall_launch::nodes::run_cmd(a),
     }

@@ -237,6 +237,88 @@ fn lockstep_runs_are_deterministic() {
     );
 }
 
+/// `footfall robot` and `footfall laptop`, two processes over mutual TLS with the certificates
+/// of `footfall certs`: the walk over the default course reaches its end, step for step the
+/// plain stack's (the fixture), and the laptop stops on Ctrl-C.
+#[test]
+fn footfall_robot_and_footfall_laptop_walk_the_course_over_mutual_tls() {
+    let dir = run_dir("robot-laptop");
+    std::fs::create_dir_all(&dir).unwrap();
+    let certs = dir.join("certs");
+    let o = footfall()
+        .arg("certs")
+        .arg("--out")
+        .arg(&certs)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let endpoint = format!("tls/127.0.0.1:{}", free_port().unwrap());
+    let laptop_log = std::fs::File::create(dir.join("laptop.log")).unwrap();
+    let mut laptop = footfall()
+        .arg("laptop")
+        .arg("--tls")
+        .arg(&certs)
+        .args(["--connect", &endpoint])
+        .stdout(std::process::Stdio::null())
+        .stderr(laptop_log)
+        .spawn()
+        .unwrap();
+    let robot = footfall()
+        .arg("robot")
+        .arg("--tls")
+        .arg(&certs)
+        .args([
+            "--listen",
+            &endpoint,
+            "--terrain",
+            "deploy/terrains/course.toml",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let _ = Command::new("kill")
+        .args(["-INT", &laptop.id().to_string()])
+        .status();
+    let end = std::time::Instant::now() + Duration::from_secs(20);
+    let laptop_ended = loop {
+        if let Some(s) = laptop.try_wait().unwrap() {
+            break Some(s);
+        }
+        if std::time::Instant::now() > end {
+            let _ = laptop.kill();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let log = std::fs::read_to_string(dir.join("laptop.log")).unwrap_or_default();
+    assert!(
+        robot.status.success(),
+        "footfall robot failed:\n{}\nlaptop:\n{log}",
+        String::from_utf8_lossy(&robot.stderr)
+    );
+    let v: Value = serde_json::from_slice(&robot.stdout).unwrap();
+    assert_eq!(v["reached_end"], true, "{v:#}\nlaptop:\n{log}");
+    assert_eq!(v["falls"], 0, "{v:#}");
+    assert_eq!(v["plans_invalid"], 0, "{v:#}");
+    let before: Value =
+        serde_json::from_str(include_str!("fixtures/course-footholds.json")).unwrap();
+    let (f, b) = (footholds(&v), footholds(&before));
+    assert_eq!(f.len(), b.len(), "robot + laptop {f:?}, plain {b:?}");
+    assert!(
+        f.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+        "robot + laptop {f:?}\nplain {b:?}"
+    );
+    assert!(
+        laptop_ended.is_some_and(|s| s.success()),
+        "the laptop did not end cleanly on Ctrl-C ({laptop_ended:?}):\n{log}"
+    );
+    let said = String::from_utf8_lossy(&robot.stderr);
+    assert!(
+        said.contains("footfall-robot listening on tls/127.0.0.1:"),
+        "{said}"
+    );
+}
+
 #[test]
 fn a_killed_planner_means_a_safe_stop_and_a_restarted_one_walks_on() {
     let stop = sim(

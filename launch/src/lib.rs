@@ -32,5 +32,6 @@ pub mod certs;
 pub mod grid;
 pub mod nodes;
 pub mod replay_check;
+pub mod roles;
 pub mod stack;
 pub mod timing;

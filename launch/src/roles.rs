@@ -1,0 +1,220 @@
+//! `footfall robot` and `footfall laptop`: the two sides of a laptop + robot deployment, over
+//! mutual TLS with the certificates of `footfall certs` and the access control generated for
+//! each role ([`footfall_msgs::secure`]).
+//!
+//! The robot side is one process with one TLS endpoint (today the simulated robot; the bridge
+//! over HEBI modules is `footfall bridge --tls`). The laptop side runs the planner and
+//! perception, each connecting to that endpoint and, over plain TCP on loopback, to each other:
+//! zenoh peers do not route for one another, so every process that talks to the other side has
+//! its own link to it.
+
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+
+use anyhow::{bail, Context, Result};
+use footfall_bridge::sim_node::{Clock, SimConfig};
+use footfall_msgs::config::NetConfig;
+use footfall_msgs::net::free_port;
+use footfall_msgs::secure::{Role, Tls};
+use footfall_perception_node::PerceptionConfig;
+use footfall_planner_node::PlannerConfig;
+
+/// The robot side of a laptop + robot deployment.
+#[derive(Debug, clap::Args)]
+#[command(
+    long_about = "The robot side of a laptop + robot deployment: the simulated robot (its \
+controller, sensors and physics) listening for the laptop on a TLS endpoint with the robot's \
+certificate from DIR and the robot's access control (only the laptop's certificate may put \
+plans). It waits for the laptop's planner and perception, walks, and prints the summary of \
+`footfall sim`. Over the HEBI modules run `footfall bridge --hardware hebi --tls DIR --listen \
+tls/...`.\n\nExample: footfall robot --tls certs --listen tls/0.0.0.0:7447 --terrain course.toml \
+--json"
+)]
+pub struct RobotArgs {
+    /// The certificate folder (`footfall certs --out DIR`; the robot needs ca.pem, names.json,
+    /// robot.pem and robot-key.pem).
+    #[arg(long, value_name = "DIR")]
+    pub tls: PathBuf,
+    /// Where the laptop connects: a tls/HOST:PORT endpoint.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: String,
+    /// `cgw` or `five-link`.
+    #[arg(long, default_value = "cgw")]
+    pub model: String,
+    /// The true terrain (TOML; default flat ground).
+    #[arg(long)]
+    pub terrain: Option<PathBuf>,
+    /// Stop after this many steps.
+    #[arg(long, default_value_t = 30)]
+    pub steps: u64,
+    /// Keep sim time on the wall clock (default: lockstep, waiting at each touchdown for the
+    /// laptop's plan).
+    #[arg(long)]
+    pub realtime: bool,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Robot name: keys are footfall/<robot>/...
+    #[arg(long, default_value = "sim")]
+    pub robot: String,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The laptop side: the planner and perception.
+#[derive(Debug, clap::Args)]
+#[command(
+    long_about = "The laptop side of a laptop + robot deployment: the planner and perception, \
+connecting to the robot's TLS endpoint with the laptop's certificate from DIR and the laptop's \
+access control (only the robot's certificate may put robot/* and sensor/*). Runs until Ctrl-C.\n\n\
+Example: footfall laptop --tls certs --connect tls/biped.local:7447"
+)]
+pub struct LaptopArgs {
+    /// The certificate folder (the laptop needs ca.pem, names.json, laptop.pem and
+    /// laptop-key.pem).
+    #[arg(long, value_name = "DIR")]
+    pub tls: PathBuf,
+    /// The robot's endpoint: tls/HOST:PORT.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: String,
+    /// `cgw` or `five-link` (the robot's model).
+    #[arg(long, default_value = "cgw")]
+    pub model: String,
+    /// Planner horizon, steps.
+    #[arg(long, default_value_t = 5)]
+    pub horizon: usize,
+    /// Plan to deadlines on the wall clock (the robot runs --realtime).
+    #[arg(long)]
+    pub realtime: bool,
+    /// Robot name: keys are footfall/<robot>/...
+    #[arg(long, default_value = "sim")]
+    pub robot: String,
+}
+
+fn tls_endpoint(flag: &str, e: &str) -> Result<()> {
+    if !e.starts_with("tls/") {
+        bail!("{flag} {e}: the laptop and the robot talk over mutual TLS, so this is a tls/HOST:PORT endpoint");
+    }
+    Ok(())
+}
+
+fn clock(realtime: bool) -> Clock {
+    if realtime {
+        Clock::Realtime
+    } else {
+        Clock::Lockstep
+    }
+}
+
+/// A node's network on `role`'s side: its TLS link(s) in `remote`, plain TCP on loopback for
+/// this machine.
+fn side_net(robot: &str, role: Role, dir: &std::path::Path, local: u16) -> NetConfig {
+    NetConfig {
+        robot: robot.into(),
+        listen: vec![format!("tcp/127.0.0.1:{local}")],
+        tls: Some(Tls {
+            dir: dir.to_owned(),
+            role,
+        }),
+        ..NetConfig::default()
+    }
+}
+
+/// `footfall robot`.
+pub fn run_robot(a: RobotArgs) -> Result<()> {
+    tls_endpoint("--listen", &a.listen)?;
+    let names = Tls {
+        dir: a.tls.clone(),
+        role: Role::Robot,
+    }
+    .names()?;
+    if let Some(t) = &a.terrain {
+        if !t.is_file() {
+            bail!("--terrain {}: no such file", t.display());
+        }
+    }
+    let mut net = side_net(&a.robot, Role::Robot, &a.tls, free_port()?);
+    net.listen.insert(0, a.listen.clone());
+    let cfg = SimConfig {
+        model: a.model.clone(),
+        terrain: a.terrain.clone(),
+        steps: a.steps,
+        clock: clock(a.realtime),
+        seed: a.seed,
+        net,
+        ..SimConfig::default()
+    };
+    eprintln!(
+        "footfall robot: {} listening on {} for the laptop ({}); waiting for its planner and perception",
+        names.robot, a.listen, names.laptop
+    );
+    footfall_msgs::process::init_logging();
+    let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
+    let summary = footfall_bridge::sim_node::run(&cfg, &stop)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "{:?} after {} steps, {:.2} m: {} falls, {} plans received ({} invalid){}",
+            summary.ending,
+            summary.steps,
+            summary.distance_m,
+            summary.falls,
+            summary.plans_received,
+            summary.plans_invalid,
+            summary
+                .stop_reason
+                .as_ref()
+                .map(|s| format!("; safe stop: {s}"))
+                .unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+/// `footfall laptop`: the planner and perception until Ctrl-C.
+pub fn run_laptop(a: LaptopArgs) -> Result<()> {
+    tls_endpoint("--connect", &a.connect)?;
+    let names = Tls {
+        dir: a.tls.clone(),
+        role: Role::Laptop,
+    }
+    .names()?;
+    let (p_port, q_port) = (free_port()?, free_port()?);
+    let mut planner_net = side_net(&a.robot, Role::Laptop, &a.tls, p_port);
+    planner_net.connect = vec![a.connect.clone(), format!("tcp/127.0.0.1:{q_port}")];
+    let mut perception_net = side_net(&a.robot, Role::Laptop, &a.tls, q_port);
+    perception_net.connect = vec![a.connect.clone()];
+    let planner = PlannerConfig {
+        model: a.model.clone(),
+        steps: a.horizon,
+        clock: clock(a.realtime),
+        net: planner_net,
+        ..PlannerConfig::default()
+    };
+    let perception = PerceptionConfig {
+        clock: clock(a.realtime),
+        net: perception_net,
+        ..PerceptionConfig::default()
+    };
+    eprintln!(
+        "footfall laptop: {} connecting to the robot ({}) at {}: the planner and perception",
+        names.laptop, names.robot, a.connect
+    );
+    footfall_msgs::process::init_logging();
+    let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
+    let s = stop.clone();
+    let perception_thread = std::thread::Builder::new()
+        .name("perception".into())
+        .spawn(move || footfall_perception_node::run(&perception, &s))
+        .context("starting perception")?;
+    let planned = footfall_planner_node::run(&planner, &stop);
+    stop.store(true, Ordering::Relaxed);
+    let perceived = perception_thread
+        .join()
+        .map_err(|_| anyhow::anyhow!("perception panicked"))?;
+    planned.context("the planner")?;
+    perceived.context("perception")?;
+    Ok(())
+}
