@@ -418,6 +418,50 @@ fn a_killed_planner_stops_the_five_link_standing() {
     assert_eq!(sources.last(), Some(&"capture_step"), "{sources:?}");
 }
 
+/// Issue 15's flood: 10,000 garbage messages on every topic from a peer that may publish
+/// there, while the stack walks. It once crowded the real plans out of the robot's queue (a
+/// safe stop after 8 of 16 steps); invalid messages are now dropped before they are queued.
+#[test]
+fn a_flood_of_garbage_on_every_topic_does_not_stop_the_walk() {
+    let port = free_port().unwrap();
+    let injector = Node::open("injector", &NetConfig::loopback("sim", port, &[])).unwrap();
+    let dir = run_dir("flood");
+    let d2 = dir.clone();
+    let walk = std::thread::spawn(move || {
+        sim(
+            &[
+                "--terrain",
+                "deploy/terrains/flat.toml",
+                "--steps",
+                "16",
+                "--no-record",
+                "--peer",
+                &format!("tcp/127.0.0.1:{port}"),
+            ],
+            &d2,
+        )
+    });
+    let mut simw = injector.watch("sim").unwrap();
+    assert!(simw.wait_alive(Duration::from_secs(30)));
+    std::thread::sleep(Duration::from_millis(500));
+    let mut sent = 0u64;
+    for i in 0..10_000u32 {
+        for (t, _, _) in TOPICS {
+            injector
+                .put_raw(&t.key("sim"), i.to_le_bytes().to_vec())
+                .unwrap();
+            sent += 1;
+        }
+    }
+    let r = walk.join().unwrap();
+    assert!(sent >= 90_000, "{sent}");
+    assert_eq!(r["falls"], 0, "{r:#}");
+    assert_eq!(r["ending"], "steps_done", "all 16 steps: {r:#}");
+    assert_eq!(r["steps"], 16, "{r:#}");
+    let invalid = r["plans_invalid"].as_u64().unwrap();
+    assert!(invalid >= 1000, "the flood reached the robot: {invalid} invalid plans");
+}
+
 #[test]
 fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
     let port = free_port().unwrap();
