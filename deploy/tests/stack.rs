@@ -419,8 +419,10 @@ fn a_killed_planner_stops_the_five_link_standing() {
 }
 
 /// Issue 15's flood: 10,000 garbage messages on every topic from a peer that may publish
-/// there, while the stack walks. It once crowded the real plans out of the robot's queue (a
-/// safe stop after 8 of 16 steps); invalid messages are now dropped before they are queued.
+/// there, and more until the walk ends. It once crowded the real plans out of the robot's
+/// queue (a safe stop after 8 of 16 steps). This walk also completed on the subscriber that
+/// queued before validating (at 93317d9, in lockstep and in real time): the eviction itself is
+/// shown in `msgs/tests/zenoh.rs`; this test holds the walk to completing under the flood.
 #[test]
 fn a_flood_of_garbage_on_every_topic_does_not_stop_the_walk() {
     let port = free_port().unwrap();
@@ -444,13 +446,19 @@ fn a_flood_of_garbage_on_every_topic_does_not_stop_the_walk() {
     let mut simw = injector.watch("sim").unwrap();
     assert!(simw.wait_alive(Duration::from_secs(30)));
     std::thread::sleep(Duration::from_millis(500));
+    // 10,000 per topic as fast as they go, then on until the walk ends
     let mut sent = 0u64;
-    for i in 0..10_000u32 {
+    let mut i = 0u32;
+    while i < 10_000 || !walk.is_finished() {
         for (t, _, _) in TOPICS {
             injector
                 .put_raw(&t.key("sim"), i.to_le_bytes().to_vec())
                 .unwrap();
             sent += 1;
+        }
+        i += 1;
+        if i >= 10_000 {
+            std::thread::sleep(Duration::from_millis(1));
         }
     }
     let r = walk.join().unwrap();
@@ -459,7 +467,10 @@ fn a_flood_of_garbage_on_every_topic_does_not_stop_the_walk() {
     assert_eq!(r["ending"], "steps_done", "all 16 steps: {r:#}");
     assert_eq!(r["steps"], 16, "{r:#}");
     let invalid = r["plans_invalid"].as_u64().unwrap();
-    assert!(invalid >= 1000, "the flood reached the robot: {invalid} invalid plans");
+    assert!(
+        invalid >= 1000,
+        "the flood reached the robot: {invalid} invalid plans"
+    );
 }
 
 #[test]
