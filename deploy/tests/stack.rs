@@ -418,6 +418,31 @@ fn a_killed_planner_stops_the_five_link_standing() {
     assert_eq!(sources.last(), Some(&"capture_step"), "{sources:?}");
 }
 
+/// A walk of `steps` on flat ground (on its own thread, its summary from the handle) whose nodes
+/// all connect to the returned injector's session; and the walk's run directory.
+fn walk_beside_an_injector(
+    name: &str,
+    steps: u64,
+    extra: &[&str],
+) -> (Node, std::thread::JoinHandle<Value>, PathBuf) {
+    let port = free_port().unwrap();
+    let injector = Node::open("injector", &NetConfig::loopback("sim", port, &[])).unwrap();
+    let dir = run_dir(name);
+    let d2 = dir.clone();
+    let mut args: Vec<String> = ["--terrain", "deploy/terrains/flat.toml", "--steps"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    args.push(steps.to_string());
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args.extend(["--peer".to_string(), format!("tcp/127.0.0.1:{port}")]);
+    let walk = std::thread::spawn(move || {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        sim(&a, &d2)
+    });
+    (injector, walk, dir)
+}
+
 /// Issue 15's flood: 10,000 garbage messages on every topic from a peer that may publish
 /// there, and more until the walk ends. It once crowded the real plans out of the robot's
 /// queue (a safe stop after 8 of 16 steps). This walk also completed on the subscriber that
@@ -425,24 +450,7 @@ fn a_killed_planner_stops_the_five_link_standing() {
 /// shown in `msgs/tests/zenoh.rs`; this test holds the walk to completing under the flood.
 #[test]
 fn a_flood_of_garbage_on_every_topic_does_not_stop_the_walk() {
-    let port = free_port().unwrap();
-    let injector = Node::open("injector", &NetConfig::loopback("sim", port, &[])).unwrap();
-    let dir = run_dir("flood");
-    let d2 = dir.clone();
-    let walk = std::thread::spawn(move || {
-        sim(
-            &[
-                "--terrain",
-                "deploy/terrains/flat.toml",
-                "--steps",
-                "16",
-                "--no-record",
-                "--peer",
-                &format!("tcp/127.0.0.1:{port}"),
-            ],
-            &d2,
-        )
-    });
+    let (injector, walk, _) = walk_beside_an_injector("flood", 16, &["--no-record"]);
     let mut simw = injector.watch("sim").unwrap();
     assert!(simw.wait_alive(Duration::from_secs(30)));
     std::thread::sleep(Duration::from_millis(500));
@@ -475,23 +483,7 @@ fn a_flood_of_garbage_on_every_topic_does_not_stop_the_walk() {
 
 #[test]
 fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
-    let port = free_port().unwrap();
-    let injector = Node::open("injector", &NetConfig::loopback("sim", port, &[])).unwrap();
-    let dir = run_dir("garbage");
-    let d2 = dir.clone();
-    let walk = std::thread::spawn(move || {
-        sim(
-            &[
-                "--terrain",
-                "deploy/terrains/flat.toml",
-                "--steps",
-                "12",
-                "--peer",
-                &format!("tcp/127.0.0.1:{port}"),
-            ],
-            &d2,
-        )
-    });
+    let (injector, walk, dir) = walk_beside_an_injector("garbage", 12, &[]);
     let mut planner = injector.watch("planner").unwrap();
     let mut perception = injector.watch("perception").unwrap();
     let mut simw = injector.watch("sim").unwrap();
