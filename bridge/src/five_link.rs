@@ -134,10 +134,8 @@ impl BodyReading {
 /// coordinates φ0..φ4, as [`footfall_controller::Controller::tick`] writes them) with `stance`
 /// as the stance leg.
 pub fn leg_efforts(stance: Leg, force: &[f64; 5]) -> (LegEfforts, LegEfforts) {
-    let mut tau = *force;
-    for b in (0..4).rev() {
-        tau[b] += tau[b + 1];
-    }
+    let mut tau = [0.0; 5];
+    footfall_model::Chain::joint_torques_of(force, &mut tau);
     let st = LegEfforts {
         hip: -tau[2],
         knee: -tau[1],

@@ -310,11 +310,8 @@ impl HebiHardware {
                 &ModuleCommand {
                     position: a.position,
                     velocity: a.velocity.map(|v| v as f32),
-                    effort: if target.is_some() {
-                        None
-                    } else {
-                        Some(a.effort.unwrap_or(0.0) as f32)
-                    },
+                    // a position loop's joint takes no effort; another always one (0 if NaN)
+                    effort: target.is_none().then(|| a.effort.unwrap_or(0.0) as f32),
                     ..Default::default()
                 },
             )?;

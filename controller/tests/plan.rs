@@ -376,10 +376,8 @@ fn position_loops_follow_the_step_then_the_held_pose() {
     let mut force = [0.0; 5];
     let knee_torques = |c: &Controller, force: &[f64; 5]| {
         // joint torques from the absolute-coordinate forces: τ4 = Q4, τi = Qi + τi+1
-        let mut tau = *force;
-        for b in (0..4).rev() {
-            tau[b] += tau[b + 1];
-        }
+        let mut tau = [0.0; 5];
+        footfall_model::chain::Chain::joint_torques_of(force, &mut tau);
         let q = c.estimate();
         let mut checked = 0;
         for (i, l) in c.position_loops().iter().enumerate() {

@@ -173,30 +173,23 @@ fn write(path: &Path, bytes: &[u8], secret: bool) -> Result<()> {
     let mut o = std::fs::OpenOptions::new();
     o.write(true).create(true).truncate(true);
     #[cfg(unix)]
+    let mode = if secret { 0o600 } else { 0o644 };
+    #[cfg(unix)]
+    std::os::unix::fs::OpenOptionsExt::mode(&mut o, mode);
+    #[cfg(not(unix))]
+    let _ = secret;
+    let mut f = o
+        .open(path)
+        .with_context(|| format!("writing {}", path.display()))?;
+    // an existing file keeps its mode through open(): set it
+    #[cfg(unix)]
     {
-        use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
-        o.mode(if secret { 0o600 } else { 0o644 });
-        let mut f = o
-            .open(path)
-            .with_context(|| format!("writing {}", path.display()))?;
-        // an existing file keeps its mode through open(): set it
-        let mode = if secret { 0o600 } else { 0o644 };
+        use std::os::unix::fs::PermissionsExt;
         f.set_permissions(std::fs::Permissions::from_mode(mode))
             .with_context(|| format!("setting the permissions of {}", path.display()))?;
-        f.write_all(bytes)
-            .with_context(|| format!("writing {}", path.display()))?;
-        Ok(())
     }
-    #[cfg(not(unix))]
-    {
-        let _ = secret;
-        let mut f = o
-            .open(path)
-            .with_context(|| format!("writing {}", path.display()))?;
-        f.write_all(bytes)
-            .with_context(|| format!("writing {}", path.display()))?;
-        Ok(())
-    }
+    f.write_all(bytes)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// `footfall certs`: make them and say what was made.

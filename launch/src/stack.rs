@@ -304,13 +304,7 @@ pub fn node_configs(
     };
     let terrain = std::fs::canonicalize(&req.terrain)
         .with_context(|| format!("terrain file {}", req.terrain.display()))?;
-    let net = |own: u16| {
-        if req.secure {
-            ports.secure_net(robot, own, &certs_dir(req))
-        } else {
-            ports.net(robot, own, req.peer.as_deref())
-        }
-    };
+    let net = |own: u16| node_net(req, ports, robot, own);
     let sim = SimConfig {
         model: req.model.clone(),
         terrain: Some(terrain),
@@ -342,8 +336,8 @@ pub fn certs_dir(req: &SimRequest) -> PathBuf {
     req.run_dir.join("certs")
 }
 
-/// The network of the monitor or the recorder on `own`.
-fn tool_net(req: &SimRequest, ports: &Ports, robot: &str, own: u16) -> NetConfig {
+/// The network of the node (or the monitor, or the recorder) on `own`: plain or secure.
+fn node_net(req: &SimRequest, ports: &Ports, robot: &str, own: u16) -> NetConfig {
     if req.secure {
         ports.secure_net(robot, own, &certs_dir(req))
     } else {
@@ -383,12 +377,12 @@ fn start(
     let [sim_cfg, planner_cfg, perception_cfg] =
         write_configs(req, &ports, robot).map_err(classify)?;
     let monitor =
-        Node::open("monitor", &tool_net(req, &ports, robot, ports.monitor)).map_err(classify)?;
+        Node::open("monitor", &node_net(req, &ports, robot, ports.monitor)).map_err(classify)?;
     // the recorder subscribes before any node publishes, so the file holds the whole session
     let recorder = match &req.record {
         Some(out) => Some(
             footfall_recorder::Recorder::start(&footfall_recorder::RecordOptions::new(
-                tool_net(req, &ports, robot, ports.recorder),
+                node_net(req, &ports, robot, ports.recorder),
                 out.clone(),
             ))
             .with_context(|| format!("starting the recorder on {}", out.display()))

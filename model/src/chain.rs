@@ -470,6 +470,17 @@ impl Chain {
         }
     }
 
+    /// Joint torques from generalized forces in absolute coordinates, the inverse of
+    /// [`Chain::add_joint_torques`]: τ_{k-1} = Q_{k-1}, τ_b = Q_b + τ_{b+1}. Writes `q.len()`
+    /// entries of `tau`.
+    pub fn joint_torques_of(q: &[f64], tau: &mut [f64]) {
+        let k = q.len();
+        tau[..k].copy_from_slice(q);
+        for b in (0..k.saturating_sub(1)).rev() {
+            tau[b] += tau[b + 1];
+        }
+    }
+
     /// Joint friction torques -F_v Θ̇ as absolute generalized forces, added to `q`.
     fn add_friction(&self, dphi: &[f64], q: &mut [f64]) {
         let k = self.dynamic_dof;

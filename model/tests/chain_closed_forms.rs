@@ -279,3 +279,15 @@ fn forward_dynamics_by_the_difference_formulas_matches_direct_sines_to_1e_12() {
     eprintln!("worst relative difference {worst:e}");
     assert!(worst < 1e-12, "worst relative difference {worst:e}");
 }
+
+#[test]
+fn joint_torques_of_inverts_add_joint_torques() {
+    let tau = [0.0, 1.0, -2.0, 0.5, 0.3];
+    let mut q = vec![0.0; 5];
+    Chain::add_joint_torques(&tau, &mut q);
+    let mut back = [f64::NAN; 5];
+    Chain::joint_torques_of(&q, &mut back);
+    for (b, t) in back.iter().zip(tau) {
+        assert!((b - t).abs() < 1e-15, "{back:?} vs {tau:?}");
+    }
+}

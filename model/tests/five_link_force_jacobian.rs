@@ -200,10 +200,8 @@ fn map_jacobians_with_the_closed_form_match_those_by_dual_numbers() {
 
 /// The joint torques τ of a generalized force Q (absolute coordinates): Q_b = τ_b − τ_{b+1}.
 fn joint_torques(q: &[f64]) -> Vec<f64> {
-    let mut tau = q.to_vec();
-    for b in (0..q.len() - 1).rev() {
-        tau[b] += tau[b + 1];
-    }
+    let mut tau = vec![0.0; q.len()];
+    footfall_model::Chain::joint_torques_of(q, &mut tau);
     tau
 }
 
