@@ -16,7 +16,9 @@
 //! from n on and its remaining steps seed this one, over ground perceived the same): SLQ then
 //! reuses that plan's A_n, B_n for the steps that start within [`MpcSettings::reuse_tol`] of
 //! where they were computed ([`slq::solve_seeded`]), and linearizes only the others (at least
-//! the new last step). With a deadline the energy-method seeder gives up at
+//! the new last step), and stops once a further full step is predicted to gain less than
+//! [`MpcSettings::warm_tol`] of its cost: the next replan goes on from this plan (a real-time
+//! iteration), so the iterations a replan leaves are not lost. With a deadline the energy-method seeder gives up at
 //! [`MpcSettings::seed_time_limit`] deadlines after the start; with [`MpcSettings::budget_seeder`]
 //! it also gets an evaluation budget from the time left. With
 //! [`MpcSettings::seed_in_background`] a real-time replan waits for its seed search
@@ -84,6 +86,10 @@ pub struct MpcSettings {
     /// How far a step may start from where the previous plan's A, B were computed for a warm
     /// start to reuse them ([`slq::SlqOptions::reuse_tol`]); `None`: [`default_reuse_tol`].
     pub reuse_tol: Option<f64>,
+    /// A warm-started replan is converged when its backward pass predicts less than this
+    /// fraction of its cost to gain ([`slq::SlqOptions::warm_tol`]): the next replan goes on
+    /// from its plan. 0: iterate as a cold solve does.
+    pub warm_tol: f64,
     /// With a deadline, give the energy-method seeder a budget of evaluations of P from the time
     /// left ([`SEED_SHARE_OF_DEADLINE`]), so that it cannot hold the plan back past the deadline.
     /// Off by default: on the 5-link's generated courses (BENCHMARKS.md, issue 12) the budget
@@ -140,6 +146,7 @@ impl Default for MpcSettings {
             gap_margin_m: 0.05,
             warm_start: true,
             reuse_tol: None,
+            warm_tol: slq::SlqOptions::default().warm_tol,
             budget_seeder: false,
             seed_time_limit: Some(2.5),
             seed_in_background: false,
@@ -531,6 +538,7 @@ impl Mpc {
             .settings
             .reuse_tol
             .unwrap_or_else(|| default_reuse_tol(self.walker.kind()));
+        problem.options.warm_tol = self.settings.warm_tol;
         debug_assert!(seed.iter().all(|u| u.len() == nu));
         let solving = Instant::now();
         // a model error in the solve (e.g. a grazing touchdown where a linearization needs the

@@ -88,6 +88,13 @@ pub struct SlqOptions {
     /// controls are within it relative to max(1, |u|); 0 reuses only at bit-identical inputs,
     /// which keeps the plan bit-identical to a cold solve from the same seed. See `slq/warm.rs`.
     pub reuse_tol: f64,
+    /// A warm-started solve (one that reuses a previous plan, [`solve_seeded`]) is also
+    /// converged when the backward pass predicts that the full step gains less than this
+    /// fraction of the cost itself: its plan is replanned one step later from where it ends, so
+    /// the replans carry on the iterations a single one leaves (the real-time iteration of
+    /// receding-horizon optimal control). 0 keeps the cold solve's rule (`tol_uff`, `tol_cost`).
+    /// See BENCHMARKS.md (stop 32).
+    pub warm_tol: f64,
 }
 
 impl Default for SlqOptions {
@@ -105,6 +112,7 @@ impl Default for SlqOptions {
             deadline: None,
             threads: 1,
             reuse_tol: 0.0,
+            warm_tol: 1e-3,
         }
     }
 }
@@ -389,6 +397,7 @@ fn solve_from<M: StepModel>(
     let mut mu = opts.mu_init;
     let mut status = Status::MaxIterations;
     let mut last_gains: Option<Gains> = None;
+    let mut final_gains: Option<Vec<DMatrix<f64>>> = None;
     // Whether the line search has rejected every step since the last accepted one: μ then grows
     // until u_ff is tiny, which is not convergence.
     let mut rejected = false;
@@ -426,8 +435,13 @@ fn solve_from<M: StepModel>(
         // A small step is convergence only when the regularization did not make it small: after
         // a rejected line search it is a failure; after μ was raised to make H positive definite
         // (a non-convex terrain term) the small step is tried like any other.
-        let small = gains.uff_norm < opts.tol_uff || predicted < 0.1 * opts.tol_cost;
+        let small = gains.uff_norm < opts.tol_uff
+            || predicted < 0.1 * opts.tol_cost
+            || (warm.is_some() && -gains.expected < opts.warm_tol * cur.cost.abs());
         if small && (rejected || mu <= mu_before) {
+            // these gains, about the returned trajectory at the μ of the final pass below, are
+            // that pass's: it is not run again
+            final_gains = (mu >= opts.mu_min).then(|| gains.k.clone());
             last_gains = Some(gains);
             status = if rejected {
                 Status::LineSearchFailed
@@ -492,11 +506,14 @@ fn solve_from<M: StepModel>(
         }
     }
     // the gains that go with the returned trajectory: one more backward pass about it
-    let k_fb = match backward_pass(cost, &cur, mu.max(opts.mu_min), opts, constraints)? {
-        Some(g) => g.k,
-        None => last_gains
-            .map(|g| g.k)
-            .unwrap_or_else(|| vec![DMatrix::zeros(model.nu(), model.nx()); n]),
+    let k_fb = match final_gains {
+        Some(k) => k,
+        None => match backward_pass(cost, &cur, mu.max(opts.mu_min), opts, constraints)? {
+            Some(g) => g.k,
+            None => last_gains
+                .map(|g| g.k)
+                .unwrap_or_else(|| vec![DMatrix::zeros(model.nu(), model.nx()); n]),
+        },
     };
     let footholds = (1..=n).map(|i| cost.foothold.dot(&cur.x[i])).collect();
     let constraint_violation = violation(constraints, &cur.x);

@@ -286,7 +286,12 @@ fn solve_warm_reuses_the_shifted_linearization_exactly() {
         &p.options,
     )
     .unwrap();
-    let warm = footfall_planner::solve_warm(&mut p.model, &p.cost, &cold, &p.options, &[]).unwrap();
+    // iterating to the cold tolerances (no `warm_tol`), so that the reuse alone differs
+    let exact = footfall_planner::SlqOptions {
+        warm_tol: 0.0,
+        ..p.options.clone()
+    };
+    let warm = footfall_planner::solve_warm(&mut p.model, &p.cost, &cold, &exact, &[]).unwrap();
     // The reuse, counted: the seed's rollout linearizes all N = 10 steps cold, and only the
     // new last step warm (the N-1 shifted steps take the previous plan's A, B).
     assert_eq!(cold.log[0].linearizations, 10);

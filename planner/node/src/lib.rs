@@ -62,6 +62,10 @@ pub struct PlannerConfig {
     /// they were computed (section coordinates; controls relative; 0: only at the very point);
     /// `null`: the model's default (`footfall_planner::mpc::default_reuse_tol`).
     pub reuse_tol: Option<f64>,
+    /// A warm-started replan stops when its next full step is predicted to gain less than this
+    /// fraction of the cost; the next replan goes on from it (0: iterate to the cold solve's
+    /// tolerances; `footfall_planner::mpc::MpcSettings::warm_tol`).
+    pub warm_tol: f64,
     pub clock: Clock,
     /// Lockstep: how long to wait for the map a touchdown needs (of exactly the scans published
     /// before it), s.
@@ -86,6 +90,7 @@ impl Default for PlannerConfig {
             seed_in_background: MpcSettings::default().seed_in_background,
             gain_check: MpcSettings::default().gain_check,
             reuse_tol: None,
+            warm_tol: MpcSettings::default().warm_tol,
             clock: Clock::Lockstep,
             map_wait_s: 10.0,
             realtime_map_wait_s: 0.02,
@@ -169,6 +174,7 @@ impl PlannerNode {
                 gap_margin_m: cfg.gap_margin_m,
                 warm_start: true,
                 reuse_tol: cfg.reuse_tol,
+                warm_tol: cfg.warm_tol,
                 budget_seeder: false,
                 seed_time_limit: cfg.seed_time_limit,
                 seed_in_background: cfg.seed_in_background,
