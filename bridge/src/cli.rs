@@ -101,6 +101,11 @@ pub struct Args {
     /// Rate of robot/state, Hz.
     #[arg(long, default_value_t = 100.0)]
     pub state_hz: f64,
+    /// Before the loop starts, wait up to this many seconds for the planner to come up and
+    /// subscribe to robot/impact, so that it gets touchdown 0 and plans the first steps (a
+    /// laptop started after the robot); 0: start at once (a planner not up means the safe stop).
+    #[arg(long, value_name = "S", default_value_t = 0.0)]
+    pub wait_planner_s: f64,
 }
 
 /// What `--json` prints: the loop's summary and what became of the plans.
@@ -115,6 +120,8 @@ struct Report {
 
 /// Run the bridge as `args` say until its loop ends; prints the summary.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    // the loop's warnings (planner outages, rejected plans, invalid messages) on stderr
+    footfall_msgs::process::init_logging();
     let config = match &args.config {
         Some(p) => BridgeConfig::load(p)?,
         None => BridgeConfig::parse(THESIS_ROBOT, "the bundled thesis-robot.json5")?,
@@ -175,8 +182,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         duration,
         ..LoopOptions::default()
     };
+    if !(args.wait_planner_s.is_finite() && args.wait_planner_s >= 0.0) {
+        bail!(
+            "--wait-planner-s must be a number of seconds, 0 or more, not {}",
+            args.wait_planner_s
+        );
+    }
     let node = Node::open("bridge", &net).context("opening the zenoh session")?;
     let topics = RobotTopics::declare(&node, ModelKind::FiveLink.name())?;
+    if args.wait_planner_s > 0.0 && !args.no_planner {
+        let wait = Duration::from_secs_f64(args.wait_planner_s);
+        tracing::info!("waiting up to {:.0} s for the planner", args.wait_planner_s);
+        // ready: its subscribers are declared; then they have reached this session
+        let up = node.watch("planner/ready")?.wait_alive(wait)
+            && topics.wait_for_planner_subscription(wait);
+        if up {
+            tracing::info!("the planner is up: starting the loop");
+        } else {
+            tracing::warn!(
+                "no planner after {:.0} s: starting the loop without one (the safe stop)",
+                args.wait_planner_s
+            );
+        }
+    }
     let state_every = (config.loop_hz / args.state_hz).round().max(1.0) as u64;
     let mut hooks = BridgeHooks::new(topics, state_every);
     hooks.watch_planner = !args.no_planner;

@@ -248,6 +248,7 @@ impl RobotTopics {
     fn deliver(&mut self, p: &PlanMsg, ctl: &mut Controller) {
         let log = &mut self.log;
         log.newest = log.newest.max(Some(p.based_on_impact));
+        ctl.set_planner_answered(p.based_on_impact);
         let refused = if p.steps() == 0 {
             self.record.plans_received += 1;
             if ctl.stop_at(p.first_step) {
@@ -370,13 +371,19 @@ impl RobotTopics {
                 });
             }
             StepSource::CaptureStep if self.record.stop_reason.is_none() => {
-                self.record.stop_reason = Some(if self.planner.alive() {
-                    self.log.reason(td.step)
-                } else if let Some(why) = ground_stop {
-                    tracing::warn!(step = td.step, %why, "the planner is gone and the next step of its last plan is not on mapped ground: the capture step");
-                    format!("the planner is gone; {why}")
-                } else {
-                    "the planner is gone".into()
+                let alive = self.planner.alive();
+                self.record.stop_reason = Some(match ground_stop {
+                    Some(why) if alive => {
+                        let last = td.step.saturating_sub(1);
+                        tracing::warn!(step = td.step, %why, "the planner has not answered touchdown {last} and the next step of its last plan is not on mapped ground: the capture step");
+                        format!("the planner has not answered touchdown {last} (a late plan, or the link is down); {why}")
+                    }
+                    Some(why) => {
+                        tracing::warn!(step = td.step, %why, "the planner is gone and the next step of its last plan is not on mapped ground: the capture step");
+                        format!("the planner is gone; {why}")
+                    }
+                    None if alive => self.log.reason(td.step),
+                    None => "the planner is gone".into(),
                 });
             }
             _ => {}

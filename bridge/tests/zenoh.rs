@@ -34,19 +34,25 @@ fn bridge(robot: &str, port: u16, peers: &[u16], args: &[&str]) -> Child {
 }
 
 fn report(child: Child) -> Value {
+    report_and_log(child).0
+}
+
+/// The `--json` summary and what the bridge logged on stderr.
+fn report_and_log(child: Child) -> (Value, String) {
     let out = child.wait_with_output().unwrap();
     assert!(
         out.status.success(),
         "footfall-bridge failed:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+    let v = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
         panic!(
             "not JSON ({e}):\n{}\n{}",
             String::from_utf8_lossy(&out.stdout),
             String::from_utf8_lossy(&out.stderr)
         )
-    })
+    });
+    (v, String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
 /// A one-step plan for touchdown `first_step` of the 5-link's gait (no feedback gains).
@@ -339,13 +345,18 @@ fn a_planner_outage_is_logged_with_its_length() {
     std::thread::sleep(Duration::from_millis(800));
     let again = planner();
     std::thread::sleep(Duration::from_millis(500));
-    let r = report(child);
+    let (r, log) = report_and_log(child);
     drop(again);
     assert_eq!(
         (r["planner_up"].as_u64(), r["planner_lost"].as_u64()),
         (Some(2), Some(1)),
         "{r:#}"
     );
+    // and logged on the robot's side as it happens (the bridge's stderr had no log at all
+    // before stop 32)
+    for said in ["the planner is gone", "the planner is back after"] {
+        assert!(log.contains(said), "{said:?} not logged:\n{log}");
+    }
     let outages = r["planner_outages_s"].as_array().expect("the outages");
     assert_eq!(outages.len(), 1, "{r:#}");
     let s = outages[0].as_f64().unwrap();

@@ -100,6 +100,9 @@ pub struct Controller {
     plan_ground: Option<GroundMap>,
     /// Why a step of the last plan was not walked without a planner (the capture step instead).
     ground_stop: Option<String>,
+    /// The newest touchdown the planner has answered (a plan, a kept plan or a stop made from
+    /// it); `None` before its first answer.
+    answered: Option<u64>,
 }
 
 impl Controller {
@@ -141,6 +144,7 @@ impl Controller {
             ground: None,
             plan_ground: None,
             ground_stop: None,
+            answered: None,
             walker,
             cfg,
         };
@@ -168,9 +172,21 @@ impl Controller {
                 });
             }
         }
+        // a plan for touchdown f is made from touchdown f - 1
+        self.set_planner_answered(plan.first_step.saturating_sub(1));
         self.plan = Some(plan);
         self.plan_ground.clone_from(&self.ground);
         Ok(())
+    }
+
+    /// The planner answered touchdown `impact`: a plan, the previous plan kept, or its stop was
+    /// made from it. At touchdown n a plan made from touchdown n - 1 or later is current; when
+    /// the planner has not answered n - 1 (a late plan, a paused planner, a link down for less
+    /// than zenoh's lease, so that it still looks alive), the step the controller takes from
+    /// its older plan is checked against the map as while the planner is gone
+    /// ([`Controller::set_planner_alive`]), once a map has arrived.
+    pub fn set_planner_answered(&mut self, impact: u64) {
+        self.answered = self.answered.max(Some(impact));
     }
 
     /// The newest terrain map (perception's), against which the steps of the last plan are
@@ -218,6 +234,7 @@ impl Controller {
     /// first step: a plan made from a later touchdown arrived first) changes nothing; a plan for
     /// `n` or later that arrives afterwards is taken as usual. Returns whether steps were dropped.
     pub fn stop_at(&mut self, n: u64) -> bool {
+        self.set_planner_answered(n.saturating_sub(1));
         let Some(plan) = &mut self.plan else {
             return false;
         };
@@ -236,7 +253,8 @@ impl Controller {
     /// Whether the planner is up. While it is gone the controller walks on the steps it has
     /// whose footholds lie on mapped ground as the plan saw it ([`Controller::set_ground`]),
     /// then takes the capture step; when the planner is back before that, walking goes on with
-    /// its plans.
+    /// its plans. The same check holds while it is up but has not answered the previous
+    /// touchdown ([`Controller::set_planner_answered`]).
     pub fn set_planner_alive(&mut self, alive: bool) {
         self.planner_alive = alive;
     }
@@ -261,7 +279,13 @@ impl Controller {
         let n = self.step + 1;
         let mut x = vec![0.0; self.walker.nx()];
         self.walker.project(self.est.state(), &self.u, &mut x);
-        let blocked = if !self.planner_alive && self.mode == Mode::Walking {
+        // Without a planner, or without its answer to the previous touchdown, the step comes
+        // from an older plan: walked only where the map shows the ground it lands on as the
+        // plan saw it. With the planner up and no map ever (no perception: the planner plans
+        // on its flat prior too) a late plan's steps are walked as they are.
+        let current = self.answered.is_some_and(|a| a + 1 >= n);
+        let check = !self.planner_alive || (!current && self.ground.is_some());
+        let blocked = if check && self.mode == Mode::Walking {
             self.stale_step_unsafe(n)
         } else {
             None

@@ -476,6 +476,60 @@ fn without_a_planner_only_steps_onto_mapped_ground_are_walked() {
     assert_eq!(c.ground_stop(), None);
 }
 
+/// With the planner up but silent (no answer to the previous touchdown: a late plan, a paused
+/// planner, a link down for less than zenoh's lease), a step of an older plan is checked
+/// against the map as without a planner; a plan made from the previous touchdown is not.
+#[test]
+fn a_silent_planner_walks_old_steps_only_onto_mapped_ground() {
+    let (w, g, _) = cgw();
+    let foothold = g.x[0] + g.x[1];
+    let walk = |gap: bool, answer: bool| {
+        let (_, _, mut c) = cgw();
+        c.set_ground(ground_map(gap.then_some(foothold)));
+        c.set_plan(plan(&g, 1, 3, 0.1, 0.0)).unwrap();
+        let first = touch(&mut c, &w, &g.x, 0.5).source;
+        if answer {
+            // the planner kept its plan when it answered touchdown 1
+            c.set_planner_answered(1);
+        }
+        let second = touch(&mut c, &w, &g.x, 1.0).source;
+        (first, second, c.ground_stop().map(str::to_string))
+    };
+    // answered: the plan's own steps (the first checks nothing, the planner is current)
+    assert_eq!(
+        walk(true, true),
+        (StepSource::Plan, StepSource::ContinuedPlan, None)
+    );
+    // silent, mapped ground where step 2 lands: walked
+    assert_eq!(
+        walk(false, false),
+        (StepSource::Plan, StepSource::ContinuedPlan, None)
+    );
+    // silent, a gap there: the capture step, with the reason
+    let (first, second, why) = walk(true, false);
+    assert_eq!((first, second), (StepSource::Plan, StepSource::CaptureStep));
+    let why = why.unwrap();
+    assert!(
+        why.contains("step 2 of the last plan") && why.contains("gap"),
+        "{why}"
+    );
+    // silent at the plan's last step: where it lands is not known
+    let (_, _, mut c) = cgw();
+    c.set_ground(ground_map(None));
+    c.set_plan(plan(&g, 1, 2, 0.1, 0.0)).unwrap();
+    assert_eq!(touch(&mut c, &w, &g.x, 0.5).source, StepSource::Plan);
+    assert_eq!(touch(&mut c, &w, &g.x, 1.0).source, StepSource::CaptureStep);
+    assert!(c.ground_stop().unwrap().contains("ends at touchdown 2"));
+    // no map has ever arrived (no perception): a late plan's steps are walked as before
+    let (_, _, mut c) = cgw();
+    c.set_plan(plan(&g, 1, 2, 0.1, 0.0)).unwrap();
+    assert_eq!(touch(&mut c, &w, &g.x, 0.5).source, StepSource::Plan);
+    assert_eq!(
+        touch(&mut c, &w, &g.x, 1.0).source,
+        StepSource::ContinuedPlan
+    );
+}
+
 /// Mapped flat ground from -1 to 9 m, with a gap cell at `gap`.
 fn ground_map(gap: Option<f64>) -> footfall_controller::GroundMap {
     let mut flags = vec![footfall_controller::ground::GROUND; 200];

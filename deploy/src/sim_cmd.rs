@@ -59,6 +59,9 @@ pub fn print_report(r: &SimReport) {
             .unwrap_or_default()
     );
     println!("  ending           {}", r.ending);
+    if let Some(why) = &r.stop_reason {
+        println!("  safe stop        {why}");
+    }
     println!("  reached end      {}", r.reached_end);
     println!(
         "  plan time        p50 {:.1} ms, p99 {:.1} ms over {} plans",
@@ -104,7 +107,8 @@ pub fn print_report(r: &SimReport) {
                   footfall sim\n  \
                   footfall sim --model cgw --terrain deploy/terrains/course.toml --steps 30 --json\n  \
                   footfall sim --realtime\n  \
-                  footfall sim --kill-planner-at 6            # the robot finishes its steps and stops safely"
+                  footfall sim --kill-planner-at 6            # the robot finishes its steps and stops safely\n  \
+                  footfall sim --realtime --pause-planner-at 6   # a frozen laptop: old steps only onto mapped ground"
 )]
 pub struct SimArgs {
     /// Walking model (cgw or five-link).
@@ -140,6 +144,13 @@ pub struct SimArgs {
     /// Fault injection: start the planner again at touchdown M.
     #[arg(long, value_name = "M")]
     pub restart_planner_at: Option<u64>,
+    /// Fault injection: pause the planner (SIGSTOP) when touchdown N is reported, as a frozen
+    /// laptop or a link down for less than zenoh's lease (its session still looks alive).
+    #[arg(long, value_name = "N")]
+    pub pause_planner_at: Option<u64>,
+    /// Fault injection: continue the paused planner (SIGCONT) at touchdown M.
+    #[arg(long, value_name = "M", requires = "pause_planner_at")]
+    pub resume_planner_at: Option<u64>,
     /// A push at the hip: TIME,IMPULSE (s, N s); repeatable.
     #[arg(long, value_name = "T,P")]
     pub push: Vec<String>,
@@ -196,6 +207,8 @@ pub fn main(a: SimArgs) -> Result<()> {
         peer: a.peer.clone(),
         kill_planner_at: a.kill_planner_at,
         restart_planner_at: a.restart_planner_at,
+        pause_planner_at: a.pause_planner_at,
+        resume_planner_at: a.resume_planner_at,
         secure: a.secure,
     };
     let report = stack::run(&req, &mut |e| {

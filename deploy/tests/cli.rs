@@ -1212,6 +1212,44 @@ fn bridge_with_a_missing_libhebi_says_which_path_failed() {
 }
 
 #[test]
+fn robot_options_of_the_other_hardware_are_errors_naming_them() {
+    const COURSE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/terrains/course.toml");
+    let dir = std::env::temp_dir().join(format!("footfall-cli-robot-hw-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let certs = dir.join("certs");
+    let o = footfall(&["certs", "--out", certs.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c = certs.to_str().unwrap();
+    let base = ["robot", "--tls", c, "--listen", "tls/127.0.0.1:1"];
+    for (extra, flag) in [
+        (
+            &["--hardware", "imitation", "--terrain", COURSE][..],
+            "--terrain",
+        ),
+        (&["--hardware", "hebi", "--model", "cgw"][..], "--model"),
+        (&["--hardware", "imitation", "--realtime"][..], "--realtime"),
+        (&["--hardware", "hebi", "--steps", "5"][..], "--steps"),
+        (
+            &["--config", "bridge/config/thesis-robot.json5"][..],
+            "--config",
+        ),
+        (&["--seconds", "3"][..], "--seconds"),
+    ] {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        let o = footfall(&args);
+        assert!(!o.status.success(), "{args:?} ran");
+        let e = stderr(&o);
+        assert!(e.contains(flag), "{args:?}: {e}");
+        assert!(
+            e.contains("is for the simulated robot") || e.contains("is for the HEBI robot"),
+            "{args:?}: {e}"
+        );
+        assert!(!e.contains("panicked"), "{e}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn certs_then_config_show_prints_the_roles_access_control() {
     let dir = std::env::temp_dir().join(format!("footfall-cli-certs-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

@@ -30,6 +30,8 @@ fn request(name: &str) -> SimRequest {
         peer: None,
         kill_planner_at: None,
         restart_planner_at: None,
+        pause_planner_at: None,
+        resume_planner_at: None,
         secure: false,
         record: None,
     }

@@ -323,6 +323,86 @@ fn footfall_robot_and_footfall_laptop_walk_the_course_over_mutual_tls() {
     );
 }
 
+/// `footfall robot --hardware imitation`: the bridge's loop over HEBI's imitation group (the
+/// real libhebi, fetched by tools/libhebi.sh) on the robot's TLS endpoint takes the plans of
+/// `footfall laptop` over mutual TLS with the generated access control. The imitation group's
+/// robot does not move, so no touchdown follows the start: the laptop's one plan, for the first
+/// step, is what can arrive.
+#[test]
+fn footfall_robot_over_the_imitation_group_takes_the_laptops_plans_over_mutual_tls() {
+    let dir = run_dir("robot-imitation");
+    std::fs::create_dir_all(&dir).unwrap();
+    let certs = dir.join("certs");
+    let o = footfall()
+        .arg("certs")
+        .arg("--out")
+        .arg(&certs)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lib = Command::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../tools/libhebi.sh"))
+        .output()
+        .unwrap();
+    assert!(
+        lib.status.success(),
+        "{}",
+        String::from_utf8_lossy(&lib.stderr)
+    );
+    let lib = String::from_utf8(lib.stdout).unwrap().trim().to_string();
+    let endpoint = format!("tls/127.0.0.1:{}", free_port().unwrap());
+    let laptop_log = std::fs::File::create(dir.join("laptop.log")).unwrap();
+    let mut laptop = footfall()
+        .arg("laptop")
+        .arg("--tls")
+        .arg(&certs)
+        .args(["--connect", &endpoint, "--model", "five-link", "--realtime"])
+        .stdout(std::process::Stdio::null())
+        .stderr(laptop_log)
+        .spawn()
+        .unwrap();
+    let robot = footfall()
+        .arg("robot")
+        .arg("--tls")
+        .arg(&certs)
+        .args([
+            "--listen",
+            &endpoint,
+            "--hardware",
+            "imitation",
+            "--libhebi",
+            &lib,
+        ])
+        .args(["--seconds", "8", "--json"])
+        .output()
+        .unwrap();
+    let _ = Command::new("kill")
+        .args(["-INT", &laptop.id().to_string()])
+        .status();
+    let end = std::time::Instant::now() + Duration::from_secs(20);
+    while laptop.try_wait().unwrap().is_none() && std::time::Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = laptop.kill();
+    let log = std::fs::read_to_string(dir.join("laptop.log")).unwrap_or_default();
+    let said = String::from_utf8_lossy(&robot.stderr);
+    assert!(
+        robot.status.success(),
+        "footfall robot failed:\n{said}\nlaptop:\n{log}"
+    );
+    let v: Value = serde_json::from_slice(&robot.stdout).unwrap();
+    assert_eq!(v["ending"], "duration", "{v:#}\n{said}\nlaptop:\n{log}");
+    assert!(
+        v["planner_up"].as_u64().unwrap() >= 1,
+        "{v:#}\nlaptop:\n{log}"
+    );
+    assert_eq!(v["plans_received"], 1, "{v:#}\nlaptop:\n{log}");
+    assert_eq!(v["plans_invalid"], 0, "{v:#}");
+    assert!(
+        said.contains("footfall-robot over HEBI's imitation group listening on tls/127.0.0.1:"),
+        "{said}"
+    );
+}
+
 #[test]
 fn a_killed_planner_means_a_safe_stop_and_a_restarted_one_walks_on() {
     let stop = sim(
@@ -388,7 +468,8 @@ fn a_planner_killed_at_any_touchdown_never_walks_the_robot_into_the_gap() {
             footholds.iter().all(|&x| !(6.35..=6.45).contains(&x)),
             "killed at touchdown {k}: {footholds:?}"
         );
-        // the sim node's own summary says why it stopped where it did
+        // the sim node's own summary says why it stopped where it did, and so does
+        // `footfall sim --json`
         let summary: Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("sim-summary.json")).unwrap())
                 .unwrap();
@@ -397,7 +478,55 @@ fn a_planner_killed_at_any_touchdown_never_walks_the_robot_into_the_gap() {
             why.starts_with("the planner is gone; ") && why.contains("step"),
             "killed at touchdown {k}: the reason names the step it would not walk: {why}"
         );
+        assert_eq!(
+            v["stop_reason"].as_str(),
+            Some(why),
+            "killed at touchdown {k}"
+        );
     }
+}
+
+/// A planner frozen (SIGSTOP) looks alive for zenoh's 10 s lease, as a laptop whose link is
+/// down does: the robot's plans stop coming, its liveliness does not go. In real time the robot
+/// walks a step of an older plan only onto ground that perception's map shows as the plan saw
+/// it (as for any late plan), never the plan's last; frozen at touchdown 6 of the default
+/// course, before the gap is in its plan, it must not walk into the gap. Continued one touchdown
+/// later, the planner answers again and the walk goes on on its plans.
+#[test]
+fn a_frozen_planner_never_walks_the_robot_into_the_gap_and_once_continued_it_plans_again() {
+    for k in [4, 6] {
+        let dir = run_dir(&format!("pause-{k}"));
+        let v = sim(&["--realtime", "--pause-planner-at", &k.to_string()], &dir);
+        assert_eq!(v["falls"], 0, "frozen at touchdown {k}: {v:#}");
+        let f = footholds(&v);
+        assert!(
+            f.iter().all(|&x| !(6.35..=6.45).contains(&x)),
+            "frozen at touchdown {k}: a foothold in the gap: {f:?}"
+        );
+        assert_eq!(v["ending"], "stood", "frozen at touchdown {k}: {v:#}");
+        let why = v["stop_reason"].as_str().unwrap_or_default();
+        assert!(
+            why.starts_with("the planner has not answered touchdown") && why.contains("step"),
+            "frozen at touchdown {k}: {why}"
+        );
+    }
+    let dir = run_dir("pause-resume");
+    let v = sim(
+        &[
+            "--realtime",
+            "--pause-planner-at",
+            "3",
+            "--resume-planner-at",
+            "4",
+        ],
+        &dir,
+    );
+    assert_eq!(v["falls"], 0, "{v:#}");
+    let sources = step_sources(&v);
+    assert!(
+        sources.iter().skip(6).any(|s| *s == "plan"),
+        "fresh plans after the planner was continued: {sources:?}\n{v:#}"
+    );
 }
 
 #[test]

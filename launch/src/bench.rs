@@ -182,6 +182,8 @@ pub fn run(messages: usize, sim_seconds: f64, walk: Option<&Path>) -> Result<Sta
             peer: None,
             kill_planner_at: None,
             restart_planner_at: None,
+            pause_planner_at: None,
+            resume_planner_at: None,
             secure: false,
             record: None,
         };

@@ -313,6 +313,8 @@ pub fn walk_in_stack(ws: &WalkSpec) -> Result<WalkReport> {
         pushes: Vec::new(),
         peer: None,
         kill_planner_at: None,
+        pause_planner_at: None,
+        resume_planner_at: None,
         restart_planner_at: None,
         secure: false,
         record: Some(ws.record.clone()),

@@ -2,8 +2,9 @@
 //! mutual TLS with the certificates of `footfall certs` and the access control generated for
 //! each role ([`footfall_msgs::secure`]).
 //!
-//! The robot side is one process with one TLS endpoint (today the simulated robot; the bridge
-//! over HEBI modules is `footfall bridge --tls`). The laptop side runs the planner and
+//! The robot side is one process with one TLS endpoint: the simulated robot, or the bridge's
+//! control loop over the HEBI modules or HEBI's imitation group (`--hardware`, the loop of
+//! `footfall bridge --tls`). The laptop side runs the planner and
 //! perception, each connecting to that endpoint and, over plain TCP on loopback, to each other:
 //! zenoh peers do not route for one another, so every process that talks to the other side has
 //! its own link to it.
@@ -12,6 +13,7 @@ use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 
 use anyhow::{bail, Context, Result};
+use footfall_bridge::cli::HardwareKind;
 use footfall_bridge::sim_node::{Clock, SimConfig};
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::free_port;
@@ -22,13 +24,17 @@ use footfall_planner_node::PlannerConfig;
 /// The robot side of a laptop + robot deployment.
 #[derive(Debug, clap::Args)]
 #[command(
-    long_about = "The robot side of a laptop + robot deployment: the simulated robot (its \
-controller, sensors and physics) listening for the laptop on a TLS endpoint with the robot's \
-certificate from DIR and the robot's access control (only the laptop's certificate may put \
-plans). It waits for the laptop's planner and perception, walks, and prints the summary of \
-`footfall sim`. Over the HEBI modules run `footfall bridge --hardware hebi --tls DIR --listen \
-tls/...`.\n\nExample: footfall robot --tls certs --listen tls/0.0.0.0:7447 --terrain course.toml \
---json"
+    long_about = "The robot side of a laptop + robot deployment, listening for the laptop on a TLS \
+endpoint with the robot's certificate from DIR and the robot's access control (only the \
+laptop's certificate may put plans).\n\n--hardware sim (the default): the simulated robot (its \
+controller, sensors and physics); it waits for the laptop's planner and perception, walks, and \
+prints the summary of `footfall sim`.\n--hardware hebi: the 5-link's controller at feedback rate \
+over the robot's HEBI modules (the loop of `footfall bridge`, with its --config, --libhebi and \
+--seconds); --hardware imitation: the same over HEBI's imitation group, without hardware. It \
+waits up to 30 s for the laptop's planner before the loop starts and prints the bridge's summary. The HEBI robot is the 5-link: plan it with `footfall laptop --model \
+five-link --realtime`.\n\nExamples:\n  footfall robot --tls certs --listen tls/0.0.0.0:7447 \
+--terrain course.toml --json\n  footfall robot --hardware hebi --tls certs --listen \
+tls/0.0.0.0:7447 --config biped.json5"
 )]
 pub struct RobotArgs {
     /// The certificate folder (`footfall certs --out DIR`; the robot needs ca.pem, names.json,
@@ -38,28 +44,51 @@ pub struct RobotArgs {
     /// Where the laptop connects: a tls/HOST:PORT endpoint.
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: String,
-    /// `cgw` or `five-link`.
-    #[arg(long, default_value = "cgw")]
-    pub model: String,
-    /// The true terrain (TOML; default flat ground).
+    /// What the robot side runs over.
+    #[arg(long, value_enum, default_value = "sim")]
+    pub hardware: RobotHardware,
+    /// `cgw` or `five-link` (the simulated robot's, default cgw; the HEBI robot is the 5-link).
+    #[arg(long)]
+    pub model: Option<String>,
+    /// The true terrain (TOML; default flat ground; the simulated robot's).
     #[arg(long)]
     pub terrain: Option<PathBuf>,
-    /// Stop after this many steps.
-    #[arg(long, default_value_t = 30)]
-    pub steps: u64,
+    /// Over HEBI: the bridge configuration (JSON5; default the thesis' robot).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Over HEBI: libhebi's path (else FOOTFALL_LIBHEBI, else the system's loader).
+    #[arg(long, value_name = "FILE")]
+    pub libhebi: Option<PathBuf>,
+    /// Over HEBI: stop after this many seconds (default: until Ctrl-C or a fault).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Stop after this many steps (the simulated robot; default 30).
+    #[arg(long)]
+    pub steps: Option<u64>,
     /// Keep sim time on the wall clock (default: lockstep, waiting at each touchdown for the
     /// laptop's plan).
     #[arg(long)]
     pub realtime: bool,
-    /// Seed of the sensor noise.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Seed of the simulated sensors' noise (default 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Robot name: keys are footfall/<robot>/...
     #[arg(long, default_value = "sim")]
     pub robot: String,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// What `footfall robot` runs over.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RobotHardware {
+    /// The simulated robot: controller, sensors and physics, lockstep or real time.
+    Sim,
+    /// HEBI's imitation group: the bridge's loop through libhebi, without hardware.
+    Imitation,
+    /// The robot's HEBI modules.
+    Hebi,
 }
 
 /// The laptop side: the planner and perception.
@@ -134,14 +163,26 @@ pub fn run_robot(a: RobotArgs) -> Result<()> {
             bail!("--terrain {}: no such file", t.display());
         }
     }
+    if a.hardware != RobotHardware::Sim {
+        return run_robot_over_hebi(a, &names);
+    }
+    for (given, flag) in [
+        (a.config.is_some(), "--config"),
+        (a.libhebi.is_some(), "--libhebi"),
+        (a.seconds.is_some(), "--seconds"),
+    ] {
+        if given {
+            bail!("{flag} is for the HEBI robot (--hardware hebi or imitation), not the simulated one");
+        }
+    }
     let mut net = side_net(&a.robot, Role::Robot, &a.tls, free_port()?);
     net.listen.insert(0, a.listen.clone());
     let cfg = SimConfig {
-        model: a.model.clone(),
+        model: a.model.clone().unwrap_or_else(|| "cgw".into()),
         terrain: a.terrain.clone(),
-        steps: a.steps,
+        steps: a.steps.unwrap_or(30),
         clock: clock(a.realtime),
-        seed: a.seed,
+        seed: a.seed.unwrap_or(1),
         net,
         ..SimConfig::default()
     };
@@ -171,6 +212,67 @@ pub fn run_robot(a: RobotArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// How long `footfall robot --hardware hebi|imitation` waits for the laptop's planner before
+/// its loop starts, s (as long as the simulated robot waits: `SimConfig::startup_timeout_s`).
+const ROBOT_WAITS_FOR_PLANNER_S: f64 = 30.0;
+
+/// `footfall robot --hardware hebi|imitation`: the bridge's loop (`footfall bridge`) on the
+/// robot's TLS endpoint, plus plain TCP on loopback for this machine's own processes (a
+/// recorder).
+fn run_robot_over_hebi(a: RobotArgs, names: &footfall_msgs::secure::Names) -> Result<()> {
+    // the simulated robot's options (their defaults are not errors)
+    let sim_only = [
+        (
+            a.model.as_deref().is_some_and(|m| m != "five-link"),
+            "--model",
+        ),
+        (a.terrain.is_some(), "--terrain"),
+        (a.steps.is_some(), "--steps"),
+        (a.seed.is_some(), "--seed"),
+        (a.realtime, "--realtime"),
+    ];
+    for (given, flag) in sim_only {
+        if given {
+            bail!(
+                "{flag} is for the simulated robot; the HEBI robot is the 5-link on the real \
+                 ground, in real time"
+            );
+        }
+    }
+    let hardware = match a.hardware {
+        RobotHardware::Hebi => HardwareKind::Hebi,
+        RobotHardware::Imitation => HardwareKind::Imitation,
+        RobotHardware::Sim => unreachable!("the simulated robot runs in run_robot"),
+    };
+    eprintln!(
+        "footfall robot: {} over {} listening on {} for the laptop ({})",
+        names.robot,
+        match a.hardware {
+            RobotHardware::Hebi => "the HEBI modules",
+            _ => "HEBI's imitation group",
+        },
+        a.listen,
+        names.laptop
+    );
+    footfall_bridge::cli::run(footfall_bridge::cli::Args {
+        hardware,
+        config: a.config,
+        libhebi: a.libhebi,
+        seconds: a.seconds,
+        json: a.json,
+        robot: Some(a.robot),
+        listen: vec![a.listen, format!("tcp/127.0.0.1:{}", free_port()?)],
+        connect: Vec::new(),
+        multicast: false,
+        zenoh_config: None,
+        tls: Some(a.tls),
+        no_planner: false,
+        state_hz: 100.0,
+        // the laptop may start after the robot: its planner needs touchdown 0
+        wait_planner_s: ROBOT_WAITS_FOR_PLANNER_S,
+    })
 }
 
 /// `footfall laptop`: the planner and perception until Ctrl-C.

@@ -37,6 +37,11 @@ pub struct SimRequest {
     pub kill_planner_at: Option<u64>,
     /// ... and start it again at touchdown M.
     pub restart_planner_at: Option<u64>,
+    /// Fault injection: SIGSTOP the planner when touchdown N is reported (a frozen laptop, or a
+    /// link down for less than zenoh's lease: its session still looks alive) ...
+    pub pause_planner_at: Option<u64>,
+    /// ... and SIGCONT it at touchdown M.
+    pub resume_planner_at: Option<u64>,
     /// Record every topic to this MCAP file (None: no recording).
     pub record: Option<PathBuf>,
     /// Run the robot's side (the simulated robot, perception) and the laptop's (the planner)
@@ -74,6 +79,8 @@ pub struct SimReport {
     pub falls: u64,
     pub fall_reason: Option<String>,
     pub ending: String,
+    /// Why the robot stopped safely, if it did (the sim's `stop_reason`).
+    pub stop_reason: Option<String>,
     pub reached_end: bool,
     pub plans: usize,
     /// Plans the robot dropped as invalid on receipt.
@@ -134,14 +141,21 @@ impl NodeProcess {
         self.child.try_wait().ok().flatten()
     }
 
-    /// SIGINT, then SIGKILL if it does not exit within `grace`.
+    /// Send `signal` (a name `kill` knows: STOP, CONT, INT, ...).
+    pub fn signal(&self, signal: &str) {
+        let _ = Command::new("kill")
+            .args([&format!("-{signal}"), &self.child.id().to_string()])
+            .status();
+    }
+
+    /// SIGINT, then SIGKILL if it does not exit within `grace` (a paused node is continued
+    /// first, so that it can end cleanly).
     pub fn stop(&mut self, grace: Duration) -> Option<std::process::ExitStatus> {
         if let Some(s) = self.exited() {
             return Some(s);
         }
-        let _ = Command::new("kill")
-            .args(["-INT", &self.child.id().to_string()])
-            .status();
+        self.signal("CONT");
+        self.signal("INT");
         let end = Instant::now() + grace;
         while Instant::now() < end {
             if let Some(s) = self.exited() {
@@ -574,6 +588,16 @@ pub fn run_with(
                 faults.push(format!("planner killed at touchdown {}", i.step));
                 on_event(Event::Fault(faults.last().unwrap()));
             }
+            if req.pause_planner_at == Some(i.step) {
+                planner.signal("STOP");
+                faults.push(format!("planner paused (SIGSTOP) at touchdown {}", i.step));
+                on_event(Event::Fault(faults.last().unwrap()));
+            }
+            if req.resume_planner_at == Some(i.step) {
+                planner.signal("CONT");
+                faults.push(format!("planner resumed (SIGCONT) at touchdown {}", i.step));
+                on_event(Event::Fault(faults.last().unwrap()));
+            }
             if req.restart_planner_at == Some(i.step) {
                 planner = NodeProcess::spawn(
                     "planner",
@@ -644,6 +668,7 @@ pub fn run_with(
         falls: s["falls"].as_u64().unwrap_or(0),
         fall_reason: s["fall_reason"].as_str().map(str::to_string),
         ending: s["ending"].as_str().unwrap_or("unknown").to_string(),
+        stop_reason: s["stop_reason"].as_str().map(str::to_string),
         reached_end: s["reached_end"].as_bool().unwrap_or(false),
         plans: statuses.len(),
         plans_invalid: s["plans_invalid"].as_u64().unwrap_or(0),
