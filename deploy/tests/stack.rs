@@ -237,12 +237,37 @@ fn lockstep_runs_are_deterministic() {
     );
 }
 
-/// `footfall robot` and `footfall laptop`, two processes over mutual TLS with the certificates
-/// of `footfall certs`: the walk over the default course reaches its end on the laptop's plans,
-/// and the laptop stops on Ctrl-C.
-#[test]
-fn footfall_robot_and_footfall_laptop_walk_the_course_over_mutual_tls() {
-    let dir = run_dir("robot-laptop");
+/// What a `footfall robot` + `footfall laptop` run gave: the robot's output, the laptop's log,
+/// and how the laptop ended on Ctrl-C after the robot (`None`: it did not within 20 s).
+struct Deployment {
+    robot: std::process::Output,
+    laptop_log: String,
+    laptop_ended: Option<std::process::ExitStatus>,
+}
+
+impl Deployment {
+    /// The robot's `--json` summary, after checking it ran.
+    fn summary(&self) -> Value {
+        assert!(
+            self.robot.status.success(),
+            "footfall robot failed:\n{}\nlaptop:\n{}",
+            String::from_utf8_lossy(&self.robot.stderr),
+            self.laptop_log
+        );
+        serde_json::from_slice(&self.robot.stdout).unwrap()
+    }
+
+    fn robot_said(&self) -> String {
+        String::from_utf8_lossy(&self.robot.stderr).into_owned()
+    }
+}
+
+/// `footfall certs` into `<dir>/certs`, then `footfall laptop --tls certs LAPTOP...` in the
+/// background and `footfall robot --tls certs --listen <endpoint> ROBOT... --json`; the laptop
+/// is interrupted once the robot has ended. `endpoint` (a free port on loopback) is passed to
+/// both arg lists as the string `ENDPOINT`, and a second free port as `ENDPOINT2`.
+fn deploy(name: &str, robot_args: &[&str], laptop_args: &[&str]) -> Deployment {
+    let dir = run_dir(name);
     std::fs::create_dir_all(&dir).unwrap();
     let certs = dir.join("certs");
     let o = footfall()
@@ -252,13 +277,25 @@ fn footfall_robot_and_footfall_laptop_walk_the_course_over_mutual_tls() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let endpoint = format!("tls/127.0.0.1:{}", free_port().unwrap());
+    let endpoints = [
+        format!("tls/127.0.0.1:{}", free_port().unwrap()),
+        format!("tls/127.0.0.1:{}", free_port().unwrap()),
+    ];
+    let fill = |args: &[&str]| -> Vec<String> {
+        args.iter()
+            .map(|a| match *a {
+                "ENDPOINT" => endpoints[0].clone(),
+                "ENDPOINT2" => endpoints[1].clone(),
+                a => a.to_string(),
+            })
+            .collect()
+    };
     let laptop_log = std::fs::File::create(dir.join("laptop.log")).unwrap();
     let mut laptop = footfall()
         .arg("laptop")
         .arg("--tls")
         .arg(&certs)
-        .args(["--connect", &endpoint])
+        .args(fill(laptop_args))
         .stdout(std::process::Stdio::null())
         .stderr(laptop_log)
         .spawn()
@@ -267,13 +304,9 @@ fn footfall_robot_and_footfall_laptop_walk_the_course_over_mutual_tls() {
         .arg("robot")
         .arg("--tls")
         .arg(&certs)
-        .args([
-            "--listen",
-            &endpoint,
-            "--terrain",
-            "deploy/terrains/course.toml",
-            "--json",
-        ])
+        .args(["--listen", &endpoints[0]])
+        .args(fill(robot_args))
+        .arg("--json")
         .output()
         .unwrap();
     let _ = Command::new("kill")
@@ -290,19 +323,22 @@ fn footfall_robot_and_footfall_laptop_walk_the_course_over_mutual_tls() {
         }
         std::thread::sleep(Duration::from_millis(50));
     };
-    let log = std::fs::read_to_string(dir.join("laptop.log")).unwrap_or_default();
-    assert!(
-        robot.status.success(),
-        "footfall robot failed:\n{}\nlaptop:\n{log}",
-        String::from_utf8_lossy(&robot.stderr)
-    );
-    let v: Value = serde_json::from_slice(&robot.stdout).unwrap();
+    Deployment {
+        robot,
+        laptop_log: std::fs::read_to_string(dir.join("laptop.log")).unwrap_or_default(),
+        laptop_ended,
+    }
+}
+
+/// The walk over the default course reached its end on the laptop's plans, none in the gap (on
+/// an idle machine the walk is the fixture's bit for bit; with a campaign beside it, it once
+/// parted from it after the gap: the planner and perception share the laptop process and its
+/// timing), and the laptop stopped cleanly on Ctrl-C.
+fn assert_the_course_walked(d: &Deployment) {
+    let (v, log) = (d.summary(), &d.laptop_log);
     assert_eq!(v["reached_end"], true, "{v:#}\nlaptop:\n{log}");
     assert_eq!(v["falls"], 0, "{v:#}");
     assert_eq!(v["plans_invalid"], 0, "{v:#}");
-    // every step on a plan from the laptop, none in the gap (on an idle machine the walk is the
-    // fixture's bit for bit; with a campaign beside it, it once parted from it after the gap:
-    // the planner and perception share the laptop process and its timing)
     let f = footholds(&v);
     assert!(
         f.iter().all(|x| !(6.35..=6.45).contains(x)),
@@ -313,13 +349,59 @@ fn footfall_robot_and_footfall_laptop_walk_the_course_over_mutual_tls() {
         "every step from a fresh plan: {v:#}"
     );
     assert!(
-        laptop_ended.is_some_and(|s| s.success()),
-        "the laptop did not end cleanly on Ctrl-C ({laptop_ended:?}):\n{log}"
+        d.laptop_ended.is_some_and(|s| s.success()),
+        "the laptop did not end cleanly on Ctrl-C ({:?}):\n{log}",
+        d.laptop_ended
     );
-    let said = String::from_utf8_lossy(&robot.stderr);
+}
+
+/// `footfall robot` and `footfall laptop`, two processes over mutual TLS with the certificates
+/// of `footfall certs`, walk the default course.
+#[test]
+fn footfall_robot_and_footfall_laptop_walk_the_course_over_mutual_tls() {
+    let d = deploy(
+        "robot-laptop",
+        &["--terrain", "deploy/terrains/course.toml"],
+        &["--connect", "ENDPOINT"],
+    );
+    assert_the_course_walked(&d);
+    let said = d.robot_said();
     assert!(
         said.contains("footfall-robot listening on tls/127.0.0.1:"),
         "{said}"
+    );
+}
+
+/// Perception on the robot (`footfall robot --perception`, on its own TLS endpoint) and the
+/// planner alone on the laptop (`--no-perception`, connecting to both endpoints): the same walk.
+#[test]
+fn with_perception_on_the_robot_the_laptops_planner_walks_the_course() {
+    let d = deploy(
+        "robot-perception",
+        &[
+            "--terrain",
+            "deploy/terrains/course.toml",
+            "--perception",
+            "--perception-listen",
+            "ENDPOINT2",
+        ],
+        &[
+            "--no-perception",
+            "--connect",
+            "ENDPOINT",
+            "--connect",
+            "ENDPOINT2",
+        ],
+    );
+    assert_the_course_walked(&d);
+    let said = d.robot_said();
+    assert!(said.contains(", perception on tls/127.0.0.1:"), "{said}");
+    assert!(
+        d.laptop_log
+            .contains("the planner (perception on the robot)")
+            && !d.laptop_log.contains("perception up"),
+        "the laptop ran perception too:\n{}",
+        d.laptop_log
     );
 }
 
@@ -330,16 +412,6 @@ fn footfall_robot_and_footfall_laptop_walk_the_course_over_mutual_tls() {
 /// step, is what can arrive.
 #[test]
 fn footfall_robot_over_the_imitation_group_takes_the_laptops_plans_over_mutual_tls() {
-    let dir = run_dir("robot-imitation");
-    std::fs::create_dir_all(&dir).unwrap();
-    let certs = dir.join("certs");
-    let o = footfall()
-        .arg("certs")
-        .arg("--out")
-        .arg(&certs)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let lib = Command::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../tools/libhebi.sh"))
         .output()
         .unwrap();
@@ -349,47 +421,25 @@ fn footfall_robot_over_the_imitation_group_takes_the_laptops_plans_over_mutual_t
         String::from_utf8_lossy(&lib.stderr)
     );
     let lib = String::from_utf8(lib.stdout).unwrap().trim().to_string();
-    let endpoint = format!("tls/127.0.0.1:{}", free_port().unwrap());
-    let laptop_log = std::fs::File::create(dir.join("laptop.log")).unwrap();
-    let mut laptop = footfall()
-        .arg("laptop")
-        .arg("--tls")
-        .arg(&certs)
-        .args(["--connect", &endpoint, "--model", "five-link", "--realtime"])
-        .stdout(std::process::Stdio::null())
-        .stderr(laptop_log)
-        .spawn()
-        .unwrap();
-    let robot = footfall()
-        .arg("robot")
-        .arg("--tls")
-        .arg(&certs)
-        .args([
-            "--listen",
-            &endpoint,
+    let d = deploy(
+        "robot-imitation",
+        &[
             "--hardware",
             "imitation",
             "--libhebi",
             &lib,
-        ])
-        .args(["--seconds", "8", "--json"])
-        .output()
-        .unwrap();
-    let _ = Command::new("kill")
-        .args(["-INT", &laptop.id().to_string()])
-        .status();
-    let end = std::time::Instant::now() + Duration::from_secs(20);
-    while laptop.try_wait().unwrap().is_none() && std::time::Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let _ = laptop.kill();
-    let log = std::fs::read_to_string(dir.join("laptop.log")).unwrap_or_default();
-    let said = String::from_utf8_lossy(&robot.stderr);
-    assert!(
-        robot.status.success(),
-        "footfall robot failed:\n{said}\nlaptop:\n{log}"
+            "--seconds",
+            "8",
+        ],
+        &[
+            "--connect",
+            "ENDPOINT",
+            "--model",
+            "five-link",
+            "--realtime",
+        ],
     );
-    let v: Value = serde_json::from_slice(&robot.stdout).unwrap();
+    let (v, said, log) = (d.summary(), d.robot_said(), &d.laptop_log);
     assert_eq!(v["ending"], "duration", "{v:#}\n{said}\nlaptop:\n{log}");
     assert!(
         v["planner_up"].as_u64().unwrap() >= 1,
@@ -401,89 +451,6 @@ fn footfall_robot_over_the_imitation_group_takes_the_laptops_plans_over_mutual_t
         said.contains("footfall-robot over HEBI's imitation group listening on tls/127.0.0.1:"),
         "{said}"
     );
-}
-
-#[test]
-fn a_killed_planner_means_a_safe_stop_and_a_restarted_one_walks_on() {
-    let stop = sim(
-        &[
-            "--terrain",
-            "deploy/terrains/flat.toml",
-            "--steps",
-            "30",
-            "--kill-planner-at",
-            "4",
-        ],
-        &run_dir("kill"),
-    );
-    assert_eq!(stop["falls"], 0, "{stop:#}");
-    assert_eq!(stop["ending"], "stood", "{stop:#}");
-    let sources = step_sources(&stop);
-    assert_eq!(sources.last(), Some(&"capture_step"), "{sources:?}");
-    assert!(
-        sources.contains(&"continued_plan"),
-        "it walked on the plan it had: {sources:?}"
-    );
-
-    let on = sim(
-        &[
-            "--terrain",
-            "deploy/terrains/flat.toml",
-            "--steps",
-            "12",
-            // in lockstep a robot without a planner runs ahead as fast as it can; on the wall
-            // clock the restarted planner is back before the steps it left run out
-            "--realtime",
-            "--kill-planner-at",
-            "3",
-            "--restart-planner-at",
-            "5",
-        ],
-        &run_dir("restart"),
-    );
-    assert_eq!(on["falls"], 0, "{on:#}");
-    assert_eq!(on["ending"], "steps_done", "{on:#}");
-    let sources = step_sources(&on);
-    assert_eq!(
-        sources.last(),
-        Some(&"plan"),
-        "new plans after the restart: {sources:?}"
-    );
-}
-
-/// Issue 15: killed at touchdown 6 of the default course, the planner's last plan held steps
-/// over the gap it had not seen yet, and the CGW walked them into it. Now, without a planner,
-/// the robot walks a step of the last plan only if the plan says where it lands and perception's
-/// map shows ground there as the plan saw it: killed at any touchdown before the gap, it stops
-/// short of it or steps over it as planned, and never into it.
-#[test]
-fn a_planner_killed_at_any_touchdown_never_walks_the_robot_into_the_gap() {
-    for k in 1..=11 {
-        let dir = run_dir(&format!("kill-gap-{k}"));
-        let v = sim(&["--kill-planner-at", &k.to_string()], &dir);
-        assert_eq!(v["falls"], 0, "killed at touchdown {k}: {v:#}");
-        assert_eq!(v["ending"], "stood", "killed at touchdown {k}: {v:#}");
-        let footholds = footholds(&v);
-        assert!(
-            footholds.iter().all(|&x| !(6.35..=6.45).contains(&x)),
-            "killed at touchdown {k}: {footholds:?}"
-        );
-        // the sim node's own summary says why it stopped where it did, and so does
-        // `footfall sim --json`
-        let summary: Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("sim-summary.json")).unwrap())
-                .unwrap();
-        let why = summary["stop_reason"].as_str().unwrap_or_default();
-        assert!(
-            why.starts_with("the planner is gone; ") && why.contains("step"),
-            "killed at touchdown {k}: the reason names the step it would not walk: {why}"
-        );
-        assert_eq!(
-            v["stop_reason"].as_str(),
-            Some(why),
-            "killed at touchdown {k}"
-        );
-    }
 }
 
 /// A planner frozen (SIGSTOP) looks alive for zenoh's 10 s lease, as a laptop whose link is

@@ -136,6 +136,8 @@ pub fn compute(req: &PlanBenchRequest, on: OnProgress) -> Result<PlanBenchReport
         s.problem.options.threads = t;
         fd.problem.options.threads = t;
     }
+    // the warm replan stops as the stack's planner's does for this model
+    s.problem.options.warm_tol = footfall_planner::mpc::default_warm_tol(req.kind);
     let threads = s.problem.options.threads;
     on(Progress::Advance(2));
 

@@ -34,7 +34,8 @@ over the robot's HEBI modules (the loop of `footfall bridge`, with its --config,
 waits up to 30 s for the laptop's planner before the loop starts and prints the bridge's summary. The HEBI robot is the 5-link: plan it with `footfall laptop --model \
 five-link --realtime`.\n\nExamples:\n  footfall robot --tls certs --listen tls/0.0.0.0:7447 \
 --terrain course.toml --json\n  footfall robot --hardware hebi --tls certs --listen \
-tls/0.0.0.0:7447 --config biped.json5"
+tls/0.0.0.0:7447 --config biped.json5\n  footfall robot --tls certs --listen tls/0.0.0.0:7447 \
+--perception   # perception on tls/0.0.0.0:7448"
 )]
 pub struct RobotArgs {
     /// The certificate folder (`footfall certs --out DIR`; the robot needs ca.pem, names.json,
@@ -53,6 +54,14 @@ pub struct RobotArgs {
     /// The true terrain (TOML; default flat ground; the simulated robot's).
     #[arg(long)]
     pub terrain: Option<PathBuf>,
+    /// Run perception on the robot too (the simulated robot's scans), on a TLS endpoint of its
+    /// own for the laptop's planner to connect to (zenoh peers do not route for each other);
+    /// the laptop then runs `footfall laptop --no-perception --connect <both endpoints>`.
+    #[arg(long)]
+    pub perception: bool,
+    /// With --perception: perception's tls/HOST:PORT endpoint (default: --listen's port + 1).
+    #[arg(long, value_name = "ENDPOINT", requires = "perception")]
+    pub perception_listen: Option<String>,
     /// Over HEBI: the bridge configuration (JSON5; default the thesis' robot).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
@@ -96,17 +105,24 @@ pub enum RobotHardware {
 #[command(
     long_about = "The laptop side of a laptop + robot deployment: the planner and perception, \
 connecting to the robot's TLS endpoint with the laptop's certificate from DIR and the laptop's \
-access control (only the robot's certificate may put robot/* and sensor/*). Runs until Ctrl-C.\n\n\
-Example: footfall laptop --tls certs --connect tls/biped.local:7447"
+access control (only the robot's certificate may put robot/* and sensor/*). Runs until Ctrl-C. \
+With perception on the robot (`footfall robot --perception`), --no-perception runs the planner \
+alone, connecting to both of the robot's endpoints.\n\n\
+Examples:\n  footfall laptop --tls certs --connect tls/biped.local:7447\n  footfall laptop --tls certs \
+--no-perception --connect tls/biped.local:7447 --connect tls/biped.local:7448"
 )]
 pub struct LaptopArgs {
     /// The certificate folder (the laptop needs ca.pem, names.json, laptop.pem and
     /// laptop-key.pem).
     #[arg(long, value_name = "DIR")]
     pub tls: PathBuf,
-    /// The robot's endpoint: tls/HOST:PORT.
-    #[arg(long, value_name = "ENDPOINT")]
-    pub connect: String,
+    /// The robot's endpoint: tls/HOST:PORT; again for perception's when it runs on the robot
+    /// (`footfall robot --perception`).
+    #[arg(long, value_name = "ENDPOINT", required = true)]
+    pub connect: Vec<String>,
+    /// Perception runs on the robot: the laptop runs the planner alone.
+    #[arg(long)]
+    pub no_perception: bool,
     /// `cgw` or `five-link` (the robot's model).
     #[arg(long, default_value = "cgw")]
     pub model: String,
@@ -175,8 +191,31 @@ pub fn run_robot(a: RobotArgs) -> Result<()> {
             bail!("{flag} is for the HEBI robot (--hardware hebi or imitation), not the simulated one");
         }
     }
-    let mut net = side_net(&a.robot, Role::Robot, &a.tls, free_port()?);
+    let local = free_port()?;
+    let mut net = side_net(&a.robot, Role::Robot, &a.tls, local);
     net.listen.insert(0, a.listen.clone());
+    // perception on the robot: its own TLS endpoint for the laptop, loopback to the sim
+    let perception = match a.perception {
+        false => None,
+        true => {
+            let endpoint = match &a.perception_listen {
+                Some(e) => e.clone(),
+                None => next_port_endpoint(&a.listen)?,
+            };
+            tls_endpoint("--perception-listen", &endpoint)?;
+            let mut pnet = side_net(&a.robot, Role::Robot, &a.tls, free_port()?);
+            pnet.listen.insert(0, endpoint.clone());
+            pnet.connect = vec![format!("tcp/127.0.0.1:{local}")];
+            Some((
+                endpoint,
+                PerceptionConfig {
+                    clock: clock(a.realtime),
+                    net: pnet,
+                    ..PerceptionConfig::default()
+                },
+            ))
+        }
+    };
     let cfg = SimConfig {
         model: a.model.clone().unwrap_or_else(|| "cgw".into()),
         terrain: a.terrain.clone(),
@@ -186,13 +225,38 @@ pub fn run_robot(a: RobotArgs) -> Result<()> {
         net,
         ..SimConfig::default()
     };
-    eprintln!(
-        "footfall robot: {} listening on {} for the laptop ({}); waiting for its planner and perception",
-        names.robot, a.listen, names.laptop
-    );
+    match &perception {
+        None => eprintln!(
+            "footfall robot: {} listening on {} for the laptop ({}); waiting for its planner and perception",
+            names.robot, a.listen, names.laptop
+        ),
+        Some((endpoint, _)) => eprintln!(
+            "footfall robot: {} listening on {} for the laptop ({}), perception on {}; waiting for its planner",
+            names.robot, a.listen, names.laptop, endpoint
+        ),
+    }
     footfall_msgs::process::init_logging();
     let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
-    let summary = footfall_bridge::sim_node::run(&cfg, &stop)?;
+    let perception_thread = match perception {
+        None => None,
+        Some((_, pcfg)) => {
+            let s = stop.clone();
+            Some(
+                std::thread::Builder::new()
+                    .name("perception".into())
+                    .spawn(move || footfall_perception_node::run(&pcfg, &s))
+                    .context("starting perception")?,
+            )
+        }
+    };
+    let walked = footfall_bridge::sim_node::run(&cfg, &stop);
+    stop.store(true, Ordering::Relaxed);
+    if let Some(t) = perception_thread {
+        t.join()
+            .map_err(|_| anyhow::anyhow!("perception panicked"))?
+            .context("perception")?;
+    }
+    let summary = walked?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
@@ -224,6 +288,7 @@ const ROBOT_WAITS_FOR_PLANNER_S: f64 = 30.0;
 fn run_robot_over_hebi(a: RobotArgs, names: &footfall_msgs::secure::Names) -> Result<()> {
     // the simulated robot's options (their defaults are not errors)
     let sim_only = [
+        (a.perception, "--perception"),
         (
             a.model.as_deref().is_some_and(|m| m != "five-link"),
             "--model",
@@ -277,7 +342,9 @@ fn run_robot_over_hebi(a: RobotArgs, names: &footfall_msgs::secure::Names) -> Re
 
 /// `footfall laptop`: the planner and perception until Ctrl-C.
 pub fn run_laptop(a: LaptopArgs) -> Result<()> {
-    tls_endpoint("--connect", &a.connect)?;
+    for e in &a.connect {
+        tls_endpoint("--connect", e)?;
+    }
     let names = Tls {
         dir: a.tls.clone(),
         role: Role::Laptop,
@@ -285,9 +352,12 @@ pub fn run_laptop(a: LaptopArgs) -> Result<()> {
     .names()?;
     let (p_port, q_port) = (free_port()?, free_port()?);
     let mut planner_net = side_net(&a.robot, Role::Laptop, &a.tls, p_port);
-    planner_net.connect = vec![a.connect.clone(), format!("tcp/127.0.0.1:{q_port}")];
+    planner_net.connect = a.connect.clone();
+    if !a.no_perception {
+        planner_net.connect.push(format!("tcp/127.0.0.1:{q_port}"));
+    }
     let mut perception_net = side_net(&a.robot, Role::Laptop, &a.tls, q_port);
-    perception_net.connect = vec![a.connect.clone()];
+    perception_net.connect = a.connect[..1].to_vec();
     let planner = PlannerConfig {
         model: a.model.clone(),
         steps: a.horizon,
@@ -301,22 +371,47 @@ pub fn run_laptop(a: LaptopArgs) -> Result<()> {
         ..PerceptionConfig::default()
     };
     eprintln!(
-        "footfall laptop: {} connecting to the robot ({}) at {}: the planner and perception",
-        names.laptop, names.robot, a.connect
+        "footfall laptop: {} connecting to the robot ({}) at {}: {}",
+        names.laptop,
+        names.robot,
+        a.connect.join(" and "),
+        if a.no_perception {
+            "the planner (perception on the robot)"
+        } else {
+            "the planner and perception"
+        }
     );
     footfall_msgs::process::init_logging();
     let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
     let s = stop.clone();
-    let perception_thread = std::thread::Builder::new()
-        .name("perception".into())
-        .spawn(move || footfall_perception_node::run(&perception, &s))
-        .context("starting perception")?;
+    let perception_thread = if a.no_perception {
+        None
+    } else {
+        Some(
+            std::thread::Builder::new()
+                .name("perception".into())
+                .spawn(move || footfall_perception_node::run(&perception, &s))
+                .context("starting perception")?,
+        )
+    };
     let planned = footfall_planner_node::run(&planner, &stop);
     stop.store(true, Ordering::Relaxed);
-    let perceived = perception_thread
-        .join()
-        .map_err(|_| anyhow::anyhow!("perception panicked"))?;
+    if let Some(t) = perception_thread {
+        t.join()
+            .map_err(|_| anyhow::anyhow!("perception panicked"))?
+            .context("perception")?;
+    }
     planned.context("the planner")?;
-    perceived.context("perception")?;
     Ok(())
+}
+
+/// `tls/HOST:PORT` to `tls/HOST:PORT+1`: perception's default endpoint next to the robot's.
+fn next_port_endpoint(e: &str) -> Result<String> {
+    let (head, port) = e
+        .rsplit_once(':')
+        .and_then(|(h, p)| Some((h, p.parse::<u16>().ok()?.checked_add(1)?)))
+        .with_context(|| {
+            format!("--listen {e}: no port to put perception next to; give --perception-listen")
+        })?;
+    Ok(format!("{head}:{port}"))
 }

@@ -88,8 +88,8 @@ pub struct MpcSettings {
     pub reuse_tol: Option<f64>,
     /// A warm-started replan is converged when its backward pass predicts less than this
     /// fraction of its cost to gain ([`slq::SlqOptions::warm_tol`]): the next replan goes on
-    /// from its plan. 0: iterate as a cold solve does.
-    pub warm_tol: f64,
+    /// from its plan. 0: iterate as a cold solve does; `None`: [`default_warm_tol`].
+    pub warm_tol: Option<f64>,
     /// With a deadline, give the energy-method seeder a budget of evaluations of P from the time
     /// left ([`SEED_SHARE_OF_DEADLINE`]), so that it cannot hold the plan back past the deadline.
     /// Off by default: on the 5-link's generated courses (BENCHMARKS.md, issue 12) the budget
@@ -146,7 +146,7 @@ impl Default for MpcSettings {
             gap_margin_m: 0.05,
             warm_start: true,
             reuse_tol: None,
-            warm_tol: slq::SlqOptions::default().warm_tol,
+            warm_tol: None,
             budget_seeder: false,
             seed_time_limit: Some(2.5),
             seed_in_background: false,
@@ -187,6 +187,19 @@ pub fn default_reuse_tol(kind: ModelKind) -> f64 {
     match kind {
         ModelKind::FiveLink => 0.0,
         ModelKind::Cgw | ModelKind::Nip => 0.02,
+    }
+}
+
+/// The default [`MpcSettings::warm_tol`] of a model. The CGW's 1e-3 takes its warm replan from
+/// 4 iterations to 1 (2.5 % of a step to 0.74 %) with its lockstep campaigns unchanged (200
+/// courses: 197 / 3 / 0 against 197 / 2 / 1). The 5-link's warm replans converge at once in the
+/// bench either way, and in 100 real-time courses with 1e-3 it stood 7 times against 3 without
+/// (40 deadline misses against 32; not a significant difference, but no gain either), so it
+/// keeps the cold rule (BENCHMARKS.md, stop 32).
+pub fn default_warm_tol(kind: ModelKind) -> f64 {
+    match kind {
+        ModelKind::FiveLink => 0.0,
+        ModelKind::Cgw | ModelKind::Nip => slq::SlqOptions::default().warm_tol,
     }
 }
 
@@ -538,7 +551,10 @@ impl Mpc {
             .settings
             .reuse_tol
             .unwrap_or_else(|| default_reuse_tol(self.walker.kind()));
-        problem.options.warm_tol = self.settings.warm_tol;
+        problem.options.warm_tol = self
+            .settings
+            .warm_tol
+            .unwrap_or_else(|| default_warm_tol(self.walker.kind()));
         debug_assert!(seed.iter().all(|u| u.len() == nu));
         let solving = Instant::now();
         // a model error in the solve (e.g. a grazing touchdown where a linearization needs the

@@ -6,7 +6,7 @@ use footfall_model::gait::starting_gait;
 use footfall_model::poincare::Settings;
 use footfall_model::terrain::Terrain;
 use footfall_model::ModelKind;
-use footfall_planner::mpc::{default_reuse_tol, Mpc, MpcSettings, Replan};
+use footfall_planner::mpc::{default_reuse_tol, default_warm_tol, Mpc, MpcSettings, Replan};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
 use footfall_planner::Status;
 
@@ -43,13 +43,13 @@ fn course(kind: ModelKind) -> Terrain {
 /// replans iterate to the cold solve's tolerances (`warm_tol` 0), so that what differs is the
 /// reused linearization alone.
 fn walk(kind: ModelKind, reuse_tol: Option<f64>, replans: u64, perturb: f64) -> Vec<Replan> {
-    walk_with(kind, reuse_tol, 0.0, replans, perturb)
+    walk_with(kind, reuse_tol, Some(0.0), replans, perturb)
 }
 
 fn walk_with(
     kind: ModelKind,
     reuse_tol: Option<f64>,
-    warm_tol: f64,
+    warm_tol: Option<f64>,
     replans: u64,
     perturb: f64,
 ) -> Vec<Replan> {
@@ -171,17 +171,18 @@ fn five_link_replan_warm_near_the_prediction_is_within_a_millimetre_of_the_fresh
     near_inputs_give_a_plan_within_tolerance(ModelKind::FiveLink, 0.1);
 }
 
-/// The warm replan's own stopping rule (`MpcSettings::warm_tol`, default 1e-3): a replan whose
+/// The warm replan's own stopping rule (`MpcSettings::warm_tol`, the CGW's default 1e-3; the
+/// 5-link's default is 0, checked here at the CGW's, which a user may configure): a replan whose
 /// next full step is predicted to gain less than that fraction of its cost stops there. From the
 /// exact prediction, over five replans, against warm replans iterated to the cold tolerances:
 /// never more iterations, fewer in all, the cost within 0.2 % and every foothold within 5 mm
 /// (measured: see the printed differences), each plan converged.
 fn the_warm_stopping_rule_stays_near_the_converged_plan(kind: ModelKind) {
-    let tol = MpcSettings::default().warm_tol;
+    let tol = default_warm_tol(ModelKind::Cgw);
     assert!(tol > 0.0);
     let reuse = Some(default_reuse_tol(kind));
-    let full = walk_with(kind, reuse, 0.0, 5, 0.0);
-    let early = walk_with(kind, reuse, tol, 5, 0.0);
+    let full = walk_with(kind, reuse, Some(0.0), 5, 0.0);
+    let early = walk_with(kind, reuse, Some(tol), 5, 0.0);
     let (mut its_full, mut its_early) = (0, 0);
     for (n, (f, e)) in full.iter().zip(&early).enumerate().skip(1) {
         assert_eq!(e.plan.status, f.plan.status, "replan {n}");

@@ -64,8 +64,9 @@ pub struct PlannerConfig {
     pub reuse_tol: Option<f64>,
     /// A warm-started replan stops when its next full step is predicted to gain less than this
     /// fraction of the cost; the next replan goes on from it (0: iterate to the cold solve's
-    /// tolerances; `footfall_planner::mpc::MpcSettings::warm_tol`).
-    pub warm_tol: f64,
+    /// tolerances; `null`: the model's default, `footfall_planner::mpc::default_warm_tol`:
+    /// 1e-3 for the CGW, 0 for the 5-link).
+    pub warm_tol: Option<f64>,
     pub clock: Clock,
     /// Lockstep: how long to wait for the map a touchdown needs (of exactly the scans published
     /// before it), s.
@@ -90,7 +91,7 @@ impl Default for PlannerConfig {
             seed_in_background: MpcSettings::default().seed_in_background,
             gain_check: MpcSettings::default().gain_check,
             reuse_tol: None,
-            warm_tol: MpcSettings::default().warm_tol,
+            warm_tol: None,
             clock: Clock::Lockstep,
             map_wait_s: 10.0,
             realtime_map_wait_s: 0.02,
