@@ -105,7 +105,7 @@ enum Command {
     Bridge(footfall_bridge::cli::Args),
     /// Make a laptop + robot deployment's certificates (a CA, one certificate per role).
     Certs(footfall_launch::certs::CertsArgs),
-    /// The robot side of a laptop + robot deployment (mutual TLS): the simulated robot.
+    /// The robot side of a laptop + robot deployment (mutual TLS): the simulated robot or the HEBI robot.
     Robot(footfall_launch::roles::RobotArgs),
     /// The laptop side of a laptop + robot deployment (mutual TLS): planner and perception.
     Laptop(footfall_launch::roles::LaptopArgs),
