@@ -10,7 +10,8 @@
 //! its own link to it.
 
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use footfall_bridge::cli::HardwareKind;
@@ -174,13 +175,13 @@ pub fn run_robot(a: RobotArgs) -> Result<()> {
         role: Role::Robot,
     }
     .names()?;
+    if a.hardware != RobotHardware::Sim {
+        return run_robot_over_hebi(a, &names);
+    }
     if let Some(t) = &a.terrain {
         if !t.is_file() {
             bail!("--terrain {}: no such file", t.display());
         }
-    }
-    if a.hardware != RobotHardware::Sim {
-        return run_robot_over_hebi(a, &names);
     }
     for (given, flag) in [
         (a.config.is_some(), "--config"),
@@ -237,25 +238,12 @@ pub fn run_robot(a: RobotArgs) -> Result<()> {
     }
     footfall_msgs::process::init_logging();
     let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
-    let perception_thread = match perception {
-        None => None,
-        Some((_, pcfg)) => {
-            let s = stop.clone();
-            Some(
-                std::thread::Builder::new()
-                    .name("perception".into())
-                    .spawn(move || footfall_perception_node::run(&pcfg, &s))
-                    .context("starting perception")?,
-            )
-        }
-    };
+    let perception_thread = perception
+        .map(|(_, cfg)| spawn_perception(cfg, &stop))
+        .transpose()?;
     let walked = footfall_bridge::sim_node::run(&cfg, &stop);
     stop.store(true, Ordering::Relaxed);
-    if let Some(t) = perception_thread {
-        t.join()
-            .map_err(|_| anyhow::anyhow!("perception panicked"))?
-            .context("perception")?;
-    }
+    join_perception(perception_thread)?;
     let summary = walked?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -277,10 +265,6 @@ pub fn run_robot(a: RobotArgs) -> Result<()> {
     }
     Ok(())
 }
-
-/// How long `footfall robot --hardware hebi|imitation` waits for the laptop's planner before
-/// its loop starts, s (as long as the simulated robot waits: `SimConfig::startup_timeout_s`).
-const ROBOT_WAITS_FOR_PLANNER_S: f64 = 30.0;
 
 /// `footfall robot --hardware hebi|imitation`: the bridge's loop (`footfall bridge`) on the
 /// robot's TLS endpoint, plus plain TCP on loopback for this machine's own processes (a
@@ -335,8 +319,9 @@ fn run_robot_over_hebi(a: RobotArgs, names: &footfall_msgs::secure::Names) -> Re
         tls: Some(a.tls),
         no_planner: false,
         state_hz: 100.0,
-        // the laptop may start after the robot: its planner needs touchdown 0
-        wait_planner_s: ROBOT_WAITS_FOR_PLANNER_S,
+        // the laptop may start after the robot: its planner needs touchdown 0 (waited for as
+        // long as the simulated robot waits for it)
+        wait_planner_s: SimConfig::default().startup_timeout_s,
     })
 }
 
@@ -383,25 +368,34 @@ pub fn run_laptop(a: LaptopArgs) -> Result<()> {
     );
     footfall_msgs::process::init_logging();
     let stop = footfall_msgs::process::stop_on_signal().context("installing the Ctrl-C handler")?;
-    let s = stop.clone();
-    let perception_thread = if a.no_perception {
-        None
-    } else {
-        Some(
-            std::thread::Builder::new()
-                .name("perception".into())
-                .spawn(move || footfall_perception_node::run(&perception, &s))
-                .context("starting perception")?,
-        )
-    };
+    let perception_thread = (!a.no_perception)
+        .then(|| spawn_perception(perception, &stop))
+        .transpose()?;
     let planned = footfall_planner_node::run(&planner, &stop);
     stop.store(true, Ordering::Relaxed);
-    if let Some(t) = perception_thread {
+    join_perception(perception_thread)?;
+    planned.context("the planner")?;
+    Ok(())
+}
+
+type PerceptionThread = std::thread::JoinHandle<Result<(), footfall_msgs::net::NetError>>;
+
+/// Perception on a thread of this process, until `stop` is set.
+fn spawn_perception(cfg: PerceptionConfig, stop: &Arc<AtomicBool>) -> Result<PerceptionThread> {
+    let stop = stop.clone();
+    std::thread::Builder::new()
+        .name("perception".into())
+        .spawn(move || footfall_perception_node::run(&cfg, &stop))
+        .context("starting perception")
+}
+
+/// Wait for [`spawn_perception`]'s thread (after `stop` was set) and report how it ended.
+fn join_perception(thread: Option<PerceptionThread>) -> Result<()> {
+    if let Some(t) = thread {
         t.join()
             .map_err(|_| anyhow::anyhow!("perception panicked"))?
             .context("perception")?;
     }
-    planned.context("the planner")?;
     Ok(())
 }
 
