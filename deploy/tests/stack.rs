@@ -583,7 +583,9 @@ fn a_flood_of_garbage_on_every_topic_does_not_stop_the_walk() {
 
 #[test]
 fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
-    let (injector, walk, dir) = walk_beside_an_injector("garbage", 12, &[]);
+    // 60 steps (about 3 s of lockstep wall time here) outlast the five rounds (about 1 s): a
+    // 12-step walk once ended before round 4 and its nodes' normal exit read as a death
+    let (injector, walk, dir) = walk_beside_an_injector("garbage", 60, &[]);
     let mut planner = injector.watch("planner").unwrap();
     let mut perception = injector.watch("perception").unwrap();
     let mut simw = injector.watch("sim").unwrap();
@@ -641,6 +643,10 @@ fn garbage_on_every_topic_is_counted_and_every_node_keeps_running() {
             .put_raw(&Topic::Map.key("sim"), encode(&bad_map))
             .unwrap();
         std::thread::sleep(Duration::from_millis(100 + 50 * round));
+        assert!(
+            !walk.is_finished(),
+            "the walk ended before round {round}: the test needs a longer walk"
+        );
         assert!(
             planner.alive() && perception.alive(),
             "a node died in round {round}"
