@@ -7,6 +7,9 @@
 //!   §7.3.1, first version without SLAM), the walkable [`Terrain`](footfall_model::terrain::Terrain)
 //!   made from it and its terrain-cost point cloud (§4.2, §7.3.2).
 //!
+//! * [`slam`]: EKF SLAM over the sensor pose and terrain landmarks (corners and occluding
+//!   edges), from the odometry pose each scan is reported with (§1.1, §7.3.1, Fig 7.7).
+//!
 //! Everything is a deterministic function of its inputs (and, for [`cast`], of the RNG).
 //!
 //! ```
@@ -36,6 +39,7 @@ pub mod camera {
     pub use footfall_model::camera::*;
 }
 pub mod map;
+pub mod slam;
 
 pub use camera::{cast, intersect, ray_direction, Camera, Scan, SensorPose};
 pub use map::{
