@@ -257,6 +257,14 @@ message! {
     }
 }
 
+impl TerrainMap {
+    /// What to add to an odometry x to have it in the map's frame (SLAM's correction at the
+    /// last scan; 0 without SLAM).
+    pub fn odom_to_map_x(&self) -> f64 {
+        self.pose_x - self.odom_x
+    }
+}
+
 message! {
     /// `terrain/map`: the elevation profile with its variance.
     pub struct TerrainMap {
@@ -278,8 +286,25 @@ message! {
         profile_z: Vec<f64> = "float64[]",
         /// Detected gaps, flattened [x0, x1] pairs.
         gaps: Vec<f64> = "float64[]",
+        /// The sensor pose the last scan was placed with in the map's frame: EKF SLAM's
+        /// estimate, or the scan's own (odometry) pose without SLAM.
+        pose_x: f64 = "float64",
+        pose_z: f64 = "float64",
+        pose_pitch: f64 = "float64",
+        /// Its covariance over (x, z, pitch), row-major 3 × 3; empty without SLAM.
+        pose_cov: Vec<f64> = "float64[]",
+        /// The odometry pose that scan was reported with: an odometry position plus
+        /// (pose − odom) is in the map's frame.
+        odom_x: f64 = "float64",
+        odom_z: f64 = "float64",
     }
     validate(m) {
+        if !(m.pose_cov.is_empty() || m.pose_cov.len() == 9) {
+            return Err(Invalid::Inconsistent {
+                field: "pose_cov",
+                reason: format!("{} entries, not 0 or 9", m.pose_cov.len()),
+            });
+        }
         if m.dx <= 0.0 {
             return Err(Invalid::Inconsistent {
                 field: "dx",

@@ -2,6 +2,13 @@
 //! library and publishes the map (with the walkable profile made from it) and the terrain-cost
 //! point cloud.
 //!
+//! Scans arrive with the robot's *odometry* pose. With SLAM on (the default) each scan first
+//! goes through [`footfall_perception::slam::Slam`], and the map is built from the corrected
+//! pose, in the SLAM frame (the odometry's at the first scan); the map message carries that pose,
+//! its covariance and the scan's odometry pose, so that the planner and the robot can move
+//! their odometry positions into the map's frame. Cells already fused are not moved when a
+//! later correction moves the pose. Without SLAM the map is built on the odometry alone.
+//!
 //! The node has the shape every footfall node has:
 //! - [`PerceptionConfig`]: its public serde configuration, `Default` the one source of defaults;
 //! - [`Perception::on_scan`]: the pure step from a `sensor/scan` message to the `terrain/map` and
@@ -17,6 +24,7 @@ use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{NetError, Node};
 use footfall_msgs::node::NodeConfig;
 use footfall_msgs::{Clock, Scan, TerrainCost, TerrainMap, Topic};
+use footfall_perception::slam::{Slam, SlamConfig};
 use footfall_perception::{Camera, ElevationMap, MapConfig, SensorPose};
 use serde::{Deserialize, Serialize};
 
@@ -29,6 +37,9 @@ pub struct PerceptionConfig {
     /// it; real time waits a bounded moment), so that the same walk gets the same map either way.
     pub clock: Clock,
     pub map: MapConfig,
+    /// Place scans with EKF SLAM's pose (`false`: with the odometry pose they carry).
+    pub use_slam: bool,
+    pub slam: SlamConfig,
     /// The ground assumed where nothing has been seen: flat at 0, or this slope (rad).
     pub prior_slope: f64,
     pub net: NetConfig,
@@ -39,6 +50,8 @@ impl Default for PerceptionConfig {
         PerceptionConfig {
             clock: Clock::Lockstep,
             map: MapConfig::default(),
+            use_slam: true,
+            slam: SlamConfig::default(),
             prior_slope: 0.0,
             net: NetConfig::default(),
         }
@@ -61,11 +74,14 @@ pub struct Update {
     pub cost: TerrainCost,
 }
 
-/// Perception's state: the elevation map fused so far.
+/// Perception's state: the elevation map fused so far, and the SLAM filter.
 pub struct Perception {
     prior: Terrain,
     map: ElevationMap,
+    slam: Option<Slam>,
     derive: DeriveParams,
+    /// Scans SLAM rejected (not placed in the map).
+    pub slam_rejected: u64,
 }
 
 impl Perception {
@@ -78,8 +94,15 @@ impl Perception {
         Perception {
             prior,
             map: ElevationMap::new(cfg.map),
+            slam: cfg.use_slam.then(|| Slam::new(cfg.slam)),
             derive: DeriveParams::default(),
+            slam_rejected: 0,
         }
+    }
+
+    /// The SLAM filter, when it is on.
+    pub fn slam(&self) -> Option<&Slam> {
+        self.slam.as_ref()
     }
 
     /// The elevation map so far.
@@ -97,7 +120,7 @@ impl Perception {
             noise_std_m: scan.noise_std,
             rate_hz: 0.0,
         };
-        let pose = SensorPose {
+        let odom = SensorPose {
             x: scan.sensor_x,
             z: scan.sensor_z,
             pitch_rad: scan.sensor_pitch,
@@ -106,7 +129,48 @@ impl Perception {
             angles: scan.angles.clone(),
             ranges: scan.ranges.clone(),
         };
-        self.map.integrate(&s, &pose, &cam);
+        let mut pose_cov = Vec::new();
+        let pose = match &mut self.slam {
+            Some(slam) => {
+                let out = slam.update(&s, &odom, &cam);
+                match &out.rejected {
+                    None => {
+                        self.map.integrate(&s, &slam.pose(), &cam);
+                    }
+                    Some(reason) => {
+                        self.slam_rejected += 1;
+                        if self.slam_rejected == 1 || self.slam_rejected.is_multiple_of(100) {
+                            tracing::warn!(
+                                seq = scan.header.seq,
+                                rejected = self.slam_rejected,
+                                "scan not mapped: {reason}"
+                            );
+                        }
+                    }
+                }
+                if out.reanchored {
+                    tracing::warn!(seq = scan.header.seq, "the odometry jumped and stayed: SLAM goes on from it");
+                }
+                if slam.started() {
+                    pose_cov = slam.pose_covariance().to_vec();
+                    slam.pose()
+                } else {
+                    odom
+                }
+            }
+            None => {
+                self.map.integrate(&s, &odom, &cam);
+                odom
+            }
+        };
+        // the odometry pose the filter's correction refers to: the last scan it took
+        let odom_ref = match &self.slam {
+            Some(slam) if slam.started() => {
+                let c = slam.correction().unwrap_or([0.0, 0.0]);
+                [pose.x - c[0], pose.z - c[1]]
+            }
+            _ => [odom.x, odom.z],
+        };
         let (x0, dx, heights, variances) = self.map.cells();
         let flags = self.map.flags().to_vec();
         let (e0, e1) = self.map.extent().unwrap_or((0.0, 0.0));
@@ -130,6 +194,12 @@ impl Perception {
             profile_x: terrain.profile.iter().map(|p| p[0]).collect(),
             profile_z: terrain.profile.iter().map(|p| p[1]).collect(),
             gaps: terrain.gaps.iter().flat_map(|g| [g[0], g[1]]).collect(),
+            pose_x: pose.x,
+            pose_z: pose.z,
+            pose_pitch: pose.pitch_rad,
+            pose_cov,
+            odom_x: odom_ref[0],
+            odom_z: odom_ref[1],
             ..Default::default()
         };
         let cloud = self.map.cost_cloud(&self.derive);
@@ -166,6 +236,7 @@ pub fn run(cfg: &PerceptionConfig, stop: &AtomicBool) -> Result<(), NetError> {
     tracing::info!(
         scans = sub_scan.received(),
         invalid_scans = sub_scan.invalid(),
+        slam_rejected = perception.slam_rejected,
         published,
         "perception stopping"
     );
