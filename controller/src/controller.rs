@@ -1,4 +1,5 @@
-//! The controller: the EKF estimate, the step state machine (swing → touchdown → swing, and
+//! The controller: the EKF estimate (with the odometry of the stance foot and the camera pose
+//! estimated from it, [`Controller::sensor_pose_estimate`]), the step state machine (swing → touchdown → swing, and
 //! the safe stop), the execution of the plan at every touchdown and the continuous controller
 //! of the model between touchdowns.
 //!
@@ -9,6 +10,7 @@
 //!   applies the impact with the returned controls u_n, then holds [`Touchdown::force`] (already
 //!   in the new labelling) until the next tick.
 
+use footfall_model::camera::{mount_pose, SensorPose};
 use footfall_model::chain::Chain;
 use footfall_model::models::{FullState, Walker};
 use footfall_model::{AnyWalker, PositionLoop, PositionLoops, MAX_LINKS};
@@ -442,6 +444,38 @@ impl Controller {
     /// The state estimate (absolute angles and rates, base = the stance foot).
     pub fn estimate(&self) -> &FullState<f64> {
         self.est.state()
+    }
+
+    /// The estimated pose of the range camera: the shared mount geometry
+    /// ([`footfall_model::camera::mount_pose`], which the simulated robot's truth also calls)
+    /// at the filter's angle estimate on the odometry's stance foot
+    /// ([`Estimator::odometry_foot`]). Its x is tied to the section state's x_stance (the
+    /// control estimate's `base[0]` is the odometry's x), its z is the odometry's, not the
+    /// terrain's. Between touchdowns it moves with the angle estimate.
+    ///
+    /// ```
+    /// use footfall_controller::{Controller, ControllerConfig};
+    /// use footfall_model::camera::mount_pose;
+    /// use footfall_model::gait::starting_gait;
+    /// use footfall_model::models::Walker;
+    /// use footfall_model::poincare::{step, Settings, StepData};
+    ///
+    /// let s = Settings::default();
+    /// let (w, gait) = starting_gait(footfall_model::ModelKind::Cgw, 0.0524, &s).unwrap();
+    /// let mut d = StepData::new(&w);
+    /// step(&w, &mut d, &gait.x, &gait.u, None, &s).unwrap();
+    /// let c = Controller::new(w.clone(), ControllerConfig::default(), &d.q_plus, gait.u.clone());
+    /// // before any touchdown the estimate is the start state
+    /// assert_eq!(c.sensor_pose_estimate(), mount_pose(&w, &d.q_plus));
+    /// assert_eq!(c.odometry_foot(), d.q_plus.base);
+    /// ```
+    pub fn sensor_pose_estimate(&self) -> SensorPose {
+        mount_pose(&self.walker, &self.est.odometry_state())
+    }
+
+    /// The odometry's stance foot (x, z), m ([`Estimator::odometry_foot`]).
+    pub fn odometry_foot(&self) -> [f64; 2] {
+        self.est.odometry_foot()
     }
 
     /// Covariance of the estimate of [φ, φ̇] (row-major 2k × 2k).

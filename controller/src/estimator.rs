@@ -11,6 +11,12 @@
 //!   measurement is linear in s; angle innovations are wrapped to (-π, π].
 //! - Impact: the estimate goes through the model's impact map and relabelling, its covariance
 //!   through the map's Jacobian (dual numbers), plus a little rate noise for the impact model.
+//! - Odometry: the stance foot's position chained kinematically from touchdown to touchdown,
+//!   in x and z, without the terrain: at each impact the new stance foot is the old one plus
+//!   the swing foot's offset from the leg kinematics of the estimated pre-impact angles
+//!   ([`Estimator::odometry_foot`]). The control estimate's base keeps x from the same chain but
+//!   takes z from the terrain at that x (the section state needs no height; the odometry is
+//!   what a robot knows of where it is, and what its camera's pose is estimated from).
 //!
 //! Matrices are small (2k ≤ 10) row-major arrays allocated once; a tick allocates nothing.
 
@@ -43,6 +49,8 @@ pub struct Estimator {
     rows: Vec<Row>,
     /// Measurement noise variances, one per row.
     r: Vec<f64>,
+    /// The odometry's stance foot (x, z), m: chained through the impacts without the terrain.
+    odom_foot: [f64; 2],
     accel_var: f64,
     impact_rate_var: f64,
     max_substep: f64,
@@ -91,6 +99,7 @@ impl Estimator {
             p: vec![0.0; n * n],
             rows,
             r,
+            odom_foot: q.base,
             accel_var: cfg.accel_noise.powi(2),
             impact_rate_var: cfg.impact_rate_std.powi(2),
             max_substep: cfg.max_substep,
@@ -114,9 +123,10 @@ impl Estimator {
         est
     }
 
-    /// Restart at `q` with a diagonal covariance.
+    /// Restart at `q` with a diagonal covariance; the odometry restarts at `q`'s stance foot.
     pub fn reset(&mut self, q: &FullState<f64>, angle_std: f64, rate_std: f64) {
         self.q = *q;
+        self.odom_foot = q.base;
         let n = 2 * self.k;
         self.p.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..n {
@@ -138,6 +148,21 @@ impl Estimator {
     /// Covariance of [φ, φ̇] (row-major 2k × 2k).
     pub fn covariance(&self) -> &[f64] {
         &self.p
+    }
+
+    /// The odometry's stance foot (x, z), m: the start's stance foot, then at every impact the
+    /// previous one plus the swing foot's offset from the estimated pre-impact angles (see the
+    /// module docs). Its x is the control estimate's `base[0]`; its z never reads the terrain.
+    pub fn odometry_foot(&self) -> [f64; 2] {
+        self.odom_foot
+    }
+
+    /// The estimate with the odometry's stance foot as its base (the robot's belief of its
+    /// whole pose, for [`footfall_model::camera::mount_pose`]).
+    pub fn odometry_state(&self) -> FullState<f64> {
+        let mut q = self.q;
+        q.base = self.odom_foot;
+        q
     }
 
     /// The continuous-time Jacobian A = ∂f/∂s (row-major 2k × 2k) of f(s) = [φ̇, φ̈(φ, φ̇, Q)] at
@@ -394,11 +419,14 @@ impl Estimator {
     }
 
     /// Map the estimate through the impact map M(q⁻, u) and the relabelling (the new stance foot
-    /// becomes the base, at the terrain's height), its covariance through ∂M/∂[φ, φ̇].
+    /// becomes the base, at the terrain's height), its covariance through ∂M/∂[φ, φ̇]; chain the
+    /// odometry's stance foot to the swing foot of the pre-impact estimate.
     pub fn impact(&mut self, walker: &AnyWalker, u: &[f64]) {
         let k = self.k;
         let n = 2 * k;
         let q = self.q;
+        // every model's impact puts the new stance foot at the old chain's distal end
+        self.odom_foot = walker.chain().end_effector(self.odom_foot, &q.phi[..q.n]);
         let mut s = [0.0; 2 * MAX_LINKS];
         s[..k].copy_from_slice(&q.phi[..k]);
         s[k..n].copy_from_slice(&q.dphi[..k]);

@@ -6,7 +6,8 @@
 //!   the correction within a trust region, clipped to the bounds ([`execute_step`], thesis
 //!   4.2.1, [`footfall_model::feedback`]). The planner's stop (a plan without steps) ends the
 //!   held plan at its touchdown ([`Controller::stop_at`]): the capture step comes there.
-//! - [`Estimator`]: the EKF on encoders, IMU and the impact map (thesis 7.3.1).
+//! - [`Estimator`]: the EKF on encoders, IMU and the impact map (thesis 7.3.1), and the
+//!   odometry of the stance foot chained through the touchdowns.
 //! - [`Controller`]: estimation, the step state machine, plan execution and the safe stop
 //!   ([`capture`]).
 //!

@@ -15,7 +15,13 @@
 //! A gap is a bottomless slot: a ray that enters it falls through, and returns only if it meets
 //! the gap's far wall (the vertical side of the ground beyond the gap, below its lip) within
 //! range.
+//!
+//! Where the camera is on the robot ([`mount_pose`]) is one function of the full state, so the
+//! simulated robot's true pose and the controller's estimate of it (from odometry and its
+//! joint-angle estimate) are the same geometry.
 
+use crate::ad::wrap;
+use crate::models::{AnyWalker, FullState, ModelKind, Walker};
 use crate::terrain::{Ground, Terrain};
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
@@ -80,6 +86,65 @@ pub struct SensorPose {
     pub z: f64,
     /// Body pitch, positive nose-down, rad.
     pub pitch_rad: f64,
+}
+
+/// Height of the 5-link's camera above the hip along the torso, m. Table 7.2 gives the torso's
+/// centre of mass 0.085 m above the hip but no length; the camera sits at twice that.
+pub const FIVE_LINK_CAMERA_HEIGHT_M: f64 = 0.17;
+
+/// Where the range camera is for the full state `q` of `walker` (its base the stance foot): on
+/// the 5-link at the top of the torso and turning with it; on the NIP and the CGW at the hip,
+/// turning with the bisector of the two legs (the body they carry). The pitch is that body's,
+/// positive nose-down: `pitch_rad = -φ_body`, with φ_body its absolute angle from the vertical in
+/// the model's convention (positive leaning back).
+///
+/// The simulated robot calls it with the true state; the controller with its estimate (the
+/// odometry's stance foot and the filter's angles), so the two differ only by the estimate.
+///
+/// ```
+/// use footfall_model::camera::{mount_pose, FIVE_LINK_CAMERA_HEIGHT_M};
+/// use footfall_model::gait::starting_gait;
+/// use footfall_model::models::{FullState, Walker};
+/// use footfall_model::poincare::Settings;
+/// use footfall_model::ModelKind;
+///
+/// let (w, gait) = starting_gait(ModelKind::FiveLink, 0.0, &Settings::default()).unwrap();
+/// let mut q = FullState::<f64>::zeros(w.chain().dof());
+/// w.unproject(&gait.x, &mut q).unwrap();
+/// let pose = mount_pose(&w, &q);
+/// let hip = w.chain().joint(q.base, &q.phi[..q.n], w.hip_joint());
+/// let d = (pose.x - hip[0]).hypot(pose.z - hip[1]);
+/// assert!((d - FIVE_LINK_CAMERA_HEIGHT_M).abs() < 1e-12);
+/// assert_eq!(pose.pitch_rad, -q.phi[2]);
+/// ```
+pub fn mount_pose(walker: &AnyWalker, q: &FullState<f64>) -> SensorPose {
+    let hip = walker
+        .chain()
+        .joint(q.base, &q.phi[..q.n], walker.hip_joint());
+    let (position, angle) = match walker {
+        AnyWalker::FiveLink(_) => {
+            let torso = q.phi[2];
+            let e = [-torso.sin(), torso.cos()];
+            (
+                [
+                    hip[0] + FIVE_LINK_CAMERA_HEIGHT_M * e[0],
+                    hip[1] + FIVE_LINK_CAMERA_HEIGHT_M * e[1],
+                ],
+                torso,
+            )
+        }
+        w => {
+            debug_assert!(matches!(w.kind(), ModelKind::Cgw | ModelKind::Nip));
+            // the stance leg points up along φ_0, the swing leg up along φ_1 + π
+            let up_swing = q.phi[1] + std::f64::consts::PI;
+            (hip, wrap(q.phi[0] + 0.5 * wrap(up_swing - q.phi[0])))
+        }
+    };
+    SensorPose {
+        x: position[0],
+        z: position[1],
+        pitch_rad: -angle,
+    }
 }
 
 /// One range scan.

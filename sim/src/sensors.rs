@@ -5,10 +5,9 @@
 //! stance leg, whose foot is the base of the chain; the legs swap at every impact.
 
 use footfall_controller::Measurement;
-use footfall_model::ad::wrap;
-use footfall_model::camera::SensorPose;
+use footfall_model::camera::{mount_pose, SensorPose};
 use footfall_model::models::clearance;
-use footfall_model::{AnyWalker, ModelKind, Walker};
+use footfall_model::Walker;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
@@ -17,9 +16,8 @@ use crate::World;
 /// A foot is in contact when its clearance above the ground is at most this, m.
 pub const CONTACT_EPS_M: f64 = 1e-3;
 
-/// Height of the 5-link's camera above the hip along the torso, m. Table 7.2 gives the torso's
-/// centre of mass 0.085 m above the hip but no length; the camera sits at twice that.
-pub const FIVE_LINK_CAMERA_HEIGHT_M: f64 = 0.17;
+/// Height of the 5-link's camera above the hip along the torso, m (the model crate's).
+pub use footfall_model::camera::FIVE_LINK_CAMERA_HEIGHT_M;
 
 /// Standard deviations of the sensors' white Gaussian noise.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -121,40 +119,8 @@ pub fn measure_into(world: &World, noise: &SensorNoise, rng: &mut impl Rng, m: &
     ];
 }
 
-/// Where the range camera is: on the 5-link at the top of the torso and turning with it; on the
-/// NIP and the CGW at the hip, turning with the bisector of the two legs (the body they carry).
-/// The pitch is that body's, positive nose-down: `pitch_rad = -φ_body`, with φ_body its absolute
-/// angle from the vertical in the model's convention (positive leaning back).
+/// Where the range camera truly is: [`footfall_model::camera::mount_pose`] of the true state
+/// (the controller's estimate of it calls the same function with its estimate).
 pub fn camera_pose(world: &World) -> SensorPose {
-    let (position, angle) = body_pose(world);
-    SensorPose {
-        x: position[0],
-        z: position[1],
-        pitch_rad: -angle,
-    }
-}
-
-/// Camera position and the absolute angle of the body it is fixed to.
-fn body_pose(world: &World) -> ([f64; 2], f64) {
-    let q = world.state();
-    let hip = world.hip();
-    match world.walker() {
-        AnyWalker::FiveLink(_) => {
-            let torso = q.phi[2];
-            let e = [-torso.sin(), torso.cos()];
-            (
-                [
-                    hip[0] + FIVE_LINK_CAMERA_HEIGHT_M * e[0],
-                    hip[1] + FIVE_LINK_CAMERA_HEIGHT_M * e[1],
-                ],
-                torso,
-            )
-        }
-        w => {
-            debug_assert!(matches!(w.kind(), ModelKind::Cgw | ModelKind::Nip));
-            // the stance leg points up along φ_0, the swing leg up along φ_1 + π
-            let up_swing = q.phi[1] + std::f64::consts::PI;
-            (hip, wrap(q.phi[0] + 0.5 * wrap(up_swing - q.phi[0])))
-        }
-    }
+    mount_pose(world.walker(), world.state())
 }
