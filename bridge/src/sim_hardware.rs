@@ -8,7 +8,11 @@ use std::time::Duration;
 
 use footfall_controller::{Measurement, Touchdown};
 use footfall_model::PositionLoops;
-use footfall_sim::{measure_into, Advance, PushSchedule, SensorNoise, World};
+use footfall_model::Walker;
+use footfall_sim::{
+    measure_into, odometry_seed, step_length, Advance, OdometryError, OdometryErrorConfig,
+    PushSchedule, SensorNoise, World,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -25,13 +29,18 @@ pub struct SimHardware {
     impact_error: Option<String>,
     /// Pushes sorted by time: [time s, horizontal impulse at the hip N s].
     pushes: PushSchedule,
+    odometry: OdometryError,
+    seed: u64,
 }
 
 impl SimHardware {
     /// `world` read through sensors with `noise` (a ChaCha8 stream seeded with `seed`, as the
     /// sim's), advanced `dt` seconds per command.
     pub fn new(world: World, noise: SensorNoise, seed: u64, dt: f64) -> SimHardware {
+        let k = world.walker().chain().dynamic_dof();
         SimHardware {
+            odometry: OdometryError::new(OdometryErrorConfig::default(), k, odometry_seed(seed)),
+            seed,
             world,
             noise,
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -47,6 +56,14 @@ impl SimHardware {
     /// [`footfall_sim::SimRobot::with_pushes`]).
     pub fn with_pushes(mut self, pushes: &[[f64; 2]]) -> SimHardware {
         self.pushes = PushSchedule::new(pushes);
+        self
+    }
+
+    /// Odometry errors of `cfg` (slip at touchdown, encoder and gyro biases), drawn as
+    /// [`footfall_sim::SimRobot::with_odometry_error`] draws them.
+    pub fn with_odometry_error(mut self, cfg: OdometryErrorConfig) -> SimHardware {
+        let k = self.world.walker().chain().dynamic_dof();
+        self.odometry = OdometryError::new(cfg, k, odometry_seed(self.seed));
         self
     }
 
@@ -86,11 +103,13 @@ impl Hardware for SimHardware {
             Advance::Fell(f) => return Err(HardwareError::Ended(format!("the walker fell: {f}"))),
         };
         measure_into(&self.world, &self.noise, &mut self.rng, m);
+        self.odometry.bias(m);
         Ok(Some(event))
     }
 
     fn touchdown(&mut self, touchdown: &Touchdown) -> Result<(), HardwareError> {
-        if let Err(e) = self.world.apply_impact(&touchdown.u) {
+        let slip = self.odometry.slip(step_length(&self.world));
+        if let Err(e) = self.world.apply_impact_slipping(&touchdown.u, slip) {
             self.impact_error = Some(e.to_string());
             return Err(HardwareError::Ended(format!("the impact map: {e}")));
         }

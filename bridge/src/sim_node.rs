@@ -26,6 +26,7 @@ use footfall_model::{ModelKind, Walker};
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{NetError, Node, Publisher};
 use footfall_msgs::{Scan, SimTruth, Topic};
+pub use footfall_sim::OdometryErrorConfig;
 use footfall_sim::{camera_pose, Advance, SensorNoise, World};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -57,6 +58,9 @@ pub struct SimConfig {
     /// Seed of the sensor noise.
     pub seed: u64,
     pub noise: NoiseConfig,
+    /// The odometry's errors: foot slip at touchdown, encoder and gyro biases (all zero by
+    /// default; `footfall sim --odometry-error` sets [`OdometryErrorConfig::realistic`]).
+    pub odometry: OdometryErrorConfig,
     pub camera: Camera,
     /// Rate of `robot/state` and `sim/truth`, Hz.
     pub state_rate_hz: f64,
@@ -111,6 +115,7 @@ impl Default for SimConfig {
             clock: Clock::Lockstep,
             seed: 1,
             noise: NoiseConfig::default(),
+            odometry: OdometryErrorConfig::default(),
             camera: Camera::default(),
             state_rate_hz: 100.0,
             pushes: Vec::new(),
@@ -161,6 +166,11 @@ pub struct SimSummary {
     pub plans_invalid: u64,
     pub plans_rejected: u64,
     pub plan_waits_timed_out: u64,
+    /// RMS over the scans of |estimated − true| camera position (2-D), m: how far the pose the
+    /// scans carry (the controller's odometry) is from where the camera was.
+    pub odometry_error_rms_m: f64,
+    /// The largest such error over the scans, m.
+    pub odometry_error_max_m: f64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -224,13 +234,44 @@ struct SimHooks<'a> {
     summary: SimSummary,
     /// How the walk ended, when a hook ended it.
     ending: Option<Ending>,
+    /// The scans' camera position errors |estimated − true|.
+    pose_errors: ErrorStats,
+}
+
+/// RMS and maximum of a stream of errors.
+#[derive(Debug, Clone, Copy, Default)]
+struct ErrorStats {
+    sum_sq: f64,
+    max: f64,
+    count: u64,
+}
+
+impl ErrorStats {
+    fn add(&mut self, e: f64) {
+        self.sum_sq += e * e;
+        self.max = self.max.max(e);
+        self.count += 1;
+    }
+
+    fn rms(&self) -> f64 {
+        if self.count == 0 {
+            0.0
+        } else {
+            (self.sum_sq / self.count as f64).sqrt()
+        }
+    }
 }
 
 impl SimHooks<'_> {
-    fn publish_scan(&mut self, world: &World) -> Result<(), NetError> {
+    /// A scan cast from the camera's true pose, carrying the pose the robot believes
+    /// ([`Controller::sensor_pose_estimate`]: its odometry), as a robot's scans do.
+    fn publish_scan(&mut self, world: &World, ctl: &Controller) -> Result<(), NetError> {
         let cam = &self.cfg.camera;
-        let pose = camera_pose(world);
-        let s = cast(world.walker().terrain(), &pose, cam, &mut self.camera_rng);
+        let truth = camera_pose(world);
+        let s = cast(world.walker().terrain(), &truth, cam, &mut self.camera_rng);
+        let pose = ctl.sensor_pose_estimate();
+        self.pose_errors
+            .add((pose.x - truth.x).hypot(pose.z - truth.z));
         let mut msg = Scan {
             sensor_x: pose.x,
             sensor_z: pose.z,
@@ -312,7 +353,7 @@ impl Hooks<SimHardware> for SimHooks<'_> {
             .publish_feedback(ctl, m, force)
             .map_err(network)?;
         if self.ticks.is_multiple_of(self.scan_every) {
-            self.publish_scan(hw.world()).map_err(network)?;
+            self.publish_scan(hw.world(), ctl).map_err(network)?;
         }
         if self.ticks.is_multiple_of(self.state_every) {
             self.publish_state(hw.world(), ctl, false)
@@ -419,7 +460,9 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
         world.state(),
         gait.u.clone(),
     );
-    let mut hw = SimHardware::new(world, noise, cfg.seed, dt).with_pushes(&cfg.pushes);
+    let mut hw = SimHardware::new(world, noise, cfg.seed, dt)
+        .with_pushes(&cfg.pushes)
+        .with_odometry_error(cfg.odometry);
 
     let mut node = Node::open("sim", &cfg.net)?;
     node.announce_config(cfg)?;
@@ -474,13 +517,16 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
             plans_invalid: 0,
             plans_rejected: 0,
             plan_waits_timed_out: 0,
+            odometry_error_rms_m: 0.0,
+            odometry_error_max_m: 0.0,
         },
         ending: None,
+        pose_errors: ErrorStats::default(),
     };
     let start_x = hw.world().stance_foot()[0];
     // a first scan before the first plan, then touchdown 0: the start state, so the planner
     // can plan the first steps
-    hooks.publish_scan(hw.world())?;
+    hooks.publish_scan(hw.world(), &ctl)?;
     let seq = hooks.last_scan_seq;
     hooks
         .topics
@@ -542,8 +588,11 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
         mut summary,
         topics,
         wall,
+        pose_errors,
         ..
     } = hooks;
+    summary.odometry_error_rms_m = pose_errors.rms();
+    summary.odometry_error_max_m = pose_errors.max;
     let world = hw.world();
     let record = topics.record.clone();
     summary.step_sources = record.step_sources;

@@ -1,5 +1,6 @@
 //! The bridge's loop over the simulated robot walks the very walk the sim's own loop
-//! (`SimRobot`) walks: same touchdowns, same world state, same estimate, bit for bit.
+//! (`SimRobot`) walks: same touchdowns, same world state, same estimate, bit for bit (with the
+//! realistic odometry errors on both: the same slips and biases).
 
 use std::sync::atomic::AtomicBool;
 
@@ -9,7 +10,7 @@ use footfall_controller::{Controller, ControllerConfig};
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::Settings;
 use footfall_model::ModelKind;
-use footfall_sim::{Advance, SensorNoise, SimRobot, World};
+use footfall_sim::{Advance, OdometryErrorConfig, SensorNoise, SimRobot, World};
 
 const DT: f64 = 1e-3;
 const STEPS: u64 = 6;
@@ -28,7 +29,8 @@ fn the_bridge_loop_over_the_simulated_robot_walks_the_sims_walk_bit_for_bit() {
             &gait.u,
             SensorNoise::default(),
             SEED,
-        );
+        )
+        .with_odometry_error(OdometryErrorConfig::realistic());
         let mut touchdown_times = Vec::new();
         while robot.controller().step_index() < STEPS {
             if let Advance::Touchdown { t } = robot.tick(DT, |_| Ok::<(), ()>(())).unwrap() {
@@ -44,7 +46,8 @@ fn the_bridge_loop_over_the_simulated_robot_walks_the_sims_walk_bit_for_bit() {
             world.state(),
             gait.u.clone(),
         );
-        let mut hw = SimHardware::new(world, SensorNoise::default(), SEED, DT);
+        let mut hw = SimHardware::new(world, SensorNoise::default(), SEED, DT)
+            .with_odometry_error(OdometryErrorConfig::realistic());
         let options = LoopOptions {
             until_step: Some(STEPS),
             paced: false,
@@ -74,6 +77,8 @@ fn the_bridge_loop_over_the_simulated_robot_walks_the_sims_walk_bit_for_bit() {
             robot.controller().estimate(),
             "{kind:?}: the estimate"
         );
+        let (odom, truth) = (ctl.odometry_foot()[0], hw.world().stance_foot()[0]);
+        assert!(odom - truth > 0.01, "{kind:?}: no slip: {odom} vs {truth}");
         assert_eq!(
             ctl.controls(),
             robot.controller().controls(),

@@ -71,6 +71,10 @@ pub fn print_report(r: &SimReport) {
     );
     println!("  deadline misses  {}", r.deadline_misses);
     println!(
+        "  odometry error   rms {:.3} m, max {:.3} m (scans' camera position vs truth)",
+        r.odometry_error_rms_m, r.odometry_error_max_m
+    );
+    println!(
         "  sim time         {:.2} s in {:.2} s wall",
         r.sim_time_s, r.wall_time_s
     );
@@ -97,7 +101,9 @@ pub fn print_report(r: &SimReport) {
                   footfall-perception (elevation map and terrain cost from the range camera) and \
                   footfall-planner (SLQ once per step within a deadline) as separate processes talking \
                   over zenoh in peer mode on 127.0.0.1 (multicast off, no router, a free port each). \
-                  Prints a line per step (step, foothold, energy, plan time) and a summary.\n\n\
+                  Prints a line per step (step, foothold, energy, plan time) and a summary, with the \
+                  odometry error: how far the camera pose the scans carry (the robot's estimate) was \
+                  from the true one.\n\n\
                   The default course (deploy/terrains/course.toml) starts flat and has a gap and a box \
                   beyond the camera's first view. Lockstep (the default) runs as fast as possible and \
                   waits for each plan, so a seed always gives the same walk; --realtime runs on the wall \
@@ -108,7 +114,8 @@ pub fn print_report(r: &SimReport) {
                   footfall sim --model cgw --terrain deploy/terrains/course.toml --steps 30 --json\n  \
                   footfall sim --realtime\n  \
                   footfall sim --kill-planner-at 6            # the robot finishes its steps and stops safely\n  \
-                  footfall sim --realtime --pause-planner-at 6   # a frozen laptop: old steps only onto mapped ground"
+                  footfall sim --realtime --pause-planner-at 6   # a frozen laptop: old steps only onto mapped ground\n  \
+                  footfall sim --odometry-error                  # the scans' pose drifts as a real robot's odometry does"
 )]
 pub struct SimArgs {
     /// Walking model (cgw or five-link).
@@ -165,6 +172,12 @@ pub struct SimArgs {
     /// Do not record the session.
     #[arg(long)]
     pub no_record: bool,
+    /// Give the simulated robot a real robot's odometry errors: each new stance foot slips back
+    /// 2 % of the step (± 3 mm), the encoders carry a constant bias (σ 1 mrad per joint), the
+    /// gyro 0.005 rad/s. The robot is not told, so the pose its scans carry drifts from the
+    /// truth (about 2 % of the distance walked); the summary's odometry error says how far.
+    #[arg(long)]
+    pub odometry_error: bool,
 }
 
 /// `footfall sim`: resolve the arguments (a built-in terrain is written into the run
@@ -210,6 +223,7 @@ pub fn main(a: SimArgs) -> Result<()> {
         pause_planner_at: a.pause_planner_at,
         resume_planner_at: a.resume_planner_at,
         secure: a.secure,
+        odometry_error: a.odometry_error,
     };
     let report = stack::run(&req, &mut |e| {
         if !a.json {

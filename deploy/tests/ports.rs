@@ -33,6 +33,7 @@ fn request(name: &str) -> SimRequest {
         pause_planner_at: None,
         resume_planner_at: None,
         secure: false,
+        odometry_error: false,
         record: None,
     }
 }

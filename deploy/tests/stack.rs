@@ -344,10 +344,23 @@ fn assert_the_course_walked(d: &Deployment) {
         f.iter().all(|x| !(6.35..=6.45).contains(x)),
         "a foothold in the gap: {f:?}"
     );
+    // every step from a plan: a fresh one, or (since the scans carry the odometry's pose, issue
+    // 14, the walk's touchdown 10 before the gap) the held plan's next step where the planner
+    // found no feasible plan, with its reason; never the nominal gait or the capture step
+    let sources = step_sources(&v);
     assert!(
-        step_sources(&v).iter().all(|s| *s == "plan"),
-        "every step from a fresh plan: {v:#}"
+        sources
+            .iter()
+            .all(|s| *s == "plan" || *s == "continued_plan"),
+        "every step from a plan: {v:#}"
     );
+    let continued = sources.iter().filter(|s| **s == "continued_plan").count();
+    assert_eq!(
+        v["continued_plan_reasons"].as_array().map_or(0, Vec::len),
+        continued,
+        "a reason for each continued step: {v:#}"
+    );
+    assert!(continued <= 1, "more than one step on an older plan: {v:#}");
     assert!(
         d.laptop_ended.is_some_and(|s| s.success()),
         "the laptop did not end cleanly on Ctrl-C ({:?}):\n{log}",

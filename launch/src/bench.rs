@@ -185,6 +185,7 @@ pub fn run(messages: usize, sim_seconds: f64, walk: Option<&Path>) -> Result<Sta
             pause_planner_at: None,
             resume_planner_at: None,
             secure: false,
+            odometry_error: false,
             record: None,
         };
         let r = crate::stack::run(&req, &mut |_| {})?;

@@ -317,6 +317,7 @@ pub fn walk_in_stack(ws: &WalkSpec) -> Result<WalkReport> {
         resume_planner_at: None,
         restart_planner_at: None,
         secure: false,
+        odometry_error: false,
         record: Some(ws.record.clone()),
     };
     let r = stack::run(&req, &mut |_| {})?;

@@ -8,7 +8,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use footfall_bridge::sim_node::SimConfig;
+use footfall_bridge::sim_node::{OdometryErrorConfig, SimConfig};
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{free_port, Node};
 use footfall_msgs::secure::{Role, Tls};
@@ -49,6 +49,10 @@ pub struct SimRequest {
     /// certificates (`footfall certs` into `<run_dir>/certs`) and the generated access control;
     /// within a side, plain TCP on loopback.
     pub secure: bool,
+    /// The simulated robot's odometry errs as a real robot's does
+    /// ([`OdometryErrorConfig::realistic`]: feet slipping back 2 % of each step, encoder and
+    /// gyro biases); otherwise its odometry is only as wrong as its encoders' noise.
+    pub odometry_error: bool,
 }
 
 /// Seconds since the Unix epoch (0 if the clock is before it), to name runs by.
@@ -93,6 +97,11 @@ pub struct SimReport {
     pub real_time_factor: f64,
     pub footholds: Vec<f64>,
     pub step_sources: Vec<String>,
+    /// RMS over the scans of |estimated − true| camera position, m (the odometry's error in the
+    /// pose the scans carry).
+    pub odometry_error_rms_m: f64,
+    /// The largest such error, m.
+    pub odometry_error_max_m: f64,
     /// Faults injected during the run.
     pub faults: Vec<String>,
     /// Where the session was recorded.
@@ -327,6 +336,11 @@ pub fn node_configs(
         seed: req.seed,
         summary: Some(req.run_dir.join("sim-summary.json")),
         pushes: req.pushes.clone(),
+        odometry: if req.odometry_error {
+            OdometryErrorConfig::realistic()
+        } else {
+            OdometryErrorConfig::default()
+        },
         net: net(ports.sim),
         ..SimConfig::default()
     };
@@ -690,6 +704,8 @@ pub fn run_with(
                     .collect()
             })
             .unwrap_or_default(),
+        odometry_error_rms_m: f("odometry_error_rms_m"),
+        odometry_error_max_m: f("odometry_error_max_m"),
         faults,
         recording,
         run_dir: req.run_dir.clone(),

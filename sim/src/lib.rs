@@ -7,7 +7,10 @@
 //!   the step's impulses (3.12), (4.1) when the caller says so.
 //! - [`measure`]: joint encoders, the IMU on the stance leg and the foot contact switches, with
 //!   Gaussian noise ([`SensorNoise`]), as a [`footfall_controller::Measurement`].
-//! - [`camera_pose`]: where the range camera sits (the hip, or the top of the 5-link's torso).
+//! - [`camera_pose`]: where the range camera truly sits (the hip, or the top of the 5-link's
+//!   torso), through the mount geometry the controller's estimate shares.
+//! - [`OdometryError`]: foot slip at touchdown, encoder and gyro biases ([`OdometryErrorConfig`]),
+//!   what makes the robot's odometry drift from the truth.
 //! - [`SimRobot`]: the control loop without the network, one tick at a time (pushes, sensors,
 //!   controller, physics), for `footfall bench stack` and the tests.
 //!
@@ -17,11 +20,13 @@
 // Index loops read like the equations they implement; keep them (as in footfall-model).
 #![allow(clippy::needless_range_loop)]
 
+mod odometry;
 mod robot;
 mod sensors;
 mod world;
 
-pub use robot::{PushSchedule, SimRobot};
+pub use odometry::{OdometryError, OdometryErrorConfig};
+pub use robot::{odometry_seed, step_length, PushSchedule, SimRobot};
 pub use sensors::{
     camera_pose, measure, measure_into, SensorNoise, CONTACT_EPS_M, FIVE_LINK_CAMERA_HEIGHT_M,
 };

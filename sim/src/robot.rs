@@ -11,7 +11,9 @@ use footfall_model::Walker;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::{measure_into, Advance, SensorNoise, SimError, World};
+use crate::{
+    measure_into, Advance, OdometryError, OdometryErrorConfig, SensorNoise, SimError, World,
+};
 
 /// The true world, the controller that drives it, its sensors and the scheduled pushes.
 ///
@@ -44,6 +46,14 @@ pub struct SimRobot {
     force: Vec<f64>,
     /// Pushes sorted by time: [time s, horizontal impulse at the hip N s].
     pushes: PushSchedule,
+    odometry: OdometryError,
+    seed: u64,
+}
+
+/// The seed of the odometry errors' stream, from the sensors' seed (a stream of its own, so
+/// that the sensor noise is the same with and without odometry error).
+pub fn odometry_seed(seed: u64) -> u64 {
+    seed ^ 0x0d0_e7a7_0d0e
 }
 
 impl SimRobot {
@@ -73,7 +83,17 @@ impl SimRobot {
             },
             force: vec![0.0; k],
             pushes: PushSchedule::default(),
+            odometry: OdometryError::new(OdometryErrorConfig::default(), k, odometry_seed(seed)),
+            seed,
         }
+    }
+
+    /// Odometry errors of `cfg` (slip at touchdown, encoder and gyro biases), drawn from their
+    /// own stream seeded by [`odometry_seed`] of the robot's seed.
+    pub fn with_odometry_error(mut self, cfg: OdometryErrorConfig) -> SimRobot {
+        let k = self.m.encoders.len();
+        self.odometry = OdometryError::new(cfg, k, odometry_seed(self.seed));
+        self
     }
 
     /// Schedule pushes: [time s, horizontal impulse at the hip N s] (see [`World::push`]).
@@ -93,18 +113,22 @@ impl SimRobot {
     ) -> Result<Advance, E> {
         self.pushes.apply_due(&mut self.world);
         measure_into(&self.world, &self.noise, &mut self.rng, &mut self.m);
+        self.odometry.bias(&mut self.m);
         self.ctl.tick(&self.m, &mut self.force);
         between(self)?;
         Ok(self.world.advance(dt, &self.force))
     }
 
     /// After [`Advance::Touchdown`]: read the sensors at the touchdown, let the controller
-    /// choose the step's controls, apply the impact map with them and hold the controller's
-    /// force for the next tick.
+    /// choose the step's controls, apply the impact map with them (the new stance foot slipping
+    /// as the odometry error says, unknown to the controller) and hold the controller's force
+    /// for the next tick.
     pub fn touchdown(&mut self) -> Result<Touchdown, SimError> {
         measure_into(&self.world, &self.noise, &mut self.rng, &mut self.m);
+        self.odometry.bias(&mut self.m);
         let td = self.ctl.touchdown(&self.m);
-        self.world.apply_impact(&td.u)?;
+        let slip = self.odometry.slip(step_length(&self.world));
+        self.world.apply_impact_slipping(&td.u, slip)?;
         self.force.copy_from_slice(&td.force);
         Ok(td)
     }
@@ -131,6 +155,11 @@ impl SimRobot {
     pub fn force(&self) -> &[f64] {
         &self.force
     }
+}
+
+/// The kinematic step length at a touchdown: the swing foot's x ahead of the stance foot's, m.
+pub fn step_length(world: &World) -> f64 {
+    world.swing_foot()[0] - world.stance_foot()[0]
 }
 
 /// Scheduled pushes, [time s, horizontal impulse at the hip N s] (see [`World::push`]), in time

@@ -18,10 +18,13 @@
 //!
 //! At a touchdown the world stops in the pre-impact state; the caller reads the section state
 //! (4.5), picks the step's controls and calls [`World::apply_impact`], which applies the impact
-//! map (3.12), (4.1) with the impulses and relabels the legs.
+//! map (3.12), (4.1) with the impulses and relabels the legs (or
+//! [`World::apply_impact_slipping`], which also lets the new stance foot slip along the ground:
+//! the simulated robot's odometry error, [`crate::OdometryError`]).
 
 use footfall_model::chain::ChainData;
 use footfall_model::models::{angular_momentum_about, check_inputs, FullState};
+use footfall_model::terrain::Terrain;
 use footfall_model::{AnyWalker, Fall, Walker, MAX_LINKS};
 use num_dual::Dual64;
 
@@ -163,7 +166,7 @@ impl World {
             primed: false,
             walker,
         };
-        world.impact(u0)?;
+        world.impact(u0, 0.0)?;
         world.step = 0;
         Ok(world)
     }
@@ -296,6 +299,15 @@ impl World {
     /// impulses act here, its gains in the swing that follows), relabel the legs and start the
     /// next step.
     pub fn apply_impact(&mut self, u: &[f64]) -> Result<(), SimError> {
+        self.apply_impact_slipping(u, 0.0).map(|_| ())
+    }
+
+    /// [`World::apply_impact`] with the new stance foot slipping `slip_m` along the ground
+    /// (positive along +x) as it lands: the whole post-impact body moves by the slip in x, and
+    /// the foot stays on the true ground (its z the terrain's height at the new x). A slip that
+    /// would carry the new stance foot or the trailing foot across a terrain discontinuity (a
+    /// vertical face or a gap) is not applied. Returns the slip applied, m.
+    pub fn apply_impact_slipping(&mut self, u: &[f64], slip_m: f64) -> Result<f64, SimError> {
         match self.phase {
             Phase::AtTouchdown { .. } => {}
             Phase::Swing => return Err(SimError::NotAtTouchdown("in a swing")),
@@ -311,10 +323,36 @@ impl World {
             }
             .into());
         }
-        self.impact(u)
+        self.impact(u, slip_m)
     }
 
-    fn impact(&mut self, u: &[f64]) -> Result<(), SimError> {
+    /// Move the post-impact body by `dx` along the ground (see
+    /// [`World::apply_impact_slipping`]); returns the slip applied.
+    fn slip(&mut self, dx: f64) -> f64 {
+        if dx == 0.0 || !dx.is_finite() {
+            return 0.0;
+        }
+        let terrain = self.walker.terrain();
+        let base = self.q.base;
+        let trailing = self.swing_foot();
+        let crossed = [base[0], trailing[0]]
+            .into_iter()
+            .find_map(|x| discontinuity_between(terrain, x, x + dx));
+        if let Some(at) = crossed {
+            tracing::debug!(
+                step = self.step,
+                slip = dx,
+                at,
+                "a slip across a terrain discontinuity: not applied"
+            );
+            return 0.0;
+        }
+        let x = base[0] + dx;
+        self.q.base = [x, terrain.height(x)];
+        dx
+    }
+
+    fn impact(&mut self, u: &[f64], slip_m: f64) -> Result<f64, SimError> {
         let mut q_plus = FullState::<f64>::zeros(self.q.n);
         self.walker.impact(&self.q, u, &mut q_plus);
         let finite = q_plus.phi[..q_plus.n]
@@ -327,6 +365,7 @@ impl World {
         }
         self.walker.check_swing(&q_plus, u)?;
         self.q = q_plus;
+        let slipped = self.slip(slip_m);
         self.u.copy_from_slice(u);
         self.step += 1;
         self.t_impact = self.t;
@@ -349,7 +388,7 @@ impl World {
                 self.phase = Phase::Stood { t: self.t };
             }
         }
-        Ok(())
+        Ok(slipped)
     }
 
     /// A push: a horizontal impulse `impulse_x` (N s, positive along +x) at the hip, with the
@@ -477,6 +516,24 @@ impl World {
     pub fn section_state_into(&self, u: &[f64], x: &mut [f64]) {
         self.walker.project(&self.q, u, x);
     }
+}
+
+/// The first terrain discontinuity between `a` and `b` (either order, ends included): the x of
+/// a vertical face of the profile or the near edge of a gap.
+fn discontinuity_between(terrain: &Terrain, a: f64, b: f64) -> Option<f64> {
+    let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+    let face = terrain
+        .profile
+        .windows(2)
+        .filter(|w| w[0][0] == w[1][0] && w[0][1] != w[1][1])
+        .map(|w| w[0][0])
+        .find(|&x| lo <= x && x <= hi);
+    let gap = terrain
+        .gaps
+        .iter()
+        .find(|g| g[0] <= hi && g[1] >= lo)
+        .map(|g| g[0]);
+    face.or(gap)
 }
 
 fn set_state(q: &mut FullState<f64>, y: &[f64], k: usize) {
