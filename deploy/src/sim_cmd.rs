@@ -71,8 +71,9 @@ pub fn print_report(r: &SimReport) {
     );
     println!("  deadline misses  {}", r.deadline_misses);
     println!(
-        "  odometry error   rms {:.3} m, max {:.3} m (scans' camera position vs truth)",
-        r.odometry_error_rms_m, r.odometry_error_max_m
+        "  odometry error   rms {:.1} mm, max {:.1} mm (scans' camera position vs truth)",
+        r.odometry_error_rms_m * 1e3,
+        r.odometry_error_max_m * 1e3
     );
     println!(
         "  sim time         {:.2} s in {:.2} s wall",
