@@ -24,8 +24,8 @@ use footfall_model::poincare::Settings;
 use footfall_model::terrain::Terrain;
 use footfall_model::{ModelKind, Walker};
 use footfall_msgs::config::NetConfig;
-use footfall_msgs::net::{NetError, Node, Publisher};
-use footfall_msgs::{Scan, SimTruth, Topic};
+use footfall_msgs::net::{NetError, Node, Publisher, Subscriber};
+use footfall_msgs::{Scan, SimTruth, TerrainMap, Topic};
 pub use footfall_sim::OdometryErrorConfig;
 use footfall_sim::{camera_pose, Advance, SensorNoise, World};
 use rand::SeedableRng;
@@ -171,6 +171,16 @@ pub struct SimSummary {
     pub odometry_error_rms_m: f64,
     /// The largest such error over the scans, m.
     pub odometry_error_max_m: f64,
+    /// RMS over perception's maps of |map pose − true| camera position at the map's last scan,
+    /// m: the pose the map was built with (EKF SLAM's, or the odometry's without SLAM). 0
+    /// without perception.
+    pub pose_error_rms_m: f64,
+    /// The largest such error, m.
+    pub pose_error_max_m: f64,
+    /// RMS of the last map's height minus the true terrain over its ground cells between the
+    /// start and 0.5 m past the last foothold (the ground the plans stood on), not within 3 cm
+    /// of a face, a slope break or a gap's lip, m; 0 without a map.
+    pub map_rms_height_error_m: f64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -236,6 +246,43 @@ struct SimHooks<'a> {
     ending: Option<Ending>,
     /// The scans' camera position errors |estimated − true|.
     pose_errors: ErrorStats,
+    /// Perception's maps, for the pose they were built with; the true camera pose of the
+    /// recent scans by sequence number; the errors of the maps' poses; the newest map.
+    maps: Subscriber<TerrainMap>,
+    scan_truth: std::collections::VecDeque<(u64, footfall_model::camera::SensorPose)>,
+    map_pose_errors: ErrorStats,
+    last_map: Option<TerrainMap>,
+}
+
+/// True camera poses kept for matching maps to their scans.
+const SCAN_TRUTH_KEPT: usize = 512;
+
+/// RMS of `map`'s height minus `truth`'s over its ground cells in `[x0, x1]`, leaving out the
+/// cells within 3 cm of a face, a slope break or a gap's lip (one cell straddles two heights
+/// there); 0 when no cell counts.
+pub fn map_height_error(map: &TerrainMap, truth: &Terrain, x0: f64, x1: f64) -> f64 {
+    let mut edges = truth.kinks();
+    edges.extend(truth.gaps.iter().flat_map(|g| [g[0], g[1]]));
+    let (mut sum, mut n) = (0.0, 0u64);
+    for (i, (h, f)) in map.heights.iter().zip(&map.flags).enumerate() {
+        let x = map.x0 + i as f64 * map.dx;
+        if *f != footfall_controller::ground::GROUND
+            || x < x0
+            || x > x1
+            || edges.iter().any(|e| (x - e).abs() < 0.03)
+        {
+            continue;
+        }
+        if let footfall_model::terrain::Ground::Solid { z, .. } = truth.ground(x) {
+            sum += (h - z).powi(2);
+            n += 1;
+        }
+    }
+    if n == 0 {
+        0.0
+    } else {
+        (sum / n as f64).sqrt()
+    }
 }
 
 /// RMS and maximum of a stream of errors.
@@ -286,7 +333,23 @@ impl SimHooks<'_> {
             ..Default::default()
         };
         self.last_scan_seq = self.scan.next_seq();
+        self.scan_truth.push_back((self.last_scan_seq, truth));
+        if self.scan_truth.len() > SCAN_TRUTH_KEPT {
+            self.scan_truth.pop_front();
+        }
+        self.take_maps();
         self.scan.publish(&mut msg, ns(world.time()))
+    }
+
+    /// The maps that have arrived: each one's pose against the camera's true pose at its scan.
+    fn take_maps(&mut self) {
+        for m in self.maps.drain() {
+            if let Some((_, t)) = self.scan_truth.iter().find(|(s, _)| *s == m.last_scan_seq) {
+                self.map_pose_errors
+                    .add((m.pose_x - t.x).hypot(m.pose_z - t.z));
+            }
+            self.last_map = Some(m);
+        }
     }
 
     fn publish_state(
@@ -519,9 +582,16 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
             plan_waits_timed_out: 0,
             odometry_error_rms_m: 0.0,
             odometry_error_max_m: 0.0,
+            pose_error_rms_m: 0.0,
+            pose_error_max_m: 0.0,
+            map_rms_height_error_m: 0.0,
         },
         ending: None,
         pose_errors: ErrorStats::default(),
+        maps: node.subscriber::<TerrainMap>(Topic::Map)?,
+        scan_truth: Default::default(),
+        map_pose_errors: ErrorStats::default(),
+        last_map: None,
     };
     let start_x = hw.world().stance_foot()[0];
     // a first scan before the first plan, then touchdown 0: the start state, so the planner
@@ -584,15 +654,25 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
         hooks.topics.record.stop_reason = Some(hooks.topics.stood_reason(n));
     }
     hooks.publish_state(hw.world(), &ctl, ending == Ending::Fell)?;
+    hooks.take_maps();
     let SimHooks {
         mut summary,
         topics,
         wall,
         pose_errors,
+        map_pose_errors,
+        last_map,
         ..
     } = hooks;
     summary.odometry_error_rms_m = pose_errors.rms();
     summary.odometry_error_max_m = pose_errors.max;
+    summary.pose_error_rms_m = map_pose_errors.rms();
+    summary.pose_error_max_m = map_pose_errors.max;
+    if let Some(m) = &last_map {
+        let last = summary.footholds.last().copied().unwrap_or(start_x);
+        summary.map_rms_height_error_m =
+            map_height_error(m, hw.world().walker().terrain(), start_x, last + 0.5);
+    }
     let world = hw.world();
     let record = topics.record.clone();
     summary.step_sources = record.step_sources;

@@ -208,8 +208,9 @@ impl RobotTopics {
     /// Hand the newest map that has arrived (if any) to the controller.
     pub fn take_map(&mut self, ctl: &mut Controller) {
         if let Some(m) = self.maps.latest() {
+            // the map is in SLAM's frame, the controller's steps in its odometry frame
             ctl.set_ground(GroundMap {
-                x0: m.x0,
+                x0: m.x0 - m.odom_to_map_x(),
                 dx: m.dx,
                 heights: m.heights,
                 flags: m.flags,

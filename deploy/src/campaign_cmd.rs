@@ -26,7 +26,8 @@ use crate::output::{check_plot_path, print_json, progress_bar, wrote_plot};
                   Examples:\n  \
                   footfall campaign --model cgw --courses 30\n  \
                   footfall campaign --model five-link --courses 10 --seed 100 --jobs 1 --plot five.png\n  \
-                  footfall campaign --model cgw --courses 30 --realtime --json"
+                  footfall campaign --model cgw --courses 30 --realtime --json\n  \
+                  footfall campaign --model cgw --courses 30 --odometry-error   # and again with --no-slam"
 )]
 pub struct CampaignArgs {
     /// Walking model (cgw or five-link).
@@ -58,6 +59,12 @@ pub struct CampaignArgs {
     /// that did not cross and those whose planner missed a deadline).
     #[arg(long)]
     pub keep_all: bool,
+    /// Walk with a real robot's odometry errors (as `footfall sim --odometry-error`).
+    #[arg(long)]
+    pub odometry_error: bool,
+    /// Perception maps on the odometry alone, without EKF SLAM (as `footfall sim --no-slam`).
+    #[arg(long)]
+    pub no_slam: bool,
 }
 
 pub fn run(a: CampaignArgs) -> Result<()> {
@@ -82,6 +89,8 @@ pub fn run(a: CampaignArgs) -> Result<()> {
         jobs,
         out,
         keep_all: a.keep_all,
+        odometry_error: a.odometry_error,
+        no_slam: a.no_slam,
     };
     let pb = progress_bar(a.courses);
     let report = campaign::run(&spec, campaign::walk_in_stack, |w, t| {

@@ -76,6 +76,13 @@ pub fn print_report(r: &SimReport) {
         r.odometry_error_max_m * 1e3
     );
     println!(
+        "  map pose error   rms {:.1} mm, max {:.1} mm ({} vs truth); map height error rms {:.1} mm",
+        r.pose_error_rms_m * 1e3,
+        r.pose_error_max_m * 1e3,
+        if r.slam { "EKF SLAM's pose" } else { "odometry pose, --no-slam" },
+        r.map_rms_height_error_m * 1e3
+    );
+    println!(
         "  sim time         {:.2} s in {:.2} s wall",
         r.sim_time_s, r.wall_time_s
     );
@@ -104,7 +111,9 @@ pub fn print_report(r: &SimReport) {
                   over zenoh in peer mode on 127.0.0.1 (multicast off, no router, a free port each). \
                   Prints a line per step (step, foothold, energy, plan time) and a summary, with the \
                   odometry error: how far the camera pose the scans carry (the robot's estimate) was \
-                  from the true one.\n\n\
+                  from the true one, and the map's: how far the pose perception built its map with \
+                  (EKF SLAM's, or the odometry's with --no-slam) was from it, and how far the map's \
+                  heights are from the true terrain where the robot walked.\n\n\
                   The default course (deploy/terrains/course.toml) starts flat and has a gap and a box \
                   beyond the camera's first view. Lockstep (the default) runs as fast as possible and \
                   waits for each plan, so a seed always gives the same walk; --realtime runs on the wall \
@@ -116,7 +125,8 @@ pub fn print_report(r: &SimReport) {
                   footfall sim --realtime\n  \
                   footfall sim --kill-planner-at 6            # the robot finishes its steps and stops safely\n  \
                   footfall sim --realtime --pause-planner-at 6   # a frozen laptop: old steps only onto mapped ground\n  \
-                  footfall sim --odometry-error                  # the scans' pose drifts as a real robot's odometry does"
+                  footfall sim --odometry-error                  # the scans' pose drifts as a real robot's odometry does\n  \
+                  footfall sim --odometry-error --no-slam        # ... and perception maps on it without SLAM"
 )]
 pub struct SimArgs {
     /// Walking model (cgw or five-link).
@@ -179,6 +189,10 @@ pub struct SimArgs {
     /// truth (about 2 % of the distance walked); the summary's odometry error says how far.
     #[arg(long)]
     pub odometry_error: bool,
+    /// Perception places every scan with the odometry pose it carries instead of EKF SLAM's
+    /// (for comparison: with --odometry-error the map then drifts with the odometry).
+    #[arg(long)]
+    pub no_slam: bool,
 }
 
 /// `footfall sim`: resolve the arguments (a built-in terrain is written into the run
@@ -225,6 +239,7 @@ pub fn main(a: SimArgs) -> Result<()> {
         resume_planner_at: a.resume_planner_at,
         secure: a.secure,
         odometry_error: a.odometry_error,
+        no_slam: a.no_slam,
     };
     let report = stack::run(&req, &mut |e| {
         if !a.json {

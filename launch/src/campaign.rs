@@ -44,6 +44,11 @@ pub struct CampaignSpec {
     /// Keep every walk's run directory, the crossings too (by default a crossing is kept only
     /// when its planner missed a deadline).
     pub keep_all: bool,
+    /// The simulated robot's odometry errs as a real robot's does (`footfall sim
+    /// --odometry-error`).
+    pub odometry_error: bool,
+    /// Perception maps on the odometry alone (`footfall sim --no-slam`).
+    pub no_slam: bool,
 }
 
 /// One walk for the launcher: the course file to walk, for how many steps, where its run
@@ -55,6 +60,8 @@ pub struct WalkSpec {
     pub seed: u64,
     pub steps: u64,
     pub realtime: bool,
+    pub odometry_error: bool,
+    pub no_slam: bool,
     pub run_dir: PathBuf,
     pub record: PathBuf,
 }
@@ -83,6 +90,10 @@ pub struct WalkReport {
     pub plan_time_p99_s: f64,
     pub deadline_misses: u64,
     pub wall_time_s: f64,
+    /// The sim's map pose error (perception's pose against the truth) and map height error, m.
+    pub pose_error_max_m: f64,
+    pub map_rms_height_error_m: f64,
+    pub odometry_error_max_m: f64,
 }
 
 /// How a walk ended.
@@ -317,7 +328,8 @@ pub fn walk_in_stack(ws: &WalkSpec) -> Result<WalkReport> {
         resume_planner_at: None,
         restart_planner_at: None,
         secure: false,
-        odometry_error: false,
+        odometry_error: ws.odometry_error,
+        no_slam: ws.no_slam,
         record: Some(ws.record.clone()),
     };
     let r = stack::run(&req, &mut |_| {})?;
@@ -343,6 +355,9 @@ pub fn walk_in_stack(ws: &WalkSpec) -> Result<WalkReport> {
         plan_time_p99_s: r.plan_time_p99_s,
         deadline_misses: r.deadline_misses,
         wall_time_s: r.wall_time_s,
+        pose_error_max_m: r.pose_error_max_m,
+        map_rms_height_error_m: r.map_rms_height_error_m,
+        odometry_error_max_m: r.odometry_error_max_m,
     })
 }
 
@@ -362,6 +377,8 @@ where
         seed: course.seed,
         steps: course.steps,
         realtime: spec.realtime,
+        odometry_error: spec.odometry_error,
+        no_slam: spec.no_slam,
         record: run_dir.join("walk.mcap"),
         run_dir: run_dir.clone(),
     };
@@ -671,6 +688,8 @@ mod tests {
                 jobs: 1,
                 out: dir.join(keep_all.to_string()),
                 keep_all,
+                odometry_error: false,
+                no_slam: false,
             };
             let r = run(&spec, walk, |_, _| {}).unwrap();
             for w in &r.walks {

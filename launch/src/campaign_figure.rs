@@ -76,6 +76,8 @@ mod tests {
             jobs: 1,
             out: dir.clone(),
             keep_all: false,
+            odometry_error: false,
+            no_slam: false,
         };
         // walks that reach the end without the stack
         let walk = |_: &WalkSpec| -> anyhow::Result<WalkReport> {

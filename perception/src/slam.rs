@@ -15,9 +15,10 @@
 //! edges of the terrain).
 //!
 //! - **Prediction** from the odometry increment Δ between consecutive scans: x += (1 + β) Δx,
-//!   z += Δz, ψ += Δψ; F = I but ∂x/∂β = Δx; Q adds [`SlamConfig::odometry_std_per_m`] per
+//!   z += Δz, ψ += Δψ, β ← a β with a = exp(−|Δ| / [`SlamConfig::scale_correlation_m`]);
+//!   F = I but ∂x/∂β = Δx and ∂β/∂β = a; Q adds [`SlamConfig::odometry_std_per_m`] per
 //!   metre moved (and [`SlamConfig::odometry_min_std_m`] per scan) to x and z,
-//!   [`SlamConfig::pitch_std_rad`] to ψ and [`SlamConfig::scale_std_per_m`] to β.
+//!   [`SlamConfig::pitch_std_rad`] to ψ and (1 − a²) σ_β² to β.
 //! - **Measurement** of landmark l in the body frame: h = R(ψ) (l − s), s = (x, z),
 //!   R(ψ) = [[cos ψ, −sin ψ], [sin ψ, cos ψ]] ([`observation`], its Jacobian checked against
 //!   finite differences in the tests); R the feature's covariance from its line fits.
@@ -74,10 +75,14 @@ pub struct SlamConfig {
     pub odometry_min_std_m: f64,
     /// Pitch noise per scan, rad.
     pub pitch_std_rad: f64,
-    /// Prior standard deviation of the odometry's scale error β.
+    /// Standard deviation of the odometry's scale error β (prior and steady state).
     pub scale_prior_std: f64,
-    /// Random walk of β per metre moved.
-    pub scale_std_per_m: f64,
+    /// β is the scale error of the recent odometry: a first-order Gauss–Markov process that
+    /// forgets over this distance walked, m. As a constant, β would tie the whole distance
+    /// walked to every estimate of it: a β learnt from the first landmarks after 4 m of flat
+    /// ground, biased by a few millimetres of feature error across a few scans, moved the
+    /// estimate by centimetres, landmarks and all.
+    pub scale_correlation_m: f64,
     /// Standard deviation of the first pose along x and z, m, and in pitch, rad.
     pub start_std_m: f64,
     pub start_pitch_std_rad: f64,
@@ -100,13 +105,13 @@ impl Default for SlamConfig {
             odometry_std_per_m: 0.01,
             odometry_min_std_m: 2e-4,
             pitch_std_rad: 1e-3,
-            scale_prior_std: 0.05,
-            scale_std_per_m: 1e-3,
+            scale_prior_std: 0.02,
+            scale_correlation_m: 2.0,
             start_std_m: 1e-3,
             start_pitch_std_rad: 1e-3,
             max_odometry_jump_m: 0.5,
             reanchor_after: 3,
-            feature_cov_scale: 4.0,
+            feature_cov_scale: 6.0,
             features: FeatureConfig::default(),
         }
     }
@@ -419,27 +424,35 @@ impl Slam {
     /// The odometry increment from `from` to `to` (module docs).
     fn predict(&mut self, from: &SensorPose, to: &SensorPose) {
         let (dx, dz, dpsi) = (to.x - from.x, to.z - from.z, to.pitch_rad - from.pitch_rad);
+        let c = self.cfg;
+        let moved = dx.hypot(dz);
+        let a = if c.scale_correlation_m > 0.0 {
+            (-moved / c.scale_correlation_m).exp()
+        } else {
+            1.0
+        };
         let beta = self.mu[BETA];
         self.mu[X] += (1.0 + beta) * dx;
         self.mu[Z] += dz;
         self.mu[PSI] += dpsi;
-        // P ← F P Fᵀ with F = I + dx e_x e_βᵀ
+        self.mu[BETA] = a * beta;
+        // P ← F P Fᵀ, F = I but F[x, β] = dx, F[β, β] = a: rows, then columns
         let n = self.mu.len();
         for j in 0..n {
             let v = self.p[(BETA, j)];
             self.p[(X, j)] += dx * v;
+            self.p[(BETA, j)] = a * v;
         }
         for i in 0..n {
             let v = self.p[(i, BETA)];
             self.p[(i, X)] += dx * v;
+            self.p[(i, BETA)] = a * v;
         }
-        let c = &self.cfg;
-        let moved = dx.hypot(dz);
         let var_xz = (c.odometry_std_per_m * moved).powi(2) + c.odometry_min_std_m.powi(2);
         self.p[(X, X)] += var_xz;
         self.p[(Z, Z)] += var_xz;
         self.p[(PSI, PSI)] += c.pitch_std_rad.powi(2);
-        self.p[(BETA, BETA)] += (c.scale_std_per_m * moved).powi(2);
+        self.p[(BETA, BETA)] += (1.0 - a * a) * c.scale_prior_std.powi(2);
     }
 
     fn state_h(&self, j: usize) -> ([f64; 2], DMatrix<f64>) {

@@ -424,14 +424,13 @@ fn chi2_quantile(k: f64, z: f64) -> f64 {
 #[test]
 fn the_pose_error_is_consistent_with_its_covariance_nees_within_95_percent_bounds() {
     // odometry as the filter models it: white noise on each increment, a pitch random walk,
-    // a scale error drawn from the filter's prior; 30 runs
+    // no scale error (the filter's β off: its Gauss–Markov model is not a constant); 30 runs
     let terrain = Terrain::from_toml_str(COURSE).unwrap();
     let cfg = SlamConfig {
         odometry_std_per_m: 0.01,
         odometry_min_std_m: 0.0,
         pitch_std_rad: 1e-3,
-        scale_prior_std: 0.02,
-        scale_std_per_m: 0.0,
+        scale_prior_std: 0.0,
         start_std_m: 1e-3,
         start_pitch_std_rad: 1e-3,
         ..SlamConfig::default()
@@ -439,10 +438,9 @@ fn the_pose_error_is_consistent_with_its_covariance_nees_within_95_percent_bound
     let runs = 30;
     let checkpoints = [60usize, 150, 240, 330, 420, 510];
     let mut nees = vec![0.0; checkpoints.len()];
-    let mut draw = ChaCha8Rng::seed_from_u64(99);
     for seed in 0..runs {
         let odo = Odometry {
-            scale: cfg.scale_prior_std * draw.sample::<f64, _>(StandardNormal),
+            scale: 0.0,
             white_per_m: cfg.odometry_std_per_m,
             pitch_std: cfg.pitch_std_rad,
         };

@@ -148,8 +148,56 @@ impl Perception {
                         }
                     }
                 }
+                let feature_world: Vec<(char, [f64; 2])> =
+                    if tracing::enabled!(tracing::Level::DEBUG) {
+                        let t = odom;
+                        let (sn, c) = t.pitch_rad.sin_cos();
+                        footfall_perception::slam::extract(
+                            &s.angles,
+                            &s.ranges,
+                            cam.pitch_rad,
+                            cam.range_max_m,
+                            &slam.config().features,
+                        )
+                        .iter()
+                        .map(|f| {
+                            (
+                                if f.kind == footfall_perception::slam::FeatureKind::Corner {
+                                    'C'
+                                } else {
+                                    'E'
+                                },
+                                [
+                                    ((t.x + c * f.m[0] + sn * f.m[1]) * 1000.0).round() / 1000.0,
+                                    ((t.z - sn * f.m[0] + c * f.m[1]) * 1000.0).round() / 1000.0,
+                                ],
+                            )
+                        })
+                        .collect()
+                    } else {
+                        Vec::new()
+                    };
+                tracing::debug!(
+                    seq = scan.header.seq,
+                    features_at_odom = ?feature_world,
+                    odom_x = odom.x,
+                    odom_z = odom.z,
+                    odom_pitch = odom.pitch_rad,
+                    x = slam.pose().x,
+                    z = slam.pose().z,
+                    pitch = slam.pose().pitch_rad,
+                    features = out.features,
+                    matched = ?out.matched,
+                    started = out.started.len(),
+                    ambiguous = out.ambiguous,
+                    landmarks = slam.landmarks().len(),
+                    "slam"
+                );
                 if out.reanchored {
-                    tracing::warn!(seq = scan.header.seq, "the odometry jumped and stayed: SLAM goes on from it");
+                    tracing::warn!(
+                        seq = scan.header.seq,
+                        "the odometry jumped and stayed: SLAM goes on from it"
+                    );
                 }
                 if slam.started() {
                     pose_cov = slam.pose_covariance().to_vec();

@@ -60,7 +60,7 @@ impl Default for FeatureConfig {
             max_range_m: 2.6,
             max_std_m: 0.01,
             split_m: 0.012,
-            min_points: 4,
+            min_points: 5,
             min_length_m: 0.03,
             corner_min_rad: 0.5,
             corner_sigmas: 5.0,

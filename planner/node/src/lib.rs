@@ -241,7 +241,15 @@ impl PlannerNode {
         let (terrain, cloud) = perceived(map, cost, self.cfg.slope, &mut warnings);
         let deadline = self.deadline(impact.step, started);
         let on_terrain = self.mpc.walker().on(terrain.clone());
-        if let Some(e) = self.mpc.touchdown_error(impact.step, &impact.x) {
+        // the robot's touchdown is in its odometry frame, the map in SLAM's: plan in the map's
+        // (so a correction of the pose moves the plan, not the robot) and send the plan back
+        // in the robot's frame
+        let shift = map.map_or(0.0, TerrainMap::odom_to_map_x);
+        let mut x = impact.x.clone();
+        if let Some(x0) = x.first_mut() {
+            *x0 += shift;
+        }
+        if let Some(e) = self.mpc.touchdown_error(impact.step, &x) {
             tracing::info!(
                 step = impact.step,
                 touchdown_error = e,
@@ -250,7 +258,7 @@ impl PlannerNode {
         }
         let result = self
             .mpc
-            .replan(impact.step, &impact.x, &impact.u, terrain, &cloud, deadline);
+            .replan(impact.step, &x, &impact.u, terrain, &cloud, deadline);
         let solve = started.elapsed().as_secs_f64();
         let deadline_s = result
             .as_ref()
@@ -270,7 +278,8 @@ impl PlannerNode {
         let plan = match result {
             Ok(r) => {
                 warnings.extend(r.warnings.iter().cloned());
-                let msg = plan_msg(&r, &on_terrain, impact.step, &self.bounds, solve);
+                let mut msg = plan_msg(&r, &on_terrain, impact.step, &self.bounds, solve);
+                to_robot_frame(&mut msg, shift);
                 status.iterations = msg.iterations;
                 status.cost = msg.cost;
                 status.status = msg.status.clone();
@@ -302,6 +311,23 @@ impl PlannerNode {
             status,
             timing,
         }
+    }
+}
+
+/// Move a plan made in the map's frame into the robot's odometry frame: `shift` (the map's
+/// [`TerrainMap::odom_to_map_x`]) off every step's stance-foot position x*_n[0] and foothold.
+pub fn to_robot_frame(msg: &mut PlanMsg, shift: f64) {
+    if shift == 0.0 {
+        return;
+    }
+    let nx = msg.nx as usize;
+    if nx > 0 {
+        for x in msg.x.chunks_mut(nx) {
+            x[0] -= shift;
+        }
+    }
+    for f in &mut msg.footholds {
+        *f -= shift;
     }
 }
 
