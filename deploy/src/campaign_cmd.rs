@@ -27,7 +27,7 @@ use crate::output::{check_plot_path, print_json, progress_bar, wrote_plot};
                   footfall campaign --model cgw --courses 30\n  \
                   footfall campaign --model five-link --courses 10 --seed 100 --jobs 1 --plot five.png\n  \
                   footfall campaign --model cgw --courses 30 --realtime --json\n  \
-                  footfall campaign --model cgw --courses 30 --odometry-error   # and again with --no-slam"
+                  footfall campaign --model cgw --courses 30 --odometry-error   # and again with --slam"
 )]
 pub struct CampaignArgs {
     /// Walking model (cgw or five-link).
@@ -62,9 +62,9 @@ pub struct CampaignArgs {
     /// Walk with a real robot's odometry errors (as `footfall sim --odometry-error`).
     #[arg(long)]
     pub odometry_error: bool,
-    /// Perception maps on the odometry alone, without EKF SLAM (as `footfall sim --no-slam`).
+    /// Perception places the scans with EKF SLAM's pose (as `footfall sim --slam`).
     #[arg(long)]
-    pub no_slam: bool,
+    pub slam: bool,
 }
 
 pub fn run(a: CampaignArgs) -> Result<()> {
@@ -90,7 +90,7 @@ pub fn run(a: CampaignArgs) -> Result<()> {
         out,
         keep_all: a.keep_all,
         odometry_error: a.odometry_error,
-        no_slam: a.no_slam,
+        slam: a.slam,
     };
     let pb = progress_bar(a.courses);
     let report = campaign::run(&spec, campaign::walk_in_stack, |w, t| {

@@ -79,7 +79,7 @@ pub fn print_report(r: &SimReport) {
         "  map pose error   rms {:.1} mm, max {:.1} mm ({} vs truth); map height error rms {:.1} mm",
         r.pose_error_rms_m * 1e3,
         r.pose_error_max_m * 1e3,
-        if r.slam { "EKF SLAM's pose" } else { "odometry pose, --no-slam" },
+        if r.slam { "EKF SLAM's pose, --slam" } else { "the odometry pose" },
         r.map_rms_height_error_m * 1e3
     );
     println!(
@@ -112,7 +112,7 @@ pub fn print_report(r: &SimReport) {
                   Prints a line per step (step, foothold, energy, plan time) and a summary, with the \
                   odometry error: how far the camera pose the scans carry (the robot's estimate) was \
                   from the true one, and the map's: how far the pose perception built its map with \
-                  (EKF SLAM's, or the odometry's with --no-slam) was from it, and how far the map's \
+                  (the odometry's, or EKF SLAM's with --slam) was from it, and how far the map's \
                   heights are from the true terrain where the robot walked.\n\n\
                   The default course (deploy/terrains/course.toml) starts flat and has a gap and a box \
                   beyond the camera's first view. Lockstep (the default) runs as fast as possible and \
@@ -126,7 +126,7 @@ pub fn print_report(r: &SimReport) {
                   footfall sim --kill-planner-at 6            # the robot finishes its steps and stops safely\n  \
                   footfall sim --realtime --pause-planner-at 6   # a frozen laptop: old steps only onto mapped ground\n  \
                   footfall sim --odometry-error                  # the scans' pose drifts as a real robot's odometry does\n  \
-                  footfall sim --odometry-error --no-slam        # ... and perception maps on it without SLAM"
+                  footfall sim --odometry-error --slam           # ... and perception places the scans with EKF SLAM"
 )]
 pub struct SimArgs {
     /// Walking model (cgw or five-link).
@@ -189,10 +189,11 @@ pub struct SimArgs {
     /// truth (about 2 % of the distance walked); the summary's odometry error says how far.
     #[arg(long)]
     pub odometry_error: bool,
-    /// Perception places every scan with the odometry pose it carries instead of EKF SLAM's
-    /// (for comparison: with --odometry-error the map then drifts with the odometry).
+    /// Perception places every scan with EKF SLAM's pose instead of the odometry pose it
+    /// carries (experimental: its corrections of a centimetre or two between the scans that see
+    /// the same ground make the map carve false gaps; off by default, see BENCHMARKS.md).
     #[arg(long)]
-    pub no_slam: bool,
+    pub slam: bool,
 }
 
 /// `footfall sim`: resolve the arguments (a built-in terrain is written into the run
@@ -239,7 +240,7 @@ pub fn main(a: SimArgs) -> Result<()> {
         resume_planner_at: a.resume_planner_at,
         secure: a.secure,
         odometry_error: a.odometry_error,
-        no_slam: a.no_slam,
+        slam: a.slam,
     };
     let report = stack::run(&req, &mut |e| {
         if !a.json {

@@ -34,7 +34,7 @@ fn request(name: &str) -> SimRequest {
         resume_planner_at: None,
         secure: false,
         odometry_error: false,
-        no_slam: false,
+        slam: false,
         record: None,
     }
 }

@@ -186,7 +186,7 @@ pub fn run(messages: usize, sim_seconds: f64, walk: Option<&Path>) -> Result<Sta
             resume_planner_at: None,
             secure: false,
             odometry_error: false,
-            no_slam: false,
+            slam: false,
             record: None,
         };
         let r = crate::stack::run(&req, &mut |_| {})?;

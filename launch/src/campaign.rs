@@ -47,8 +47,8 @@ pub struct CampaignSpec {
     /// The simulated robot's odometry errs as a real robot's does (`footfall sim
     /// --odometry-error`).
     pub odometry_error: bool,
-    /// Perception maps on the odometry alone (`footfall sim --no-slam`).
-    pub no_slam: bool,
+    /// Perception places the scans with EKF SLAM's pose (`footfall sim --slam`).
+    pub slam: bool,
 }
 
 /// One walk for the launcher: the course file to walk, for how many steps, where its run
@@ -61,7 +61,7 @@ pub struct WalkSpec {
     pub steps: u64,
     pub realtime: bool,
     pub odometry_error: bool,
-    pub no_slam: bool,
+    pub slam: bool,
     pub run_dir: PathBuf,
     pub record: PathBuf,
 }
@@ -329,7 +329,7 @@ pub fn walk_in_stack(ws: &WalkSpec) -> Result<WalkReport> {
         restart_planner_at: None,
         secure: false,
         odometry_error: ws.odometry_error,
-        no_slam: ws.no_slam,
+        slam: ws.slam,
         record: Some(ws.record.clone()),
     };
     let r = stack::run(&req, &mut |_| {})?;
@@ -378,7 +378,7 @@ where
         steps: course.steps,
         realtime: spec.realtime,
         odometry_error: spec.odometry_error,
-        no_slam: spec.no_slam,
+        slam: spec.slam,
         record: run_dir.join("walk.mcap"),
         run_dir: run_dir.clone(),
     };
@@ -689,7 +689,7 @@ mod tests {
                 out: dir.join(keep_all.to_string()),
                 keep_all,
                 odometry_error: false,
-                no_slam: false,
+                slam: false,
             };
             let r = run(&spec, walk, |_, _| {}).unwrap();
             for w in &r.walks {

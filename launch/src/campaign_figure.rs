@@ -77,7 +77,7 @@ mod tests {
             out: dir.clone(),
             keep_all: false,
             odometry_error: false,
-            no_slam: false,
+            slam: false,
         };
         // walks that reach the end without the stack
         let walk = |_: &WalkSpec| -> anyhow::Result<WalkReport> {

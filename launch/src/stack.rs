@@ -53,8 +53,8 @@ pub struct SimRequest {
     /// ([`OdometryErrorConfig::realistic`]: feet slipping back 2 % of each step, encoder and
     /// gyro biases); otherwise its odometry is only as wrong as its encoders' noise.
     pub odometry_error: bool,
-    /// Perception maps with the scans' odometry poses, without EKF SLAM.
-    pub no_slam: bool,
+    /// Perception places the scans with EKF SLAM's pose (otherwise with their odometry pose).
+    pub slam: bool,
 }
 
 /// Seconds since the Unix epoch (0 if the clock is before it), to name runs by.
@@ -104,7 +104,7 @@ pub struct SimReport {
     pub odometry_error_rms_m: f64,
     /// The largest such error, m.
     pub odometry_error_max_m: f64,
-    /// Whether perception ran EKF SLAM (`--no-slam`: not).
+    /// Whether perception ran EKF SLAM (`--slam`).
     pub slam: bool,
     /// RMS over the maps of |map pose − true| camera position: the pose perception built its
     /// map with (SLAM's, or the odometry's without it), m.
@@ -363,7 +363,7 @@ pub fn node_configs(
     };
     let perception = PerceptionConfig {
         clock,
-        use_slam: !req.no_slam,
+        use_slam: req.slam,
         net: net(ports.perception),
         ..PerceptionConfig::default()
     };
@@ -717,7 +717,7 @@ pub fn run_with(
             .unwrap_or_default(),
         odometry_error_rms_m: f("odometry_error_rms_m"),
         odometry_error_max_m: f("odometry_error_max_m"),
-        slam: !req.no_slam,
+        slam: req.slam,
         pose_error_rms_m: f("pose_error_rms_m"),
         pose_error_max_m: f("pose_error_max_m"),
         map_rms_height_error_m: f("map_rms_height_error_m"),

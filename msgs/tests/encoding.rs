@@ -104,6 +104,12 @@ fn cases() -> Vec<serde_json::Value> {
             profile_x: vec![-1.0, 0.0, 0.0, 1.0],
             profile_z: vec![0.0, 0.0, 0.06, 0.06],
             gaps: vec![0.4, 0.5],
+            pose_x: 0.31,
+            pose_z: 0.97,
+            pose_pitch: -0.02,
+            pose_cov: vec![1e-6, 0.0, 0.0, 0.0, 2e-6, 0.0, 0.0, 0.0, 3e-7],
+            odom_x: 0.3,
+            odom_z: 0.98,
         }),
         case(TerrainCost {
             header: h(5),
@@ -248,6 +254,31 @@ fn bad_bytes_are_rejected_with_a_reason() {
     short.u.pop();
     let e = decode::<PlanMsg>(&encode(&short)).unwrap_err();
     assert!(e.to_string().contains("`u`"), "{e}");
+
+    // a map's pose: finite, and a covariance of 9 entries or none
+    let map = TerrainMap {
+        dx: 0.02,
+        pose_cov: vec![0.0; 4],
+        ..Default::default()
+    };
+    let e = decode::<TerrainMap>(&encode(&map)).unwrap_err();
+    assert!(e.to_string().contains("`pose_cov`"), "{e}");
+    let map = TerrainMap {
+        dx: 0.02,
+        pose_x: f64::NAN,
+        ..Default::default()
+    };
+    let e = decode::<TerrainMap>(&encode(&map)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Invalid::NotFinite {
+                field: "pose_x",
+                ..
+            }
+        ),
+        "{e}"
+    );
 
     let mut huge = TerrainCost::default();
     huge.x = vec![0.0; MAX_ARRAY + 1];

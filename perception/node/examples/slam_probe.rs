@@ -1,24 +1,46 @@
-// throwaway probe: replay a recording's scans through Slam
+//! Replay a recorded session's `sensor/scan` messages through EKF SLAM and say how far its
+//! pose wandered from the scans' own (odometry) pose: with the sim's default odometry (right to
+//! about a millimetre) that is SLAM's own error.
+//!
+//! ```sh
+//! footfall sim --terrain deploy/terrains/course.toml --record /tmp/walk.mcap
+//! cargo run --release -p footfall-perception-node --example slam_probe -- /tmp/walk.mcap
+//! COV=9 BETA=0.01 VERBOSE=1 cargo run ...   # feature_cov_scale, scale_prior_std; scans 150-160
+//! ```
 use footfall_msgs::{decode, Scan};
 use footfall_perception::slam::{Slam, SlamConfig};
 use footfall_perception::{Camera, SensorPose};
 fn main() {
-    let path = std::env::args().nth(1).unwrap();
-    let rec = footfall_recorder::read_recording(std::path::Path::new(&path)).unwrap();
+    let Some(path) = std::env::args().nth(1) else {
+        eprintln!("usage: slam_probe RECORDING.mcap");
+        std::process::exit(2);
+    };
+    let rec = match footfall_recorder::read_recording(std::path::Path::new(&path)) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("{path}: {e}");
+            std::process::exit(1);
+        }
+    };
     let mut cfg = SlamConfig::default();
     if let Ok(v) = std::env::var("COV") {
-        cfg.feature_cov_scale = v.parse().unwrap();
+        cfg.feature_cov_scale = v.parse().expect("COV: a number");
     }
     if let Ok(v) = std::env::var("BETA") {
-        cfg.scale_prior_std = v.parse().unwrap();
+        cfg.scale_prior_std = v.parse().expect("BETA: a number");
     }
     let mut slam = Slam::new(cfg);
     let mut worst: f64 = 0.0;
+    let mut worst_z: f64 = 0.0;
+    let mut worst_dz: f64 = 0.0;
+    let mut prev_dz = 0.0;
     for m in &rec.messages {
         if !m.topic.ends_with("sensor/scan") {
             continue;
         }
-        let scan: Scan = decode(&m.data).unwrap();
+        let Ok(scan) = decode::<Scan>(&m.data) else {
+            continue;
+        };
         let cam = Camera {
             range_max_m: scan.range_max,
             fov_rad: scan.fov,
@@ -41,6 +63,10 @@ fn main() {
         let out = slam.update(&s, &odom, &cam);
         let p = slam.pose();
         worst = worst.max((p.x - odom.x).abs());
+        worst_z = worst_z.max((p.z - odom.z).abs());
+        let dz = p.z - odom.z;
+        worst_dz = worst_dz.max((dz - prev_dz).abs());
+        prev_dz = dz;
         if std::env::var("VERBOSE").is_ok() && scan.header.seq >= 150 && scan.header.seq <= 160 {
             println!("seq {} odom {:.4} slam {:.4} (before {:.4}, σx {:.4} → {:.4}) β {:?} matched {:?} started {:?} lm {:?}",
                 scan.header.seq, odom.x, p.x, before.x, pb[0].sqrt(), slam.pose_covariance()[0].sqrt(), slam.scale_error(), out.matched, out.started,
@@ -48,7 +74,7 @@ fn main() {
         }
     }
     println!(
-        "max |slam - odom| x {worst:.4} m, landmarks {}",
+        "max |slam - odom| x {worst:.4} m, z {worst_z:.4} m, largest z correction in a scan {worst_dz:.4} m, landmarks {}",
         slam.landmarks().len()
     );
 }

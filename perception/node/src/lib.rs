@@ -2,12 +2,13 @@
 //! library and publishes the map (with the walkable profile made from it) and the terrain-cost
 //! point cloud.
 //!
-//! Scans arrive with the robot's *odometry* pose. With SLAM on (the default) each scan first
+//! Scans arrive with the robot's *odometry* pose. With SLAM on (`use_slam`, off by default) each scan first
 //! goes through [`footfall_perception::slam::Slam`], and the map is built from the corrected
 //! pose, in the SLAM frame (the odometry's at the first scan); the map message carries that pose,
 //! its covariance and the scan's odometry pose, so that the planner and the robot can move
 //! their odometry positions into the map's frame. Cells already fused are not moved when a
-//! later correction moves the pose. Without SLAM the map is built on the odometry alone.
+//! later correction moves the pose. Without SLAM (the default) the map is built on the odometry
+//! alone, in its frame, and the map's pose is the scan's.
 //!
 //! The node has the shape every footfall node has:
 //! - [`PerceptionConfig`]: its public serde configuration, `Default` the one source of defaults;
@@ -37,7 +38,11 @@ pub struct PerceptionConfig {
     /// it; real time waits a bounded moment), so that the same walk gets the same map either way.
     pub clock: Clock,
     pub map: MapConfig,
-    /// Place scans with EKF SLAM's pose (`false`: with the odometry pose they carry).
+    /// Place scans with EKF SLAM's pose (`false`, the default: with the odometry pose they
+    /// carry). Experimental: SLAM's pose wanders by a centimetre or two where the odometry is
+    /// right to a millimetre, and scans placed a centimetre apart carve false gaps into the map
+    /// (free space below ground seen from another pose); in generated-course campaigns SLAM on
+    /// crossed far fewer courses (BENCHMARKS.md, stop 33).
     pub use_slam: bool,
     pub slam: SlamConfig,
     /// The ground assumed where nothing has been seen: flat at 0, or this slope (rad).
@@ -50,7 +55,7 @@ impl Default for PerceptionConfig {
         PerceptionConfig {
             clock: Clock::Lockstep,
             map: MapConfig::default(),
-            use_slam: true,
+            use_slam: false,
             slam: SlamConfig::default(),
             prior_slope: 0.0,
             net: NetConfig::default(),
