@@ -100,3 +100,39 @@ fn the_example_config_holds_the_defaults() {
     example.net = Default::default();
     assert_eq!(example, PerceptionConfig::default());
 }
+
+/// The map says which pose its last scan was placed with: the scan's own without SLAM; with
+/// SLAM the filter's (with its covariance) and the odometry pose it corrected, so that pose −
+/// odom moves an odometry position into the map's frame. A scan from an odometry pose 10 m
+/// from the last is not mapped, and the map keeps the pose it had.
+#[test]
+fn the_map_carries_the_pose_its_last_scan_was_placed_with() {
+    let mut plain = Perception::new(&PerceptionConfig::default());
+    let m = plain.on_scan(&scan_of_a_box(0)).map;
+    assert_eq!((m.pose_x, m.pose_z, m.odom_x), (0.5, 1.0, 0.5));
+    assert!(m.pose_cov.is_empty());
+    assert_eq!(m.odom_to_map_x(), 0.0);
+
+    let cfg = PerceptionConfig {
+        use_slam: true,
+        ..PerceptionConfig::default()
+    };
+    let mut p = Perception::new(&cfg);
+    let first = p.on_scan(&scan_of_a_box(0)).map;
+    assert_eq!(first.pose_cov.len(), 9);
+    assert!((first.pose_x - 0.5).abs() < 1e-9 && first.odom_to_map_x().abs() < 1e-9);
+    assert!(
+        p.slam().is_some_and(|s| !s.landmarks().is_empty()),
+        "the box's corners"
+    );
+    let mut jump = scan_of_a_box(1);
+    jump.sensor_x += 10.0;
+    let after = p.on_scan(&jump).map;
+    assert_eq!(p.slam_rejected, 1);
+    assert_eq!(after.pose_x, first.pose_x);
+    assert_eq!(after.odom_x, first.odom_x);
+    assert_eq!(
+        after.heights, first.heights,
+        "the jumped scan is not mapped"
+    );
+}

@@ -183,3 +183,66 @@ fn when_nothing_walks_the_planner_sends_a_stop_with_its_reason_not_a_falling_see
     // the message is valid on the wire
     footfall_msgs::decode::<footfall_msgs::PlanMsg>(&footfall_msgs::encode(&plan)).unwrap();
 }
+
+/// Issue 14: the robot's touchdown is in its odometry frame, the map in SLAM's. A robot whose
+/// odometry is 7 cm behind the map's frame (the map says so: pose − odom) gets the plan it
+/// would get in the map's frame, moved back by 7 cm: the plan avoids the gap where the map has
+/// it, not where the odometry would put it.
+#[test]
+fn a_plan_is_made_in_the_maps_frame_and_sent_in_the_robots() {
+    let cfg = PlannerConfig::default();
+    let (impact, _) = touchdown_at_nominal();
+    let flat = PlannerNode::new(cfg.clone())
+        .unwrap()
+        .on_impact(&impact, None, None, Vec::new())
+        .plan
+        .unwrap();
+    let c = flat.footholds[1];
+    let map = TerrainMap {
+        profile_x: vec![-2.0, 12.0],
+        profile_z: vec![0.0, 0.0],
+        gaps: vec![c - 0.05, c + 0.05],
+        ..Default::default()
+    };
+    let in_map = PlannerNode::new(cfg.clone())
+        .unwrap()
+        .on_impact(&impact, Some(&map), None, Vec::new())
+        .plan
+        .unwrap();
+    let shift = 0.07;
+    let shifted_map = TerrainMap {
+        pose_x: 1.0 + shift,
+        odom_x: 1.0,
+        ..map.clone()
+    };
+    let mut behind = impact.clone();
+    behind.x[0] -= shift;
+    let plan = PlannerNode::new(cfg)
+        .unwrap()
+        .on_impact(&behind, Some(&shifted_map), None, Vec::new())
+        .plan
+        .unwrap();
+    assert_eq!(plan.footholds.len(), in_map.footholds.len());
+    let nx = plan.nx as usize;
+    for (i, (f, g)) in plan.footholds.iter().zip(&in_map.footholds).enumerate() {
+        assert!(
+            (f + shift - g).abs() < 1e-9,
+            "foothold {i}: {f} + {shift} vs {g}"
+        );
+        let (x, y) = (plan.x[i * nx], in_map.x[i * nx]);
+        assert!(
+            (x + shift - y).abs() < 1e-9,
+            "x*_{i}[0]: {x} + {shift} vs {y}"
+        );
+        // the rest of the state is relative: the same
+        assert!((plan.x[i * nx + 1] - in_map.x[i * nx + 1]).abs() < 1e-9);
+    }
+    // in the map's frame its footholds keep clear of the gap
+    for f in &plan.footholds {
+        let m = f + shift;
+        assert!(
+            m < c - 0.07 || m > c + 0.07,
+            "foothold {m} (map frame) at the gap around {c}"
+        );
+    }
+}
