@@ -190,8 +190,8 @@ pub struct SimArgs {
     #[arg(long)]
     pub odometry_error: bool,
     /// Perception places every scan with EKF SLAM's pose instead of the odometry pose it
-    /// carries (experimental: its corrections of a centimetre or two between the scans that see
-    /// the same ground make the map carve false gaps; off by default, see BENCHMARKS.md).
+    /// carries (off by default: in campaigns it has crossed no more courses than the odometry
+    /// pose, with or without --odometry-error; see BENCHMARKS.md).
     #[arg(long)]
     pub slam: bool,
 }

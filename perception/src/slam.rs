@@ -104,7 +104,7 @@ impl Default for SlamConfig {
             new_landmark_chi2: 60.0,
             odometry_std_per_m: 0.01,
             odometry_min_std_m: 2e-4,
-            pitch_std_rad: 1e-3,
+            pitch_std_rad: 1e-4,
             scale_prior_std: 0.02,
             scale_correlation_m: 2.0,
             start_std_m: 1e-3,

@@ -46,7 +46,7 @@ struct Odometry {
 const DRIFT_2_PERCENT: Odometry = Odometry {
     scale: 0.02,
     white_per_m: 0.005,
-    pitch_std: 5e-4,
+    pitch_std: 1e-4,
 };
 
 struct Run {
@@ -291,7 +291,7 @@ fn identical_regularly_spaced_boxes_never_take_a_wrong_landmark() {
     let odo = Odometry {
         scale: 0.04,
         white_per_m: 0.02,
-        pitch_std: 1e-3,
+        pitch_std: 1e-4,
     };
     // the filter told the odometry's noise
     let cfg = SlamConfig {

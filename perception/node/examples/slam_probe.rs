@@ -32,6 +32,7 @@ fn main() {
     let mut slam = Slam::new(cfg);
     let mut worst: f64 = 0.0;
     let mut worst_z: f64 = 0.0;
+    let mut worst_pitch: f64 = 0.0;
     let mut worst_dz: f64 = 0.0;
     let mut prev_dz = 0.0;
     for m in &rec.messages {
@@ -64,6 +65,7 @@ fn main() {
         let p = slam.pose();
         worst = worst.max((p.x - odom.x).abs());
         worst_z = worst_z.max((p.z - odom.z).abs());
+        worst_pitch = worst_pitch.max((p.pitch_rad - odom.pitch_rad).abs());
         let dz = p.z - odom.z;
         worst_dz = worst_dz.max((dz - prev_dz).abs());
         prev_dz = dz;
@@ -74,7 +76,7 @@ fn main() {
         }
     }
     println!(
-        "max |slam - odom| x {worst:.4} m, z {worst_z:.4} m, largest z correction in a scan {worst_dz:.4} m, landmarks {}",
+        "max |slam - odom| x {worst:.4} m, z {worst_z:.4} m, pitch {worst_pitch:.4} rad, largest z correction in a scan {worst_dz:.4} m, landmarks {}",
         slam.landmarks().len()
     );
 }

@@ -39,10 +39,10 @@ pub struct PerceptionConfig {
     pub clock: Clock,
     pub map: MapConfig,
     /// Place scans with EKF SLAM's pose (`false`, the default: with the odometry pose they
-    /// carry). Experimental: SLAM's pose wanders by a centimetre or two where the odometry is
-    /// right to a millimetre, and scans placed a centimetre apart carve false gaps into the map
-    /// (free space below ground seen from another pose); in generated-course campaigns SLAM on
-    /// crossed far fewer courses (BENCHMARKS.md, stop 33).
+    /// carry). Off because in generated-course campaigns it has crossed no more courses than the
+    /// odometry pose, with or without the simulated odometry error (BENCHMARKS.md, stop 33);
+    /// its pitch must stay within a few tenths of a milliradian of the IMU's, or scans placed
+    /// a centimetre apart at 2.5 m carve false gaps into the map.
     pub use_slam: bool,
     pub slam: SlamConfig,
     /// The ground assumed where nothing has been seen: flat at 0, or this slope (rad).
@@ -153,38 +153,8 @@ impl Perception {
                         }
                     }
                 }
-                let feature_world: Vec<(char, [f64; 2])> =
-                    if tracing::enabled!(tracing::Level::DEBUG) {
-                        let t = odom;
-                        let (sn, c) = t.pitch_rad.sin_cos();
-                        footfall_perception::slam::extract(
-                            &s.angles,
-                            &s.ranges,
-                            cam.pitch_rad,
-                            cam.range_max_m,
-                            &slam.config().features,
-                        )
-                        .iter()
-                        .map(|f| {
-                            (
-                                if f.kind == footfall_perception::slam::FeatureKind::Corner {
-                                    'C'
-                                } else {
-                                    'E'
-                                },
-                                [
-                                    ((t.x + c * f.m[0] + sn * f.m[1]) * 1000.0).round() / 1000.0,
-                                    ((t.z - sn * f.m[0] + c * f.m[1]) * 1000.0).round() / 1000.0,
-                                ],
-                            )
-                        })
-                        .collect()
-                    } else {
-                        Vec::new()
-                    };
                 tracing::debug!(
                     seq = scan.header.seq,
-                    features_at_odom = ?feature_world,
                     odom_x = odom.x,
                     odom_z = odom.z,
                     odom_pitch = odom.pitch_rad,
