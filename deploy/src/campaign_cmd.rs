@@ -170,6 +170,13 @@ fn print_table(r: &CampaignReport) {
     );
     println!("  deadline misses  {}", r.deadline_misses);
     println!("  continued_plan   {} steps", r.continued_plan_steps);
+    println!(
+        "  pose             map pose error {:.1} mm, odometry error {:.1} mm (median of the walks' worst{}); map height error {:.2} mm rms (median)",
+        r.pose_error_max_median_m * 1e3,
+        r.odometry_error_max_median_m * 1e3,
+        if s.slam { ", EKF SLAM" } else { "" },
+        r.map_rms_height_error_median_m * 1e3
+    );
     println!("  obstacles passed of those attempted, by kind and size:");
     for k in &r.by_kind {
         let (what, unit, f) = k.kind.size_display();

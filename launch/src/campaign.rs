@@ -249,6 +249,11 @@ pub struct CampaignReport {
     pub deadline_misses: u64,
     /// Steps run on a previous plan (`continued_plan`), over all walks.
     pub continued_plan_steps: u64,
+    /// Medians over the walks of each walk's worst map pose error and odometry error and of
+    /// its map height error (the sim's summary), m.
+    pub pose_error_max_median_m: f64,
+    pub odometry_error_max_median_m: f64,
+    pub map_rms_height_error_median_m: f64,
     pub wall_time_s: f64,
     pub walks: Vec<Walk>,
 }
@@ -640,6 +645,24 @@ pub fn summarize(
                     .count() as u64
             })
             .sum(),
+        pose_error_max_median_m: median(
+            &mut reports
+                .iter()
+                .map(|r| r.pose_error_max_m)
+                .collect::<Vec<_>>(),
+        ),
+        odometry_error_max_median_m: median(
+            &mut reports
+                .iter()
+                .map(|r| r.odometry_error_max_m)
+                .collect::<Vec<_>>(),
+        ),
+        map_rms_height_error_median_m: median(
+            &mut reports
+                .iter()
+                .map(|r| r.map_rms_height_error_m)
+                .collect::<Vec<_>>(),
+        ),
         wall_time_s,
         walks,
     }
