@@ -297,6 +297,11 @@ impl Slam {
         (self.mu[BETA], self.p[(BETA, BETA)])
     }
 
+    /// The odometry pose of the last scan the filter took: the one [`Slam::pose`] corrects.
+    pub fn odometry(&self) -> Option<SensorPose> {
+        self.odom_ref
+    }
+
     /// SLAM minus odometry at the last scan taken: what to add to an odometry position to have
     /// it in the SLAM frame (x, z), m.
     pub fn correction(&self) -> Option<[f64; 2]> {
@@ -511,35 +516,33 @@ impl Slam {
         let mut used = vec![false; self.slots.len()];
         let mut unmatched = Vec::new();
         for (fi, f) in feats.iter().enumerate() {
-            let mut best: Option<(f64, usize)> = None;
+            let mut best: Option<(usize, Innovation)> = None;
             let mut second = f64::INFINITY;
             for (j, _) in used.iter().enumerate().filter(|(_, u)| !**u) {
-                let Some(Innovation { d2, .. }) = self.distance(j, f) else {
+                let Some(inn) = self.distance(j, f) else {
                     continue;
                 };
-                match best {
-                    Some((b, _)) if d2 >= b => second = second.min(d2),
+                match &best {
+                    Some((_, b)) if inn.d2 >= b.d2 => second = second.min(inn.d2),
                     _ => {
-                        if let Some((b, _)) = best {
-                            second = second.min(b);
+                        if let Some((_, b)) = &best {
+                            second = second.min(b.d2);
                         }
-                        best = Some((d2, j));
+                        best = Some((j, inn));
                     }
                 }
             }
             match best {
-                Some((b, _)) if b < self.cfg.gate_chi2 && second < self.cfg.gate_chi2 => {
+                Some((_, b)) if b.d2 < self.cfg.gate_chi2 && second < self.cfg.gate_chi2 => {
                     out.ambiguous += 1
                 }
-                Some((b, j)) if b < self.cfg.gate_chi2 => {
-                    if let Some(Innovation { nu, s, hm, .. }) = self.distance(j, f) {
-                        self.correct(nu, s, &hm);
-                        used[j] = true;
-                        let slot = &mut self.slots[j];
-                        slot.last_seen = self.scans;
-                        slot.seen += 1;
-                        out.matched.push((slot.id, fi));
-                    }
+                Some((j, b)) if b.d2 < self.cfg.gate_chi2 => {
+                    self.correct(b.nu, b.s, &b.hm);
+                    used[j] = true;
+                    let slot = &mut self.slots[j];
+                    slot.last_seen = self.scans;
+                    slot.seen += 1;
+                    out.matched.push((slot.id, fi));
                 }
                 _ => unmatched.push(fi),
             }
@@ -622,8 +625,10 @@ impl Slam {
             return;
         };
         let i = POSE_DIM + 2 * j;
-        self.mu = self.mu.clone().remove_rows(i, 2);
-        self.p = self.p.clone().remove_rows(i, 2).remove_columns(i, 2);
+        self.mu = std::mem::take(&mut self.mu).remove_rows(i, 2);
+        self.p = std::mem::take(&mut self.p)
+            .remove_rows(i, 2)
+            .remove_columns(i, 2);
         self.slots.remove(j);
     }
 }

@@ -9,7 +9,6 @@
 //! ```
 use footfall_msgs::{decode, Scan};
 use footfall_perception::slam::{Slam, SlamConfig};
-use footfall_perception::{Camera, SensorPose};
 fn main() {
     let Some(path) = std::env::args().nth(1) else {
         eprintln!("usage: slam_probe RECORDING.mcap");
@@ -42,23 +41,7 @@ fn main() {
         let Ok(scan) = decode::<Scan>(&m.data) else {
             continue;
         };
-        let cam = Camera {
-            range_max_m: scan.range_max,
-            fov_rad: scan.fov,
-            rays: scan.angles.len(),
-            pitch_rad: scan.mount_pitch,
-            noise_std_m: scan.noise_std,
-            rate_hz: 0.0,
-        };
-        let odom = SensorPose {
-            x: scan.sensor_x,
-            z: scan.sensor_z,
-            pitch_rad: scan.sensor_pitch,
-        };
-        let s = footfall_perception::Scan {
-            angles: scan.angles.clone(),
-            ranges: scan.ranges.clone(),
-        };
+        let (cam, odom, s) = footfall_perception_node::scan_parts(&scan);
         let before = slam.pose();
         let pb = slam.pose_covariance();
         let out = slam.update(&s, &odom, &cam);

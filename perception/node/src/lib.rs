@@ -117,23 +117,7 @@ impl Perception {
 
     /// Fuse one scan (placed with the pose it carries); the messages to publish.
     pub fn on_scan(&mut self, scan: &Scan) -> Update {
-        let cam = Camera {
-            range_max_m: scan.range_max,
-            fov_rad: scan.fov,
-            rays: scan.angles.len(),
-            pitch_rad: scan.mount_pitch,
-            noise_std_m: scan.noise_std,
-            rate_hz: 0.0,
-        };
-        let odom = SensorPose {
-            x: scan.sensor_x,
-            z: scan.sensor_z,
-            pitch_rad: scan.sensor_pitch,
-        };
-        let s = footfall_perception::Scan {
-            angles: scan.angles.clone(),
-            ranges: scan.ranges.clone(),
-        };
+        let (cam, odom, s) = scan_parts(scan);
         let mut pose_cov = Vec::new();
         let pose = match &mut self.slam {
             Some(slam) => {
@@ -186,14 +170,8 @@ impl Perception {
                 odom
             }
         };
-        // the odometry pose the filter's correction refers to: the last scan it took
-        let odom_ref = match &self.slam {
-            Some(slam) if slam.started() => {
-                let c = slam.correction().unwrap_or([0.0, 0.0]);
-                [pose.x - c[0], pose.z - c[1]]
-            }
-            _ => [odom.x, odom.z],
-        };
+        // the odometry pose the filter's pose refers to: of the last scan it took
+        let odom_ref = self.slam.as_ref().and_then(Slam::odometry).unwrap_or(odom);
         let (x0, dx, heights, variances) = self.map.cells();
         let flags = self.map.flags().to_vec();
         let (e0, e1) = self.map.extent().unwrap_or((0.0, 0.0));
@@ -221,8 +199,8 @@ impl Perception {
             pose_z: pose.z,
             pose_pitch: pose.pitch_rad,
             pose_cov,
-            odom_x: odom_ref[0],
-            odom_z: odom_ref[1],
+            odom_x: odom_ref.x,
+            odom_z: odom_ref.z,
             ..Default::default()
         };
         let cloud = self.map.cost_cloud(&self.derive);
@@ -234,6 +212,29 @@ impl Perception {
         };
         Update { map, cost }
     }
+}
+
+/// A `sensor/scan` message as the perception library takes it: the camera it was taken with,
+/// the (odometry) pose it carries, its rays.
+pub fn scan_parts(scan: &Scan) -> (Camera, SensorPose, footfall_perception::Scan) {
+    let cam = Camera {
+        range_max_m: scan.range_max,
+        fov_rad: scan.fov,
+        rays: scan.angles.len(),
+        pitch_rad: scan.mount_pitch,
+        noise_std_m: scan.noise_std,
+        rate_hz: 0.0,
+    };
+    let pose = SensorPose {
+        x: scan.sensor_x,
+        z: scan.sensor_z,
+        pitch_rad: scan.sensor_pitch,
+    };
+    let rays = footfall_perception::Scan {
+        angles: scan.angles.clone(),
+        ranges: scan.ranges.clone(),
+    };
+    (cam, pose, rays)
 }
 
 /// Run the perception node until `stop` is set.
