@@ -23,6 +23,12 @@ pub struct ControllerConfig {
     pub initial_rate_std: f64,
     /// Extra rate uncertainty added at each impact (the rigid impact is an idealization), rad/s.
     pub impact_rate_std: f64,
+    /// Prior standard deviation of the gyro's constant rate bias, rad/s: the filter estimates
+    /// the bias as a state (the IMU's absolute angle and the model's dynamics make it
+    /// observable). 0 with [`Self::gyro_bias_walk`] 0: no bias state (the filter as before).
+    pub gyro_bias_std: f64,
+    /// Random walk of the gyro bias, rad/s per √s (its slow drift with temperature).
+    pub gyro_bias_walk: f64,
     /// Longest RK4 substep of the prediction, s.
     pub max_substep: f64,
     /// Time of impact 0, the moment [`crate::Controller::new`]'s state is valid, s.
@@ -54,6 +60,8 @@ impl Default for ControllerConfig {
             initial_angle_std: 0.02,
             initial_rate_std: 0.2,
             impact_rate_std: 0.05,
+            gyro_bias_std: 0.01,
+            gyro_bias_walk: 1e-4,
             max_substep: 1e-3,
             start_time: 0.0,
             standing_time: 0.05,

@@ -483,6 +483,12 @@ impl Controller {
         self.est.covariance()
     }
 
+    /// The estimate of the gyro's rate bias, rad/s, and its variance
+    /// ([`ControllerConfig::gyro_bias_std`]; 0 and 0 without the bias state).
+    pub fn gyro_bias(&self) -> (f64, f64) {
+        (self.est.gyro_bias(), self.est.gyro_bias_variance())
+    }
+
     /// Total mechanical energy of the estimate, J.
     pub fn energy(&self) -> f64 {
         self.walker.energy(self.est.state())

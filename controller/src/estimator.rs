@@ -9,6 +9,11 @@
 //! - Update: the encoders measure the joint angles θ_i = φ_i - φ_{i-1} (i ≥ 1; the ankle is a free
 //!   pin, so θ_0 is used only if configured), the IMU the absolute angle and rate of link 0. The
 //!   measurement is linear in s; angle innovations are wrapped to (-π, π].
+//! - Gyro bias: with [`ControllerConfig::gyro_bias_std`] positive the state is augmented by the
+//!   gyro's rate bias b (the IMU rate measures φ̇_0 + b), constant up to a slow random walk. The
+//!   dynamics and the impact do not touch b, so its covariance is kept as blocks: P_ss (the
+//!   2k × 2k above), P_sb (2k) and P_bb, and F acts on P_sb alone. Without it the filter is the
+//!   one without the bias to the bit.
 //! - Impact: the estimate goes through the model's impact map and relabelling, its covariance
 //!   through the map's Jacobian (dual numbers), plus a little rate noise for the impact model.
 //! - Odometry: the stance foot's position chained kinematically from touchdown to touchdown,
@@ -49,6 +54,17 @@ pub struct Estimator {
     rows: Vec<Row>,
     /// Measurement noise variances, one per row.
     r: Vec<f64>,
+    /// Whether the gyro bias is a state; its estimate, rad/s, its cross-covariance with
+    /// [φ, φ̇] and its variance, and its random walk's variance rate.
+    bias_on: bool,
+    bias: f64,
+    p_sb: Vec<f64>,
+    p_bb: f64,
+    bias_walk_var: f64,
+    /// Scratch of the bias: (P Hᵀ)_b (m), the gain's bias row (m), F P_sb (2k).
+    pht_b: Vec<f64>,
+    gain_b: Vec<f64>,
+    tmp_b: Vec<f64>,
     /// The odometry's stance foot (x, z), m: chained through the impacts without the terrain.
     odom_foot: [f64; 2],
     accel_var: f64,
@@ -99,6 +115,14 @@ impl Estimator {
             p: vec![0.0; n * n],
             rows,
             r,
+            bias_on: cfg.gyro_bias_std > 0.0 || cfg.gyro_bias_walk > 0.0,
+            bias: 0.0,
+            p_sb: vec![0.0; n],
+            p_bb: cfg.gyro_bias_std.powi(2),
+            bias_walk_var: cfg.gyro_bias_walk.powi(2),
+            pht_b: vec![0.0; m],
+            gain_b: vec![0.0; m],
+            tmp_b: vec![0.0; n],
             odom_foot: q.base,
             accel_var: cfg.accel_noise.powi(2),
             impact_rate_var: cfg.impact_rate_std.powi(2),
@@ -124,10 +148,13 @@ impl Estimator {
     }
 
     /// Restart at `q` with a diagonal covariance; the odometry restarts at `q`'s stance foot.
+    /// The gyro bias, a property of the sensor, keeps its estimate and variance (uncorrelated
+    /// with the new state).
     pub fn reset(&mut self, q: &FullState<f64>, angle_std: f64, rate_std: f64) {
         self.q = *q;
         self.odom_foot = q.base;
         let n = 2 * self.k;
+        self.p_sb.iter_mut().for_each(|v| *v = 0.0);
         self.p.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..n {
             let sd = if i < self.k { angle_std } else { rate_std };
@@ -148,6 +175,16 @@ impl Estimator {
     /// Covariance of [φ, φ̇] (row-major 2k × 2k).
     pub fn covariance(&self) -> &[f64] {
         &self.p
+    }
+
+    /// The gyro bias estimate, rad/s (0 without the bias state).
+    pub fn gyro_bias(&self) -> f64 {
+        self.bias
+    }
+
+    /// The variance of the gyro bias estimate, (rad/s)².
+    pub fn gyro_bias_variance(&self) -> f64 {
+        self.p_bb
     }
 
     /// The odometry's stance foot (x, z), m: the start's stance foot, then at every impact the
@@ -324,6 +361,10 @@ impl Estimator {
             matmul(&self.f, &self.p, &mut self.tmp, n, n, n);
             transpose(&self.f, &mut self.ft, n);
             matmul(&self.tmp, &self.ft, &mut self.p, n, n, n);
+            if self.bias_on {
+                self.propagate_bias_cross();
+                self.p_bb += self.bias_walk_var * h;
+            }
             let qa = self.accel_var;
             for i in 0..k {
                 self.p[i * n + i] += qa * h * h * h / 3.0;
@@ -350,7 +391,7 @@ impl Estimator {
                 Row::Encoder(0) => (m.encoders[0], self.q.phi[0]),
                 Row::Encoder(i) => (m.encoders[i], self.q.phi[i] - self.q.phi[i - 1]),
                 Row::ImuAngle => (m.imu_angle, self.q.phi[0]),
-                Row::ImuRate => (m.imu_rate, self.q.dphi[0]),
+                Row::ImuRate => (m.imu_rate, self.q.dphi[0] + self.bias),
             };
             if !z.is_finite() {
                 return false;
@@ -370,12 +411,29 @@ impl Estimator {
                 };
             }
         }
+        if self.bias_on {
+            // the bias column: P_sb enters the IMU rate's column of P Hᵀ, and (P Hᵀ)_b = P_bs Hᵀ
+            for (r, row) in self.rows.iter().enumerate() {
+                let sb = &self.p_sb;
+                self.pht_b[r] = match *row {
+                    Row::Encoder(0) | Row::ImuAngle => sb[0],
+                    Row::Encoder(j) => sb[j] - sb[j - 1],
+                    Row::ImuRate => sb[k] + self.p_bb,
+                };
+                if *row == Row::ImuRate {
+                    for i in 0..n {
+                        self.pht[i * nm + r] += sb[i];
+                    }
+                }
+            }
+        }
         // S = H P Hᵀ + R
         for (r, row) in self.rows.iter().enumerate() {
             for c in 0..nm {
                 let v = match *row {
                     Row::Encoder(0) | Row::ImuAngle => self.pht[c],
                     Row::Encoder(j) => self.pht[j * nm + c] - self.pht[(j - 1) * nm + c],
+                    Row::ImuRate if self.bias_on => self.pht[k * nm + c] + self.pht_b[c],
                     Row::ImuRate => self.pht[k * nm + c],
                 };
                 self.s[r * nm + c] = v;
@@ -388,6 +446,26 @@ impl Estimator {
         transpose_rect(&self.pht, &mut self.hp, n, nm);
         self.gain.copy_from_slice(&self.hp);
         cholesky_solve_rows(&self.s, nm, &mut self.gain, n);
+        if self.bias_on {
+            self.gain_b.copy_from_slice(&self.pht_b);
+            cholesky_solve_rows(&self.s, nm, &mut self.gain_b, 1);
+            // b ← b + K_b y; P_sb ← P_sb - K_s (P Hᵀ)_bᵀ; P_bb ← P_bb - K_b (P Hᵀ)_bᵀ
+            let mut db = 0.0;
+            let mut dbb = 0.0;
+            for r in 0..nm {
+                db += self.gain_b[r] * self.innov[r];
+                dbb += self.gain_b[r] * self.pht_b[r];
+            }
+            for i in 0..n {
+                let mut d = 0.0;
+                for r in 0..nm {
+                    d += self.gain[r * n + i] * self.pht_b[r];
+                }
+                self.p_sb[i] -= d;
+            }
+            self.bias += db;
+            self.p_bb = (self.p_bb - dbb).max(0.0);
+        }
         // s ← s + K y
         for i in 0..n {
             let mut d = 0.0;
@@ -458,10 +536,23 @@ impl Estimator {
         matmul(&self.f, &self.p, &mut self.tmp, n, n, n);
         transpose(&self.f, &mut self.ft, n);
         matmul(&self.tmp, &self.ft, &mut self.p, n, n, n);
+        if self.bias_on {
+            self.propagate_bias_cross();
+        }
         for i in k..n {
             self.p[i * n + i] += self.impact_rate_var;
         }
         symmetrize(&mut self.p, n);
+    }
+}
+
+impl Estimator {
+    /// P_sb ← F P_sb with the transition (or impact) Jacobian in `self.f`: the bias is
+    /// untouched by both, so its cross-covariance moves with the state.
+    fn propagate_bias_cross(&mut self) {
+        let n = 2 * self.k;
+        matmul(&self.f, &self.p_sb, &mut self.tmp_b, n, n, 1);
+        self.p_sb.copy_from_slice(&self.tmp_b);
     }
 }
 

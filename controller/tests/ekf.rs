@@ -203,3 +203,81 @@ fn ekf_converges_on_a_cgw_walk() {
 fn ekf_converges_on_a_five_link_walk() {
     converges_on_a_walk(ModelKind::FiveLink, 2.0, 3);
 }
+
+/// Mean of link 0's rate error and the bias estimate's error over the samples after `t_settle`.
+fn biased_walk(kind: ModelKind, bias: f64, estimate_bias: bool) -> (f64, f64, f64) {
+    let (w, g) = common::gait(kind);
+    let q0 = common::q_plus(&w, &g);
+    let mut cfg = ControllerConfig::default();
+    if !estimate_bias {
+        cfg.gyro_bias_std = 0.0;
+        cfg.gyro_bias_walk = 0.0;
+    }
+    let mut ctrl = Controller::new(w.clone(), cfg.clone(), &q0, g.u.clone());
+    let mut noise = common::Noise::of(&cfg);
+    noise.imu_rate_bias = bias;
+    let t_settle = 1.0;
+    let (mut n, mut bias_err, mut worst_sigmas) = (0.0, 0.0, 0.0f64);
+    let mut tick = 0usize;
+    let walk = common::simulate_with(&mut ctrl, q0, 3.0, 1000.0, noise, 11, &mut |c| {
+        let (b, var) = c.gyro_bias();
+        tick += 1;
+        if tick as f64 / 1000.0 >= t_settle {
+            n += 1.0;
+            bias_err += b - bias;
+            if var > 0.0 {
+                worst_sigmas = worst_sigmas.max((b - bias).abs() / var.sqrt());
+            }
+        }
+    });
+    assert!(
+        walk.touchdowns.len() >= 2,
+        "{kind:?}: {} touchdowns",
+        walk.touchdowns.len()
+    );
+    eprintln!(
+        "{kind:?}: bias {:?} (estimate, variance) at the end",
+        ctrl.gyro_bias()
+    );
+    let late: Vec<_> = walk.samples.iter().filter(|s| s.t >= t_settle).collect();
+    let rate_err = late
+        .iter()
+        .map(|s| s.estimate.dphi[0] - s.truth.dphi[0])
+        .sum::<f64>()
+        / late.len() as f64;
+    (rate_err, bias_err / n, worst_sigmas)
+}
+
+/// A MEMS gyro's constant bias (0.005 rad/s, and -0.01) biases the rate estimate of a filter
+/// without the bias state by nearly all of it (the IMU rate is the only direct measurement of
+/// a rate); with the state the filter learns the bias within a second (the IMU's absolute
+/// angle and the model's dynamics make it observable), and the rate estimate is unbiased.
+#[test]
+fn the_filter_learns_a_gyro_bias_and_its_rates_are_unbiased() {
+    for kind in [ModelKind::Cgw, ModelKind::FiveLink] {
+        for bias in [0.005, -0.01] {
+            let (rate_off, _, _) = biased_walk(kind, bias, false);
+            let (rate_on, bias_err, sigmas) = biased_walk(kind, bias, true);
+            eprintln!(
+                "{kind:?} bias {bias}: mean rate error without the state {rate_off:.2e}, \
+                 with it {rate_on:.2e}; mean bias error {bias_err:.2e}, worst {sigmas:.1} σ"
+            );
+            assert!(
+                rate_off.abs() > 0.5 * bias.abs(),
+                "{kind:?}: without the state the rate is biased by {rate_off:e}"
+            );
+            assert!(
+                rate_on.abs() < 0.2 * bias.abs(),
+                "{kind:?}: with the state the rate is biased by {rate_on:e}"
+            );
+            assert!(
+                bias_err.abs() < 0.2 * bias.abs(),
+                "{kind:?}: bias error {bias_err:e}"
+            );
+            assert!(
+                sigmas < 5.0,
+                "{kind:?}: the bias estimate {sigmas:.1} σ off"
+            );
+        }
+    }
+}

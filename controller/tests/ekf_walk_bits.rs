@@ -34,7 +34,12 @@ impl Digest {
 fn walk(kind: ModelKind, duration: f64) -> ((u64, usize, usize, u64), Vec<Vec<f64>>) {
     let (w, g) = common::gait(kind);
     let q0 = common::q_plus(&w, &g);
-    let cfg = ControllerConfig::default();
+    // the filter without the gyro bias state: bit for bit the one the digests were recorded with
+    let cfg = ControllerConfig {
+        gyro_bias_std: 0.0,
+        gyro_bias_walk: 0.0,
+        ..ControllerConfig::default()
+    };
     let mut start = q0;
     start.phi[0] += 0.01;
     for i in 0..q0.n {

@@ -52,6 +52,8 @@ pub struct Noise {
     pub encoder: f64,
     pub imu_angle: f64,
     pub imu_rate: f64,
+    /// A constant bias of the IMU's rate, rad/s.
+    pub imu_rate_bias: f64,
 }
 
 impl Noise {
@@ -60,6 +62,7 @@ impl Noise {
             encoder: cfg.encoder_std,
             imu_angle: cfg.imu_angle_std,
             imu_rate: cfg.imu_rate_std,
+            imu_rate_bias: 0.0,
         }
     }
 }
@@ -172,7 +175,7 @@ pub fn simulate_with(
             *e += n_enc.sample(rng);
         }
         m.imu_angle += n_ia.sample(rng);
-        m.imu_rate += n_ir.sample(rng);
+        m.imu_rate += n_ir.sample(rng) + noise.imu_rate_bias;
         m
     };
     let dt = 1.0 / rate_hz;
