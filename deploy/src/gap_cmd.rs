@@ -5,8 +5,8 @@
 use std::fmt::Write as _;
 
 use anyhow::{bail, Result};
-use footfall_planner::gap::{check_gap, walk_gap};
-pub use footfall_planner::gap::{GapReport, DEFAULT_ENERGY, DEFAULT_GAP};
+use footfall_planner::gap::{check_gap, walk_gap, walk_thesis_gap, GapCase};
+pub use footfall_planner::gap::{GapReport, DEFAULT_ENERGY, DEFAULT_GAP, THESIS_GAP, THESIS_SLOPE};
 
 use crate::args::{check_slope, parse_values, NIP_DEFAULT_SLOPE};
 use crate::output::{check_plot_path, print_json, wrote_plot};
@@ -30,10 +30,18 @@ use std::path::PathBuf;
                   (7 steps of accumulation, crossing at step 9, ~4.5 J lost crossing, 10.05 J after). --plot \
                   writes an SVG: (a) the energy per step by phase, (b) the footholds and reaches per step \
                   over the gap and the terrain.\n\n\
+                  The thesis gives neither the slope nor the gap of Fig 7.4 (its 3° is the CGW's, Fig \
+                  7.1). On the default 3° slope the walk is Fig 7.4's in kind but gains too little energy \
+                  per step for its numbers. --thesis walks the terrain that reproduces them, found by a \
+                  grid search (planner/examples/fig74_search.rs): a 16° descent with the gap at \
+                  [3.75, 4.70] m, from 10.5 J; --json then has crossing_step, energy_lost_j and \
+                  energy_after_j to set beside the thesis' 9, ~4.5 J and 10.05 J.\n\n\
                   Not crossing is a result, not an error: the exit status is 0 and the reason is printed. \
-                  Bad input (a --gap with x0 ≥ x1, an --energy not above mgl) exits 1.\n\n\
+                  Bad input (a --gap with x0 ≥ x1, an --energy not above mgl) exits 1; --thesis with \
+                  --slope, --gap or --energy is a usage error (exit 2).\n\n\
                   Example:\n  \
                   footfall gap\n  \
+                  footfall gap --thesis --json\n  \
                   footfall gap --gap 4,4.8 --json\n  \
                   footfall gap --plot gap.svg"
 )]
@@ -52,6 +60,10 @@ pub struct GapArgs {
     /// Nominal pre-impact local energy of the steady gait, J (above mgl = 10 J).
     #[arg(long, value_name = "J", default_value_t = DEFAULT_ENERGY)]
     pub energy: f64,
+    /// Fig 7.4's own terrain: a 16° descent, the gap at [3.75, 4.70] m, 10.5 J (it reproduces the
+    /// thesis' numbers; the thesis gives no slope or gap). Not with --slope, --gap or --energy.
+    #[arg(long, conflicts_with_all = ["slope", "gap", "energy"])]
+    pub thesis: bool,
     /// Write the figure (energy per step, footholds over the gap) to this SVG file.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
@@ -61,15 +73,19 @@ pub struct GapArgs {
 }
 
 pub fn run(a: GapArgs) -> Result<()> {
-    let gap = match &a.gap {
-        Some(text) => parse_gap(text)?,
-        None => DEFAULT_GAP,
-    };
     if let Some(path) = &a.plot {
         check_plot_path(path)?;
     }
-    check_slope(a.slope)?;
-    let report = walk_gap(a.slope, gap, a.energy)?;
+    let report = if a.thesis {
+        walk_thesis_gap()?
+    } else {
+        let gap = match &a.gap {
+            Some(text) => parse_gap(text)?,
+            None => DEFAULT_GAP,
+        };
+        check_slope(a.slope)?;
+        walk_gap(a.slope, gap, a.energy)?
+    };
     if a.json {
         print_json(&report)?;
         if !report.crossing.crossed {
@@ -111,6 +127,12 @@ pub fn render(r: &GapReport) -> String {
         fmt_num(r.mgl_j),
         fmt_num(r.leg_m)
     );
+    if r.case == GapCase::Thesis {
+        let _ = writeln!(
+            s,
+            "Fig 7.4's terrain (--thesis): the thesis gives no slope or gap; these reproduce its numbers"
+        );
+    }
     let _ = writeln!(
         s,
         "terrain: {}, gap [{}, {}] m; nominal E⁻ = {} J, steady step {:.4} m, stance foot at x = {} m",
@@ -162,8 +184,8 @@ pub fn render(r: &GapReport) -> String {
     let _ = writeln!(
         s,
         "  energy lost crossing    {:>8}   {:>6}",
-        opt(c.energy_lost_crossing_j, "J"),
-        format!("~{} J", t.energy_lost_crossing_j)
+        opt(c.energy_lost_j, "J"),
+        format!("~{} J", t.energy_lost_j)
     );
     let _ = writeln!(
         s,
@@ -199,6 +221,17 @@ mod tests {
             let e = format!("{:#}", parse_gap(bad).unwrap_err());
             assert!(e.contains("--gap") && e.contains(want), "{bad}: {e}");
         }
+    }
+
+    #[test]
+    fn the_thesis_gap_is_named_in_the_text() {
+        let r = walk_thesis_gap().unwrap();
+        let text = render(&r);
+        assert!(text.contains("--thesis"), "{text}");
+        assert!(text.contains(&describe_slope(THESIS_SLOPE)), "{text}");
+        assert_eq!(r.crossing.gap, THESIS_GAP);
+        let plain = render(&walk_gap(NIP_DEFAULT_SLOPE, DEFAULT_GAP, DEFAULT_ENERGY).unwrap());
+        assert!(!plain.contains("--thesis"), "{plain}");
     }
 
     #[test]

@@ -234,8 +234,27 @@ mod tests {
             Command::Gap(a) => {
                 assert!(a.gap.is_none());
                 assert_eq!(a.slope, args::NIP_DEFAULT_SLOPE);
+                assert!(!a.thesis);
             }
             other => panic!("{other:?}"),
+        }
+        match Cli::try_parse_from(["footfall", "gap", "--thesis", "--json"])
+            .unwrap()
+            .command
+        {
+            Command::Gap(a) => assert!(a.thesis && a.json),
+            other => panic!("{other:?}"),
+        }
+        // --thesis is a terrain of its own: the walk's other settings cannot be mixed in
+        for other in [["--slope", "0.1"], ["--gap", "3,4"], ["--energy", "11"]] {
+            let mut argv = vec!["footfall", "gap", "--thesis"];
+            argv.extend(other);
+            let e = Cli::try_parse_from(&argv).unwrap_err();
+            assert_eq!(
+                e.kind(),
+                clap::error::ErrorKind::ArgumentConflict,
+                "{argv:?}"
+            );
         }
         let cli = Cli::try_parse_from(["footfall", "bench", "jacobians"]).unwrap();
         match cli.command {

@@ -710,7 +710,7 @@ fn gap_json_crosses_the_default_gap() {
         "fell",
         "crossing_step",
         "energy_after_j",
-        "energy_lost_crossing_j",
+        "energy_lost_j",
         "reason",
         "gap",
         "nominal_step_m",
@@ -738,7 +738,7 @@ fn gap_json_crosses_the_default_gap() {
     let nominal = v["nominal_energy_j"].as_f64().unwrap();
     let mgl = v["mgl_j"].as_f64().unwrap();
     let after = v["energy_after_j"].as_f64().unwrap();
-    let lost = v["energy_lost_crossing_j"].as_f64().unwrap();
+    let lost = v["energy_lost_j"].as_f64().unwrap();
     let k = n as usize - 1;
     assert_eq!(steps[k]["phase"], "cross", "{}", steps[k]);
     assert!(lost > 0.0, "{v}");
@@ -774,8 +774,9 @@ fn gap_json_crosses_the_default_gap() {
 }
 
 /// Renamed from `gap_human_output_has_the_steps_and_the_thesis_numbers`, which checked literals
-/// that are always printed: footfall's gap walk differs from the thesis' (10 accumulating steps
-/// vs 7, 0.85 J lost crossing vs ~4.5 J; see `footfall gap`), so what the text is checked for
+/// that are always printed: footfall's default gap walk (3°) differs from the thesis' (10
+/// accumulating steps vs 7, 0.85 J lost crossing vs ~4.5 J; `footfall gap --thesis` is the one
+/// that matches, `gap_thesis_reproduces_fig_7_4`), so what the text is checked for
 /// is that it shows this run's numbers, the JSON's, next to the thesis' in one table.
 #[test]
 fn gap_human_output_tabulates_the_run_beside_the_thesis() {
@@ -810,8 +811,8 @@ fn gap_human_output_tabulates_the_run_beside_the_thesis() {
         ),
         (
             "energy lost crossing",
-            &v["energy_lost_crossing_j"],
-            &t["energy_lost_crossing_j"],
+            &v["energy_lost_j"],
+            &t["energy_lost_j"],
             0.005,
         ),
         (
@@ -847,6 +848,40 @@ fn gap_human_output_tabulates_the_run_beside_the_thesis() {
             "no row for step {k} ({phase}) in\n{text}"
         );
     }
+}
+
+/// `footfall gap --thesis` reproduces Fig 7.4's four numbers within ±1 step and ±0.5 J, and says
+/// which terrain it walked (issue 17).
+#[test]
+fn gap_thesis_reproduces_fig_7_4() {
+    let v = json(&footfall(&["gap", "--thesis", "--json"]));
+    assert_eq!(v["case"], "thesis", "{v}");
+    assert_eq!(v["crossed"], true, "{v}");
+    let t = &v["thesis"];
+    let f = |x: &serde_json::Value| x.as_f64().unwrap_or_else(|| panic!("{x} in {v}"));
+    for (key, tol) in [
+        ("accumulate_steps", 1.0),
+        ("crossing_step", 1.0),
+        ("energy_lost_j", 0.5),
+        ("energy_after_j", 0.5),
+    ] {
+        assert!(
+            (f(&v[key]) - f(&t[key])).abs() <= tol,
+            "{key}: {} vs the thesis' {}",
+            v[key],
+            t[key]
+        );
+    }
+    // the terrain differs from the default's, and the text says it is Fig 7.4's
+    assert!(f(&v["slope_rad"]) > 0.2, "{v}");
+    let o = footfall(&["gap", "--thesis"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("--thesis"), "{}", stdout(&o));
+    // a terrain of its own: mixing in --slope is a usage error that names both
+    let o = footfall(&["gap", "--thesis", "--slope", "0.1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("--thesis") && err.contains("--slope"), "{err}");
 }
 
 #[test]

@@ -12,7 +12,10 @@
 //! is a fall of the simulated walker, not of the decision rule.
 //!
 //! [`walk_gap`] is Fig 7.4 whole, as `footfall gap` runs it: it checks the gap and the energy,
-//! builds the terrain and the thesis NIP, walks and reports ([`GapReport`]).
+//! builds the terrain and the thesis NIP, walks and reports ([`GapReport`]). The thesis gives
+//! neither the slope nor the gap of Fig 7.4; [`walk_thesis_gap`] (`footfall gap --thesis`) walks
+//! the terrain its numbers imply ([`THESIS_SLOPE`], [`THESIS_GAP`]), the default (3°, [`DEFAULT_GAP`])
+//! stays beside it.
 
 use footfall_model::models::InvertedPendulum;
 use footfall_model::poincare::{step, Settings, StepData};
@@ -88,7 +91,7 @@ pub struct GapCrossing {
     /// Post-impact local energy of the crossing touchdown, J.
     pub energy_after_j: Option<f64>,
     /// Pre-impact minus post-impact energy of the crossing, J.
-    pub energy_lost_crossing_j: Option<f64>,
+    pub energy_lost_j: Option<f64>,
     /// The gap [x0, x1].
     pub gap: [f64; 2],
 }
@@ -155,7 +158,7 @@ pub fn cross_gap(
         reason: None,
         crossing_step: None,
         energy_after_j: None,
-        energy_lost_crossing_j: None,
+        energy_lost_j: None,
         gap,
     };
     let mut phase = Phase::Nominal;
@@ -180,7 +183,7 @@ pub fn cross_gap(
             out.crossed = true;
             out.crossing_step = Some(n);
             out.energy_after_j = Some(e_plus);
-            out.energy_lost_crossing_j = Some(e_minus - e_plus);
+            out.energy_lost_j = Some(e_minus - e_plus);
         }
         // choose the next step from the new stance foot
         let (next, next_phase) = if !out.crossed {
@@ -257,8 +260,33 @@ pub fn cross_gap(
     Ok(out)
 }
 
-/// The default gap of Fig 7.4, m.
+/// The default gap, m, on the default 3° slope (the CGW's slope of Fig 7.1; the thesis gives
+/// neither slope nor gap for Fig 7.4). On it the walk is Fig 7.4's in kind, not in numbers (a 3°
+/// descent adds too little energy per step for the +4 J of Fig 7.4 in 7 steps): see
+/// [`THESIS_SLOPE`] for the terrain that reproduces them.
 pub const DEFAULT_GAP: [f64; 2] = [3.0, 3.75];
+
+/// The slope of `footfall gap --thesis`, rad (16°): the terrain under which the walk reproduces
+/// Fig 7.4's numbers (7 accumulating steps, the crossing at step 9, ≈ 4.5 J lost crossing,
+/// ≈ 10.05 J after). The thesis gives neither the slope nor the gap; its numbers fix them: the
+/// walker gains ≈ 4 J (10.5 → 14.5 J) in 7 short steps, so the ground must fall by at least
+/// 0.4 l over them (mgl = 10 J), more once the impacts take their share: a steep descent. On this
+/// terrain it falls 0.75 l from touchdown 1 to touchdown 8 (7.5 J of potential), the impacts of
+/// the short steps take 3.5 J of it, and E⁺ at touchdown 8 is 14.51 J.
+///
+/// Found by `planner/examples/fig74_search.rs`: walks of [`walk_gap`] from 10.5 J on a grid of
+/// slopes 4-25° (1°), near lips 1-4 m (0.25 m) and widths 0.3-1.75 m (0.05 m), then 14-18°
+/// (0.25°), 3-4.5 m (0.05 m), 0.8-1.2 m (0.01 m), keeping the walks with 7 accumulating steps and
+/// the crossing at step 9 and ranking them by the distance of the crossing's (E⁻, E⁺) from
+/// (14.5 J, 10.05 J). Every top-ranked walk lies at 15.75-16.5°; the energies depend on the slope
+/// and the far lip, barely on the near lip (it only bounds the room for short steps).
+pub const THESIS_SLOPE: f64 = 16.0 * std::f64::consts::PI / 180.0;
+/// The gap of `footfall gap --thesis`, m (see [`THESIS_SLOPE`] for how it was found). At 16° and
+/// this near lip the walk crosses at step 9 for far lips from 4.41 m up to 4.713 m (0.01 m and
+/// 0.0025 m grids); the crossing's E⁺ falls from 12.6 J to 10.18 J over that range (its floor is set by
+/// [`GapSettings::capture_margin`]: the crossing lands that much short of the curve of capture,
+/// not on it). 4.70 m is 1.3 cm inside the range's end: E⁻ 14.51 J, 4.24 J lost, E⁺ 10.28 J.
+pub const THESIS_GAP: [f64; 2] = [3.75, 4.70];
 /// The default nominal pre-impact energy, J.
 pub const DEFAULT_ENERGY: f64 = 10.5;
 /// The terrain's profile runs from x = -5 to x = 30 m; the walk starts with the stance foot at 0.
@@ -270,14 +298,14 @@ pub const START_X: f64 = 0.0;
 pub struct ThesisNumbers {
     pub accumulate_steps: usize,
     pub crossing_step: usize,
-    pub energy_lost_crossing_j: f64,
+    pub energy_lost_j: f64,
     pub energy_after_j: f64,
 }
 
 pub const THESIS: ThesisNumbers = ThesisNumbers {
     accumulate_steps: 7,
     crossing_step: 9,
-    energy_lost_crossing_j: 4.5,
+    energy_lost_j: 4.5,
     energy_after_j: 10.05,
 };
 
@@ -297,6 +325,7 @@ impl Phase {
 /// and its setting. The JSON keys are the field names.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct GapReport {
+    pub case: GapCase,
     pub slope_rad: f64,
     pub nominal_energy_j: f64,
     pub nominal_step_m: f64,
@@ -357,6 +386,7 @@ pub fn gap_report(
 ) -> GapReport {
     let count = |p: Phase| r.steps.iter().filter(|s| s.phase == p).count();
     GapReport {
+        case: GapCase::Given,
         slope_rad: slope,
         nominal_energy_j: energy,
         nominal_step_m: nominal,
@@ -432,6 +462,30 @@ pub fn check_gap([x0, x1]: [f64; 2]) -> Result<(), GapError> {
         return Err(GapError::Outside(x0, x1));
     }
     Ok(())
+}
+
+/// Which walk a [`GapReport`] is: Fig 7.4's own terrain ([`walk_thesis_gap`]) or one given by
+/// its slope, gap and energy ([`walk_gap`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GapCase {
+    /// [`THESIS_SLOPE`], [`THESIS_GAP`], [`DEFAULT_ENERGY`]: reproduces Fig 7.4's numbers.
+    Thesis,
+    /// The caller's slope, gap and energy.
+    Given,
+}
+
+/// Fig 7.4 with its numbers: [`walk_gap`] on [`THESIS_SLOPE`] towards [`THESIS_GAP`] from
+/// [`DEFAULT_ENERGY`] (10.5 J, the thesis' "energy = 10.5J at steady state").
+///
+/// ```
+/// let r = footfall_planner::gap::walk_thesis_gap().unwrap();
+/// assert_eq!(r.crossing.crossing_step, Some(9));
+/// ```
+pub fn walk_thesis_gap() -> Result<GapReport, GapError> {
+    let mut r = walk_gap(THESIS_SLOPE, THESIS_GAP, DEFAULT_ENERGY)?;
+    r.case = GapCase::Thesis;
+    Ok(r)
 }
 
 /// Fig 7.4: the thesis NIP walks from [`START_X`] at the nominal pre-impact `energy`, J, down

@@ -47,7 +47,7 @@ fn the_walker_accumulates_energy_crosses_and_returns_to_nominal() {
         "the gap is crossable at nominal energy: {need} <= {reach_nominal}"
     );
     // the crossing loses energy and the walk ends near the nominal energy
-    assert!(r.energy_lost_crossing_j.unwrap() > 0.0);
+    assert!(r.energy_lost_j.unwrap() > 0.0);
     let last = r.steps.last().unwrap();
     assert!(
         (last.energy_j - s.nominal_energy).abs() < 0.5,
@@ -148,4 +148,41 @@ fn walk_gap_checks_its_inputs_and_walks_the_default_gap() {
     }
     let e = walk_gap(slope, [0.3, 0.6], DEFAULT_ENERGY).unwrap_err();
     assert!(e.to_string().contains("first touchdown"), "{e}");
+}
+
+/// Fig 7.4's four numbers (7 accumulating steps, the crossing at step 9, ≈ 4.5 J lost crossing,
+/// 10.05 J after) from `footfall gap --thesis`'s walk, within ±1 step and ±0.5 J (issue 17).
+#[test]
+fn the_thesis_gap_reproduces_fig_7_4() {
+    use footfall_planner::gap::{walk_thesis_gap, GapCase, THESIS};
+    let r = walk_thesis_gap().unwrap();
+    let c = &r.crossing;
+    assert!(c.crossed && !c.fell, "{}", r.outcome());
+    assert_eq!(r.case, GapCase::Thesis);
+    let steps = |got: usize, want: usize| got.abs_diff(want) <= 1;
+    assert!(
+        steps(r.accumulate_steps, THESIS.accumulate_steps),
+        "{} accumulating steps",
+        r.accumulate_steps
+    );
+    let n = c.crossing_step.unwrap();
+    assert!(steps(n, THESIS.crossing_step), "crossing at step {n}");
+    let (lost, after) = (c.energy_lost_j.unwrap(), c.energy_after_j.unwrap());
+    assert!((lost - THESIS.energy_lost_j).abs() <= 0.5, "{lost} J lost");
+    assert!(
+        (after - THESIS.energy_after_j).abs() <= 0.5,
+        "{after} J after"
+    );
+    // the energy came from the descent: the default 3° case, on the same rule, gains far less
+    let before = c.steps[n - 1].energy_j;
+    assert!((before - 14.5).abs() <= 0.5, "{before} J before crossing");
+    let default = footfall_planner::gap::walk_gap(
+        3f64.to_radians(),
+        footfall_planner::gap::DEFAULT_GAP,
+        footfall_planner::gap::DEFAULT_ENERGY,
+    )
+    .unwrap();
+    let k = default.crossing.crossing_step.unwrap();
+    assert!(default.crossing.steps[k - 1].energy_j < before - 2.0);
+    assert_eq!(default.case, GapCase::Given);
 }
