@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 
 use anyhow::{bail, Result};
 use footfall_planner::gap::{check_gap, walk_gap, walk_thesis_gap, GapCase};
-pub use footfall_planner::gap::{GapReport, DEFAULT_ENERGY, DEFAULT_GAP, THESIS_GAP, THESIS_SLOPE};
+pub use footfall_planner::gap::{GapReport, DEFAULT_ENERGY, DEFAULT_GAP};
 
 use crate::args::{check_slope, parse_values, NIP_DEFAULT_SLOPE};
 use crate::output::{check_plot_path, print_json, wrote_plot};
@@ -203,6 +203,7 @@ pub fn render(r: &GapReport) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use footfall_planner::gap::{THESIS_GAP, THESIS_SLOPE};
 
     #[test]
     fn gaps_parse_and_bad_ones_are_named() {

@@ -1031,6 +1031,7 @@ fn curves_cgw_json_fits_the_curve_of_capture_under_policy_u() {
         kp2: v["policy"]["kp2"].as_f64().unwrap(),
         kd2: v["policy"]["kd2"].as_f64().unwrap(),
         step_target: v["policy"]["step_target"].as_f64().unwrap(),
+        law: Default::default(),
     };
     let w = CompassGait::thesis(Terrain::flat())
         .unwrap()

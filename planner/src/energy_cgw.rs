@@ -48,7 +48,7 @@
 //! step, energy datum and capture criterion; with ours Table C.3 is not reproduced.
 
 use footfall_model::integrate::Tolerances;
-pub use footfall_model::models::cgw::PolicyU;
+pub use footfall_model::models::cgw::{HipLaw, PolicyU};
 use footfall_model::models::{CompassGait, FullState, Walker};
 use footfall_model::poincare::trajectory;
 use footfall_model::{ModelError, Terrain};
@@ -72,6 +72,7 @@ pub fn default_policy(step_target: f64) -> PolicyU {
         kp2: 100.0,
         kd2: 20.0,
         step_target,
+        law: HipLaw::ComputedTorque,
     }
 }
 
@@ -163,6 +164,11 @@ pub fn capture_outcome(
     dz: f64,
 ) -> Result<Outcome, EnergyError> {
     let (walker, x) = pre_impact_section(w, e_prev, dx, dz)?;
+    stance_angle_outcome(&walker, &x)
+}
+
+/// [`capture_outcome`]'s test from the pre-impact section state `x` of `walker` on its step.
+fn stance_angle_outcome(walker: &CompassGait, x: &[f64; 4]) -> Result<Outcome, EnergyError> {
     let u = [0.0; 6];
     let mut first: Option<Outcome> = None;
     let mut rec = |_t: f64, q: &FullState<f64>, _dd: &[f64]| {
@@ -174,7 +180,7 @@ pub fn capture_outcome(
             }
         }
     };
-    let r = trajectory(&walker, &x, &u, &capture_tolerances(), &mut rec);
+    let r = trajectory(walker, x, &u, &capture_tolerances(), &mut rec);
     if let Some(o) = first {
         return Ok(o);
     }
@@ -183,6 +189,220 @@ pub fn capture_outcome(
         Err(ModelError::Fell(_)) => Ok(Outcome::FallsBack),
         Err(e) => Err(e.into()),
     }
+}
+
+/// What E_[n-1] of (6.3) is taken to be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EnergyDatum {
+    /// The kinetic energy 𝒯⁻ just before touchdown (this module's original reading).
+    Kinetic,
+    /// The total energy 𝒯⁻ + 𝒰⁻, 𝒰 measured from the stance foot, as the NIP's E⁻ of
+    /// (5.2)-(5.4) and the 5-link's E_[n] of Fig 7.11. Below 𝒰⁻ a step has no state.
+    Total,
+}
+
+/// How the fate of the step after an impact is judged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CaptureTest {
+    /// The stance leg reaches the vertical before it stops ([`capture_outcome`]).
+    StanceAngle,
+    /// Fig 6.2's reduced model at the post-impact state: the total energy E⁺ (from the new
+    /// stance foot) against 𝒰_apex = M g r_com, the potential of the centre of mass straight
+    /// above the foot for the rigid walker of phase (d), its leg at the nominal step length
+    /// (θ2 = θ2_d). No swing is integrated; the policy enters only through θ2_d.
+    ComPostImpact,
+    /// Fig 6.2's reduced model once phase (d) is done: the swing under policy U is integrated
+    /// until the leg reaches its nominal step length (|θ2 - θ2_d| ≤ [`RIGID_TOL_RAD`]) or the
+    /// joint stops (θ̇2 changes sign: a law that does not track exactly may stop short); the
+    /// walker is then rigid and captures if its total energy there reaches M g r_com of its
+    /// configuration there. A stance leg that passes the vertical first walks on, one that stops
+    /// first falls back.
+    ComRigid,
+}
+
+/// How close to θ2_d the leg counts as at its nominal step length for [`CaptureTest::ComRigid`],
+/// rad (about 1 cm of step at the thesis' 1 m legs).
+pub const RIGID_TOL_RAD: f64 = 0.01;
+
+/// A reading of Table C.3's curve: what E_[n-1] is and how capture is judged. The hip law is the
+/// walker's policy U ([`HipLaw`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct CaptureReading {
+    pub energy: EnergyDatum,
+    pub test: CaptureTest,
+}
+
+impl CaptureReading {
+    /// This module's original reading: kinetic energy, the stance angle.
+    pub const ORIGINAL: CaptureReading = CaptureReading {
+        energy: EnergyDatum::Kinetic,
+        test: CaptureTest::StanceAngle,
+    };
+}
+
+/// The rigid walker of Fig 6.2 with inter-leg angle `theta2`: its total mass M, kg, and the
+/// distance r_com from the stance foot to its centre of mass, m (both legs straight, any stance
+/// angle: the configuration is rigid).
+pub fn rigid_com(w: &CompassGait, theta2: f64) -> (f64, f64) {
+    let ch = w.chain();
+    let phi = [0.0, theta2];
+    let (mut m, mut r) = (0.0, [0.0; 2]);
+    for (a, link) in ch.links().iter().enumerate() {
+        let p = ch.com([0.0; 2], &phi, a);
+        m += link.mass;
+        r[0] += link.mass * p[0];
+        r[1] += link.mass * p[1];
+    }
+    (m, r[0].hypot(r[1]) / m)
+}
+
+/// 𝒰_apex = M g r_com: the potential of the rigid walker with inter-leg angle `theta2` balanced
+/// with its centre of mass straight above the stance foot, J.
+pub fn apex_potential(w: &CompassGait, theta2: f64) -> f64 {
+    let (m, r) = rigid_com(w, theta2);
+    m * w.chain().gravity() * r
+}
+
+/// The total energy 𝒯 + 𝒰 of a state, 𝒰 measured from its stance foot, J.
+pub fn total_energy_from_foot(w: &CompassGait, q: &FullState<f64>) -> f64 {
+    let ch = w.chain();
+    ch.kinetic_energy([0.0; 2], &q.phi[..2], &q.dphi[..2])
+        + ch.potential_energy([0.0; 2], &q.phi[..2])
+}
+
+/// The pre-impact section state of a rigid walker stepping (Δx, Δz) with E_[n-1] = `e_prev` read
+/// as `datum`, and the walker on its step terrain.
+pub fn pre_impact_section_as(
+    w: &CompassGait,
+    datum: EnergyDatum,
+    e_prev: f64,
+    dx: f64,
+    dz: f64,
+) -> Result<(CompassGait, [f64; 4]), EnergyError> {
+    let kinetic = match datum {
+        EnergyDatum::Kinetic => e_prev,
+        EnergyDatum::Total => {
+            check(e_prev, dx, dz)?;
+            let potential = pre_impact_potential(w, dx, dz)?;
+            if e_prev < potential {
+                return Err(EnergyError::Unreachable {
+                    e_minus: e_prev,
+                    potential,
+                });
+            }
+            e_prev - potential
+        }
+    };
+    pre_impact_section(w, kinetic, dx, dz)
+}
+
+/// E - 𝒰_apex of Fig 6.2's reduced model for a step (Δx, Δz) at E_[n-1] = `e_prev` under
+/// `reading` (not [`CaptureTest::StanceAngle`], which has no margin), J: positive walks on,
+/// negative falls back. Under [`CaptureTest::ComRigid`] a walker whose stance leg passes the
+/// vertical before it is rigid gives +∞, one whose stance leg stops first -∞. The walker must
+/// have a policy U (its θ2_d is the nominal step length).
+pub fn com_capture_margin(
+    w: &CompassGait,
+    reading: CaptureReading,
+    e_prev: f64,
+    dx: f64,
+    dz: f64,
+) -> Result<f64, EnergyError> {
+    let (walker, x) = pre_impact_section_as(w, reading.energy, e_prev, dx, dz)?;
+    let leg = w.params.leg_length();
+    let policy = w
+        .policy_u()
+        .copied()
+        .ok_or_else(|| EnergyError::Walk("the reduced model needs the walker's policy U".into()))?;
+    let theta2_d = policy.theta2_target(leg);
+    match reading.test {
+        CaptureTest::StanceAngle => Err(EnergyError::Walk(
+            "the stance-angle test has no energy margin".into(),
+        )),
+        CaptureTest::ComPostImpact => {
+            let mut q_minus = FullState::<f64>::zeros(2);
+            walker.unproject(&x, &mut q_minus)?;
+            let mut q_plus = FullState::<f64>::zeros(2);
+            walker.impact(&q_minus, &[0.0; 6], &mut q_plus);
+            Ok(total_energy_from_foot(&walker, &q_plus) - apex_potential(&walker, theta2_d))
+        }
+        CaptureTest::ComRigid => {
+            let mut found: Option<f64> = None;
+            let mut start_rate: Option<f64> = None;
+            let mut rec = |_t: f64, q: &FullState<f64>, _dd: &[f64]| {
+                if found.is_some() {
+                    return;
+                }
+                let th2 = q.phi[1] - q.phi[0];
+                let dth2 = q.dphi[1] - q.dphi[0];
+                if q.phi[0] <= 0.0 {
+                    found = Some(f64::INFINITY);
+                    return;
+                }
+                if q.dphi[0] >= 0.0 {
+                    found = Some(f64::NEG_INFINITY);
+                    return;
+                }
+                let first = *start_rate.get_or_insert(dth2);
+                let stopped = first != 0.0 && dth2.signum() != first.signum();
+                if (th2 - theta2_d).abs() <= RIGID_TOL_RAD || stopped {
+                    found = Some(total_energy_from_foot(&walker, q) - apex_potential(&walker, th2));
+                }
+            };
+            let r = trajectory(&walker, &x, &[0.0; 6], &capture_tolerances(), &mut rec);
+            match (found, r) {
+                (Some(m), _) => Ok(m),
+                (None, Ok(_)) => Ok(f64::INFINITY),
+                (None, Err(ModelError::Fell(_))) => Ok(f64::NEG_INFINITY),
+                (None, Err(e)) => Err(e.into()),
+            }
+        }
+    }
+}
+
+/// The fate of a step under `reading`.
+pub fn capture_outcome_as(
+    w: &CompassGait,
+    reading: CaptureReading,
+    e_prev: f64,
+    dx: f64,
+    dz: f64,
+) -> Result<Outcome, EnergyError> {
+    if reading.test == CaptureTest::StanceAngle {
+        let (walker, x) = pre_impact_section_as(w, reading.energy, e_prev, dx, dz)?;
+        return stance_angle_outcome(&walker, &x);
+    }
+    let m = com_capture_margin(w, reading, e_prev, dx, dz)?;
+    Ok(if m >= 0.0 {
+        Outcome::WalksOn
+    } else {
+        Outcome::FallsBack
+    })
+}
+
+/// The curve of capture (6.3) under `reading`, found as [`cgw_curve_of_capture`] finds it.
+pub fn cgw_curve_of_capture_as(
+    w: &CompassGait,
+    reading: CaptureReading,
+    e_prev: f64,
+    dz: f64,
+) -> Result<f64, EnergyError> {
+    check(e_prev, 1.0, dz)?;
+    let search = BoundarySearch {
+        dx_min: 0.02,
+        dx_max: dx_max(w, dz),
+        scan_points: 48,
+        tol_m: 1e-9,
+    };
+    let fate = |dx: f64| capture_outcome_as(w, reading, e_prev, dx, dz).ok();
+    capture_boundary(&search, fate)?.ok_or(EnergyError::NoRoot {
+        curve: Curve::Capture,
+        e_minus: e_prev,
+        dz,
+        dx_max: search.dx_max,
+    })
 }
 
 /// The longest reachable step with the hip above both feet, scanned over.

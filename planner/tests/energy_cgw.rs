@@ -93,8 +93,63 @@ fn the_curve_of_capture_moves_out_with_energy_and_in_with_height() {
     );
 }
 
+/// Policy U as (6.2) prints it: the model's hip torque against the equation evaluated here from
+/// the walker's parameters, and it is not the computed torque (θ̈2 misses θ̈2_d away from rest).
+#[test]
+fn policy_u_as_printed_is_equation_6_2() {
+    let exact = walker(0.5);
+    let p = PolicyU {
+        law: HipLaw::Thesis62,
+        ..*exact.policy_u().unwrap()
+    };
+    let w = CompassGait::thesis(Terrain::flat())
+        .unwrap()
+        .with_policy_u(p);
+    let (m, lt, lc) = (w.params.m_leg, w.params.l_thigh, w.params.l_calf);
+    let g = footfall_model::GRAVITY;
+    let ch = w.chain();
+    let mut data = ch.create_data();
+    let mut worst_tracking = 0.0f64;
+    for (phi, dphi) in [
+        ([0.3, 2.6], [-1.2, 0.4]),
+        ([-0.1, 3.3], [-0.8, 2.5]),
+        ([0.05, 3.0], [0.3, -1.0]),
+        ([0.4, 2.4], [-2.0, -3.0]),
+    ] {
+        let (th1, th2) = (phi[0], phi[1] - phi[0]);
+        let (dth1, dth2) = (dphi[0], dphi[1] - dphi[0]);
+        // (6.1) and (6.2), written out
+        let th2_d = std::f64::consts::PI + 2.0 * (0.5f64 / (2.0 * (lt + lc))).asin();
+        let dd2_d = -p.kp2 * (th2 - th2_d) - p.kd2 * dth2;
+        let tau = m * lt * lt * dd2_d
+            + m * (lc + lt) * lt * (th1 - th2).sin() * dth1 * dth2
+            + m * lc * g * th2.sin();
+        let mut q = [0.0; 2];
+        w.control_force(0.1, &phi, &dphi, &[0.0; 6], &mut q);
+        assert_eq!(q[0], -q[1], "a hip torque acts as [-τ, τ]");
+        assert!(
+            (q[1] - tau).abs() <= 1e-12 * tau.abs().max(1.0),
+            "τ2 {} vs (6.2) {tau} at φ = {phi:?}, φ̇ = {dphi:?}",
+            q[1]
+        );
+        let mut dd = [0.0; 2];
+        ch.forward_dynamics(&mut data, &phi, &dphi, &q, &mut dd);
+        worst_tracking = worst_tracking.max((dd[1] - dd[0] - dd2_d).abs());
+    }
+    assert!(
+        worst_tracking > 1.0,
+        "(6.2) tracks θ̈2_d within {worst_tracking} rad/s²: indistinguishable from the computed torque"
+    );
+}
+
 #[test]
 fn analytic_jacobians_match_central_differences_with_policy_u() {
+    for law in [HipLaw::ComputedTorque, HipLaw::Thesis62] {
+        jacobians_with_policy_u(law);
+    }
+}
+
+fn jacobians_with_policy_u(law: HipLaw) {
     // stiff enough to carry the foot ahead before mid-stance (no scuff)
     let w = CompassGait::thesis(Terrain::flat())
         .unwrap()
@@ -102,6 +157,7 @@ fn analytic_jacobians_match_central_differences_with_policy_u() {
             kp2: 900.0,
             kd2: 60.0,
             step_target: 0.5,
+            law,
         });
     let s = Settings {
         tol: Settings::default().tol.with_rtol(1e-12),
@@ -115,18 +171,18 @@ fn analytic_jacobians_match_central_differences_with_policy_u() {
     ] {
         let (_, x) = pre_impact_section(&w, e, dx, 0.0).unwrap();
         step(&w, &mut d, &x, &u, Some(JacobianMethod::Analytic), &s).unwrap();
-        assert!(d.x_next[1] > 0.3, "touchdown step {}", d.x_next[1]);
+        assert!(d.x_next[1] > 0.3, "{law:?}: touchdown step {}", d.x_next[1]);
         let (a, b) = (d.a.clone(), d.b.clone());
         step(&w, &mut d, &x, &u, Some(JacobianMethod::Central), &s).unwrap();
         let (ea, eb) = (max_rel_error(&a, &d.a), max_rel_error(&b, &d.b));
         assert!(
             ea <= 1e-6,
-            "A error {ea:.2e}\nanalytic {a}\ncentral {}",
+            "{law:?}: A error {ea:.2e}\nanalytic {a}\ncentral {}",
             d.a
         );
         assert!(
             eb <= 1e-6,
-            "B error {eb:.2e}\nanalytic {b}\ncentral {}",
+            "{law:?}: B error {eb:.2e}\nanalytic {b}\ncentral {}",
             d.b
         );
         assert!(a.amax() > 1e-3 && b.amax() > 1e-6);

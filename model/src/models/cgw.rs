@@ -16,11 +16,13 @@
 //! passive walker.
 //!
 //! Policy U (thesis 6.1.1, (6.1), (6.2)), installed by [`CompassGait::with_policy_u`], replaces
-//! that PD: the hip torque is the computed torque that makes the inter-leg angle θ2 = φ2 - φ1
-//! follow θ̈2 = θ̈2_d = -K_p2 (θ2 - θ2_d) - K_d2 θ̇2 *exactly* under the full 2-link dynamics
-//! (inertial coupling, Coriolis/centrifugal and gravity terms), with θ2_d the inter-leg angle of
-//! a step of `step_target` on level ground. The gains in u (kp1 .. kd2) are then unused; the toe
-//! impulses u_I1, u_I2 still act.
+//! that PD: the inter-leg angle θ2 = φ2 - φ1 is to follow θ̈2_d = -K_p2 (θ2 - θ2_d) - K_d2 θ̇2
+//! (6.1), with θ2_d the inter-leg angle of a step of `step_target` on level ground. By default
+//! ([`HipLaw::ComputedTorque`]) the hip torque is the computed torque that makes θ̈2 = θ̈2_d
+//! *exactly* under the full 2-link dynamics (inertial coupling, Coriolis/centrifugal and gravity
+//! terms); [`HipLaw::Thesis62`] is (6.2) as the thesis prints it, which tracks θ̈2_d only
+//! approximately. The gains in u (kp1 .. kd2) are then unused; the toe impulses u_I1, u_I2 still
+//! act.
 
 use std::sync::Arc;
 
@@ -122,7 +124,8 @@ pub const PLANNING_SHORT_STEP_M: f64 = 0.05;
 /// the lower level, 0.75 off the prediction, and the walker fell two steps later.
 pub const PLANNING_FACE_MARGIN_M: f64 = 0.025;
 
-/// Policy U of thesis (6.1), (6.2): PD on the inter-leg angle realized by computed torque.
+/// Policy U of thesis (6.1), (6.2): a PD on the inter-leg angle, θ̈2_d (6.1), turned into a hip
+/// torque by [`HipLaw`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct PolicyU {
     /// K_p2, 1/s².
@@ -131,6 +134,26 @@ pub struct PolicyU {
     pub kd2: f64,
     /// The target step length x_step^d on level ground, m (0 < x_step^d < 2 l).
     pub step_target: f64,
+    /// How θ̈2_d becomes a torque.
+    pub law: HipLaw,
+}
+
+/// How policy U turns θ̈2_d (6.1) into the hip torque τ2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HipLaw {
+    /// The exact computed torque: the τ under which the full 2-link dynamics give θ̈2 = θ̈2_d
+    /// (inertial coupling, Coriolis/centrifugal and gravity terms, joint friction).
+    #[default]
+    ComputedTorque,
+    /// (6.2) as the thesis prints it, in its coordinates (θ1 = φ1 the stance angle, θ2 = φ2 - φ1
+    /// the inter-leg angle of Table 3.2's DH chain, m = m_leg):
+    /// τ2 = m l_thigh² θ̈2_d + m (l_calf + l_thigh) l_thigh sin(θ1 - θ2) θ̇1 θ̇2 + m l_calf g sin θ2.
+    /// It is not the second row of (3.22)-(3.24): it leaves out the stance leg's inertial coupling
+    /// M21 θ̈1, its velocity term has sin(θ1 - θ2) θ̇1 θ̇2 where the row has sin θ2 θ̇1 θ̇2, and
+    /// its gravity term is m l_calf g sin θ2 where the row's is -m l_thigh g sin(θ1 + θ2); so θ2
+    /// follows θ̈2_d only approximately.
+    Thesis62,
 }
 
 impl PolicyU {
@@ -236,6 +259,9 @@ impl CompassGait {
         let Some(p) = &self.policy_u else {
             return c(0.0);
         };
+        if p.law == HipLaw::Thesis62 {
+            return self.thesis_62_torque(p, phi, dphi);
+        }
         let links = self.chain.links();
         // μ_bc and ν_b of the chain (as in Chain::new)
         let wgt = |a: usize, b: usize| -> f64 {
@@ -266,6 +292,23 @@ impl CompassGait {
         // sum of both rows eliminates τ: (M11 + M12) φ̈1 + (M12 + M22)(φ̈1 + a) + h1 + h2 = 0
         let dd1 = -((m12 + m22) * a + h1 + h2) / (m11 + m12 * 2.0 + m22);
         m12 * dd1 + m22 * (dd1 + a) + h2
+    }
+
+    /// (6.2) as printed ([`HipLaw::Thesis62`]), with θ1 = φ1, θ2 = φ2 - φ1.
+    fn thesis_62_torque<T: Num>(&self, p: &PolicyU, phi: &[T], dphi: &[T]) -> T {
+        let CgwParams {
+            m_leg: m,
+            l_thigh: lt,
+            l_calf: lc,
+            ..
+        } = self.params;
+        let g = self.chain.gravity();
+        let (th1, th2) = (phi[0], phi[1] - phi[0]);
+        let (dth1, dth2) = (dphi[0], dphi[1] - dphi[0]);
+        let a = p.desired_acceleration(lt + lc, th2, dth2);
+        a * (m * lt * lt)
+            + (th1 - th2).sin() * dth1 * dth2 * (m * (lc + lt) * lt)
+            + th2.sin() * (m * lc * g)
     }
 
     pub fn reference(&self) -> Option<&Reference> {
