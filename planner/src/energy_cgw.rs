@@ -27,6 +27,52 @@
 //!   back. (Under the default gains a fast walker's swing foot can scuff at mid-stance and then
 //!   never touch down; the decision is made before that and does not depend on it.)
 //!
+//! # The thesis' own definitions (issue 17)
+//!
+//! The thesis defines capture for phase (d) of Fig 6.3: once policy U has brought the swing leg
+//! to its nominal step length the walker is rigid and captures if it has just enough energy,
+//! judged with the centre-of-mass reduced model of Fig 6.2; and its energies are total energies
+//! (𝒯 + 𝒰, (5.2)-(5.3), Fig 7.11). Those readings are here beside the original one:
+//! [`EnergyDatum`] (kinetic, total), [`CaptureTest`] (the stance angle; Fig 6.2's model at the
+//! post-impact state; Fig 6.2's model once the leg is at its nominal step length) and the hip law
+//! [`HipLaw`] (the computed torque; (6.2) as printed). `planner/examples/table_c3.rs` measures
+//! Table C.3 against every combination ([`crate::curves::cgw::table_c3_readings`]).
+//!
+//! Measured (9 × 9 grid over μ ± 1σ, K_p2 = 100 s⁻², K_d2 = 20 s⁻¹, x_step^d = 0.5 m), max / rms
+//! |table - exact|, printed and transposed:
+//!
+//! | law | E_[n-1] | capture test | roots | printed | transposed | exact at μ |
+//! |---|---|---|---|---|---|---|
+//! | computed torque | kinetic | stance angle | 81 | 0.869 / 0.580 | 0.652 / 0.564 | 0.9158 m |
+//! | (6.2) | kinetic | stance angle | 81 | 0.870 / 0.581 | 0.654 / 0.565 | 0.9172 m |
+//! | either | kinetic | Fig 6.2, post-impact | 81 | 1.060 / 0.687 | 0.766 / 0.666 | 1.0134 m |
+//! | computed torque | kinetic | Fig 6.2, rigid | 81 | 0.869 / 0.580 | 0.652 / 0.564 | 0.9159 m |
+//! | (6.2) | kinetic | Fig 6.2, rigid | 81 | 0.870 / 0.581 | 0.654 / 0.565 | 0.9172 m |
+//! | computed torque | total | stance angle | 1 | 0.591 | 0.297 | - |
+//! | (6.2) | total | stance angle | 1 | 0.590 | 0.296 | - |
+//! | either | total | Fig 6.2, post-impact | 1 | 0.876 | 0.582 | - |
+//! | computed torque / (6.2) | total | Fig 6.2, rigid | 1 | 0.591 / 0.590 | 0.297 / 0.296 | - |
+//!
+//! The table gives 0.3510 m at μ. None of the readings reproduces it; the nearest is the
+//! transposed table against the kinetic reading (rms 0.56 m, against a curve spanning 0.67-1.01
+//! m). Under the thesis' total energy the table's domain is all but unreachable: 𝒰⁻ measured from
+//! the stance foot is 90-150 J for the Fig 7.1 walker (20 kg, l = 1 m) while μ_E = 60.8 J, so the
+//! table's mean energy lies below the potential of every configuration near its curve (only 10 of
+//! the 81 printed and 3 of the transposed (E_[n-1], Δz, Δx) points satisfy E_[n-1] ≥ 𝒰⁻), and 1
+//! of 81 grid points has a curve of capture at all. So the thesis' CGW for Fig 6.4 was not the
+//! Fig 7.1 walker with 𝒰 measured from the stance foot, or its E_[n-1] is not 𝒯 + 𝒰.
+//!
+//! Fig 6.2's rigid test agrees with the stance angle (0.1 mm at μ, within 1 mm over the grid,
+//! `the_reduced_model_once_rigid_is_the_stance_angle_test`): once the leg is at its nominal
+//! step length the rigid walker's energy is conserved, so the reduced model is exact from then
+//! on, and a walker that passes the vertical or stops before that is decided as the stance angle
+//! decides it. At the post-impact
+//! state it is not: it leaves out the work policy U does during the swing, and its curve lies
+//! up to 0.2 m further out (0.1 m at μ). (6.2) as printed and the computed torque differ by under 1.5 mm at μ
+//! for these gains (and under 6 mm for K_p2 = 25 s⁻², K_d2 = 10 s⁻¹); the gains move the curve by
+//! about 1 cm (0.905 / 0.916 / 0.926 m at μ for K_p2 = 25 / 100 / 400 s⁻²) and the table's
+//! distance not at all.
+//!
 //! # Table C.3 (numbers from `compare_table` in `planner/tests/energy_cgw.rs`, ignored)
 //!
 //! **Unverified**: `compare_table` prints these numbers and CI does not run it. CI checks, in

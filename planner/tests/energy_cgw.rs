@@ -339,3 +339,153 @@ fn compare_table() {
         );
     }
 }
+
+/// Fig 6.2's rigid walker: its centre of mass, computed here from Table 3.2's masses placed by
+/// hand (hip at l along the stance leg, the stance knee at l_calf, the swing knee l_thigh down
+/// the swing leg from the hip), against [`rigid_com`] and [`apex_potential`].
+#[test]
+fn the_rigid_walkers_centre_of_mass_and_apex_potential() {
+    let w = walker(0.5);
+    let p = w.params;
+    let l = p.leg_length();
+    for theta2 in [std::f64::consts::PI, 3.6, 2.8] {
+        // stance leg vertical: e(0) = (0, 1); the swing leg's direction φ2 = θ2
+        let hip = [0.0, l];
+        let knee1 = [0.0, p.l_calf];
+        let knee2 = [
+            hip[0] - p.l_thigh * theta2.sin(),
+            hip[1] + p.l_thigh * theta2.cos(),
+        ];
+        let m = p.m_hip + 2.0 * p.m_leg;
+        let com = [
+            (p.m_hip * hip[0] + p.m_leg * (knee1[0] + knee2[0])) / m,
+            (p.m_hip * hip[1] + p.m_leg * (knee1[1] + knee2[1])) / m,
+        ];
+        let (mass, r) = rigid_com(&w, theta2);
+        assert!((mass - m).abs() < 1e-12);
+        assert!((r - com[0].hypot(com[1])).abs() < 1e-12, "{r} vs {com:?}");
+        let u = apex_potential(&w, theta2);
+        assert!((u - m * footfall_model::GRAVITY * r).abs() < 1e-9);
+    }
+    // the reduced model's leg changes with the configuration (Fig 6.2: "variable length legs")
+    assert!((rigid_com(&w, std::f64::consts::PI).1 - rigid_com(&w, 3.6).1).abs() > 1e-3);
+}
+
+/// E_[n-1] read as total energy: the pre-impact state's 𝒯 + 𝒰 (from the stance foot) is E_[n-1];
+/// below 𝒰⁻ there is no such state.
+#[test]
+fn total_energy_reading_of_e_prev() {
+    let w = walker(0.5);
+    let (dx, dz) = (0.6, -0.1);
+    let u = pre_impact_potential(&w, dx, dz).unwrap();
+    for e in [u + 5.0, u + 40.0] {
+        let (walker, x) = pre_impact_section_as(&w, EnergyDatum::Total, e, dx, dz).unwrap();
+        let mut q = FullState::<f64>::zeros(2);
+        walker.unproject(&x, &mut q).unwrap();
+        let total = total_energy_from_foot(&walker, &q);
+        assert!((total - e).abs() < 1e-9, "{total} vs {e}");
+        let (_, xk) = pre_impact_section_as(&w, EnergyDatum::Kinetic, e - u, dx, dz).unwrap();
+        assert!((xk[2] - x[2]).abs() < 1e-12);
+    }
+    assert!(pre_impact_section_as(&w, EnergyDatum::Total, u - 1.0, dx, dz).is_err());
+}
+
+/// Fig 6.2's test at the post-impact state: the margin is E⁺ - 𝒰_apex(θ2_d) with E⁺ the total
+/// energy after the model's impact map, and the curve it defines is where that margin changes
+/// sign.
+#[test]
+fn the_reduced_model_at_the_post_impact_state() {
+    let w = walker(0.5);
+    let reading = CaptureReading {
+        energy: EnergyDatum::Kinetic,
+        test: CaptureTest::ComPostImpact,
+    };
+    let (e, dz) = (60.8, -0.15);
+    let (walker_on_step, x) = pre_impact_section(&w, e, 0.8, dz).unwrap();
+    let mut qm = FullState::<f64>::zeros(2);
+    walker_on_step.unproject(&x, &mut qm).unwrap();
+    let mut qp = FullState::<f64>::zeros(2);
+    walker_on_step.impact(&qm, &[0.0; 6], &mut qp);
+    let ch = w.chain();
+    let e_plus = ch.kinetic_energy([0.0; 2], &qp.phi[..2], &qp.dphi[..2])
+        + ch.potential_energy([0.0; 2], &qp.phi[..2]);
+    let th2_d = w.policy_u().unwrap().theta2_target(w.params.leg_length());
+    let want = e_plus - apex_potential(&w, th2_d);
+    let got = com_capture_margin(&w, reading, e, 0.8, dz).unwrap();
+    assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+    let dx = cgw_curve_of_capture_as(&w, reading, e, dz).unwrap();
+    let m = |dx: f64| com_capture_margin(&w, reading, e, dx, dz).unwrap();
+    assert!(m(dx - 1e-3) > 0.0 && m(dx + 1e-3) < 0.0, "{dx}");
+    // it leaves out policy U's work in the swing: not the stance-angle curve
+    let exact = cgw_curve_of_capture(&w, e, dz).unwrap();
+    assert!((dx - exact).abs() > 0.02, "{dx} vs {exact}");
+}
+
+/// Fig 6.2's test once the leg is at its nominal step length is exact (the rigid walker's energy
+/// is conserved from then on), so it finds the stance-angle curve, under either
+/// hip law. Near the curve one side at least is decided by the rigid walker's energy (a finite
+/// margin); a walker that passes the vertical, or stops, before its leg is at the target is
+/// decided by that, as the stance angle decides it.
+#[test]
+fn the_reduced_model_once_rigid_is_the_stance_angle_test() {
+    let t = Regression::thesis_table(ThesisTable::C3CgwCapture);
+    let (er, zr) = t.domain(1.0);
+    for law in [HipLaw::ComputedTorque, HipLaw::Thesis62] {
+        let p = PolicyU {
+            law,
+            ..default_policy(0.5)
+        };
+        let w = CompassGait::thesis(Terrain::flat())
+            .unwrap()
+            .with_policy_u(p);
+        for e in [er.0, er.1] {
+            for dz in [zr.0, zr.1] {
+                let rigid = CaptureReading {
+                    energy: EnergyDatum::Kinetic,
+                    test: CaptureTest::ComRigid,
+                };
+                let a = cgw_curve_of_capture_as(&w, rigid, e, dz).unwrap();
+                let b = cgw_curve_of_capture_as(&w, CaptureReading::ORIGINAL, e, dz).unwrap();
+                assert!((a - b).abs() < 1e-3, "{law:?} at ({e}, {dz}): {a} vs {b}");
+            }
+        }
+        let rigid = CaptureReading {
+            energy: EnergyDatum::Kinetic,
+            test: CaptureTest::ComRigid,
+        };
+        let a = cgw_curve_of_capture_as(&w, rigid, t.mu_e, t.mu_dz).unwrap();
+        let m = |dx: f64| com_capture_margin(&w, rigid, t.mu_e, dx, t.mu_dz).unwrap();
+        let (short, long) = (m(a - 0.01), m(a + 0.01));
+        // 1 cm short it walks on, 1 cm long it falls back, and on one side at least the rigid
+        // walker's energy decided it (±∞: it passed the vertical or stopped before it was rigid)
+        assert!(
+            short > 0.0 && long < 0.0 && (short.is_finite() || long.is_finite()),
+            "{law:?}: {short} / {long}"
+        );
+    }
+}
+
+/// Table C.3 under every reading, on a small grid: the kinetic readings have a curve everywhere,
+/// the total-energy ones almost nowhere, and no reading brings the table (either way) within
+/// 0.25 m rms of its curve. The 9 × 9 numbers of the module notes: `cargo run --release -p
+/// footfall-planner --example table_c3`.
+#[test]
+fn no_reading_reproduces_table_c3() {
+    use footfall_planner::curves::cgw::{table_c3_readings, table_c3_total_energy_reach};
+    use footfall_planner::curves::serial_map;
+    let rows = table_c3_readings(default_policy(0.5), 3, &serial_map, &|_| {}).unwrap();
+    assert_eq!(rows.len(), 10);
+    for r in &rows {
+        match r.reading.energy {
+            EnergyDatum::Kinetic => assert_eq!(r.points_with_root, 9, "{r:?}"),
+            EnergyDatum::Total => assert!(r.points_with_root <= 2, "{r:?}"),
+        }
+        if r.points_with_root > 0 {
+            assert!(r.printed_rms_m > 0.25 && r.transposed_rms_m > 0.25, "{r:?}");
+        }
+    }
+    // under the total reading the table's own points are mostly not states of the walker
+    for (ok, of, _) in table_c3_total_energy_reach(3).unwrap() {
+        assert!(of > 0 && 2 * ok < of, "{ok} of {of}");
+    }
+}

@@ -11,7 +11,10 @@ use super::{
     FitReport, GridMap, OnProgress, Progress,
 };
 use crate::energy::{Curve, Regression, ThesisTable};
-use crate::energy_cgw::{cgw_curve_of_capture, default_policy};
+use crate::energy_cgw::{
+    cgw_curve_of_capture, cgw_curve_of_capture_as, default_policy, CaptureReading, CaptureTest,
+    EnergyDatum, HipLaw, PolicyU,
+};
 
 /// Default regression order of the CGW curve of capture (Table C.3's).
 pub const CGW_DEFAULT_ORDER: usize = 5;
@@ -122,11 +125,12 @@ pub fn cgw_curves(
         "Table C.3 is not reproduced: as printed it is up to {p_max:.3} m (rms {p_rms:.3} m) from the exact \
          curve and transposed up to {t_max:.3} m (rms {t_rms:.3} m), while our own order-{order} fit is within \
          {max_fit_error_m:.4} m; at the table's mean point the exact step is {:.3} m and the table gives {:.3} m \
-         ({:.3} m transposed). The thesis does not give its policy-U gains, target step, energy datum or capture \
-         criterion; with ours (E_[n-1] = {CGW_ENERGY_DEFINITION}; a mechanical-energy reading of the table's \
-         domain is unreachable) the table is not this walker's curve either way, though, as for C.1 and C.2, \
-         only the transposed table has the physical signs (further with energy, shorter upwards; the \
-         planner's notes).",
+         ({:.3} m transposed). The thesis does not give its policy-U gains or target step; with ours \
+         (E_[n-1] = {CGW_ENERGY_DEFINITION}) the table is not this walker's curve either way, though, as \
+         for C.1 and C.2, only the transposed table has the physical signs (further with energy, shorter \
+         upwards). Nor under the thesis' own definitions (total energy, Fig 6.2's reduced model, (6.2) as \
+         printed or the computed torque; planner/examples/table_c3.rs): the table's mean energy is below \
+         the potential of every configuration it describes.",
         at_table_mean[0], at_table_mean[1], at_table_mean[2]
     );
     Ok(CgwCurvesReport {
@@ -164,4 +168,124 @@ pub fn cgw_curve_lines(r: &CgwCurvesReport, map: GridMap) -> Result<Vec<CurveLin
         map,
         &point,
     ))
+}
+
+/// One reading of Table C.3 measured against the curve of capture it defines.
+#[derive(Debug, Clone, Serialize)]
+pub struct TableC3Reading {
+    pub law: HipLaw,
+    pub reading: CaptureReading,
+    /// Grid points (of grid²) with a curve of capture under this reading.
+    pub points_with_root: usize,
+    /// Max / rms |Table C.3 - exact| over those points, as printed and transposed, m (NaN where
+    /// no point has a root).
+    pub printed_max_m: f64,
+    pub printed_rms_m: f64,
+    pub transposed_max_m: f64,
+    pub transposed_rms_m: f64,
+    /// The exact curve at the table's mean point (None: no root there), m.
+    pub at_table_mean_m: Option<f64>,
+    /// The exact curve's range over the points with a root, m.
+    pub span_m: [f64; 2],
+}
+
+/// The readings of Table C.3 compared by [`table_c3_readings`]: each hip law under each energy
+/// datum and capture test (the post-impact test does not depend on the law: measured once, with
+/// the computed torque).
+pub fn table_c3_reading_list() -> Vec<(HipLaw, CaptureReading)> {
+    let mut out = vec![];
+    for energy in [EnergyDatum::Kinetic, EnergyDatum::Total] {
+        for test in [
+            CaptureTest::StanceAngle,
+            CaptureTest::ComPostImpact,
+            CaptureTest::ComRigid,
+        ] {
+            for law in [HipLaw::ComputedTorque, HipLaw::Thesis62] {
+                if test == CaptureTest::ComPostImpact && law == HipLaw::Thesis62 {
+                    continue;
+                }
+                out.push((law, CaptureReading { energy, test }));
+            }
+        }
+    }
+    out
+}
+
+/// Table C.3 against the thesis CGW's curve of capture under every reading of
+/// [`table_c3_reading_list`] with `policy`'s gains and target (its law is replaced by each
+/// reading's), each sampled on a `grid` × `grid` grid over the table's μ ± 1σ through `map`;
+/// `progress` advances one unit per grid point per reading.
+pub fn table_c3_readings(
+    policy: PolicyU,
+    grid: usize,
+    map: GridMap,
+    progress: OnProgress,
+) -> Result<Vec<TableC3Reading>, CurvesError> {
+    check_order_and_grid(1, grid)?;
+    let base = thesis_cgw()?;
+    let table = Regression::thesis_table(ThesisTable::C3CgwCapture);
+    let transposed = table.transposed();
+    let domain = table.domain(CGW_DOMAIN_SIGMAS);
+    let mut out = vec![];
+    for (law, reading) in table_c3_reading_list() {
+        let w = base.clone().with_policy_u(PolicyU { law, ..policy });
+        let point = |e: f64, dz: f64| cgw_curve_of_capture_as(&w, reading, e, dz).ok();
+        let samples = sample_grid(domain.0, domain.1, grid, map, &point);
+        progress(Progress::Advance((grid * grid) as u64));
+        let nan = (f64::NAN, f64::NAN);
+        let (p, t) = if samples.is_empty() {
+            (nan, nan)
+        } else {
+            (
+                fit_errors(&table, &samples),
+                fit_errors(&transposed, &samples),
+            )
+        };
+        let lo = samples.iter().map(|s| s[2]).fold(f64::INFINITY, f64::min);
+        let hi = samples
+            .iter()
+            .map(|s| s[2])
+            .fold(f64::NEG_INFINITY, f64::max);
+        out.push(TableC3Reading {
+            law,
+            reading,
+            points_with_root: samples.len(),
+            printed_max_m: p.0,
+            printed_rms_m: p.1,
+            transposed_max_m: t.0,
+            transposed_rms_m: t.1,
+            at_table_mean_m: cgw_curve_of_capture_as(&w, reading, table.mu_e, table.mu_dz).ok(),
+            span_m: [lo, hi],
+        });
+    }
+    Ok(out)
+}
+
+/// Whether Table C.3's own points can be states of the thesis' walker when E_[n-1] is total
+/// energy ([`EnergyDatum::Total`]): on a `grid` × `grid` grid over the table's μ ± 1σ, the
+/// potential 𝒰⁻ of the pre-impact configuration at the table's Δx (printed and transposed)
+/// against E_[n-1]. Returns, for printed and transposed, the points where E_[n-1] ≥ 𝒰⁻ (out of
+/// those where the table's Δx is a step the legs reach) and the smallest 𝒰⁻ - E_[n-1] over the
+/// grid, J.
+pub fn table_c3_total_energy_reach(grid: usize) -> Result<[(usize, usize, f64); 2], CurvesError> {
+    check_order_and_grid(1, grid)?;
+    let w = thesis_cgw()?;
+    let table = Regression::thesis_table(ThesisTable::C3CgwCapture);
+    let transposed = table.transposed();
+    let (er, zr) = table.domain(CGW_DOMAIN_SIGMAS);
+    let mut out = [(0, 0, f64::INFINITY); 2];
+    for (k, t) in [&table, &transposed].into_iter().enumerate() {
+        for &(e, dz) in &super::grid_points(er, zr, grid) {
+            let dx = t.eval(e, dz);
+            let Ok(u) = crate::energy_cgw::pre_impact_potential(&w, dx, dz) else {
+                continue;
+            };
+            out[k].1 += 1;
+            if e >= u {
+                out[k].0 += 1;
+            }
+            out[k].2 = out[k].2.min(u - e);
+        }
+    }
+    Ok(out)
 }
