@@ -27,7 +27,9 @@ pub struct ControllerConfig {
     /// the bias as a state (the IMU's absolute angle and the model's dynamics make it
     /// observable). 0 with [`Self::gyro_bias_walk`] 0: no bias state (the filter as before).
     pub gyro_bias_std: f64,
-    /// Random walk of the gyro bias, rad/s per √s (its slow drift with temperature).
+    /// Random walk of the gyro bias, rad/s per √s (its slow drift with temperature; 1e-5 lets
+    /// it drift 1e-4 rad/s in 100 s. 1e-4 kept the estimate noisier, ±4e-4 rad/s, and changed
+    /// the walk of the example course to a stand before its gap).
     pub gyro_bias_walk: f64,
     /// Longest RK4 substep of the prediction, s.
     pub max_substep: f64,
@@ -61,7 +63,7 @@ impl Default for ControllerConfig {
             initial_rate_std: 0.2,
             impact_rate_std: 0.05,
             gyro_bias_std: 0.01,
-            gyro_bias_walk: 1e-4,
+            gyro_bias_walk: 1e-5,
             max_substep: 1e-3,
             start_time: 0.0,
             standing_time: 0.05,
