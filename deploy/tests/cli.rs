@@ -1270,6 +1270,10 @@ fn robot_options_of_the_other_hardware_are_errors_naming_them() {
             "--config",
         ),
         (&["--seconds", "3"][..], "--seconds"),
+        (
+            &["--hardware", "imitation", "--odometry-error"][..],
+            "--odometry-error",
+        ),
     ] {
         let args: Vec<&str> = base.iter().chain(extra).copied().collect();
         let o = footfall(&args);

@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use footfall_bridge::cli::HardwareKind;
-use footfall_bridge::sim_node::{Clock, SimConfig};
+use footfall_bridge::sim_node::{Clock, OdometryErrorConfig, SimConfig};
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::free_port;
 use footfall_msgs::secure::{Role, Tls};
@@ -82,6 +82,13 @@ pub struct RobotArgs {
     /// Seed of the simulated sensors' noise (default 1).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// The simulated robot has a real robot's odometry errors (foot slip at touchdown, encoder
+    /// and gyro biases; as `footfall sim --odometry-error`).
+    #[arg(long)]
+    pub odometry_error: bool,
+    /// With --perception: place the scans with EKF SLAM's pose (as `footfall sim --slam`).
+    #[arg(long, requires = "perception")]
+    pub slam: bool,
     /// Robot name: keys are footfall/<robot>/...
     #[arg(long, default_value = "sim")]
     pub robot: String,
@@ -136,6 +143,10 @@ pub struct LaptopArgs {
     /// Robot name: keys are footfall/<robot>/...
     #[arg(long, default_value = "sim")]
     pub robot: String,
+    /// Perception places the scans with EKF SLAM's pose (as `footfall sim --slam`; not with
+    /// --no-perception: then it is `footfall robot --perception --slam`).
+    #[arg(long, conflicts_with = "no_perception")]
+    pub slam: bool,
 }
 
 fn tls_endpoint(flag: &str, e: &str) -> Result<()> {
@@ -212,6 +223,7 @@ pub fn run_robot(a: RobotArgs) -> Result<()> {
                 PerceptionConfig {
                     clock: clock(a.realtime),
                     net: pnet,
+                    use_slam: a.slam,
                     ..PerceptionConfig::default()
                 },
             ))
@@ -223,6 +235,11 @@ pub fn run_robot(a: RobotArgs) -> Result<()> {
         steps: a.steps.unwrap_or(30),
         clock: clock(a.realtime),
         seed: a.seed.unwrap_or(1),
+        odometry: if a.odometry_error {
+            OdometryErrorConfig::realistic()
+        } else {
+            OdometryErrorConfig::default()
+        },
         net,
         ..SimConfig::default()
     };
@@ -281,6 +298,8 @@ fn run_robot_over_hebi(a: RobotArgs, names: &footfall_msgs::secure::Names) -> Re
         (a.steps.is_some(), "--steps"),
         (a.seed.is_some(), "--seed"),
         (a.realtime, "--realtime"),
+        (a.odometry_error, "--odometry-error"),
+        (a.slam, "--slam"),
     ];
     for (given, flag) in sim_only {
         if given {
@@ -353,6 +372,7 @@ pub fn run_laptop(a: LaptopArgs) -> Result<()> {
     let perception = PerceptionConfig {
         clock: clock(a.realtime),
         net: perception_net,
+        use_slam: a.slam,
         ..PerceptionConfig::default()
     };
     eprintln!(
