@@ -428,7 +428,8 @@ pub fn capture_outcome_as(
     })
 }
 
-/// The curve of capture (6.3) under `reading`, found as [`cgw_curve_of_capture`] finds it.
+/// The curve of capture (6.3) under `reading`: the first walk-on → fall-back change on a 48-point
+/// scan of 0.02 m ≤ Δx < √(4l² - Δz²), bisected to 1e-9 m.
 pub fn cgw_curve_of_capture_as(
     w: &CompassGait,
     reading: CaptureReading,
@@ -461,20 +462,7 @@ fn dx_max(w: &CompassGait, dz: f64) -> f64 {
 /// found as the first walk-on → fall-back change on a 48-point scan of 0.02 m ≤ Δx < √(4l² - Δz²)
 /// and bisected to 1e-9 m.
 pub fn cgw_curve_of_capture(w: &CompassGait, e_prev: f64, dz: f64) -> Result<f64, EnergyError> {
-    check(e_prev, 1.0, dz)?;
-    let search = BoundarySearch {
-        dx_min: 0.02,
-        dx_max: dx_max(w, dz),
-        scan_points: 48,
-        tol_m: 1e-9,
-    };
-    let fate = |dx: f64| -> Option<Outcome> { capture_outcome(w, e_prev, dx, dz).ok() };
-    capture_boundary(&search, fate)?.ok_or(EnergyError::NoRoot {
-        curve: Curve::Capture,
-        e_minus: e_prev,
-        dz,
-        dx_max: search.dx_max,
-    })
+    cgw_curve_of_capture_as(w, CaptureReading::ORIGINAL, e_prev, dz)
 }
 
 /// Sample the curve of capture on an `n_e` × `n_dz` grid of (E_[n-1], Δz) (endpoints
