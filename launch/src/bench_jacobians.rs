@@ -10,6 +10,7 @@ use footfall_model::gait::starting_gait;
 use footfall_model::jacobian_accuracy::{
     jacobian_accuracy, TightErrors, ACCURACY_TICKS, REFERENCE_FD_STEP, REFERENCE_RTOL,
 };
+pub use footfall_model::jacobian_accuracy::CGW_BENCH_CONTROLS;
 use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
 use footfall_model::text::{describe_slope, name_values};
 use footfall_model::{ModelKind, Walker};
@@ -26,9 +27,6 @@ pub fn check_samples(samples: usize) -> Result<()> {
     Ok(())
 }
 
-/// The CGW controls of the benchmark: the gait's, with both toe impulses and all hip gains on so
-/// that every column of B is nontrivial.
-pub const CGW_BENCH_CONTROLS: [f64; 6] = [0.2, 0.3, 2.0, 1.0, 0.5, 0.2];
 
 /// Untimed evaluations before each timed series.
 pub const WARMUP: usize = 5;

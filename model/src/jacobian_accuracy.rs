@@ -17,6 +17,10 @@ use crate::{ModelError, Walker};
 pub const FD_STEPS: [f64; 11] = [
     1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8,
 ];
+/// The CGW controls of Table 7.1's benchmark (`footfall bench jacobians`, the criterion bench):
+/// the gait's, with both toe impulses and all hip gains on so that every column of B is
+/// nontrivial.
+pub const CGW_BENCH_CONTROLS: [f64; 6] = [0.2, 0.3, 2.0, 1.0, 0.5, 0.2];
 /// Relative tolerance of the reference integration.
 pub const REFERENCE_RTOL: f64 = 1e-13;
 /// Central-difference step of the reference (see the module docs).
