@@ -120,6 +120,9 @@ pub struct MpcSettings {
     /// feedback law falls in the physics and smaller gains fall less, K_0 is scaled down
     /// ([`first_step_gain_check`]).
     pub gain_check: bool,
+    /// Threads that linearize SLQ's rollouts ([`slq::SlqOptions::threads`]; the plan is
+    /// bit-identical for any number). 1: on the caller's thread.
+    pub threads: usize,
 }
 
 /// How far the ground may differ between the previous plan's terrain and the one seen now, m,
@@ -151,6 +154,7 @@ impl Default for MpcSettings {
             seed_time_limit: Some(2.5),
             seed_in_background: false,
             gain_check: true,
+            threads: 1,
         }
     }
 }
@@ -547,6 +551,7 @@ impl Mpc {
         problem.x0 = x1.clone();
         problem.options.max_iterations = self.settings.max_iterations;
         problem.options.deadline = deadline.map(|d| d - DEADLINE_MARGIN);
+        problem.options.threads = self.settings.threads.max(1);
         problem.options.reuse_tol = self
             .settings
             .reuse_tol

@@ -143,8 +143,30 @@ impl SeedSettings {
             } else {
                 0.0
             },
+            poincare: seed_poincare(w.kind()),
             ..SeedSettings::default()
         }
+    }
+}
+
+/// The integrator tolerance of the 5-link's seed search (relative; absolute 1e-2 of it). The
+/// search only judges candidates (where a foot lands, the energy, the capture margin), and at
+/// 1e-6 a 5-link rollout takes 50 instead of 197 Dormand–Prince steps (0.17 against 0.59 ms at
+/// the gait) and ends within 1.3e-5 of the exact section state: its verdicts are those of the
+/// default tolerance (`planner/tests/seed.rs`), and SLQ rolls the seed's controls out again
+/// at the default tolerance. The CGW's search keeps the default (its rollout is 0.1 ms and
+/// looser tolerances take it below 0.08 ms at most).
+pub const FIVE_LINK_SEED_RTOL: f64 = 1e-6;
+
+/// The integrator settings of a seed search for `kind` ([`FIVE_LINK_SEED_RTOL`]).
+pub fn seed_poincare(kind: ModelKind) -> Settings {
+    let s = Settings::default();
+    match kind {
+        ModelKind::FiveLink => Settings {
+            tol: s.tol.with_rtol(FIVE_LINK_SEED_RTOL),
+            ..s
+        },
+        _ => s,
     }
 }
 

@@ -6,7 +6,9 @@ use footfall_model::gait::{starting_gait, Gait};
 use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
 use footfall_model::{AnyWalker, ModelKind, Terrain, Walker};
 use footfall_planner::foothold_problem::{foothold_problem, FootholdSettings};
-use footfall_planner::seed::{seed_horizon, Seed, SeedError, SeedPhase, SeedSettings};
+use footfall_planner::seed::{
+    seed_horizon, seed_poincare, Seed, SeedError, SeedPhase, SeedSettings, FIVE_LINK_SEED_RTOL,
+};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
 use footfall_planner::{solve, Status};
 use nalgebra::DVector;
@@ -28,20 +30,25 @@ fn walker(kind: ModelKind, text: &str) -> (AnyWalker, Gait) {
     (w.on(terrain), gait)
 }
 
-/// Roll the seed's controls out again from its x_0 and check they give its states.
+/// Roll the seed's controls out again from its x_0 with the settings it was searched with
+/// ([`seed_poincare`]) and check they give its states; at the default tolerance (what SLQ rolls
+/// them out with) they walk too and land within 1e-4 of them.
 fn check_rolls_out(w: &AnyWalker, seed: &Seed) {
     let mut d = StepData::new(w);
-    let mut x = seed.x[0].clone();
-    for (k, u) in seed.u.iter().enumerate() {
-        step(w, &mut d, &x, u, None, &Settings::default())
-            .unwrap_or_else(|e| panic!("step {k} of the seed does not walk: {e}"));
-        x.copy_from_slice(&d.x_next);
-        for (a, b) in x.iter().zip(&seed.x[k + 1]) {
-            assert!(
-                (a - b).abs() < 1e-12,
-                "step {k}: {x:?} vs {:?}",
-                seed.x[k + 1]
-            );
+    for (settings, tol) in [(seed_poincare(w.kind()), 1e-12), (Settings::default(), 1e-4)] {
+        let mut x = seed.x[0].clone();
+        for (k, u) in seed.u.iter().enumerate() {
+            step(w, &mut d, &x, u, None, &settings)
+                .unwrap_or_else(|e| panic!("step {k} of the seed does not walk: {e}"));
+            x.copy_from_slice(&d.x_next);
+            for (a, b) in x.iter().zip(&seed.x[k + 1]) {
+                assert!(
+                    (a - b).abs() < tol,
+                    "step {k} (rtol {:e}): {x:?} vs {:?}",
+                    settings.tol.rtol,
+                    seed.x[k + 1]
+                );
+            }
         }
     }
 }
@@ -274,6 +281,59 @@ fn the_seed_does_not_depend_on_the_threads_that_evaluate_its_candidates() {
 }
 
 #[test]
+fn the_five_links_looser_search_tolerance_picks_the_default_tolerances_steps() {
+    // the 5-link's seed search integrates at FIVE_LINK_SEED_RTOL: the same controls as at the
+    // default tolerance over the box, a 5 cm box, a gap and the recorded box stop (from the
+    // gait, and from that stop's touchdown), for a quarter of the integrator steps
+    let mut cases: Vec<(AnyWalker, Vec<f64>, Gait)> = Vec::new();
+    for text in [BOX, BOX_5CM, GAP] {
+        let (w, gait) = walker(ModelKind::FiveLink, text);
+        cases.push((w, gait.x.clone(), gait));
+    }
+    for stop in &RECORDED_BOX_STOPS {
+        let (w, gait) = walker(ModelKind::FiveLink, stop.profile);
+        let physical = w.with_planning_margins(false);
+        let mut d = StepData::new(&physical);
+        step(&physical, &mut d, &stop.x_n, &stop.u_n, None, &Settings::default()).unwrap();
+        cases.push((w.with_planning_margins(true), d.x_next.clone(), gait));
+    }
+    for (i, (w, x0, gait)) in cases.iter().enumerate() {
+        let loose = SeedSettings::for_gait(w, gait);
+        assert_eq!(loose.poincare.tol.rtol, FIVE_LINK_SEED_RTOL);
+        let exact = SeedSettings {
+            poincare: Settings::default(),
+            ..loose.clone()
+        };
+        let (a, b) = (
+            seed_horizon(w, x0, &[], 6, &loose).unwrap_or_else(|e| panic!("case {i}: {e}")),
+            seed_horizon(w, x0, &[], 6, &exact).unwrap_or_else(|e| panic!("case {i}: {e}")),
+        );
+        assert_eq!(a.u, b.u, "case {i}: the controls differ");
+        assert_eq!(a.phase, b.phase, "case {i}");
+        assert_eq!(a.rollouts, b.rollouts, "case {i}");
+        for (fa, fb) in a.footholds.iter().zip(&b.footholds) {
+            assert!((fa - fb).abs() < 1e-4, "case {i}: footholds {fa} vs {fb}");
+        }
+    }
+    // the cost: integrator steps of one step of the gait
+    let (w, gait) = walker(ModelKind::FiveLink, BOX);
+    let mut d = StepData::new(&w);
+    let mut steps = |s: &Settings| {
+        step(&w, &mut d, &gait.x, &gait.u, None, s).unwrap();
+        d.stats.accepted + d.stats.rejected
+    };
+    let (loose, exact) = (
+        steps(&seed_poincare(ModelKind::FiveLink)),
+        steps(&Settings::default()),
+    );
+    assert!(
+        3 * loose < exact,
+        "{loose} integrator steps at the seed's tolerance, {exact} at the default"
+    );
+    assert_eq!(seed_poincare(ModelKind::Cgw), Settings::default());
+}
+
+#[test]
 fn slq_from_the_seed_does_not_raise_the_cost() {
     for (kind, text, n) in [(ModelKind::Cgw, BOX_5CM, 8), (ModelKind::FiveLink, BOX, 6)] {
         let (w, gait) = walker(kind, text);
@@ -296,9 +356,11 @@ fn slq_from_the_seed_does_not_raise_the_cost() {
             "{kind:?}: {:?}",
             plan.log
         );
-        // the seed's rollout is SLQ's iteration 0: the seed walks
+        // the seed's rollout is SLQ's iteration 0: the seed walks (SLQ rolls it out at the
+        // default tolerance, the 5-link's search at FIVE_LINK_SEED_RTOL)
+        let tol = if s.poincare == Settings::default() { 1e-9 } else { 1e-4 };
         for (a, b) in plan.log[0].footholds.iter().zip(&seed.footholds) {
-            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+            assert!((a - b).abs() < tol, "{a} vs {b}");
         }
         // the costs recomputed here, by stepping the model, apart from the solver
         let seed_cost = objective(&mut p, &u0).unwrap();

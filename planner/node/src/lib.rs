@@ -67,6 +67,9 @@ pub struct PlannerConfig {
     /// tolerances; `null`: the model's default, `footfall_planner::mpc::default_warm_tol`:
     /// 1e-3 for the CGW, 0 for the 5-link).
     pub warm_tol: Option<f64>,
+    /// Threads that linearize each SLQ iteration's steps (`footfall_planner::slq::SlqOptions::
+    /// threads`); the plan is the same bit for bit with any number. 1: the planner's own thread.
+    pub threads: usize,
     pub clock: Clock,
     /// Lockstep: how long to wait for the map a touchdown needs (of exactly the scans published
     /// before it), s.
@@ -92,6 +95,7 @@ impl Default for PlannerConfig {
             gain_check: MpcSettings::default().gain_check,
             reuse_tol: None,
             warm_tol: None,
+            threads: 1,
             clock: Clock::Lockstep,
             map_wait_s: 10.0,
             realtime_map_wait_s: 0.02,
@@ -180,6 +184,7 @@ impl PlannerNode {
                 seed_time_limit: cfg.seed_time_limit,
                 seed_in_background: cfg.seed_in_background,
                 gain_check: cfg.gain_check,
+                threads: cfg.threads,
             },
         );
         Ok(PlannerNode {
