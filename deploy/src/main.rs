@@ -112,6 +112,8 @@ enum Command {
     /// Configurations: `config show` prints a role's effective zenoh configuration.
     #[command(subcommand)]
     Config(footfall_launch::certs::ConfigCmd),
+    /// The live view for Foxglove: every topic and a 3D scene of the walk (as footfall-view).
+    View(footfall_view::cli::Args),
     /// One node of the stack in this process (what `footfall sim` starts when the node binaries
     /// are not installed next to `footfall`).
     #[command(hide = true)]
@@ -137,6 +139,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Robot(a) => footfall_launch::roles::run_robot(a),
         Command::Laptop(a) => footfall_launch::roles::run_laptop(a),
         Command::Config(c) => footfall_launch::certs::run_config(c),
+        Command::View(a) => footfall_view::cli::run(a),
         Command::Node(a) => footfall_launch::nodes::run_cmd(a),
     }
 }

@@ -42,7 +42,17 @@ fn print_event(req: &SimRequest, e: Event<'_>) {
             )),
         ),
         Event::Fault(f) => eprintln!("  -- {f}"),
+        Event::View { url } => print_view(url),
     }
+}
+
+/// Where to point Foxglove (printed with `--json` too: it goes to stderr).
+fn print_view(url: &str) {
+    eprintln!("open {url} in Foxglove");
+    eprintln!(
+        "  (Open connection > Foxglove WebSocket; layout: import deploy/foxglove/footfall.json); \
+         the walk starts when it connects"
+    );
 }
 
 /// The human summary.
@@ -126,7 +136,8 @@ pub fn print_report(r: &SimReport) {
                   footfall sim --kill-planner-at 6            # the robot finishes its steps and stops safely\n  \
                   footfall sim --realtime --pause-planner-at 6   # a frozen laptop: old steps only onto mapped ground\n  \
                   footfall sim --odometry-error                  # the scans' pose drifts as a real robot's odometry does\n  \
-                  footfall sim --odometry-error --slam           # ... and perception places the scans with EKF SLAM"
+                  footfall sim --odometry-error --slam           # ... and perception places the scans with EKF SLAM\n  \
+                  footfall sim --view --realtime                 # watch it in Foxglove: open ws://127.0.0.1:8765"
 )]
 pub struct SimArgs {
     /// Walking model (cgw or five-link).
@@ -194,6 +205,17 @@ pub struct SimArgs {
     /// pose, with or without --odometry-error; see BENCHMARKS.md).
     #[arg(long)]
     pub slam: bool,
+    /// Start the live view with the stack (footfall-view, `footfall view --help`) on this
+    /// WebSocket address [default: 127.0.0.1:8765], print the address to open in Foxglove and
+    /// start walking once Foxglove is connected (with --realtime the walk goes at its own pace;
+    /// lockstep runs as fast as the machine can).
+    #[arg(
+        long,
+        value_name = "HOST:PORT",
+        num_args = 0..=1,
+        default_missing_value = footfall_view::DEFAULT_LISTEN
+    )]
+    pub view: Option<String>,
 }
 
 /// `footfall sim`: resolve the arguments (a built-in terrain is written into the run
@@ -241,11 +263,12 @@ pub fn main(a: SimArgs) -> Result<()> {
         secure: a.secure,
         odometry_error: a.odometry_error,
         slam: a.slam,
+        view: a.view.clone(),
     };
-    let report = stack::run(&req, &mut |e| {
-        if !a.json {
-            print_event(&req, e);
-        }
+    let report = stack::run(&req, &mut |e| match e {
+        Event::View { url } => print_view(url),
+        e if !a.json => print_event(&req, e),
+        _ => {}
     })?;
     if a.json {
         crate::output::print_json(&report)

@@ -36,6 +36,7 @@ fn request(name: &str) -> SimRequest {
         odometry_error: false,
         slam: false,
         record: None,
+        view: None,
     }
 }
 

@@ -188,6 +188,7 @@ pub fn run(messages: usize, sim_seconds: f64, walk: Option<&Path>) -> Result<Sta
             odometry_error: false,
             slam: false,
             record: None,
+            view: None,
         };
         let r = crate::stack::run(&req, &mut |_| {})?;
         let (_, gait) = starting_gait(ModelKind::Cgw, 0.0, &Settings::default())?;

@@ -336,6 +336,7 @@ pub fn walk_in_stack(ws: &WalkSpec) -> Result<WalkReport> {
         odometry_error: ws.odometry_error,
         slam: ws.slam,
         record: Some(ws.record.clone()),
+        view: None,
     };
     let r = stack::run(&req, &mut |_| {})?;
     let summary = ws.run_dir.join("sim-summary.json");

@@ -55,6 +55,9 @@ pub struct SimRequest {
     pub odometry_error: bool,
     /// Perception places the scans with EKF SLAM's pose (otherwise with their odometry pose).
     pub slam: bool,
+    /// Serve the live view (`footfall-view`) for Foxglove on this WebSocket `HOST:PORT`, and
+    /// start the nodes only once a Foxglove client is connected, so that it sees the whole walk.
+    pub view: Option<String>,
 }
 
 /// Seconds since the Unix epoch (0 if the clock is before it), to name runs by.
@@ -218,7 +221,7 @@ pub fn node_exe(name: &str) -> Result<PathBuf> {
 /// How to start a node process: its own binary `footfall-<node>` when it sits next to the
 /// running executable (a workspace build), else the running executable itself with `node <node>`
 /// (`footfall` runs every node in-process, so `cargo install --path deploy` alone runs the
-/// stack).
+/// stack); the live view (`view`) with its own subcommand, `footfall view`.
 #[derive(Debug, Clone)]
 pub struct NodeCommand {
     pub exe: PathBuf,
@@ -236,7 +239,10 @@ pub fn node_command(node: &str) -> Result<NodeCommand> {
     } else {
         NodeCommand {
             exe: me,
-            args: vec!["node".into(), node.into()],
+            args: match node {
+                "view" => vec!["view".into()],
+                _ => vec!["node".into(), node.into()],
+            },
         }
     })
 }
@@ -249,6 +255,8 @@ pub struct Ports {
     pub planner: u16,
     pub perception: u16,
     pub sim: u16,
+    /// The live view's zenoh port (it connects to every node, like the monitor).
+    pub view: u16,
     /// The TLS listeners of the planner, perception and the sim in a secure run.
     pub tls: [u16; 3],
 }
@@ -265,6 +273,7 @@ impl Ports {
             planner: free_port()?,
             perception: free_port()?,
             sim: free_port()?,
+            view: free_port()?,
             tls: [free_port()?, free_port()?, free_port()?],
         })
     }
@@ -272,7 +281,8 @@ impl Ports {
     /// A node's network in a secure run (`own` its plain port, `certs` the certificates):
     /// listen on plain TCP for this machine's tools and its own side, and on TLS for the other
     /// side; connect to the tools and the own side's nodes over TCP, to the other side's over
-    /// TLS. The monitor and the recorder (not a side: `own` is theirs) connect over TCP only.
+    /// TLS. The monitor, the recorder and the view (not a side: `own` is theirs) connect over
+    /// TCP only.
     pub fn secure_net(&self, robot: &str, own: u16, certs: &Path) -> NetConfig {
         let nodes = [self.planner, self.perception, self.sim];
         let me = nodes.iter().position(|p| *p == own);
@@ -375,13 +385,19 @@ pub fn certs_dir(req: &SimRequest) -> PathBuf {
     req.run_dir.join("certs")
 }
 
-/// The network of the node (or the monitor, or the recorder) on `own`: plain or secure.
+/// The network of the node (or the monitor, the recorder, the view) on `own`: plain or
+/// secure. With the live view every other one connects to it too (plain TCP: it is a tool on
+/// this machine), so that it sees each node from its first message.
 fn node_net(req: &SimRequest, ports: &Ports, robot: &str, own: u16) -> NetConfig {
-    if req.secure {
+    let mut n = if req.secure {
         ports.secure_net(robot, own, &certs_dir(req))
     } else {
         ports.net(robot, own, req.peer.as_deref())
+    };
+    if req.view.is_some() && own != ports.view {
+        n.connect.push(format!("tcp/127.0.0.1:{}", ports.view));
     }
+    n
 }
 
 /// Write the three nodes' configs into the run directory; returns their paths.
@@ -406,12 +422,15 @@ pub fn write_configs(req: &SimRequest, ports: &Ports, robot: &str) -> Result<[Pa
 }
 
 /// One attempt to start the stack on `ports`: the monitor and the recorder in this process, the
-/// three nodes as processes, until every node's liveliness token is up (or a node exits).
+/// live view if asked for (until a Foxglove client connects), the three nodes as processes,
+/// until every node's liveliness token is up (or a node exits).
 fn start(
     req: &SimRequest,
     robot: &str,
     [planner_exe, perception_exe, sim_exe]: &[NodeCommand; 3],
+    view_exe: Option<&NodeCommand>,
     ports: Ports,
+    on_event: &mut dyn FnMut(Event<'_>),
 ) -> Result<Started, StartError> {
     let [sim_cfg, planner_cfg, perception_cfg] =
         write_configs(req, &ports, robot).map_err(classify)?;
@@ -428,6 +447,12 @@ fn start(
             .map_err(classify)?,
         ),
         None => None,
+    };
+    let view = match (&req.view, view_exe) {
+        (Some(addr), Some(exe)) => {
+            Some(start_view(req, robot, &ports, &monitor, exe, addr, on_event)?)
+        }
+        _ => None,
     };
     let mut watch = [
         monitor.watch("planner").map_err(classify)?,
@@ -469,11 +494,86 @@ fn start(
     Ok(Started {
         monitor,
         recorder,
+        view,
         planner,
         perception,
         sim,
     })
 }
+
+/// The live view's words when its WebSocket address is taken (`footfall_view::ViewError`).
+const VIEW_ADDRESS_TAKEN: &str = "is already in use (another footfall view";
+
+/// Start the live view on the WebSocket address `addr` (its zenoh session connected to every
+/// node), wait until it serves, report [`Event::View`] and wait for a Foxglove client.
+fn start_view(
+    req: &SimRequest,
+    robot: &str,
+    ports: &Ports,
+    monitor: &Node,
+    exe: &NodeCommand,
+    addr: &str,
+    on_event: &mut dyn FnMut(Event<'_>),
+) -> Result<NodeProcess, StartError> {
+    let net = node_net(req, ports, robot, ports.view);
+    let mut args = vec!["--listen".to_string(), addr.to_string()];
+    args.extend(["--robot".to_string(), robot.to_string()]);
+    for e in &net.listen {
+        args.extend(["--zenoh-listen".to_string(), e.clone()]);
+    }
+    for e in &net.connect {
+        args.extend(["--connect".to_string(), e.clone()]);
+    }
+    args.extend(["--terrain".to_string(), req.terrain.display().to_string()]);
+    let log = req.run_dir.join("view.log");
+    let mut ready = monitor.watch("view/ready").map_err(classify)?;
+    let mut client = monitor.watch(VIEW_CLIENT).map_err(classify)?;
+    let mut view = NodeProcess::spawn("view", exe, &args, &log).map_err(classify)?;
+    let exited = |view: &mut NodeProcess| -> Option<StartError> {
+        view.exited()?;
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let why = text
+            .lines()
+            .find(|l| l.starts_with("Error") || l.starts_with("error"))
+            .or_else(|| text.lines().rev().find(|l| !l.trim().is_empty()))
+            .unwrap_or("(its log is empty)")
+            .to_string();
+        Some(
+            if text.contains(PORT_IN_USE) && !text.contains(VIEW_ADDRESS_TAKEN) {
+                StartError::PortInUse(format!("view: {why}"))
+            } else {
+                StartError::Other(anyhow::anyhow!(
+                    "the live view did not start: {why} (see {})",
+                    log.display()
+                ))
+            },
+        )
+    };
+    let end = Instant::now() + Duration::from_secs(30);
+    while !ready.wait_alive(Duration::from_millis(50)) {
+        if let Some(e) = exited(&mut view) {
+            return Err(e);
+        }
+        if Instant::now() >= end {
+            return Err(StartError::Other(anyhow::anyhow!(
+                "the live view was not up after 30 s (see {})",
+                log.display()
+            )));
+        }
+    }
+    on_event(Event::View {
+        url: &format!("ws://{addr}"),
+    });
+    while !client.wait_alive(Duration::from_millis(100)) {
+        if let Some(e) = exited(&mut view) {
+            return Err(e);
+        }
+    }
+    Ok(view)
+}
+
+/// The view's liveliness token while a Foxglove client is connected (`footfall_view::CLIENT_TOKEN`).
+const VIEW_CLIENT: &str = "view/client";
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
@@ -498,6 +598,9 @@ pub enum Event<'a> {
     },
     /// A fault was injected.
     Fault(&'a str),
+    /// The live view serves at `url` (`ws://HOST:PORT`); the walk starts once a Foxglove client
+    /// is connected to it.
+    View { url: &'a str },
 }
 
 /// How often [`run`] starts the stack again on new ports when a port it chose was taken before
@@ -516,6 +619,8 @@ pub fn run(req: &SimRequest, on_event: &mut dyn FnMut(Event<'_>)) -> Result<SimR
 struct Started {
     monitor: Node,
     recorder: Option<footfall_recorder::Recorder>,
+    /// Stopped when the walk ends (dropped with the stack).
+    view: Option<NodeProcess>,
     planner: NodeProcess,
     perception: NodeProcess,
     sim: NodeProcess,
@@ -551,6 +656,10 @@ pub fn run_with(
 ) -> Result<SimReport> {
     let robot = "sim";
     let exes = [nodes("planner")?, nodes("perception")?, nodes("sim")?];
+    let view_exe = match &req.view {
+        Some(_) => Some(nodes("view")?),
+        None => None,
+    };
     if !req.terrain.exists() {
         bail!("terrain file {} does not exist", req.terrain.display());
     }
@@ -571,7 +680,7 @@ pub fn run_with(
     let mut attempt = 0;
     let started = loop {
         attempt += 1;
-        match start(req, robot, &exes, ports()?) {
+        match start(req, robot, &exes, view_exe.as_ref(), ports()?, on_event) {
             Ok(s) => break s,
             Err(StartError::PortInUse(why)) if attempt < START_ATTEMPTS => {
                 tracing::warn!(attempt, %why, "a port was taken before a node bound it; starting again on new ports");
@@ -585,6 +694,7 @@ pub fn run_with(
     let Started {
         monitor,
         recorder,
+        view: _view,
         mut planner,
         mut perception,
         mut sim,

@@ -353,9 +353,15 @@ pub struct Counts {
 
 /// Logs an invalid message: the first, then every 1000th (a flood must not flood the log too).
 fn reject<M: Message>(counts: &Counts, key: &str, e: &Invalid) {
+    count_invalid(counts, key, M::TYPE_NAME, e);
+}
+
+/// Counts an invalid message of type `type_name` received on `key` and logs it with its key and
+/// reason: the first, then every 1000th. For a subscriber that decodes samples itself.
+pub fn count_invalid(counts: &Counts, key: &str, type_name: &str, e: &Invalid) {
     let n = counts.invalid.fetch_add(1, Ordering::Relaxed) + 1;
     if n == 1 || n.is_multiple_of(1000) {
-        tracing::warn!(key, reason = %e, dropped = n, "invalid {} dropped", M::TYPE_NAME);
+        tracing::warn!(key, reason = %e, dropped = n, "invalid {type_name} dropped");
     }
 }
 

@@ -449,6 +449,11 @@ message! {
 /// The Header's own definition (for tools that want it alone).
 pub const HEADER_SCHEMA: &str = HEADER_DEF;
 
+/// The message encoding of every topic's payload (MCAP's and Foxglove's name for it): CDR.
+pub const MESSAGE_ENCODING: &str = "cdr";
+/// The encoding of [`Topic::schema`]'s text.
+pub const SCHEMA_ENCODING: &str = "ros2msg";
+
 /// Every topic: its key suffix under `footfall/<robot>/`, message type name and schema.
 pub const TOPICS: &[(Topic, &str, &str)] = &[
     (Topic::Feedback, Feedback::TYPE_NAME, Feedback::SCHEMA),
@@ -509,6 +514,24 @@ impl Topic {
     /// recorder: it must arrive complete, so it is not dropped under load.
     pub fn is_control_path(self) -> bool {
         matches!(self, Topic::Plan | Topic::Impact)
+    }
+
+    /// Its message type name (`footfall_msgs/msg/Name`), from [`TOPICS`].
+    pub fn type_name(self) -> &'static str {
+        self.entry().1
+    }
+
+    /// Its message type's `ros2msg` schema text, from [`TOPICS`]: what a recording's channel and
+    /// a live view's advertisement carry, with [`SCHEMA_ENCODING`] and [`MESSAGE_ENCODING`].
+    pub fn schema(self) -> &'static str {
+        self.entry().2
+    }
+
+    fn entry(self) -> &'static (Topic, &'static str, &'static str) {
+        TOPICS
+            .iter()
+            .find(|e| e.0 == self)
+            .expect("every topic is in TOPICS")
     }
 
     /// The topic whose key is `key` (`footfall/<robot>/<suffix>`), if any.

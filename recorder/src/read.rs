@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use footfall_msgs::{Topic, TOPICS};
+use footfall_msgs::{Topic, MESSAGE_ENCODING, SCHEMA_ENCODING, TOPICS};
 
 use crate::{io_err, RecorderError};
 
@@ -121,9 +121,9 @@ impl Recording {
 /// has that topic's schema. A key that names no topic may have no schema (recorded raw).
 /// Returns the channel's topic, if any.
 pub fn check_channel(c: &ChannelInfo) -> Result<Option<Topic>, String> {
-    if c.message_encoding != "cdr" {
+    if c.message_encoding != MESSAGE_ENCODING {
         return Err(format!(
-            "message encoding `{}`, footfall records `cdr`",
+            "message encoding `{}`, footfall records `{MESSAGE_ENCODING}`",
             c.message_encoding
         ));
     }
@@ -135,9 +135,9 @@ pub fn check_channel(c: &ChannelInfo) -> Result<Option<Topic>, String> {
             t.suffix()
         )),
         (Some((name, encoding, text)), t) => {
-            if encoding != "ros2msg" {
+            if encoding != SCHEMA_ENCODING {
                 return Err(format!(
-                    "schema `{name}` has encoding `{encoding}`, footfall writes `ros2msg`"
+                    "schema `{name}` has encoding `{encoding}`, footfall writes `{SCHEMA_ENCODING}`"
                 ));
             }
             let Some((known, _, schema)) = TOPICS.iter().find(|(_, n, _)| n == name) else {
@@ -151,7 +151,7 @@ pub fn check_channel(c: &ChannelInfo) -> Result<Option<Topic>, String> {
                     return Err(format!(
                         "schema `{name}` on the key of footfall's `{}` topic, which carries `{}`",
                         t.suffix(),
-                        TOPICS.iter().find(|e| e.0 == t).map(|e| e.1).unwrap_or("?")
+                        t.type_name()
                     ));
                 }
             }

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{alive_key, Node};
-use footfall_msgs::{Header, Topic, CDR_LE, TOPICS};
+use footfall_msgs::{Header, Topic, CDR_LE, MESSAGE_ENCODING, SCHEMA_ENCODING};
 use zenoh::Wait;
 
 use crate::{io_err, now_ns, RecorderError};
@@ -420,23 +420,18 @@ impl McapFile {
             return Ok(*id);
         }
         let schema = match Topic::from_key(key) {
-            Some(t) => {
-                let (_, name, text) = TOPICS
-                    .iter()
-                    .find(|e| e.0 == t)
-                    .expect("every topic is in TOPICS");
-                self.w
-                    .add_schema(name, "ros2msg", text.as_bytes())
-                    .map_err(|source| RecorderError::Mcap {
-                        path: self.path.clone(),
-                        source,
-                    })?
-            }
+            Some(t) => self
+                .w
+                .add_schema(t.type_name(), SCHEMA_ENCODING, t.schema().as_bytes())
+                .map_err(|source| RecorderError::Mcap {
+                    path: self.path.clone(),
+                    source,
+                })?,
             None => 0,
         };
         let id = self
             .w
-            .add_channel(schema, key, "cdr", &BTreeMap::new())
+            .add_channel(schema, key, MESSAGE_ENCODING, &BTreeMap::new())
             .map_err(|source| RecorderError::Mcap {
                 path: self.path.clone(),
                 source,
@@ -574,8 +569,7 @@ impl Writer {
             r.received += 1;
             let t = r.topics.entry(key.to_owned()).or_default();
             if t.type_name.is_none() {
-                t.type_name =
-                    topic.and_then(|tp| TOPICS.iter().find(|e| e.0 == tp).map(|e| e.1.to_owned()));
+                t.type_name = topic.map(|tp| tp.type_name().to_owned());
             }
             t.received += 1;
             t.bytes += data.len() as u64;
