@@ -47,13 +47,13 @@ fn footfall_sim_view_waits_for_foxglove_which_then_watches_the_walk() {
     assert!(!dir.join("sim.log").exists(), "the nodes started before a client connected");
 
     let stream = TcpStream::connect(("127.0.0.1", port)).unwrap();
-    stream
-        .set_read_timeout(Some(Duration::from_millis(200)))
-        .unwrap();
     let mut req = format!("ws://127.0.0.1:{port}").into_client_request().unwrap();
     req.headers_mut()
         .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
     let (mut ws, _) = tungstenite::client(req, stream).unwrap();
+    ws.get_ref()
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
     let mut channels: BTreeMap<String, Value> = BTreeMap::new();
     let mut subscribed = false;
     let mut scenes = 0;

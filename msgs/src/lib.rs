@@ -14,6 +14,7 @@ pub mod net;
 pub mod node;
 pub mod process;
 pub mod secure;
+pub mod testing;
 mod types;
 
 pub use node::{Clock, NodeArgs};

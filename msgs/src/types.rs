@@ -263,6 +263,20 @@ impl TerrainMap {
     pub fn odom_to_map_x(&self) -> f64 {
         self.pose_x - self.odom_x
     }
+
+    /// The walkable profile's polyline, `[x, z]` points (a terrain file's `profile`).
+    pub fn profile_points(&self) -> Vec<[f64; 2]> {
+        self.profile_x
+            .iter()
+            .zip(&self.profile_z)
+            .map(|(x, z)| [*x, *z])
+            .collect()
+    }
+
+    /// The detected gaps as `[x0, x1]` intervals (a terrain file's `gaps`).
+    pub fn gap_intervals(&self) -> Vec<[f64; 2]> {
+        self.gaps.chunks_exact(2).map(|g| [g[0], g[1]]).collect()
+    }
 }
 
 message! {

@@ -151,39 +151,12 @@ fn cases() -> Vec<serde_json::Value> {
     ]
 }
 
-fn python() -> std::path::PathBuf {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let out = std::process::Command::new(format!("{root}/tools/py-venv.sh"))
-        .output()
-        .expect("run tools/py-venv.sh");
-    assert!(
-        out.status.success(),
-        "creating the Python venv failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap().trim().into()
-}
-
 #[test]
 fn every_message_decodes_field_for_field_with_mcap_ros2_support() {
     let cases = cases();
     assert_eq!(cases.len(), TOPICS.len(), "a case per topic type");
-    let dir = std::env::temp_dir().join(format!("footfall-msgs-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("cases.json");
-    std::fs::write(&file, serde_json::to_string(&cases).unwrap()).unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../tools/check_cdr.py");
-    let out = std::process::Command::new(python())
-        .arg(script)
-        .arg(&file)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "independent decoder disagrees:\n{text}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let text = testing::check_cdr(&json!(cases))
+        .unwrap_or_else(|report| panic!("independent decoder disagrees:\n{report}"));
     assert_eq!(
         text.lines().filter(|l| l.starts_with("ok ")).count(),
         TOPICS.len()
@@ -200,16 +173,8 @@ fn the_independent_decoder_catches_a_wrong_schema() {
         "float64 imu_rate\nfloat64 imu_angle",
     );
     c["schema"] = json!(schema);
-    let file = std::env::temp_dir().join(format!("footfall-msgs-bad-{}.json", std::process::id()));
-    std::fs::write(&file, serde_json::to_string(&cases[..1]).unwrap()).unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../tools/check_cdr.py");
-    let out = std::process::Command::new(python())
-        .arg(script)
-        .arg(&file)
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stdout).contains("imu_angle"));
+    let report = testing::check_cdr(&json!(cases[..1])).unwrap_err();
+    assert!(report.contains("imu_angle"), "{report}");
 }
 
 #[test]

@@ -319,14 +319,7 @@ pub fn links(walker: &AnyWalker, q: &FullState<f64>) -> Links {
 /// Perception's walkable profile as a terrain (validated as a file would be); `None` when it
 /// is not one (the last good map stays drawn).
 fn mapped_terrain(m: &TerrainMap) -> Option<Terrain> {
-    let profile = m
-        .profile_x
-        .iter()
-        .zip(&m.profile_z)
-        .map(|(x, z)| [*x, *z])
-        .collect();
-    let gaps = m.gaps.chunks_exact(2).map(|g| [g[0], g[1]]).collect();
-    match Terrain::new("map", profile, gaps, 0.0) {
+    match Terrain::new("map", m.profile_points(), m.gap_intervals(), 0.0) {
         Ok(t) => Some(t),
         Err(e) => {
             tracing::debug!(reason = %e, "the map's profile is not drawable");

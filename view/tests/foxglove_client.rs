@@ -254,9 +254,6 @@ impl Pubs {
 /// name and the SDK's; returns the socket and the subprotocol the server chose.
 fn connect(port: u16) -> (WebSocket<TcpStream>, String) {
     let stream = TcpStream::connect(("127.0.0.1", port)).unwrap();
-    stream
-        .set_read_timeout(Some(Duration::from_millis(200)))
-        .unwrap();
     let mut req = format!("ws://127.0.0.1:{port}")
         .into_client_request()
         .unwrap();
@@ -265,6 +262,10 @@ fn connect(port: u16) -> (WebSocket<TcpStream>, String) {
         "foxglove.websocket.v1, foxglove.sdk.v1".parse().unwrap(),
     );
     let (ws, resp) = tungstenite::client(req, stream).unwrap();
+    // short reads from here on, so the test can watch its deadlines
+    ws.get_ref()
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
     let chosen = resp
         .headers()
         .get("sec-websocket-protocol")
@@ -395,19 +396,9 @@ fn a_foxglove_client_gets_every_topic_with_its_schema_and_decodes_a_message() {
         "cdr": payload.iter().map(|b| format!("{b:02x}")).collect::<String>(),
         "expected": serde_json::to_value(&msg).unwrap(),
     }]);
-    let file = std::env::temp_dir().join(format!("footfall-view-{}.json", std::process::id()));
-    std::fs::write(&file, cases.to_string()).unwrap();
-    let out = std::process::Command::new(python())
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../tools/check_cdr.py"))
-        .arg(&file)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "the independent decoder disagrees:\n{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    if let Err(report) = testing::check_cdr(&cases) {
+        panic!("the independent decoder disagrees:\n{report}");
+    }
 
     // the scene draws the walker of that state, the mapped terrain and the plan's footholds
     let update = SceneUpdate::decode(got.get(&2).expect("a scene update").as_slice()).unwrap();
@@ -433,17 +424,4 @@ fn a_client_offering_no_protocol_the_server_speaks_is_refused() {
         "some.other.protocol".parse().unwrap(),
     );
     assert!(tungstenite::client(req, stream).is_err());
-}
-
-fn python() -> std::path::PathBuf {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let out = std::process::Command::new(format!("{root}/tools/py-venv.sh"))
-        .output()
-        .expect("run tools/py-venv.sh");
-    assert!(
-        out.status.success(),
-        "creating the Python venv failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap().trim().into()
 }

@@ -62,14 +62,7 @@ pub fn perceived(
     };
     let terrain = match map {
         Some(m) if m.profile_x.len() >= 2 => {
-            let profile = m
-                .profile_x
-                .iter()
-                .zip(&m.profile_z)
-                .map(|(x, z)| [*x, *z])
-                .collect();
-            let gaps = m.gaps.chunks(2).map(|g| [g[0], g[1]]).collect();
-            match Terrain::new("perceived", profile, gaps, 0.0) {
+            match Terrain::new("perceived", m.profile_points(), m.gap_intervals(), 0.0) {
                 Ok(t) => t,
                 Err(e) => {
                     warnings.push(format!("unusable map ({e}); planning on the prior"));

@@ -367,14 +367,5 @@ pub fn by_key(rec: &footfall_recorder::Recording) -> BTreeMap<String, Vec<Vec<u8
 }
 
 pub fn python() -> PathBuf {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let out = std::process::Command::new(format!("{root}/tools/py-venv.sh"))
-        .output()
-        .expect("run tools/py-venv.sh");
-    assert!(
-        out.status.success(),
-        "creating the Python venv failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap().trim().into()
+    footfall_msgs::testing::python()
 }
