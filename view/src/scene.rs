@@ -226,8 +226,12 @@ impl Scene {
         entities.push(e);
         if let Some(pose) = &self.truth {
             let mut e = entity("walker/truth");
-            self.draw_walker(&mut e, pose, 0.03, [TRUTH, TRUTH, TRUTH]);
-            entities.push(e);
+            if self
+                .draw_walker(&mut e, pose, 0.03, [TRUTH, TRUTH, TRUTH])
+                .is_some()
+            {
+                entities.push(e);
+            }
         }
         if let Some((pose, step, energy)) = &self.estimate {
             let mut e = entity("walker");
@@ -240,8 +244,8 @@ impl Scene {
                     color: Some(LABEL),
                     text: format!("step {step}  E = {energy:.2} J"),
                 });
+                entities.push(e);
             }
-            entities.push(e);
         }
         SceneUpdate {
             deletions: Vec::new(),
