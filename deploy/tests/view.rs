@@ -22,7 +22,15 @@ fn footfall_sim_view_waits_for_foxglove_which_then_watches_the_walk() {
     let _ = std::fs::remove_dir_all(&dir);
     let mut child = Command::new(env!("CARGO_BIN_EXE_footfall"))
         .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .args(["sim", "--steps", "4", "--terrain", "flat", "--no-record", "--json"])
+        .args([
+            "sim",
+            "--steps",
+            "4",
+            "--terrain",
+            "flat",
+            "--no-record",
+            "--json",
+        ])
         .args(["--view", &format!("127.0.0.1:{port}"), "--run-dir"])
         .arg(&dir)
         .stdout(Stdio::piped())
@@ -40,14 +48,22 @@ fn footfall_sim_view_waits_for_foxglove_which_then_watches_the_walk() {
             std::fs::read_to_string(dir.join("view.log")).unwrap_or_default()
         );
     }
-    assert_eq!(line.trim_end(), format!("open ws://127.0.0.1:{port} in Foxglove"));
+    assert_eq!(
+        line.trim_end(),
+        format!("open ws://127.0.0.1:{port} in Foxglove")
+    );
     std::thread::spawn(move || std::io::copy(&mut err, &mut std::io::sink()));
     // nothing walks until Foxglove connects
     std::thread::sleep(Duration::from_millis(500));
-    assert!(!dir.join("sim.log").exists(), "the nodes started before a client connected");
+    assert!(
+        !dir.join("sim.log").exists(),
+        "the nodes started before a client connected"
+    );
 
     let stream = TcpStream::connect(("127.0.0.1", port)).unwrap();
-    let mut req = format!("ws://127.0.0.1:{port}").into_client_request().unwrap();
+    let mut req = format!("ws://127.0.0.1:{port}")
+        .into_client_request()
+        .unwrap();
     req.headers_mut()
         .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
     let (mut ws, _) = tungstenite::client(req, stream).unwrap();
@@ -86,7 +102,11 @@ fn footfall_sim_view_waits_for_foxglove_which_then_watches_the_walk() {
         assert!(Instant::now() < end, "the walk did not end in 120 s");
     }
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(summary["steps"], 4, "{summary}");
     assert_eq!(summary["falls"], 0, "{summary}");

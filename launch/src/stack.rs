@@ -449,9 +449,9 @@ fn start(
         None => None,
     };
     let view = match (&req.view, view_exe) {
-        (Some(addr), Some(exe)) => {
-            Some(start_view(req, robot, &ports, &monitor, exe, addr, on_event)?)
-        }
+        (Some(addr), Some(exe)) => Some(start_view(
+            req, robot, &ports, &monitor, exe, addr, on_event,
+        )?),
         _ => None,
     };
     let mut watch = [

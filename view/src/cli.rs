@@ -111,7 +111,10 @@ mod tests {
         assert_eq!(c.listen, "0.0.0.0:9000");
         assert_eq!(c.net.robot, "biped");
         assert_eq!(c.net.connect, vec!["tcp/127.0.0.1:7447".to_string()]);
-        let d = Args::try_parse_from(["footfall-view"]).unwrap().config().unwrap();
+        let d = Args::try_parse_from(["footfall-view"])
+            .unwrap()
+            .config()
+            .unwrap();
         assert_eq!(d, ViewConfig::default());
     }
 }

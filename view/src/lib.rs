@@ -30,12 +30,12 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use foxglove::messages::{FrameTransform, SceneUpdate, Timestamp};
-use foxglove::{Channel, Context, RawChannel, Schema, WebSocketServerHandle};
 use footfall_model::terrain::{Terrain, TerrainError};
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{alive_key, count_invalid, Counts, NetError, Node};
 use footfall_msgs::{Clock, Topic, MESSAGE_ENCODING, SCHEMA_ENCODING};
+use foxglove::messages::{FrameTransform, SceneUpdate, Timestamp};
+use foxglove::{Channel, Context, RawChannel, Schema, WebSocketServerHandle};
 use serde::{Deserialize, Serialize};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::sample::{Sample, SampleKind};
@@ -355,11 +355,7 @@ impl View {
     }
 
     pub fn counts(&self) -> ViewCounts {
-        let channels = self
-            .shared
-            .channels
-            .lock()
-            .map_or(0, |c| c.len() as u64);
+        let channels = self.shared.channels.lock().map_or(0, |c| c.len() as u64);
         ViewCounts {
             forwarded: self.shared.counts.received.load(Ordering::Relaxed),
             invalid: self.shared.counts.invalid.load(Ordering::Relaxed),

@@ -18,10 +18,6 @@
 //! The model is told by the number of links in the state (2: the compass gait walker, 5: the
 //! 5-link); a state of any other size draws no walker.
 
-use foxglove::messages::{
-    line_primitive, Color, FrameTransform, LinePrimitive, Point3, Pose, Quaternion, SceneEntity,
-    SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp, Vector3,
-};
 use footfall_model::camera::{mount_pose, ray_direction, Camera, SensorPose};
 use footfall_model::chain::Chain;
 use footfall_model::models::{AnyWalker, FullState, Walker};
@@ -30,6 +26,10 @@ use footfall_model::{ModelKind, MAX_LINKS};
 use footfall_msgs::{
     decode, Feedback, Impact, Invalid, NodeConfig, PlanMsg, PlannerStatus, RobotState, Scan,
     SimTruth, TerrainCost, TerrainMap, Topic,
+};
+use foxglove::messages::{
+    line_primitive, Color, FrameTransform, LinePrimitive, Point3, Pose, Quaternion, SceneEntity,
+    SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp, Vector3,
 };
 
 /// The frame every entity is drawn in.
@@ -174,7 +174,9 @@ impl Scene {
     pub fn walker_transform(&self, now: Timestamp) -> Option<FrameTransform> {
         let (pose, _, _) = self.estimate.as_ref()?;
         let (walker, q) = self.posed(pose)?;
-        let hip = walker.chain().joint(q.base, &q.phi[..q.n], walker.hip_joint());
+        let hip = walker
+            .chain()
+            .joint(q.base, &q.phi[..q.n], walker.hip_joint());
         Some(FrameTransform {
             timestamp: Some(now),
             parent_frame_id: WORLD_FRAME.into(),
@@ -465,7 +467,10 @@ mod tests {
             assert_eq!(l.hip, w.chain().joint(q.base, phi, w.hip_joint()));
             assert_eq!(*l.stance.last().unwrap(), l.hip);
             assert_eq!(l.swing[0], l.hip);
-            assert_eq!(*l.swing.last().unwrap(), w.chain().end_effector(q.base, phi));
+            assert_eq!(
+                *l.swing.last().unwrap(),
+                w.chain().end_effector(q.base, phi)
+            );
             // on the section both feet are on the (flat) ground, the hip a leg's length up
             assert!(l.swing.last().unwrap()[1].abs() < 1e-9, "{kind:?}");
             assert!(l.hip[1] > 0.5, "{kind:?}");
@@ -523,8 +528,14 @@ mod tests {
         let pairs: Vec<_> = seg.chunks(2).map(|p| (p[0].x, p[1].x)).collect();
         // the vertical face at x = 2 is drawn, the gap [4, 4.5] is not
         assert!(pairs.contains(&(2.0, 2.0)), "{pairs:?}");
-        assert!(pairs.contains(&(3.0, 4.0)) && pairs.contains(&(4.5, 6.0)), "{pairs:?}");
-        assert!(pairs.iter().all(|(a, b)| !(*a < 4.5 && *b > 4.0)), "{pairs:?}");
+        assert!(
+            pairs.contains(&(3.0, 4.0)) && pairs.contains(&(4.5, 6.0)),
+            "{pairs:?}"
+        );
+        assert!(
+            pairs.iter().all(|(a, b)| !(*a < 4.5 && *b > 4.0)),
+            "{pairs:?}"
+        );
     }
 
     #[test]
@@ -541,7 +552,10 @@ mod tests {
         let r = rays(&s);
         // one return, straight down 1 m; the ray with no return is not drawn
         assert_eq!(r.len(), 2);
-        assert!((r[1].x - 1.0).abs() < 1e-12 && r[1].z.abs() < 1e-12, "{r:?}");
+        assert!(
+            (r[1].x - 1.0).abs() < 1e-12 && r[1].z.abs() < 1e-12,
+            "{r:?}"
+        );
     }
 
     #[test]

@@ -12,12 +12,12 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use foxglove::messages::SceneUpdate;
-use foxglove::Decode;
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{free_port, Node};
 use footfall_msgs::*;
 use footfall_view::{scene_topic, View, ViewConfig};
+use foxglove::messages::SceneUpdate;
+use foxglove::Decode;
 use serde_json::{json, Value};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::{Message as Ws, WebSocket};
@@ -403,10 +403,20 @@ fn a_foxglove_client_gets_every_topic_with_its_schema_and_decodes_a_message() {
     // the scene draws the walker of that state, the mapped terrain and the plan's footholds
     let update = SceneUpdate::decode(got.get(&2).expect("a scene update").as_slice()).unwrap();
     let ids: Vec<&str> = update.entities.iter().map(|e| e.id.as_str()).collect();
-    for id in ["walker", "walker/truth", "terrain/map", "plan/footholds", "scan/rays"] {
+    for id in [
+        "walker",
+        "walker/truth",
+        "terrain/map",
+        "plan/footholds",
+        "scan/rays",
+    ] {
         assert!(ids.contains(&id), "{id} missing from {ids:?}");
     }
-    let foot = &update.entities.iter().find(|e| e.id == "plan/footholds").unwrap();
+    let foot = &update
+        .entities
+        .iter()
+        .find(|e| e.id == "plan/footholds")
+        .unwrap();
     assert_eq!(foot.spheres.len(), 2);
     assert!(view.counts().forwarded > 0 && view.counts().scenes > 0);
     view.stop();

@@ -26,7 +26,9 @@ fn the_layout_shows_the_scene_energy_and_plan_time_of_the_default_robot() {
         for p in c["paths"].as_array().unwrap() {
             // "<key>".<field>: a topic of robot `sim` and a field of its schema
             let v = p["value"].as_str().unwrap();
-            let (key, field) = v[1..].split_once("\".").unwrap_or_else(|| panic!("{id}: {v}"));
+            let (key, field) = v[1..]
+                .split_once("\".")
+                .unwrap_or_else(|| panic!("{id}: {v}"));
             let topic = Topic::from_key(key).unwrap_or_else(|| panic!("{id}: {key}"));
             assert_eq!(key, topic.key("sim"));
             let schema = TOPICS.iter().find(|t| t.0 == topic).unwrap().2;
