@@ -13,7 +13,8 @@
 //!   plan's footholds and the last scan's rays ([`scene`]); a `foxglove.FrameTransform` on
 //!   `footfall/<robot>/view/tf` moves frame `walker` with the hip, for a 3D panel that follows
 //!   the walk (`deploy/foxglove/footfall.json` is such a layout).
-//! - The node's liveliness token is `footfall/<robot>/alive/view` (and `.../view/ready` once
+//! - Like every node it announces its configuration on `footfall/<robot>/config`; its
+//!   liveliness token is `footfall/<robot>/alive/view` (and `.../view/ready` once
 //!   the server listens and the subscriber is declared); `.../view/client` is up while a
 //!   Foxglove client is connected (`footfall sim --view` waits for it before the walk starts).
 //!
@@ -310,6 +311,7 @@ impl View {
             scene_period: Duration::from_secs_f64(1.0 / cfg.scene_hz),
         });
         let mut node = Node::open(NODE_NAME, &cfg.net)?;
+        node.announce_config(cfg)?;
         let s = shared.clone();
         let subscriber = node
             .session()
@@ -352,6 +354,18 @@ impl View {
     /// Foxglove clients connected now.
     pub fn clients(&self) -> usize {
         self.server.as_ref().map_or(0, |s| s.client_count())
+    }
+
+    /// The keys advertised so far (one channel each), sorted.
+    pub fn topics(&self) -> Vec<String> {
+        let mut keys: Vec<String> = self
+            .shared
+            .channels
+            .lock()
+            .map(|c| c.keys().cloned().collect())
+            .unwrap_or_default();
+        keys.sort();
+        keys
     }
 
     pub fn counts(&self) -> ViewCounts {

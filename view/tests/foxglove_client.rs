@@ -311,7 +311,7 @@ fn a_foxglove_client_gets_every_topic_with_its_schema_and_decodes_a_message() {
         std::thread::sleep(Duration::from_millis(50));
     }
     assert!(view.counts().invalid >= 1);
-    assert_eq!(view.counts().forwarded, 0);
+    assert!(!view.topics().contains(&Topic::Truth.key(&robot)));
     let _traffic = Traffic::start(&robot, zport);
 
     // serverInfo first, then an advertisement of every topic as it appears
