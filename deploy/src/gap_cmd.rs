@@ -28,8 +28,9 @@ use std::path::PathBuf;
                   Prints per step the phase (nominal, accumulate, cross, shed), the pre-impact energy, the \
                   foothold and the curve-of-capture reach from it, and a summary beside the thesis' numbers \
                   (7 steps of accumulation, crossing at step 9, ~4.5 J lost crossing, 10.05 J after). --plot \
-                  writes an SVG: (a) the energy per step by phase, (b) the footholds and reaches per step \
-                  over the gap and the terrain.\n\n\
+                  writes an SVG (PNG for a .png name): (a) the energy per step by phase, (b) the footholds and \
+                  reaches per step over the gap, (c) the NIP at every touchdown over the terrain and the gap, to \
+                  scale (Fig 7.4's walker).\n\n\
                   The thesis gives neither the slope nor the gap of Fig 7.4 (its 3° is the CGW's, Fig \
                   7.1). On the default 3° slope the walk is Fig 7.4's in kind but gains too little energy \
                   per step for its numbers. --thesis walks the terrain that reproduces them, found by a \
@@ -64,7 +65,8 @@ pub struct GapArgs {
     /// thesis' numbers; the thesis gives no slope or gap). Not with --slope, --gap or --energy.
     #[arg(long, conflicts_with_all = ["slope", "gap", "energy"])]
     pub thesis: bool,
-    /// Write the figure (energy per step, footholds over the gap) to this SVG file.
+    /// Write the figure (energy per step, footholds over the gap, the NIP at every touchdown) to
+    /// this file: SVG, or PNG when it ends in .png.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
     /// Print one JSON object instead of text.

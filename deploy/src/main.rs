@@ -85,9 +85,11 @@ enum Command {
     /// Plots and a summary of a recorded walk (runs `footfall-recorder report`).
     #[command(
         disable_help_flag = true,
-        long_about = "PNG and SVG plots from a recording: terrain truth vs \
-        mapped, planned vs executed footholds, energy per step, position error, planning time per step, \
-        deadline misses, and summary.txt. Runs footfall-recorder report with these arguments.\n\n\
+        long_about = "PNG and SVG plots from a recording: the walk (walk.png: the robot \
+        at every touchdown over the true and mapped terrain with the planned and executed footholds, and per \
+        step the executed - planned foothold, the energy and the planning time against its deadline), terrain \
+        truth vs mapped, energy per step, position error, planning time per step, deadline misses, and \
+        summary.txt. Runs footfall-recorder report with these arguments.\n\n\
         Examples:\n  footfall report walk.mcap --out report/ --terrain deploy/terrains/course.toml"
     )]
     Report(recorder_cmd::PassArgs),

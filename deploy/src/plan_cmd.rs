@@ -11,7 +11,6 @@ use footfall_model::poincare::JacobianMethod;
 use footfall_model::ModelKind;
 pub use footfall_planner::plan_report::{PlanReport, PlanSetup};
 use footfall_planner::plan_setup::check_horizon;
-use footfall_planner::terrain_cost::CostCloud;
 
 use crate::args::{MethodArg, ModelArg};
 use crate::examples::read_terrain;
@@ -38,7 +37,8 @@ use std::path::PathBuf;
                   energy and step period and the controls. --plot writes an SVG after the thesis' Fig 7.2 / 7.3: \
                   (a) the terrain cost with the footholds of every iteration, (b) the cost per iteration, (c) the \
                   state deviation from the nominal gait per step, scaled by its max, (d) the energy deviation \
-                  from the seed per step. The seed's energies are those of the gait's controls rolled out from \
+                  from the seed per step, (e) the walker at every planned touchdown over the terrain, shaded by \
+                  its terrain cost, to scale. The seed's energies are those of the gait's controls rolled out from \
                   the start (the solver's iteration 0).\n\n\
                   Models: cgw and five-link on any terrain; the NIP only on a downhill slope. The exit status is \
                   0 whenever a plan was computed, whatever its status (converged, max_iterations, \
@@ -68,7 +68,8 @@ pub struct PlanArgs {
     /// How to compute the Jacobians A, B of every step.
     #[arg(long, value_enum, default_value = "analytic")]
     pub method: MethodArg,
-    /// Write the Fig 7.2 / 7.3-style figure (four panels) to this SVG file.
+    /// Write the Fig 7.2 / 7.3-style figure (five panels, the walker at every planned touchdown
+    /// among them) to this file: SVG, or PNG when it ends in .png.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
     /// Print one JSON object instead of text.
@@ -87,7 +88,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
         start_x: a.start_x,
         method: a.method.into(),
     };
-    let (report, cloud) = compute(&req)?;
+    let (report, setup) = compute(&req)?;
     if a.json {
         print_json(&report)?;
     } else {
@@ -108,7 +109,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             );
             return Ok(());
         }
-        footfall_figures::plan_figure(path, &report, &cloud)?;
+        footfall_figures::plan_figure(path, &report, &setup.cloud, &setup.terrain)?;
         wrote_plot(path, a.json);
     }
     Ok(())
@@ -125,13 +126,13 @@ pub struct PlanRequest {
 }
 
 /// Set up and solve a plan (the limits checked before the terrain file is read); the report
-/// and the cost cloud (for the plot).
-pub fn compute(req: &PlanRequest) -> Result<(PlanReport, CostCloud)> {
+/// and the setup it was solved in (its terrain and cost cloud, for the plot).
+pub fn compute(req: &PlanRequest) -> Result<(PlanReport, PlanSetup)> {
     check_horizon(req.steps, req.start_x)?;
     let terrain = read_terrain(&req.terrain_path)?;
     let mut s = PlanSetup::new(req.kind, terrain, req.steps, req.start_x, req.method)?;
     let report = s.solve_report(&req.terrain_path.display().to_string())?;
-    Ok((report, s.cloud))
+    Ok((report, s))
 }
 
 fn sci(v: f64) -> String {

@@ -508,9 +508,44 @@ fn plan_plot_writes_an_svg() {
     let text = std::fs::read_to_string(&svg).expect("the plot was written");
     let _ = std::fs::remove_dir_all(&dir);
     assert!(!text.is_empty() && text.contains("<svg"), "{text:.200}");
-    for panel in ["(a)", "(b)", "(c)", "(d)"] {
+    for panel in [
+        "(a)",
+        "(b)",
+        "(c)",
+        "(d)",
+        "(e) the walker at every planned touchdown",
+    ] {
         assert!(text.contains(panel), "panel {panel} missing");
     }
+    assert!(text.trim_end().ends_with("</svg>"), "the SVG is not closed");
+}
+
+#[test]
+fn plan_and_gap_plots_write_pngs_with_the_walker() {
+    let dir = temp_dir("png-plots");
+    let (plan, gap) = (dir.join("plan.png"), dir.join("gap.png"));
+    let box_course = terrain_file("box.toml");
+    let o = footfall(&[
+        "plan",
+        "--model",
+        "five-link",
+        "--terrain",
+        &box_course,
+        "--steps",
+        "4",
+        "--plot",
+        plan.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = footfall(&["gap", "--thesis", "--plot", gap.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (plan_png, gap_png) = (std::fs::read(&plan).unwrap(), std::fs::read(&gap).unwrap());
+    let _ = std::fs::remove_dir_all(&dir);
+    // a page taller than before by the to-scale walker panel
+    let (w, h) = footfall_plot::png_size(&plan_png).expect("plan.png is a PNG");
+    assert!(w == 1400 && h > 1000, "plan.png is {w} x {h}");
+    let (w, h) = footfall_plot::png_size(&gap_png).expect("gap.png is a PNG");
+    assert!(w == 1400 && h > 780, "gap.png is {w} x {h}");
 }
 
 #[test]
@@ -1093,7 +1128,7 @@ fn curves_and_gap_plots_write_svgs() {
     for panel in ["(a)", "(b)", "(c)"] {
         assert!(curves_svg.contains(panel), "curves panel {panel} missing");
     }
-    for panel in ["(a)", "(b)"] {
+    for panel in ["(a)", "(b)", "(c) the NIP at every touchdown"] {
         assert!(gap_svg.contains(panel), "gap panel {panel} missing");
     }
 }

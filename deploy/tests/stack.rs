@@ -831,3 +831,138 @@ fn an_installed_footfall_alone_runs_the_stack() {
     let log = std::fs::read_to_string(dir.join("run/planner.log")).unwrap();
     assert!(log.contains("planner up"), "{log}");
 }
+
+/// `footfall report` on a recorded walk of the default course draws the walk (issue 16):
+/// walk.png and walk.svg are valid, and the robot it draws at each touchdown stands where the
+/// walk put it. The drawn pose is the first sim/truth sample after the touchdown, so its stance
+/// foot is the sim's own foothold exactly (the sim's summary, another path than the
+/// recording); the footholds the robot measured (robot/impact) are its estimate and differ from
+/// the truth by the estimate's error.
+#[test]
+fn a_recorded_walk_is_drawn_with_the_robot_at_every_touchdown() {
+    let dir = run_dir("walk-picture");
+    let file = dir.join("walk.mcap");
+    let terrain = "deploy/terrains/course.toml";
+    let r = sim(
+        &["--terrain", terrain, "--record", file.to_str().unwrap()],
+        &dir,
+    );
+    assert_eq!(r["falls"], 0, "{r:#}");
+    let truth_footholds = footholds(&r);
+    let n = truth_footholds.len();
+    assert!(n >= 15, "{r:#}");
+
+    let out = footfall()
+        .arg("report")
+        .arg(&file)
+        .arg("--out")
+        .arg(dir.join("report"))
+        .args(["--terrain", terrain, "--animate", "--json"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "footfall report failed: {stderr}");
+    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let png = std::fs::read(dir.join("report/walk.png")).unwrap();
+    let (w, h) = footfall_plot::png_size(&png).expect("walk.png is a PNG");
+    assert!(w >= 1000 && h >= 500 && w > h, "walk.png is {w} x {h}");
+    let svg = std::fs::read_to_string(dir.join("report/walk.svg")).unwrap();
+    let root = svg.trim_start().trim_start_matches(|c| c != '<');
+    assert!(
+        root.starts_with("<svg") || root.starts_with("<?xml"),
+        "{:.100}",
+        svg
+    );
+    assert!(svg.trim_end().ends_with("</svg>"), "the SVG is not closed");
+    for panel in [
+        "(a) the walk",
+        "(b) executed - planned",
+        "(c) pre-impact energy",
+        "(d) planning time",
+    ] {
+        assert!(svg.contains(panel), "no panel {panel} in walk.svg");
+    }
+    // --animate: a looping GIF, a frame every 0.1 s of the walk
+    let gif = std::fs::read(dir.join("report/walk.gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+    let note = summary["animation"].as_str().unwrap();
+    let frames: f64 = note.split_whitespace().nth(1).unwrap().parse().unwrap();
+    let walked_s = r["sim_time_s"].as_f64().unwrap();
+    assert!(
+        (frames - walked_s / 0.1).abs() < 3.0,
+        "{note} for {walked_s} s"
+    );
+
+    // the drawing data: one pose per touchdown 0..=n, from the truth
+    let rec = footfall_recorder::read_recording(&file).unwrap();
+    let drawn = footfall_recorder::touchdown_poses(&rec, "sim");
+    assert!(drawn.notes.is_empty(), "{:?}", drawn.notes);
+    assert_eq!(drawn.model, Some("cgw"));
+    let steps: Vec<u64> = drawn.poses.iter().map(|p| p.step).collect();
+    assert_eq!(steps, (0..=n as u64).collect::<Vec<_>>());
+    assert_eq!(summary["poses"].as_array().unwrap().len(), n + 1);
+    let course = footfall_model::Terrain::from_toml_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/terrains/course.toml"))
+            .unwrap(),
+    )
+    .unwrap();
+    let executed: Vec<f64> = summary["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["executed_foothold"].as_f64().unwrap())
+        .collect();
+    assert_eq!(executed.len(), n);
+    let mut worst = 0.0_f64;
+    for p in &drawn.poses[1..] {
+        assert_eq!(p.source, footfall_recorder::PoseSource::Truth);
+        let f = &p.figure;
+        let k = p.step as usize - 1;
+        // the foot that touched down is the sim's foothold, bit for bit, on the true ground
+        assert_eq!(f.stance_foot[0], truth_footholds[k], "touchdown {}", p.step);
+        assert!((f.stance_foot[1] - course.height(f.stance_foot[0])).abs() < 1e-9);
+        // the trailing foot has just left the previous foothold (within a state period)
+        let behind = if k == 0 {
+            drawn.poses[0].figure.stance_foot[0]
+        } else {
+            truth_footholds[k - 1]
+        };
+        assert!(
+            (f.swing_foot[0] - behind).abs() < 0.02,
+            "touchdown {}: {f:?} vs {behind}",
+            p.step
+        );
+        assert!(f.swing_foot[1] - course.height(f.swing_foot[0]) > -1e-3);
+        worst = worst.max((f.stance_foot[0] - executed[k]).abs());
+    }
+    // the robot's measured footholds (robot/impact, its estimate) within 5 mm of the drawn ones
+    assert!(
+        worst < 0.005,
+        "drawn vs measured footholds differ by up to {worst} m"
+    );
+    // the hips drawn are the recorded true hips (the model's kinematics are the sim's)
+    let truth_key = footfall_msgs::Topic::Truth.key("sim");
+    let mut first_of_step = std::collections::BTreeMap::new();
+    for m in rec.messages.iter().filter(|m| *m.topic == truth_key) {
+        let t: footfall_msgs::SimTruth = footfall_msgs::decode(&m.data).unwrap();
+        first_of_step.entry(t.step).or_insert(t);
+    }
+    for p in &drawn.poses {
+        let t = &first_of_step[&p.step];
+        assert_eq!(p.stamp_ns, t.header.stamp_ns);
+        let d = (p.figure.hip[0] - t.hip_x).hypot(p.figure.hip[1] - t.hip_z);
+        assert!(
+            d < 1e-9,
+            "touchdown {}: hip {:?} vs recorded ({}, {})",
+            p.step,
+            p.figure.hip,
+            t.hip_x,
+            t.hip_z
+        );
+    }
+    eprintln!(
+        "walk picture: {w} x {h} px, {} poses, drawn vs measured footholds within {:.2} mm",
+        drawn.poses.len(),
+        worst * 1e3
+    );
+}

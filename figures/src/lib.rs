@@ -3,7 +3,8 @@
 //!
 //! Plan (after the thesis' Fig 7.2 / 7.3): (a) the footholds of every SLQ iteration over the
 //! terrain cost, (b) the cost per iteration, (c) the state deviation from the nominal gait per
-//! step, scaled by its max, (d) the energy deviation from the seed per step.
+//! step, scaled by its max, (d) the energy deviation from the seed per step, (e) the walker at
+//! every planned touchdown over the terrain, shaded by its cost, to scale.
 //!
 //! Curves (Fig 5.4 - 5.6, 6.4, 6.5, App. C): the exact curves (solid) and our regressions (dashed)
 //! for a few Δz or swing-leg lengths; for the NIP also the phase portrait with energy contours,
@@ -11,11 +12,13 @@
 //! stance).
 //!
 //! Gap (Fig 7.4): (a) the pre-impact energy per step by phase; (b) per step the foothold and the
-//! curve-of-capture reach from it over the gap, and the terrain with the footholds.
+//! curve-of-capture reach from it over the gap, and (c) the NIP at every touchdown over the
+//! terrain and the gap, to scale.
 
 use std::path::Path;
 
-use footfall_model::terrain::TerrainError;
+use footfall_model::figure::StickFigure;
+use footfall_model::terrain::{Terrain, TerrainError};
 use footfall_planner::curves::cgw::CgwCurvesReport;
 use footfall_planner::curves::five_link::FiveLinkCurvesReport;
 use footfall_planner::curves::nip::{CurvesReport, NipFigure, LEVELS, THETA_MAX};
@@ -24,8 +27,8 @@ use footfall_planner::gap::{GapReport, Phase};
 use footfall_planner::plan_report::PlanReport;
 use footfall_planner::terrain_cost::CostCloud;
 use footfall_plot::{
-    palette, ramp, range, Axis, Color, Figure, Legend, Mark, Panel, PlotError, RGBColor, Series,
-    BLACK, RED,
+    palette, ramp, range, segment_points, span, to_scale_height, Axis, Color, Figure, Legend, Mark,
+    Panel, PlotError, RGBAColor, RGBColor, Series, BLACK, RED,
 };
 
 /// Why a figure was not written.
@@ -46,8 +49,13 @@ fn one_panel(path: &Path, title: &str, p: Panel) -> Result<()> {
         .write(path)?)
 }
 
-/// Write the figure of a plan to `path`.
-pub fn plan_figure(path: &Path, r: &PlanReport, cloud: &CostCloud) -> Result<()> {
+/// Write the figure of a plan over `terrain` to `path`.
+pub fn plan_figure(
+    path: &Path,
+    r: &PlanReport,
+    cloud: &CostCloud,
+    terrain: &Terrain,
+) -> Result<()> {
     let title = format!(
         "footfall plan: {}, {} steps on \"{}\" — {} after {} iterations",
         r.model, r.steps, r.terrain_name, r.status, r.iterations
@@ -170,14 +178,93 @@ pub fn plan_figure(path: &Path, r: &PlanReport, cloud: &CostCloud) -> Result<()>
     ));
     d.push(Series::new("", energy, Mark::LineDots, palette(4)));
 
-    Figure::new(&title, (1400, 1000))
-        .add([0.0, 0.0, 0.5, 0.3], a)
-        .add([0.0, 0.3, 0.5, 0.5], cost)
-        .add([0.5, 0.0, 1.0, 0.5], b)
-        .add([0.0, 0.5, 0.5, 1.0], c)
-        .add([0.5, 0.5, 1.0, 1.0], d)
+    let figures: Vec<(RGBAColor, &StickFigure)> = r
+        .touchdown_figures
+        .iter()
+        .enumerate()
+        .filter_map(|(n, f)| {
+            f.as_ref()
+                .map(|f| (ramp(n as f64 / r.steps.max(1) as f64), f))
+        })
+        .collect();
+    let cost_at = |x: f64| cloud.at(x) / c1.max(1e-9);
+    let (e, e_px) = walker_panel(
+        "(e) the walker at every planned touchdown (blue: start ... red: last), over the terrain shaded by its cost",
+        &terrain.outline(x0, x1),
+        (x0, x1),
+        &figures,
+        &cost_at,
+    );
+    let top = 1000.0 / (1000.0 + e_px);
+    let at = |y: f64| y * top;
+    Figure::new(&title, (1400, (1000.0 + e_px).round() as u32))
+        .add([0.0, 0.0, 0.5, at(0.3)], a)
+        .add([0.0, at(0.3), 0.5, at(0.5)], cost)
+        .add([0.5, 0.0, 1.0, at(0.5)], b)
+        .add([0.0, at(0.5), 0.5, top], c)
+        .add([0.5, at(0.5), 1.0, top], d)
+        .add([0.0, top, 1.0, 1.0], e)
         .write(path)?;
     Ok(())
+}
+
+/// A panel that draws walkers (each in its colour) to scale over the ground (`ground`, a
+/// polyline), the ground shaded red by `shade` in [0, 1] (the terrain cost; 0 draws nothing);
+/// and that panel's height for the page's width of 1400 px. Figures not wholly within `x` are
+/// left out (a panel draws nothing outside itself).
+fn walker_panel(
+    title: &str,
+    ground: &[Vec<(f64, f64)>],
+    x: (f64, f64),
+    figures: &[(RGBAColor, &StickFigure)],
+    shade: &dyn Fn(f64) -> f64,
+) -> (Panel, f64) {
+    let inside = |f: &StickFigure| {
+        f.segments
+            .iter()
+            .flatten()
+            .all(|p| p[0] >= x.0 && p[0] <= x.1)
+    };
+    let zs = ground.iter().flatten().map(|p| p.1).chain(
+        figures
+            .iter()
+            .flat_map(|(_, f)| f.segments.iter().flatten().map(|p| p[1])),
+    );
+    let (za, zb) = span(zs).unwrap_or((-0.1, 1.0));
+    let z = (za - 0.08, zb + 0.08);
+    let mut p = Panel::new(
+        title,
+        Axis::new("x (m)").range(x.0, x.1),
+        Axis::new("z (m)").range(z.0, z.1),
+    )
+    .legend(Legend::None);
+    const BANDS: usize = 300;
+    let w = (x.1 - x.0) / BANDS as f64;
+    for k in 0..BANDS {
+        let (a, b) = (x.0 + k as f64 * w, x.0 + (k + 1) as f64 * w);
+        let c = shade(0.5 * (a + b)).clamp(0.0, 1.0);
+        if c > 1e-3 {
+            p.push(Series::new(
+                "",
+                vec![(a, 0.0), (b, 0.0)],
+                Mark::Bands,
+                RED.mix(0.35 * c),
+            ));
+        }
+    }
+    for run in ground {
+        p.push(Series::new("", run.clone(), Mark::Line, BLACK));
+    }
+    for (colour, f) in figures.iter().filter(|(_, f)| inside(f)) {
+        p.push(Series::new("", segment_points(&f.segments), Mark::Segments, *colour).size(2));
+        let feet = vec![
+            (f.stance_foot[0], f.stance_foot[1]),
+            (f.swing_foot[0], f.swing_foot[1]),
+        ];
+        p.push(Series::new("", feet, Mark::Dots, *colour).size(3));
+    }
+    let h = to_scale_height(x, z, 1400.0);
+    (p, h)
 }
 
 /// Where the legend of the cost curve goes: above the half of the x range with the lower cost.
@@ -432,6 +519,7 @@ pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
     .legend(Legend::None);
     let gap = vec![(c.gap[0], 0.0), (c.gap[1], 0.0)];
     b.push(Series::new("", gap.clone(), Mark::Bands, RED.mix(0.12)));
+    let gap_name = format!("gap [{}, {}] m", c.gap[0], c.gap[1]);
     for p in PHASES {
         let colour = phase_colour(p);
         let reach = of(p).filter_map(|s| s.capture_dx.map(|c| (s, c)));
@@ -455,43 +543,35 @@ pub fn gap_figure(path: &Path, r: &GapReport) -> Result<()> {
         let feet = of(p).map(|s| (s.foothold_x, s.step as f64)).collect();
         b.push(Series::new("", feet, Mark::Dots, colour).size(5));
     }
-    let hs = [terrain.height(x0), terrain.height(x1)];
-    let (z0, z1) = range(hs.into_iter().chain([hs[0] + 0.1, hs[1] - 0.25]), false);
-    let mut ground = Panel::new(
-        "",
-        Axis::new("x (m)").range(x0, x1),
-        Axis::new("z (m)").range(z0, z1),
-    )
-    .legend(Legend::LowerLeft);
-    let line = |a: f64, b: f64| -> Vec<(f64, f64)> {
-        (0..=50)
-            .map(|i| a + (b - a) * i as f64 / 50.0)
-            .map(|x| (x, terrain.height(x)))
-            .collect()
-    };
-    ground.push(Series::new(
-        "ground",
-        line(x0, c.gap[0].max(x0)),
-        Mark::Line,
-        BLACK,
-    ));
-    ground.push(Series::new(
-        "",
-        line(c.gap[1].min(x1), x1),
-        Mark::Line,
-        BLACK,
-    ));
-    let name = format!("gap [{}, {}] m", c.gap[0], c.gap[1]);
-    ground.push(Series::new(&name, gap, Mark::Bands, RED.mix(0.25)));
+    let figures: Vec<(RGBAColor, &StickFigure)> = c
+        .steps
+        .iter()
+        .zip(&r.touchdown_figures)
+        .filter_map(|(s, f)| f.as_ref().map(|f| (phase_colour(s.phase).to_rgba(), f)))
+        .collect();
+    let (mut ground, ground_px) = walker_panel(
+        "(c) the NIP at every touchdown, coloured by phase, over the terrain and the gap (to scale)",
+        &terrain.outline(x0, x1),
+        (x0, x1),
+        &figures,
+        &|_| 0.0,
+    );
+    ground.legend = Legend::LowerLeft;
+    ground
+        .series
+        .insert(0, Series::new(&gap_name, gap, Mark::Bands, RED.mix(0.25)));
     for p in PHASES {
         let feet = of(p).map(|s| (s.foothold_x, terrain.height(s.foothold_x)));
         let name = format!("{} footholds", p.name());
         ground.push(Series::new(&name, feet.collect(), Mark::Dots, phase_colour(p)).size(5));
     }
-    Figure::new(&title, (1400, 1000))
-        .add([0.0, 0.0, 1.0, 0.42], a)
-        .add([0.0, 0.42, 1.0, 0.78], b)
-        .add([0.0, 0.78, 1.0, 1.0], ground)
+    // (a) and (b) over 780 px as before, (c) to scale below
+    let height = 780.0 + ground_px;
+    let top = 780.0 / height;
+    Figure::new(&title, (1400, height.round() as u32))
+        .add([0.0, 0.0, 1.0, 0.42 / 0.78 * top], a)
+        .add([0.0, 0.42 / 0.78 * top, 1.0, top], b)
+        .add([0.0, top, 1.0, 1.0], ground)
         .write(path)?;
     Ok(())
 }
@@ -530,11 +610,23 @@ mod tests {
         )
         .unwrap();
         let r = s.solve_report("flat").unwrap();
-        let text = svg("plan.svg", |p| plan_figure(p, &r, &s.cloud));
+        let text = svg("plan.svg", |p| plan_figure(p, &r, &s.cloud, &s.terrain));
         has_panels(
             &text,
-            &["(a) footholds", "(b) cost", "(c) state", "(d) energy"],
+            &[
+                "(a) footholds",
+                "(b) cost",
+                "(c) state",
+                "(d) energy",
+                "(e) the walker",
+            ],
         );
+        // a walker at each planned touchdown, its swing foot on the planned foothold
+        let drawn: Vec<&StickFigure> = r.touchdown_figures.iter().flatten().collect();
+        assert_eq!(drawn.len(), r.steps + 1);
+        for (f, x) in drawn[1..].iter().zip(&r.footholds_x) {
+            assert!((f.swing_foot[0] - x).abs() < 1e-9, "{f:?} vs {x}");
+        }
     }
 
     #[test]
@@ -548,8 +640,25 @@ mod tests {
         let text = svg("gap.svg", |p| gap_figure(p, &r));
         has_panels(
             &text,
-            &["(a) pre-impact energy", "(b) footholds", "accumulate"],
+            &[
+                "(a) pre-impact energy",
+                "(b) footholds",
+                "(c) the NIP",
+                "accumulate",
+            ],
         );
+        // the NIP at every touchdown, both feet down: the swing foot on the step's foothold,
+        // the stance foot on the one before
+        assert_eq!(r.touchdown_figures.len(), r.crossing.steps.len());
+        for (s, f) in r.crossing.steps.iter().zip(&r.touchdown_figures) {
+            let f = f.as_ref().unwrap();
+            assert!((f.swing_foot[0] - s.foothold_x).abs() < 1e-9, "{s:?} {f:?}");
+            assert!((f.stance_foot[0] - (s.foothold_x - s.step_m)).abs() < 1e-9);
+        }
+        let png =
+            std::env::temp_dir().join(format!("footfall-figures-{}/gap.png", std::process::id()));
+        gap_figure(&png, &r).unwrap();
+        assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
     }
 
     #[test]

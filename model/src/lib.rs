@@ -20,6 +20,7 @@
 //!   by forward / central differences for comparison.
 //! - [`course`]: random courses within a model's declared obstacle envelope, for the campaign.
 //! - [`gait`]: Newton's method on P for period-one gaits and their eigenvalues.
+//! - [`figure`]: a walker's pose as a stick figure (link segments in the world), for the plots.
 //! - [`text`]: numbers, slopes and the walkers' named coordinates (with their units) as text.
 //!
 //! The crate does no I/O and starts no threads: every function is a deterministic function of
@@ -35,6 +36,7 @@ pub mod camera;
 pub mod chain;
 pub mod course;
 pub mod feedback;
+pub mod figure;
 pub mod gait;
 pub mod integrate;
 pub mod jacobian_accuracy;

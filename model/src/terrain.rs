@@ -236,6 +236,30 @@ impl Terrain {
         out
     }
 
+    /// The ground over [x0, x1] as polylines to draw, one per stretch between gaps: 800
+    /// samples and the kinks (a face drawn vertical, a slope break sharp).
+    pub fn outline(&self, x0: f64, x1: f64) -> Vec<Vec<(f64, f64)>> {
+        let mut xs: Vec<f64> = (0..=800)
+            .map(|i| x0 + (x1 - x0) * i as f64 / 800.0)
+            .collect();
+        for k in self.kinks() {
+            if k > x0 && k < x1 {
+                xs.extend([k - 1e-9, k, k + 1e-9]);
+            }
+        }
+        xs.sort_by(f64::total_cmp);
+        let mut runs: Vec<Vec<(f64, f64)>> = vec![vec![]];
+        for x in xs {
+            match (self.ground(x), runs.last_mut()) {
+                (Ground::Solid { z, .. }, Some(run)) => run.push((x, z)),
+                (Ground::Gap { .. }, Some(run)) if !run.is_empty() => runs.push(vec![]),
+                _ => {}
+            }
+        }
+        runs.retain(|r| !r.is_empty());
+        runs
+    }
+
     /// The vertical face (a repeated x of the profile with two heights) nearest to `x` within
     /// `margin`, if any.
     pub fn face_within(&self, x: f64, margin: f64) -> Option<f64> {

@@ -397,3 +397,24 @@ fn queries_do_not_panic_on_degenerate_terrain() {
     let _ = design().ground(f64::NAN);
     let _ = design().clearance(f64::NAN, 0.0);
 }
+
+#[test]
+fn the_outline_to_draw_breaks_at_gaps_and_keeps_faces_vertical() {
+    let t = Terrain::from_toml_str(
+        "profile = [[0.0, 0.0], [1.0, 0.0], [1.0, 0.1], [3.0, 0.1]]\ngaps = [[2.0, 2.5]]\n",
+    )
+    .unwrap();
+    let runs = t.outline(0.0, 3.0);
+    assert_eq!(runs.len(), 2, "{runs:?}");
+    // the face at 1.0 m drawn vertical: a point at its foot and one at its top at x = 1.0
+    let face: Vec<&(f64, f64)> = runs[0]
+        .iter()
+        .filter(|p| (p.0 - 1.0).abs() < 1e-6)
+        .collect();
+    assert!(
+        face.iter().any(|p| p.1 == 0.0) && face.iter().any(|p| p.1 == 0.1),
+        "{face:?}"
+    );
+    assert!(runs[0].last().unwrap().0 <= 2.0 && runs[1][0].0 >= 2.5);
+    assert!(runs.iter().flatten().all(|p| p.1 == t.height(p.0)));
+}

@@ -17,11 +17,12 @@
 //! the terrain its numbers imply ([`THESIS_SLOPE`], [`THESIS_GAP`]), the default (3°, [`DEFAULT_GAP`])
 //! stays beside it.
 
+use footfall_model::figure::{section_figure, StickFigure};
 use footfall_model::models::InvertedPendulum;
 use footfall_model::poincare::{step, Settings, StepData};
 use footfall_model::terrain::{Ground, TerrainError};
 use footfall_model::text::{describe_slope, fmt_num};
-use footfall_model::{FullState, ModelError, Terrain, Walker};
+use footfall_model::{AnyWalker, FullState, ModelError, Terrain, Walker};
 
 use crate::energy::{curve_of_capture, curve_of_equal_energy, post_impact_energy, EnergyError};
 
@@ -338,6 +339,11 @@ pub struct GapReport {
     pub shed_steps: usize,
     pub settings: GapSettings,
     pub thesis: ThesisNumbers,
+    /// The NIP at each touchdown of the walk, pre-impact with both feet down (D⁻¹ of the step
+    /// that led there on the gap's terrain), for the figure; `None` where D⁻¹ fails. Not in the
+    /// JSON.
+    #[serde(skip)]
+    pub touchdown_figures: Vec<Option<StickFigure>>,
 }
 
 impl GapReport {
@@ -385,6 +391,15 @@ pub fn gap_report(
     r: GapCrossing,
 ) -> GapReport {
     let count = |p: Phase| r.steps.iter().filter(|s| s.phase == p).count();
+    let walker = AnyWalker::Nip(nip.clone());
+    let touchdown_figures = r
+        .steps
+        .iter()
+        .map(|s| {
+            let x = [s.foothold_x - s.step_m, s.step_m, 0.0];
+            section_figure(&walker, &x).ok()
+        })
+        .collect();
     GapReport {
         case: GapCase::Given,
         slope_rad: slope,
@@ -398,6 +413,7 @@ pub fn gap_report(
         crossing: r,
         settings,
         thesis: THESIS,
+        touchdown_figures,
     }
 }
 

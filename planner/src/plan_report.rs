@@ -1,7 +1,9 @@
 //! What one solved foothold plan reports (thesis 4.2, 7.1, Fig 7.2 / 7.3): the footholds beside
 //! the nominal ones, the terrain cost at both, the predicted energies and periods against the
-//! seed's, the states and controls, and the solver's log. Plain data, ready to print or plot.
+//! seed's, the states and controls, the solver's log and the walker at each planned touchdown.
+//! Plain data, ready to print or plot.
 
+use footfall_model::figure::{section_figure, StickFigure};
 use footfall_model::gait::Gait;
 use footfall_model::poincare::JacobianMethod;
 use footfall_model::{ModelKind, Terrain, Walker};
@@ -108,6 +110,10 @@ pub struct PlanReport {
     /// Footholds of the seed and of every accepted iterate.
     pub iteration_footholds: Vec<Vec<f64>>,
     pub iteration_log: Vec<IterationLine>,
+    /// The walker at each planned touchdown x*_0..N (D⁻¹ of the state on the terrain), for the
+    /// figure; `None` where D⁻¹ fails (a state that is no touchdown). Not in the JSON.
+    #[serde(skip)]
+    pub touchdown_figures: Vec<Option<StickFigure>>,
 }
 
 fn vecs(v: &[DVector<f64>]) -> Vec<Vec<f64>> {
@@ -178,6 +184,11 @@ pub fn plan_report(
                 mu: l.mu,
                 time_s: l.time_s,
             })
+            .collect(),
+        touchdown_figures: plan
+            .x
+            .iter()
+            .map(|x| section_figure(&p.model.walker, x.as_slice()).ok())
             .collect(),
     }
 }

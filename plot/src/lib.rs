@@ -41,6 +41,17 @@ pub fn ramp(t: f64) -> RGBAColor {
     HSLColor(0.66 * (1.0 - t.clamp(0.0, 1.0)), 0.85, 0.45).to_rgba()
 }
 
+/// The least and the greatest of the finite values; `None` when there are none.
+pub fn span(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+    values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .fold(None, |s, v| match s {
+            None => Some((v, v)),
+            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+        })
+}
+
 /// The axis range of finite values with an 8% margin (optionally including 0); (-1, 1) when
 /// there are none.
 pub fn range(values: impl IntoIterator<Item = f64>, include_zero: bool) -> (f64, f64) {
@@ -63,6 +74,28 @@ pub fn range(values: impl IntoIterator<Item = f64>, include_zero: bool) -> (f64,
         0.5 * lo.abs().max(1e-3)
     };
     (lo - pad, hi + pad)
+}
+
+/// The points of line segments [from, to], as the points of a [`Mark::Segments`] series (a
+/// stick figure's links).
+pub fn segment_points<'a>(
+    segments: impl IntoIterator<Item = &'a [[f64; 2]; 2]>,
+) -> Vec<(f64, f64)> {
+    segments
+        .into_iter()
+        .flat_map(|[a, b]| [(a[0], a[1]), (b[0], b[1])])
+        .collect()
+}
+
+/// A panel's pixels outside its plotting area, about: across (the y label area and the
+/// margins) and up (the x label area, the margins and the caption).
+pub const PANEL_FRAME_PX: (f64, f64) = (65.0 + 24.0 + 6.0, 40.0 + 24.0 + 30.0);
+
+/// The height, px, of a panel `width_px` wide whose axes show x over `x` and z over `z` to the
+/// same scale (a metre up as long as a metre along): for drawing a walker as it stands.
+pub fn to_scale_height(x: (f64, f64), z: (f64, f64), width_px: f64) -> f64 {
+    let ppm = (width_px - PANEL_FRAME_PX.0).max(1.0) / (x.1 - x.0).max(1e-9);
+    (z.1 - z.0).max(0.0) * ppm + PANEL_FRAME_PX.1
 }
 
 /// How a series is drawn.
@@ -263,6 +296,25 @@ impl Figure {
         let root = back.into_drawing_area();
         self.draw(&root).map_err(err)?;
         root.present().map_err(|e| err(e.to_string()))
+    }
+
+    /// Write `frames` to `path` as an animated GIF that loops, `delay_ms` apart (GIF keeps
+    /// hundredths of a second). Every frame is drawn at the first one's size.
+    pub fn gif(path: &Path, frames: &[Figure], delay_ms: u32) -> Result<(), PlotError> {
+        let err = |reason: String| PlotError {
+            path: path.to_owned(),
+            reason,
+        };
+        let Some(size) = frames.first().map(|f| f.size) else {
+            return Err(err("no frames to animate".into()));
+        };
+        let inner = BitMapBackend::gif(path, size, delay_ms).map_err(|e| err(e.to_string()))?;
+        let root = glyphs::Glyphs { inner }.into_drawing_area();
+        for f in frames {
+            f.draw(&root).map_err(err)?;
+            root.present().map_err(|e| err(e.to_string()))?;
+        }
+        Ok(())
     }
 
     /// Write the figure to `path`: PNG when it ends in `.png`, else SVG.
@@ -469,6 +521,18 @@ where
     Ok(())
 }
 
+/// The width and height, px, that a PNG file's header gives; `None` when the bytes are not a
+/// PNG (no signature, or no IHDR chunk first). For tests of the figures written.
+pub fn png_size(bytes: &[u8]) -> Option<(u32, u32)> {
+    let be = |i: usize| -> Option<u32> {
+        Some(u32::from_be_bytes(bytes.get(i..i + 4)?.try_into().ok()?))
+    };
+    if bytes.get(..8)? != b"\x89PNG\r\n\x1a\n" || bytes.get(12..16)? != b"IHDR" {
+        return None;
+    }
+    Some((be(16)?, be(20)?))
+}
+
 /// Why a figure cannot be written where asked, found before it is drawn. The messages name the
 /// `--plot` option the commands take the path from.
 #[derive(Debug, thiserror::Error)]
@@ -505,6 +569,8 @@ mod tests {
 
     #[test]
     fn ranges_have_margins_and_survive_empty_data() {
+        assert_eq!(span([2.0, f64::NAN, -1.0, 3.0]), Some((-1.0, 3.0)));
+        assert_eq!(span([f64::INFINITY]), None);
         assert_eq!(range([], false), (-1.0, 1.0));
         let (lo, hi) = range([1.0, 2.0, f64::NAN], false);
         assert!(lo < 1.0 && hi > 2.0);
@@ -539,8 +605,24 @@ mod tests {
         let svg = std::fs::read_to_string(&files[0]).unwrap();
         assert!(svg.contains("<svg") && svg.contains("(a) a line") && svg.contains("(b)"));
         let png = std::fs::read(&files[1]).unwrap();
-        assert_eq!(&png[..4], b"\x89PNG");
+        assert_eq!(png_size(&png), Some((800, 400)));
+        assert_eq!(png_size(b"GIF89a"), None);
+        let gif = dir.join("walk.gif");
+        Figure::gif(&gif, &[fig.clone(), fig], 100).unwrap();
+        let bytes = std::fs::read(&gif).unwrap();
+        assert_eq!(&bytes[..6], b"GIF89a");
+        assert_eq!(u16::from_le_bytes([bytes[6], bytes[7]]), 800);
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_panel_to_scale_is_as_tall_as_its_metres_up() {
+        // 2 m along over 1000 px less the frame: 1 m up is half that, plus the frame
+        let h = to_scale_height((0.0, 2.0), (0.0, 1.0), 1000.0);
+        let expect = 0.5 * (1000.0 - PANEL_FRAME_PX.0) + PANEL_FRAME_PX.1;
+        assert!((h - expect).abs() < 1e-9, "{h} vs {expect}");
+        let pts = segment_points(&[[[0.0, 1.0], [2.0, 3.0]]]);
+        assert_eq!(pts, vec![(0.0, 1.0), (2.0, 3.0)]);
     }
 
     #[test]

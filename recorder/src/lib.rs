@@ -10,7 +10,8 @@
 //! - [`read_recording`]: every message of a file, read linearly over the data section (not from
 //!   the summary), so a truncated file yields what it holds and says where it ends.
 //! - [`replay`]: republish a recording with its timing scaled by a rate.
-//! - [`report`]: PNG and SVG plots and a text summary of a walk.
+//! - [`report`]: PNG and SVG plots and a text summary of a walk, among them the walk itself
+//!   ([`touchdown_poses`]: the robot at every touchdown, as drawn).
 //! - [`bench_record`]: sustained messages/s and MB/s recorded with zero loss on loopback.
 
 mod bench;
@@ -18,6 +19,7 @@ mod read;
 mod record;
 mod replay;
 mod report;
+mod walk;
 
 use std::path::PathBuf;
 
@@ -29,6 +31,7 @@ pub use record::{
 };
 pub use replay::{replay, ReplayOptions, ReplayReport};
 pub use report::{report, ReportOptions, ReportSummary};
+pub use walk::{touchdown_poses, PoseSource, TouchdownPose, TouchdownPoses};
 
 /// Why recording, replay or a report failed.
 #[derive(Debug, thiserror::Error)]

@@ -124,19 +124,26 @@ enum Cmd {
     },
     /// Plot a walk from a recording: PNG and SVG figures and summary.txt in --out.
     ///
-    /// Figures: terrain (truth vs map), footholds (planned vs executed), energy per step,
-    /// position error per step (Fig 7.10), planning time per step with deadline misses.
+    /// Figures: walk (the robot as a stick figure at every touchdown over the true and the
+    /// mapped terrain with the planned and executed footholds, after Fig 7.8, and below it the
+    /// next three), position error (executed - planned foothold per step, Fig 7.10), energy per
+    /// step, planning time per step with its deadline and misses; terrain (truth vs map).
     Report {
         file: PathBuf,
         /// Output folder.
         #[arg(long, short)]
         out: PathBuf,
-        /// The true terrain (TOML terrain file) for the terrain figure and the map error.
+        /// The true terrain (TOML terrain file) for the walk, the terrain figure and the map
+        /// error [default: the terrain file the recorded sim config names, if readable].
         #[arg(long, value_name = "FILE")]
         terrain: Option<PathBuf>,
         /// Robot whose keys to use (default: the one with the most messages).
         #[arg(long)]
         robot: Option<String>,
+        /// Also write walk.gif: the robot walking, a frame every 0.1 s of sim time, in a window
+        /// that follows it over the true terrain, the map then and the footholds.
+        #[arg(long)]
+        animate: bool,
         #[arg(long)]
         json: bool,
     },
@@ -265,11 +272,13 @@ fn main() -> Result<()> {
             out,
             terrain,
             robot,
+            animate,
             json,
         } => {
             let mut o = rec::ReportOptions::new(file, out);
             o.terrain = terrain;
             o.robot = robot;
+            o.animate = animate;
             let s = rec::report(&o)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&s)?);

@@ -1,6 +1,7 @@
-//! The figures of a walk from its recording: terrain truth vs map, planned vs executed
-//! footholds, energy per step, position error per step (the thesis' Fig 7.10), planning time
-//! per step with deadline misses; and a text summary.
+//! The figures of a walk from its recording: the walk itself (the robot at every touchdown over
+//! the terrain, [`crate::walk`]), terrain truth vs map, energy per step, position error per step
+//! (executed minus planned foothold, the thesis' Fig 7.10), planning time per step with deadline
+//! misses; and a text summary.
 //!
 //! Alignment of a step's plan with its execution: touchdown n is `robot/impact` with
 //! `step = n`, its executed foothold x[0] + x[1] (section state, DESIGN.md). Its planned
@@ -14,21 +15,26 @@ use std::path::{Path, PathBuf};
 
 use footfall_model::terrain::{Ground, Terrain};
 use footfall_msgs::{
-    decode, Impact, Message, PlanMsg, PlannerStatus, RobotState, SimTruth, TerrainMap, Topic,
+    decode, Impact, Message, NodeConfig, PlanMsg, PlannerStatus, RobotState, SimTruth, TerrainMap,
+    Topic,
 };
 
+use crate::walk::{poses, walk_figure, walk_frames, PoseSource, TouchdownPose, WalkInputs};
 use crate::{io_err, read_recording, RecorderError, Recording};
-use footfall_plot::{self as plot, Axis, Mark, Panel, Series};
+use footfall_plot::{self as plot, Axis, Color, Mark, Panel, Series};
 
 /// What to report on.
 #[derive(Debug, Clone)]
 pub struct ReportOptions {
     pub file: PathBuf,
     pub out_dir: PathBuf,
-    /// The true terrain (TOML), for the terrain plot and the map error.
+    /// The true terrain (TOML), for the terrain plot, the walk and the map error; `None` takes
+    /// the terrain file the recorded sim configuration names, if it can be read.
     pub terrain: Option<PathBuf>,
     /// The robot whose keys to use; `None` takes the one with the most messages.
     pub robot: Option<String>,
+    /// Also write `walk.gif`, the walk animated ([`crate::walk`]).
+    pub animate: bool,
 }
 
 impl ReportOptions {
@@ -38,6 +44,7 @@ impl ReportOptions {
             out_dir: out_dir.into(),
             terrain: None,
             robot: None,
+            animate: false,
         }
     }
 }
@@ -69,21 +76,32 @@ pub struct ReportSummary {
     pub max_abs_error: Option<f64>,
     /// RMS of mapped minus true height over the map's ground cells, m (with `terrain`).
     pub map_rms_error: Option<f64>,
+    /// The true terrain used, and where it came from (`--terrain` or the recorded sim config).
+    pub terrain: Option<String>,
+    /// The robot as `walk.svg` draws it at every touchdown.
+    pub poses: Vec<TouchdownPose>,
+    /// Why touchdowns are missing from the walk, if any are.
+    pub pose_notes: Vec<String>,
+    /// With `animate`: what `walk.gif` holds, or why it was not written.
+    pub animation: Option<String>,
     /// Messages that did not decode (skipped).
     pub undecodable: u64,
     /// The summary.txt text.
     pub text: String,
 }
 
+/// A robot's messages in a recording, by topic, in receive order (with their log time where
+/// the report aligns by it).
 #[derive(Default)]
-struct Walk {
-    maps: Vec<TerrainMap>,
-    impacts: Vec<(u64, Impact)>,
-    plans: Vec<(u64, PlanMsg)>,
-    statuses: Vec<PlannerStatus>,
-    truths: Vec<SimTruth>,
-    states: Vec<RobotState>,
-    undecodable: u64,
+pub(crate) struct Walk {
+    pub maps: Vec<(u64, TerrainMap)>,
+    pub impacts: Vec<(u64, Impact)>,
+    pub plans: Vec<(u64, PlanMsg)>,
+    pub statuses: Vec<PlannerStatus>,
+    pub truths: Vec<(u64, SimTruth)>,
+    pub states: Vec<(u64, RobotState)>,
+    pub configs: Vec<NodeConfig>,
+    pub undecodable: u64,
 }
 
 fn pick_robot(rec: &Recording) -> Option<String> {
@@ -98,11 +116,17 @@ fn pick_robot(rec: &Recording) -> Option<String> {
     counts.into_iter().max_by_key(|(_, n)| *n).map(|(r, _)| r)
 }
 
-fn gather(rec: &Recording, robot: &str) -> Walk {
+pub(crate) fn gather(rec: &Recording, robot: &str) -> Walk {
     let mut w = Walk::default();
     fn push<M: Message>(out: &mut Vec<M>, bytes: &[u8], bad: &mut u64) {
         match decode::<M>(bytes) {
             Ok(m) => out.push(m),
+            Err(_) => *bad += 1,
+        }
+    }
+    fn logged<M: Message>(out: &mut Vec<(u64, M)>, m: &crate::RecordedMessage, bad: &mut u64) {
+        match decode::<M>(&m.data) {
+            Ok(d) => out.push((m.log_time, d)),
             Err(_) => *bad += 1,
         }
     }
@@ -115,18 +139,13 @@ fn gather(rec: &Recording, robot: &str) -> Walk {
         }
         let bad = &mut w.undecodable;
         match t {
-            Topic::Map => push(&mut w.maps, &m.data, bad),
-            Topic::Impact => match decode::<Impact>(&m.data) {
-                Ok(i) => w.impacts.push((m.log_time, i)),
-                Err(_) => *bad += 1,
-            },
-            Topic::Plan => match decode::<PlanMsg>(&m.data) {
-                Ok(p) => w.plans.push((m.log_time, p)),
-                Err(_) => *bad += 1,
-            },
+            Topic::Map => logged(&mut w.maps, m, bad),
+            Topic::Impact => logged(&mut w.impacts, m, bad),
+            Topic::Plan => logged(&mut w.plans, m, bad),
             Topic::PlannerStatus => push(&mut w.statuses, &m.data, bad),
-            Topic::Truth => push(&mut w.truths, &m.data, bad),
-            Topic::State => push(&mut w.states, &m.data, bad),
+            Topic::Truth => logged(&mut w.truths, m, bad),
+            Topic::State => logged(&mut w.states, m, bad),
+            Topic::Config => push(&mut w.configs, &m.data, bad),
             _ => {}
         }
     }
@@ -160,36 +179,35 @@ fn steps(w: &Walk) -> Vec<StepRow> {
                 .truths
                 .iter()
                 .rev()
-                .find(|s| s.header.stamp_ns <= stamp)
-                .map(|s| s.energy_j),
+                .find(|(_, s)| s.header.stamp_ns <= stamp)
+                .map(|(_, s)| s.energy_j),
             energy_estimate: w
                 .states
                 .iter()
                 .rev()
-                .find(|s| s.header.stamp_ns <= stamp)
-                .map(|s| s.energy_j),
+                .find(|(_, s)| s.header.stamp_ns <= stamp)
+                .map(|(_, s)| s.energy_j),
             energy_planned: plan.zip(i).and_then(|(p, i)| p.energy.get(i).copied()),
         });
     }
     rows
 }
 
-fn true_profile(t: &Terrain, x0: f64, x1: f64) -> Vec<(f64, f64)> {
-    let mut xs: Vec<f64> = (0..=800)
-        .map(|i| x0 + (x1 - x0) * i as f64 / 800.0)
-        .collect();
-    for k in t.kinks() {
-        if k > x0 && k < x1 {
-            xs.extend([k - 1e-9, k, k + 1e-9]);
-        }
-    }
-    xs.sort_by(f64::total_cmp);
-    xs.into_iter()
-        .filter_map(|x| match t.ground(x) {
-            Ground::Solid { z, .. } => Some((x, z)),
-            Ground::Gap { .. } => None,
-        })
-        .collect()
+/// The true terrain over [x0, x1] as line series, one per stretch between gaps, the first
+/// named `name`.
+pub(crate) fn terrain_lines(
+    name: &str,
+    t: &Terrain,
+    (x0, x1): (f64, f64),
+    colour: plot::RGBAColor,
+    size: u32,
+) -> Vec<Series> {
+    let runs = t.outline(x0, x1).into_iter().enumerate();
+    runs.map(|(k, run)| {
+        let name = if k == 0 { name } else { "" };
+        Series::new(name, run, Mark::Line, colour).size(size)
+    })
+    .collect()
 }
 
 fn mean(v: &[f64]) -> Option<f64> {
@@ -200,11 +218,39 @@ fn max(v: &[f64]) -> Option<f64> {
     v.iter().copied().reduce(f64::max)
 }
 
-/// Write the figures (`terrain`, `footholds`, `energy`, `position_error`, `planning_time`, each
-/// as .svg and .png) and `summary.txt` into `out_dir`.
+/// The true terrain: the file `opts.terrain` names, else the one the recorded sim configuration
+/// names when it can be read (a recording made elsewhere may name a file not here: then none).
+fn true_terrain(
+    opts: &ReportOptions,
+    w: &Walk,
+) -> Result<Option<(Terrain, String)>, RecorderError> {
+    let read = |p: &Path| -> Result<Terrain, RecorderError> {
+        let text = std::fs::read_to_string(p).map_err(io_err(p))?;
+        Terrain::from_toml_str(&text).map_err(|source| RecorderError::Terrain {
+            path: p.to_owned(),
+            source,
+        })
+    };
+    if let Some(p) = &opts.terrain {
+        return Ok(Some((read(p)?, format!("{} (--terrain)", p.display()))));
+    }
+    let recorded = w.configs.iter().rev().find_map(|c| {
+        let v: serde_json::Value = serde_json::from_str(&c.json).ok()?;
+        (c.node == "sim").then_some(())?;
+        Some(PathBuf::from(v.get("terrain")?.as_str()?))
+    });
+    Ok(recorded.and_then(|p| {
+        let t = read(&p).ok()?;
+        Some((t, format!("{} (the recorded sim config)", p.display())))
+    }))
+}
+
+/// Write the figures (`walk`, `terrain`, `energy`, `position_error`, `planning_time`, each as
+/// .svg and .png) and `summary.txt` into `out_dir`.
 ///
-/// A recording without the topics a figure needs still gets the figure, empty with a note; a
-/// recording with no messages, or with a schema footfall does not know, is an error.
+/// A recording without the topics a figure needs still gets the figure, empty or in part with
+/// a note saying what is missing; a recording with no messages, or with a schema footfall does
+/// not know, is an error.
 pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
     let rec = read_recording(&opts.file)?;
     rec.check_schemas(|_| true)?;
@@ -214,18 +260,6 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
             detail: rec.truncation.clone().unwrap_or_default(),
         });
     }
-    let terrain = match &opts.terrain {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(io_err(p))?;
-            Some(
-                Terrain::from_toml_str(&text).map_err(|source| RecorderError::Terrain {
-                    path: p.clone(),
-                    source,
-                })?,
-            )
-        }
-        None => None,
-    };
     let robot = match &opts.robot {
         Some(r) => r.clone(),
         None => pick_robot(&rec).ok_or_else(|| RecorderError::NoMessages {
@@ -235,13 +269,16 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
     };
     std::fs::create_dir_all(&opts.out_dir).map_err(io_err(&opts.out_dir))?;
     let w = gather(&rec, &robot);
+    let truth = true_terrain(opts, &w)?;
+    let terrain = truth.as_ref().map(|t| &t.0);
     let rows = steps(&w);
+    let poses = poses(&w);
     let mut files = Vec::new();
     let out = |name: &str| opts.out_dir.join(name);
 
     // terrain
     let mut series = Vec::new();
-    let map = w.maps.last();
+    let map = w.maps.last().map(|(_, m)| m);
     let mut map_rms = None;
     if let Some(m) = map {
         let cells: Vec<(f64, f64)> = m
@@ -254,12 +291,13 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
         // the mapped profile carries the prior far beyond what was seen: show the perceived
         // extent and a metre around it
         let (x0, x1) = (m.extent_min - 1.0, m.extent_max + 1.0);
-        if let Some(t) = &terrain {
-            series.push(Series::new(
+        if let Some(t) = terrain {
+            series.extend(terrain_lines(
                 "true terrain",
-                true_profile(t, x0, x1),
-                Mark::Line,
-                plot::GREY,
+                t,
+                (x0, x1),
+                plot::GREY.to_rgba(),
+                2,
             ));
             let errs: Vec<f64> = cells
                 .iter()
@@ -275,13 +313,13 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
             plot::BLUE,
         ));
         series.push(Series::new("mapped cells", cells, Mark::Dots, plot::ORANGE));
-    } else if let Some(t) = &terrain {
-        let (a, b) = t.x_range();
-        series.push(Series::new(
+    } else if let Some(t) = terrain {
+        series.extend(terrain_lines(
             "true terrain",
-            true_profile(t, a, b),
-            Mark::Line,
-            plot::GREY,
+            t,
+            t.x_range(),
+            plot::GREY.to_rgba(),
+            2,
         ));
     }
     files.extend(draw(
@@ -302,116 +340,42 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
         &out("terrain"),
     )?);
 
-    // footholds
-    let pts = |f: &dyn Fn(&StepRow) -> Option<f64>| -> Vec<(f64, f64)> {
-        rows.iter()
-            .filter_map(|r| f(r).map(|v| (r.step as f64, v)))
-            .collect()
+    let charts = [
+        ("position_error", error_chart(&rows)),
+        ("energy", energy_chart(&rows)),
+        ("planning_time", planning_chart(&w.statuses)),
+    ];
+    for (name, c) in &charts {
+        files.extend(draw(c, &out(name))?);
+    }
+    let [mut b, mut c, mut d] = charts.map(|(_, chart)| chart.panel());
+    b.title = "(b) executed - planned foothold per step (Fig 7.10)".into();
+    c.title = "(c) pre-impact energy per step (plans carry no capture reach)".into();
+    d.title = "(d) planning time and deadline per step".into();
+    let fig = walk_figure(WalkInputs {
+        walk: &w,
+        rows: &rows,
+        poses: &poses,
+        terrain,
+        below: [b, c, d],
+    });
+    files.extend(fig.save(&out("walk")).map_err(plot_err)?);
+    let animation = if opts.animate {
+        Some(match walk_frames(&w, terrain) {
+            Ok((frames, delay_ms)) => {
+                let path = out("walk.gif");
+                plot::Figure::gif(&path, &frames, delay_ms).map_err(plot_err)?;
+                files.push(path);
+                format!(
+                    "walk.gif: {} frames, {delay_ms} ms of sim time apart",
+                    frames.len()
+                )
+            }
+            Err(why) => format!("walk.gif not written: {why}"),
+        })
+    } else {
+        None
     };
-    files.extend(draw(
-        &Chart {
-            title: "Footholds: planned vs executed".into(),
-            x_label: "step (touchdown)".into(),
-            y_label: "foothold x (m)".into(),
-            series: vec![
-                Series::new(
-                    "planned",
-                    pts(&|r| r.planned_foothold),
-                    Mark::LineDots,
-                    plot::BLUE,
-                ),
-                Series::new(
-                    "executed",
-                    pts(&|r| Some(r.executed_foothold)),
-                    Mark::LineDots,
-                    plot::ORANGE,
-                ),
-            ],
-            empty_note: "no robot/impact in the recording".into(),
-        },
-        &out("footholds"),
-    )?);
-
-    // energy
-    files.extend(draw(
-        &Chart {
-            title: "Pre-impact energy per step".into(),
-            x_label: "step (touchdown)".into(),
-            y_label: "energy (J)".into(),
-            series: vec![
-                Series::new(
-                    "truth (sim/truth)",
-                    pts(&|r| r.energy_truth),
-                    Mark::LineDots,
-                    plot::GREY,
-                ),
-                Series::new(
-                    "estimate (robot/state)",
-                    pts(&|r| r.energy_estimate),
-                    Mark::LineDots,
-                    plot::GREEN,
-                ),
-                Series::new(
-                    "planned (plan)",
-                    pts(&|r| r.energy_planned),
-                    Mark::LineDots,
-                    plot::BLUE,
-                ),
-            ],
-            empty_note: "no robot/impact in the recording".into(),
-        },
-        &out("energy"),
-    )?);
-
-    // position error, Fig 7.10
-    files.extend(draw(
-        &Chart {
-            title: "Position error: executed - planned foothold (Fig 7.10)".into(),
-            x_label: "step (touchdown)".into(),
-            y_label: "error (m)".into(),
-            series: vec![Series::new(
-                "error",
-                pts(&|r| r.error),
-                Mark::LineDots,
-                plot::RED,
-            )],
-            empty_note: "no step with both a plan and an impact".into(),
-        },
-        &out("position_error"),
-    )?);
-
-    // planning time
-    let solve: Vec<(f64, f64)> = w
-        .statuses
-        .iter()
-        .map(|s| (s.step as f64, s.solve_time_s * 1e3))
-        .collect();
-    let deadline: Vec<(f64, f64)> = w
-        .statuses
-        .iter()
-        .filter(|s| s.deadline_s > 0.0)
-        .map(|s| (s.step as f64, s.deadline_s * 1e3))
-        .collect();
-    let misses: Vec<(f64, f64)> = w
-        .statuses
-        .iter()
-        .filter(|s| s.deadline_missed)
-        .map(|s| (s.step as f64, s.solve_time_s * 1e3))
-        .collect();
-    files.extend(draw(
-        &Chart {
-            title: "Planning time per step".into(),
-            x_label: "step".into(),
-            y_label: "solve time (ms)".into(),
-            series: vec![
-                Series::new("solve time", solve, Mark::LineDots, plot::BLUE),
-                Series::new("deadline", deadline, Mark::Thin, plot::GREY),
-                Series::new("deadline missed", misses.clone(), Mark::Crosses, plot::RED),
-            ],
-            empty_note: "no planner/status in the recording".into(),
-        },
-        &out("planning_time"),
-    )?);
 
     let errors: Vec<f64> = rows.iter().filter_map(|r| r.error.map(f64::abs)).collect();
     let solve_s: Vec<f64> = w.statuses.iter().map(|s| s.solve_time_s).collect();
@@ -425,6 +389,10 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
         mean_abs_error: mean(&errors),
         max_abs_error: max(&errors),
         map_rms_error: map_rms,
+        terrain: truth.as_ref().map(|t| t.1.clone()),
+        poses: poses.poses,
+        pose_notes: poses.notes,
+        animation,
         undecodable: w.undecodable,
         steps: rows,
         text: String::new(),
@@ -434,6 +402,98 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
     std::fs::write(&path, &s.text).map_err(io_err(&path))?;
     s.files.push(path);
     Ok(s)
+}
+
+/// Points (step, value) of the rows that have the value.
+fn per_step(rows: &[StepRow], f: impl Fn(&StepRow) -> Option<f64>) -> Vec<(f64, f64)> {
+    rows.iter()
+        .filter_map(|r| f(r).map(|v| (r.step as f64, v)))
+        .collect()
+}
+
+/// Executed minus planned foothold per step, mm (the thesis' Fig 7.10).
+fn error_chart(rows: &[StepRow]) -> Chart {
+    let error = per_step(rows, |r| r.error.map(|e| e * 1e3));
+    let zero = match (error.first(), error.last()) {
+        (Some(a), Some(b)) => vec![(a.0, 0.0), (b.0, 0.0)],
+        _ => vec![],
+    };
+    Chart {
+        title: "Position error: executed - planned foothold (Fig 7.10)".into(),
+        x_label: "step (touchdown)".into(),
+        y_label: "executed - planned (mm)".into(),
+        series: vec![
+            Series::new("", zero, Mark::Thin, plot::GREY),
+            Series::new("error", error, Mark::LineDots, plot::RED),
+        ],
+        empty_note: "no step with both a plan and an impact".into(),
+    }
+}
+
+/// Pre-impact energy per step: truth, estimate and the plan's prediction.
+fn energy_chart(rows: &[StepRow]) -> Chart {
+    Chart {
+        title: "Pre-impact energy per step".into(),
+        x_label: "step (touchdown)".into(),
+        y_label: "energy (J)".into(),
+        series: vec![
+            Series::new(
+                "truth (sim/truth)",
+                per_step(rows, |r| r.energy_truth),
+                Mark::LineDots,
+                plot::GREY,
+            ),
+            Series::new(
+                "estimate (robot/state)",
+                per_step(rows, |r| r.energy_estimate),
+                Mark::LineDots,
+                plot::GREEN,
+            ),
+            Series::new(
+                "planned (plan)",
+                per_step(rows, |r| r.energy_planned),
+                Mark::LineDots,
+                plot::BLUE,
+            ),
+        ],
+        empty_note: "no robot/impact in the recording".into(),
+    }
+}
+
+/// Solve time per planning cycle against its deadline, the misses marked.
+fn planning_chart(statuses: &[PlannerStatus]) -> Chart {
+    let ms = |f: &dyn Fn(&PlannerStatus) -> Option<f64>| -> Vec<(f64, f64)> {
+        statuses
+            .iter()
+            .filter_map(|s| f(s).map(|v| (s.step as f64, v * 1e3)))
+            .collect()
+    };
+    Chart {
+        title: "Planning time per step".into(),
+        x_label: "step".into(),
+        y_label: "solve time (ms)".into(),
+        series: vec![
+            Series::new(
+                "solve time",
+                ms(&|s| Some(s.solve_time_s)),
+                Mark::LineDots,
+                plot::BLUE,
+            ),
+            Series::new(
+                "deadline",
+                ms(&|s| (s.deadline_s > 0.0).then_some(s.deadline_s)),
+                Mark::Thin,
+                plot::GREY,
+            ),
+            Series::new(
+                "deadline missed",
+                ms(&|s| s.deadline_missed.then_some(s.solve_time_s)),
+                Mark::Crosses,
+                plot::RED,
+            ),
+        ],
+        empty_note: "no planner/status in the recording".into(),
+    }
 }
 
 fn summary_text(rec: &Recording, w: &Walk, s: &ReportSummary) -> String {
@@ -448,7 +508,7 @@ fn summary_text(rec: &Recording, w: &Walk, s: &ReportSummary) -> String {
     for c in rec.channels.values() {
         let _ = writeln!(t, "  {:<36} {:>8}", c.topic, c.messages);
     }
-    let fallen = w.truths.iter().any(|x| x.fallen);
+    let fallen = w.truths.iter().any(|(_, x)| x.fallen);
     let _ = writeln!(
         t,
         "steps (impacts): {}, plans: {}, planner cycles: {}, fell: {}",
@@ -480,6 +540,31 @@ fn summary_text(rec: &Recording, w: &Walk, s: &ReportSummary) -> String {
         "map vs true terrain: RMS height error {}",
         opt(s.map_rms_error, 1e3, "mm")
     );
+    let _ = writeln!(
+        t,
+        "true terrain: {}",
+        s.terrain
+            .as_deref()
+            .unwrap_or("none (no --terrain, no readable terrain in the sim config)")
+    );
+    let truth = s
+        .poses
+        .iter()
+        .filter(|p| p.source == PoseSource::Truth)
+        .count();
+    let _ = writeln!(
+        t,
+        "walk: the robot drawn at {} touchdowns ({} from sim/truth, {} from robot/state)",
+        s.poses.len(),
+        truth,
+        s.poses.len() - truth
+    );
+    for n in &s.pose_notes {
+        let _ = writeln!(t, "  {n}");
+    }
+    if let Some(a) = &s.animation {
+        let _ = writeln!(t, "{a}");
+    }
     if s.undecodable > 0 {
         let _ = writeln!(t, "undecodable messages skipped: {}", s.undecodable);
     }
@@ -504,16 +589,18 @@ fn summary_text(rec: &Recording, w: &Walk, s: &ReportSummary) -> String {
     t
 }
 
+/// The height of a polyline at x (on the first segment holding it), if x is on it.
+pub(crate) fn profile_at(xs: &[f64], zs: &[f64], x: f64) -> Option<f64> {
+    let i = xs.windows(2).position(|w| w[0] <= x && x <= w[1])?;
+    let (a, b) = (xs[i], xs[i + 1]);
+    let f = if b > a { (x - a) / (b - a) } else { 0.0 };
+    Some(zs[i] + f * (zs[i + 1] - zs[i]))
+}
+
 /// The part of a polyline within [x0, x1], with its ends interpolated onto the bounds.
-fn clip_polyline(xs: &[f64], zs: &[f64], x0: f64, x1: f64) -> Vec<(f64, f64)> {
-    let at = |x: f64| -> Option<f64> {
-        let i = xs.windows(2).position(|w| w[0] <= x && x <= w[1])?;
-        let (a, b) = (xs[i], xs[i + 1]);
-        let f = if b > a { (x - a) / (b - a) } else { 0.0 };
-        Some(zs[i] + f * (zs[i + 1] - zs[i]))
-    };
+pub(crate) fn clip_polyline(xs: &[f64], zs: &[f64], x0: f64, x1: f64) -> Vec<(f64, f64)> {
     let mut out = Vec::new();
-    if let Some(z) = at(x0) {
+    if let Some(z) = profile_at(xs, zs, x0) {
         out.push((x0, z));
     }
     out.extend(
@@ -522,7 +609,7 @@ fn clip_polyline(xs: &[f64], zs: &[f64], x0: f64, x1: f64) -> Vec<(f64, f64)> {
             .filter(|(x, _)| **x > x0 && **x < x1)
             .map(|(x, z)| (*x, *z)),
     );
-    if let Some(z) = at(x1) {
+    if let Some(z) = profile_at(xs, zs, x1) {
         out.push((x1, z));
     }
     out
@@ -538,23 +625,36 @@ struct Chart {
     empty_note: String,
 }
 
-/// Draw `c` to `<stem>.svg` and `<stem>.png`, with headroom above the data for the legend.
+impl Chart {
+    /// The chart as a panel, with headroom above the data for the legend.
+    fn panel(&self) -> Panel {
+        let (lo, hi) = plot::range(
+            self.series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.1)),
+            false,
+        );
+        let mut panel = Panel::new(
+            &self.title,
+            Axis::new(&self.x_label),
+            Axis::new(&self.y_label).range(lo, hi + 0.25 * (hi - lo)),
+        );
+        panel.series = self.series.clone();
+        panel.empty_note = self.empty_note.clone();
+        panel
+    }
+}
+
+fn plot_err(e: plot::PlotError) -> RecorderError {
+    RecorderError::Plot {
+        path: e.path,
+        reason: e.reason,
+    }
+}
+
+/// Draw `c` to `<stem>.svg` and `<stem>.png`.
 fn draw(c: &Chart, stem: &Path) -> Result<Vec<PathBuf>, RecorderError> {
-    let (lo, hi) = plot::range(
-        c.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)),
-        false,
-    );
-    let mut panel = Panel::new(
-        &c.title,
-        Axis::new(&c.x_label),
-        Axis::new(&c.y_label).range(lo, hi + 0.25 * (hi - lo)),
-    );
-    panel.series = c.series.clone();
-    panel.empty_note = c.empty_note.clone();
-    plot::Figure::single((960, 600), panel)
+    plot::Figure::single((960, 600), c.panel())
         .save(stem)
-        .map_err(|e| RecorderError::Plot {
-            path: e.path,
-            reason: e.reason,
-        })
+        .map_err(plot_err)
 }

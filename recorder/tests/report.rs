@@ -27,6 +27,7 @@ fn a_recorded_walk_gives_every_figure_and_a_summary() {
 
     let mut o = ReportOptions::new(&file, dir.join("report"));
     o.terrain = Some(terrain.clone());
+    o.animate = true;
     let s = report(&o).unwrap();
     assert_eq!(s.robot, robot);
     assert_eq!(
@@ -54,8 +55,8 @@ fn a_recorded_walk_gives_every_figure_and_a_summary() {
     );
 
     for name in [
+        "walk",
         "terrain",
-        "footholds",
         "energy",
         "position_error",
         "planning_time",
@@ -70,6 +71,23 @@ fn a_recorded_walk_gives_every_figure_and_a_summary() {
     assert!(text.contains("deadline misses: 2"), "{text}");
     assert!(text.contains("max 10.0000 mm over 2 steps"), "{text}");
     assert_eq!(s.files.len(), 11);
+    // the synthetic walk's 3 link angles are not a compass gait's 2: no robot drawn, and the
+    // walk says why instead of panicking
+    assert!(s.poses.is_empty());
+    assert!(
+        s.pose_notes.iter().any(|n| n.contains("link angles")),
+        "{:?}",
+        s.pose_notes
+    );
+    assert!(
+        text.contains("walk: the robot drawn at 0 touchdowns"),
+        "{text}"
+    );
+    let a = s.animation.as_deref().unwrap_or_default();
+    assert!(
+        a.starts_with("walk.gif not written: no sample draws"),
+        "{a}"
+    );
 
     // the command line writes the same
     let out = Command::new(env!("CARGO_BIN_EXE_footfall-recorder"))
@@ -79,6 +97,7 @@ fn a_recorded_walk_gives_every_figure_and_a_summary() {
         .arg(dir.join("cli"))
         .arg("--terrain")
         .arg(&terrain)
+        .arg("--animate")
         .output()
         .unwrap();
     assert!(
@@ -106,5 +125,6 @@ fn a_recording_without_a_walk_still_gets_its_figures() {
     let s = report(&ReportOptions::new(&file, dir.join("r"))).unwrap();
     assert!(s.steps.is_empty());
     assert_eq!(s.files.len(), 11);
+    assert!(dir.join("r/walk.png").is_file() && dir.join("r/walk.svg").is_file());
     assert!(s.text.contains("steps (impacts): 0"), "{}", s.text);
 }
