@@ -912,7 +912,8 @@ fn a_recorded_walk_is_drawn_with_the_robot_at_every_touchdown() {
         .iter()
         .map(|s| s["executed_foothold"].as_f64().unwrap())
         .collect();
-    assert_eq!(executed.len(), n);
+    // robot/impact n (n = 0 the start) measures touchdown n's foothold
+    assert_eq!(executed.len(), n + 1);
     let mut worst = 0.0_f64;
     for p in &drawn.poses[1..] {
         assert_eq!(p.source, footfall_recorder::PoseSource::Truth);
@@ -933,11 +934,12 @@ fn a_recorded_walk_is_drawn_with_the_robot_at_every_touchdown() {
             p.step
         );
         assert!(f.swing_foot[1] - course.height(f.swing_foot[0]) > -1e-3);
-        worst = worst.max((f.stance_foot[0] - executed[k]).abs());
+        worst = worst.max((f.stance_foot[0] - executed[p.step as usize]).abs());
     }
-    // the robot's measured footholds (robot/impact, its estimate) within 5 mm of the drawn ones
+    // the robot's measured footholds (robot/impact, its estimate) within 2 mm of the drawn, true
+    // ones (0.6 mm at most on this walk when written)
     assert!(
-        worst < 0.005,
+        worst < 0.002,
         "drawn vs measured footholds differ by up to {worst} m"
     );
     // the hips drawn are the recorded true hips (the model's kinematics are the sim's)
