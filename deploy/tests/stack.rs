@@ -937,7 +937,7 @@ fn a_recorded_walk_is_drawn_with_the_robot_at_every_touchdown() {
         worst = worst.max((f.stance_foot[0] - executed[p.step as usize]).abs());
     }
     // the robot's measured footholds (robot/impact, its estimate) within 2 mm of the drawn, true
-    // ones (0.6 mm at most on this walk when written)
+    // ones (0.7 mm at most on this walk when written)
     assert!(
         worst < 0.002,
         "drawn vs measured footholds differ by up to {worst} m"
