@@ -194,17 +194,15 @@ pub fn default_reuse_tol(kind: ModelKind) -> f64 {
     }
 }
 
-/// The default [`MpcSettings::warm_tol`] of a model. The CGW's 1e-3 takes its warm replan from
-/// 4 iterations to 1 (2.5 % of a step to 0.74 %) with its lockstep campaigns unchanged (200
-/// courses: 197 / 3 / 0 against 197 / 2 / 1). The 5-link's warm replans converge at once in the
-/// bench either way, and in 100 real-time courses with 1e-3 it stood 7 times against 3 without
-/// (40 deadline misses against 32; not a significant difference, but no gain either), so it
-/// keeps the cold rule (BENCHMARKS.md, stop 32).
-pub fn default_warm_tol(kind: ModelKind) -> f64 {
-    match kind {
-        ModelKind::FiveLink => 0.0,
-        ModelKind::Cgw | ModelKind::Nip => slq::SlqOptions::default().warm_tol,
-    }
+/// The default [`MpcSettings::warm_tol`] of a model: 1e-3 for every model. The CGW's takes its warm
+/// replan from 4 iterations to 1 (2.5 % of a step to 0.74 %) with its lockstep campaigns
+/// unchanged (200 courses: 197 / 3 / 0 against 197 / 2 / 1). The 5-link kept the cold rule
+/// while its seed searches made real-time walks stand (stop 32); with the searches at
+/// [`crate::seed::FIVE_LINK_SEED_RTOL`] its real-time walks on seeds 1-50 keep lockstep's
+/// footholds within 1 cm in 21 walks against 7 with the cold rule, plans p50 117 ms against
+/// 172, 49 / 1 / 0 either way, lockstep 49 / 1 / 0 against 50 / 0 / 0 (BENCHMARKS.md, stop 35).
+pub fn default_warm_tol(_kind: ModelKind) -> f64 {
+    slq::SlqOptions::default().warm_tol
 }
 
 /// Where a replan's time went.

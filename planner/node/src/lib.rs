@@ -65,7 +65,7 @@ pub struct PlannerConfig {
     /// A warm-started replan stops when its next full step is predicted to gain less than this
     /// fraction of the cost; the next replan goes on from it (0: iterate to the cold solve's
     /// tolerances; `null`: the model's default, `footfall_planner::mpc::default_warm_tol`:
-    /// 1e-3 for the CGW, 0 for the 5-link).
+    /// 1e-3).
     pub warm_tol: Option<f64>,
     /// Threads that linearize each SLQ iteration's steps (`footfall_planner::slq::SlqOptions::
     /// threads`); the plan is the same bit for bit with any number. 1: the planner's own thread.
