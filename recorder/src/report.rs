@@ -175,17 +175,19 @@ fn steps(w: &Walk) -> Vec<StepRow> {
             executed_foothold: executed,
             planned_foothold: planned,
             error: planned.map(|p| executed - p),
+            // the last samples before the impact: one stamped at the impact's own tick is
+            // already post-impact (the 5-link's lost 2 J in it)
             energy_truth: w
                 .truths
                 .iter()
                 .rev()
-                .find(|(_, s)| s.header.stamp_ns <= stamp)
+                .find(|(_, s)| s.header.stamp_ns < stamp)
                 .map(|(_, s)| s.energy_j),
             energy_estimate: w
                 .states
                 .iter()
                 .rev()
-                .find(|(_, s)| s.header.stamp_ns <= stamp)
+                .find(|(_, s)| s.header.stamp_ns < stamp)
                 .map(|(_, s)| s.energy_j),
             energy_planned: plan.zip(i).and_then(|(p, i)| p.energy.get(i).copied()),
         });
@@ -657,4 +659,48 @@ fn draw(c: &Chart, stem: &Path) -> Result<Vec<PathBuf>, RecorderError> {
     plot::Figure::single((960, 600), c.panel())
         .save(stem)
         .map_err(plot_err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_steps_energy_is_the_last_sample_before_its_impact() {
+        // the sim publishes its state at the impact's own tick after the impact: that sample's
+        // energy is post-impact (lower) and must not be the step's pre-impact energy
+        let at = |ns: u64, e: f64| {
+            let mut s = RobotState {
+                energy_j: e,
+                ..Default::default()
+            };
+            s.header.stamp_ns = ns;
+            (ns, s)
+        };
+        let truth = |ns: u64, e: f64| {
+            let mut s = SimTruth {
+                energy_j: e,
+                ..Default::default()
+            };
+            s.header.stamp_ns = ns;
+            (ns, s)
+        };
+        let mut imp = Impact {
+            step: 1,
+            x: vec![0.2, 0.3, 0.0, 0.0],
+            ..Default::default()
+        };
+        imp.header.stamp_ns = 20;
+        let w = Walk {
+            impacts: vec![(20, imp)],
+            states: vec![at(0, 26.0), at(10, 26.5), at(20, 24.6), at(30, 24.7)],
+            truths: vec![truth(10, 26.4), truth(20, 24.5)],
+            ..Walk::default()
+        };
+        let rows = steps(&w);
+        assert_eq!(rows.len(), 1);
+        assert_eq!(rows[0].energy_estimate, Some(26.5));
+        assert_eq!(rows[0].energy_truth, Some(26.4));
+        assert!((rows[0].executed_foothold - 0.5).abs() < 1e-15);
+    }
 }
