@@ -7,10 +7,10 @@ use std::hint::black_box;
 
 use anyhow::{anyhow, bail, Context, Result};
 use footfall_model::gait::starting_gait;
+pub use footfall_model::jacobian_accuracy::CGW_BENCH_CONTROLS;
 use footfall_model::jacobian_accuracy::{
     jacobian_accuracy, TightErrors, ACCURACY_TICKS, REFERENCE_FD_STEP, REFERENCE_RTOL,
 };
-pub use footfall_model::jacobian_accuracy::CGW_BENCH_CONTROLS;
 use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
 use footfall_model::text::{describe_slope, name_values};
 use footfall_model::{ModelKind, Walker};
@@ -26,7 +26,6 @@ pub fn check_samples(samples: usize) -> Result<()> {
     }
     Ok(())
 }
-
 
 /// Untimed evaluations before each timed series.
 pub const WARMUP: usize = 5;

@@ -22,7 +22,10 @@ fn jacobians(c: &mut Criterion) {
     let acc = jacobian_accuracy(&w, &mut d, &x, &u, &settings, &mut |_| {})
         .expect("the reference steps")
         .expect("a finite-difference step that works");
-    let with_step = |fd_step| Settings { fd_step, ..settings };
+    let with_step = |fd_step| Settings {
+        fd_step,
+        ..settings
+    };
     let cases = [
         ("cgw_rollout", None, settings),
         ("cgw_analytic", Some(JacobianMethod::Analytic), settings),
@@ -40,8 +43,15 @@ fn jacobians(c: &mut Criterion) {
     for (name, method, s) in cases {
         c.bench_function(name, |b| {
             b.iter(|| {
-                step(&w, black_box(&mut d), black_box(&x), black_box(&u), method, &s)
-                    .expect("one step of P")
+                step(
+                    &w,
+                    black_box(&mut d),
+                    black_box(&x),
+                    black_box(&u),
+                    method,
+                    &s,
+                )
+                .expect("one step of P")
             })
         });
     }

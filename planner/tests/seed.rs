@@ -35,7 +35,10 @@ fn walker(kind: ModelKind, text: &str) -> (AnyWalker, Gait) {
 /// them out with) they walk too and land within 1e-4 of them.
 fn check_rolls_out(w: &AnyWalker, seed: &Seed) {
     let mut d = StepData::new(w);
-    for (settings, tol) in [(seed_poincare(w.kind()), 1e-12), (Settings::default(), 1e-4)] {
+    for (settings, tol) in [
+        (seed_poincare(w.kind()), 1e-12),
+        (Settings::default(), 1e-4),
+    ] {
         let mut x = seed.x[0].clone();
         for (k, u) in seed.u.iter().enumerate() {
             step(w, &mut d, &x, u, None, &settings)
@@ -294,7 +297,15 @@ fn the_five_links_looser_search_tolerance_picks_the_default_tolerances_steps() {
         let (w, gait) = walker(ModelKind::FiveLink, stop.profile);
         let physical = w.with_planning_margins(false);
         let mut d = StepData::new(&physical);
-        step(&physical, &mut d, &stop.x_n, &stop.u_n, None, &Settings::default()).unwrap();
+        step(
+            &physical,
+            &mut d,
+            &stop.x_n,
+            &stop.u_n,
+            None,
+            &Settings::default(),
+        )
+        .unwrap();
         cases.push((w.with_planning_margins(true), d.x_next.clone(), gait));
     }
     for (i, (w, x0, gait)) in cases.iter().enumerate() {
@@ -358,7 +369,11 @@ fn slq_from_the_seed_does_not_raise_the_cost() {
         );
         // the seed's rollout is SLQ's iteration 0: the seed walks (SLQ rolls it out at the
         // default tolerance, the 5-link's search at FIVE_LINK_SEED_RTOL)
-        let tol = if s.poincare == Settings::default() { 1e-9 } else { 1e-4 };
+        let tol = if s.poincare == Settings::default() {
+            1e-9
+        } else {
+            1e-4
+        };
         for (a, b) in plan.log[0].footholds.iter().zip(&seed.footholds) {
             assert!((a - b).abs() < tol, "{a} vs {b}");
         }
