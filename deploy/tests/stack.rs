@@ -967,4 +967,68 @@ fn a_recorded_walk_is_drawn_with_the_robot_at_every_touchdown() {
         drawn.poses.len(),
         worst * 1e3
     );
+
+    // panel (c): the curve of capture at every touchdown the energy method placed, as the
+    // recorded plan of that touchdown carries it (the newest plan received before its impact
+    // that covers it), and none elsewhere
+    let (plan_key, impact_key) = (Topic::Plan.key("sim"), Topic::Impact.key("sim"));
+    let plans: Vec<(u64, PlanMsg)> = rec
+        .messages
+        .iter()
+        .filter(|m| *m.topic == plan_key)
+        .map(|m| (m.log_time, footfall_msgs::decode(&m.data).unwrap()))
+        .collect();
+    let impacts: Vec<(u64, Impact)> = rec
+        .messages
+        .iter()
+        .filter(|m| *m.topic == impact_key)
+        .map(|m| (m.log_time, footfall_msgs::decode(&m.data).unwrap()))
+        .collect();
+    let rows = summary["steps"].as_array().unwrap();
+    assert_eq!(rows.len(), impacts.len());
+    let (mut placed, mut left_of_curve) = (0, 0);
+    for (row, (t, imp)) in rows.iter().zip(&impacts) {
+        assert_eq!(row["step"].as_u64(), Some(imp.step));
+        let plan = plans.iter().rev().filter(|(tp, _)| tp <= t).find(|(_, p)| {
+            imp.step >= p.first_step && imp.step - p.first_step < p.footholds.len() as u64
+        });
+        let want = plan.and_then(|(_, p)| {
+            let i = (imp.step - p.first_step) as usize;
+            assert_eq!(
+                p.placement.len(),
+                p.footholds.len(),
+                "a plan without placement"
+            );
+            (p.placement[i] >= PlanMsg::PLACED_ACCUMULATE)
+                .then(|| (p.capture_energy[i], p.energy[i]))
+        });
+        let drawn = row["energy_capture"].as_f64();
+        assert_eq!(drawn, want.map(|w| w.0), "step {}", imp.step);
+        if let Some((cc, planned)) = want {
+            placed += 1;
+            left_of_curve += usize::from(planned > cc);
+            eprintln!(
+                "step {:>2}: planned {planned:.3} J, curve of capture {cc:.3} J (margin \
+                 {:.3} J), truth {}",
+                imp.step,
+                planned - cc,
+                row["energy_truth"]
+            );
+        }
+    }
+    assert!(placed > 0, "no touchdown placed by the energy method");
+    let note = summary["capture_note"].as_str().unwrap();
+    assert_eq!(
+        note,
+        format!(
+            "curve of capture at the {placed} step{} the energy method placed",
+            if placed == 1 { "" } else { "s" }
+        )
+    );
+    assert!(svg.contains(note), "panel (c) says {note}");
+    eprintln!(
+        "energy panel: the curve of capture at {placed} of {} touchdowns, the plan's energy \
+         above it at {left_of_curve}",
+        rows.len()
+    );
 }

@@ -68,6 +68,19 @@ fn first_difference(a: &PlanMsg, b: &PlanMsg) -> Option<String> {
     if a.status != b.status {
         return Some(format!("status {} vs {}", a.status, b.status));
     }
+    // a plan recorded before plans carried the curve of capture has none to compare
+    if !b.placement.is_empty() {
+        if a.placement != b.placement {
+            return Some(format!("placement {:?} vs {:?}", a.placement, b.placement));
+        }
+        let (x, y) = (&a.capture_energy, &b.capture_energy);
+        if x.len() != y.len() {
+            return Some(format!("capture_energy: {} vs {} values", x.len(), y.len()));
+        }
+        if let Some(i) = (0..x.len()).find(|&i| x[i].to_bits() != y[i].to_bits()) {
+            return Some(format!("capture_energy[{i}]: {:e} vs {:e}", x[i], y[i]));
+        }
+    }
     None
 }
 
@@ -84,7 +97,7 @@ pub fn run(file: &Path) -> Result<CheckReport> {
             Some(Topic::Impact) => impacts.extend(decode::<Impact>(&m.data).ok()),
             Some(Topic::Map) => maps.extend(decode::<TerrainMap>(&m.data).ok()),
             Some(Topic::Cost) => costs.extend(decode::<TerrainCost>(&m.data).ok()),
-            Some(Topic::Plan) => plans.extend(decode::<PlanMsg>(&m.data).ok()),
+            Some(Topic::Plan) => plans.extend(decode::<PlanMsg>(&rec.payload(m)).ok()),
             Some(Topic::Config) => {
                 if let Ok(c) = decode::<NodeConfig>(&m.data) {
                     if c.node == "planner" {

@@ -50,3 +50,53 @@ pub fn check_cdr(cases: &serde_json::Value) -> Result<String, String> {
         Err(report)
     }
 }
+
+/// `msg` as footfall encoded a plan before `placement` and `capture_energy` were appended (the
+/// payload a recording made with [`crate::PLAN_MSG_SCHEMA_V1`] holds): the fields up to
+/// `continued_reason`, in their wire order.
+pub fn encode_plan_v1(msg: &crate::PlanMsg) -> Vec<u8> {
+    #[derive(serde::Serialize)]
+    struct V1<'a> {
+        header: &'a crate::Header,
+        first_step: u64,
+        based_on_impact: u64,
+        nx: u32,
+        nu: u32,
+        x: &'a [f64],
+        u: &'a [f64],
+        k: &'a [f64],
+        u_min: &'a [f64],
+        u_max: &'a [f64],
+        footholds: &'a [f64],
+        energy: &'a [f64],
+        step_period_s: f64,
+        iterations: u32,
+        cost: f64,
+        solve_time_s: f64,
+        status: &'a str,
+        continued_reason: &'a str,
+    }
+    let m = msg;
+    let v1 = V1 {
+        header: &m.header,
+        first_step: m.first_step,
+        based_on_impact: m.based_on_impact,
+        nx: m.nx,
+        nu: m.nu,
+        x: &m.x,
+        u: &m.u,
+        k: &m.k,
+        u_min: &m.u_min,
+        u_max: &m.u_max,
+        footholds: &m.footholds,
+        energy: &m.energy,
+        step_period_s: m.step_period_s,
+        iterations: m.iterations,
+        cost: m.cost,
+        solve_time_s: m.solve_time_s,
+        status: &m.status,
+        continued_reason: &m.continued_reason,
+    };
+    cdr::serialize::<_, _, cdr::CdrLe>(&v1, cdr::Infinite)
+        .unwrap_or_else(|e| panic!("CDR encoding of a legacy plan failed: {e}"))
+}

@@ -381,6 +381,20 @@ message! {
         /// `first_step` is before `based_on_impact + 1`, so the robot continues it): why no new
         /// plan was made.
         continued_reason: String = "string",
+        /// How each step's touchdown (the foothold of `footholds`) was placed (N; empty in a
+        /// plan recorded before footfall carried it): [`PlanMsg::PLACED_UNKNOWN`],
+        /// [`PlanMsg::PLACED_GAIT`] (the gait's controls seeded the step that lands there), or
+        /// by the energy method's seeder (thesis 6.2), in this replan or an earlier one whose
+        /// step the plan kept, with what it did to the energy relative to the curve of equal
+        /// energy (5.2): [`PlanMsg::PLACED_ACCUMULATE`], [`PlanMsg::PLACED_KEEP`],
+        /// [`PlanMsg::PLACED_SHED`].
+        placement: Vec<u8> = "uint8[]",
+        /// The curve of capture at each step's touchdown, as an energy (N, or empty with
+        /// `placement`), J, on the scale of `energy`: the least pre-impact energy with which the
+        /// walker, at the planned touchdown's configuration and under the step's controls, still
+        /// passes over its new stance foot (the seeder's reduced-order capture margin 0, thesis
+        /// 5.1 (5.7), 6.1, Fig 6.3). `energy` above it: left of the curve of capture.
+        capture_energy: Vec<f64> = "float64[]",
     }
     validate(m) {
         let (nx, nu) = (m.nx as usize, m.nu as usize);
@@ -396,13 +410,46 @@ message! {
         same_len("k", m.k.len(), n * nu * nx)?;
         same_len("u_min", m.u_min.len(), nu)?;
         same_len("u_max", m.u_max.len(), nu)?;
-        same_len("energy", m.energy.len(), n)
+        same_len("energy", m.energy.len(), n)?;
+        // both or neither: a plan recorded before footfall carried them has neither
+        if !(m.placement.is_empty() && m.capture_energy.is_empty()) {
+            same_len("placement", m.placement.len(), n)?;
+            same_len("capture_energy", m.capture_energy.len(), n)?;
+        }
+        match m.placement.iter().find(|p| **p > PlanMsg::PLACED_SHED) {
+            Some(p) => Err(Invalid::Inconsistent {
+                field: "placement",
+                reason: format!("code {p}, not 0..=4"),
+            }),
+            None => Ok(()),
+        }
     }
 }
 
 impl PlanMsg {
+    /// [`PlanMsg::placement`]: not known (the touchdown under way of a first plan, or a step
+    /// kept from a seed whose origin the plan does not know).
+    pub const PLACED_UNKNOWN: u8 = 0;
+    /// The gait's controls seeded the step that lands there (the energy method found none).
+    pub const PLACED_GAIT: u8 = 1;
+    /// Placed by the energy method, accumulating energy (left of the curve of equal energy).
+    pub const PLACED_ACCUMULATE: u8 = 2;
+    /// Placed by the energy method, keeping the energy.
+    pub const PLACED_KEEP: u8 = 3;
+    /// Placed by the energy method, shedding energy (right of the curve of equal energy).
+    pub const PLACED_SHED: u8 = 4;
+
     pub fn steps(&self) -> usize {
         self.footholds.len()
+    }
+
+    /// The curve-of-capture energy of step i ([`PlanMsg::capture_energy`]) where the energy
+    /// method placed its touchdown; `None` elsewhere and in a plan that carries none.
+    pub fn capture_energy_used(&self, i: usize) -> Option<f64> {
+        let placed = *self.placement.get(i)?;
+        (placed >= PlanMsg::PLACED_ACCUMULATE)
+            .then(|| self.capture_energy.get(i).copied())
+            .flatten()
     }
 }
 
@@ -485,6 +532,63 @@ pub const TOPICS: &[(Topic, &str, &str)] = &[
     (Topic::Truth, SimTruth::TYPE_NAME, SimTruth::SCHEMA),
     (Topic::Config, NodeConfig::TYPE_NAME, NodeConfig::SCHEMA),
 ];
+
+/// A schema an earlier footfall recorded a message type with, whose messages decode as today's
+/// once upgraded ([`upgrade_payload`]): today's type appends `appended` sequence fields to it,
+/// which an upgraded message has empty. Recordings keep the schema they were written with, so
+/// Foxglove and ROS 2 tooling read them as they are; footfall reads them through this.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LegacySchema {
+    pub type_name: &'static str,
+    pub schema: &'static str,
+    /// Sequence fields (`T[]`) today's type has after the legacy schema's last field.
+    pub appended: usize,
+}
+
+/// [`PlanMsg`] before `placement` and `capture_energy` were appended.
+pub const PLAN_MSG_SCHEMA_V1: &str = concat!(
+    "footfall_msgs/Header header\n",
+    "uint64 first_step\nuint64 based_on_impact\nuint32 nx\nuint32 nu\n",
+    "float64[] x\nfloat64[] u\nfloat64[] k\nfloat64[] u_min\nfloat64[] u_max\n",
+    "float64[] footholds\nfloat64[] energy\nfloat64 step_period_s\nuint32 iterations\n",
+    "float64 cost\nfloat64 solve_time_s\nstring status\nstring continued_reason\n",
+    "\n================================================================================\nMSG: footfall_msgs/Header\n",
+    "uint64 stamp_ns\nuint64 seq\nstring source\n"
+);
+
+/// The schemas earlier footfalls recorded that this one still reads.
+pub const LEGACY_SCHEMAS: &[LegacySchema] = &[LegacySchema {
+    type_name: PlanMsg::TYPE_NAME,
+    schema: PLAN_MSG_SCHEMA_V1,
+    appended: 2,
+}];
+
+/// A recorded payload of type `type_name` written with `schema`, as today's type encodes it:
+/// the bytes themselves for today's schema; for a [`LEGACY_SCHEMAS`] entry, the bytes padded to
+/// CDR's 4-byte alignment and each appended sequence as an empty one (its length 0), exactly
+/// what today's encoder writes for the same message with those fields empty; `None` for a
+/// schema footfall does not know.
+pub fn upgrade_payload<'a>(
+    type_name: &str,
+    schema: &str,
+    bytes: &'a [u8],
+) -> Option<std::borrow::Cow<'a, [u8]>> {
+    if TOPICS
+        .iter()
+        .any(|(_, name, text)| *name == type_name && *text == schema)
+    {
+        return Some(std::borrow::Cow::Borrowed(bytes));
+    }
+    let legacy = LEGACY_SCHEMAS
+        .iter()
+        .find(|l| l.type_name == type_name && l.schema == schema)?;
+    let mut out = bytes.to_vec();
+    // CDR aligns from the end of the 4-byte encapsulation header
+    let body = out.len().saturating_sub(crate::CDR_LE.len());
+    out.resize(out.len() + (4 - body % 4) % 4, 0);
+    out.resize(out.len() + 4 * legacy.appended, 0);
+    Some(std::borrow::Cow::Owned(out))
+}
 
 /// The topics of DESIGN.md.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

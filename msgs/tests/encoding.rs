@@ -32,6 +32,8 @@ fn plan() -> PlanMsg {
         solve_time_s: 0.031,
         status: "converged".into(),
         continued_reason: String::new(),
+        placement: vec![PlanMsg::PLACED_UNKNOWN, PlanMsg::PLACED_SHED],
+        capture_energy: vec![9.75, 9.5],
     }
 }
 

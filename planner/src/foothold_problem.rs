@@ -24,6 +24,36 @@ pub struct FootholdSettings {
     pub weights: Weights,
     pub bounds: Bounds,
     pub fit: FitParams,
+    /// How SLQ's rollouts and linearizations evaluate P ([`slq_poincare`]).
+    pub integrator: Settings,
+}
+
+/// The relative tolerance of the 5-link's SLQ rollouts and linearizations. At the default
+/// 1e-9 a 5-link step takes about 200 integrator steps, most of them for its stiff knee loops;
+/// at 1e-7 about 80, and an SLQ iteration 2.3x less time, with the same iterations and footholds
+/// within 1e-7 m of the 1e-9 plan (`planner/tests/slq_tolerance.rs`). That brings the cold
+/// 10-step plan under one step period and the warm replans inside their real-time deadline
+/// (BENCHMARKS.md, stop 36). The MPC predicts the touchdown under way at the same tolerance
+/// (so that a touchdown where the plan said is its x* bit for bit); the simulated robot, the
+/// seed's and the plan's walk checks keep the default.
+pub const FIVE_LINK_SLQ_RTOL: f64 = 1e-7;
+
+/// The integrator settings of SLQ's evaluations of P for `kind` ([`FIVE_LINK_SLQ_RTOL`]; the
+/// CGW and the NIP keep the default).
+pub fn slq_poincare(kind: ModelKind) -> Settings {
+    default_but_five_link_at(kind, FIVE_LINK_SLQ_RTOL)
+}
+
+/// The default integrator settings, for the 5-link at relative tolerance `rtol`.
+pub(crate) fn default_but_five_link_at(kind: ModelKind, rtol: f64) -> Settings {
+    let s = Settings::default();
+    match kind {
+        ModelKind::FiveLink => Settings {
+            tol: s.tol.with_rtol(rtol),
+            ..s
+        },
+        ModelKind::Cgw | ModelKind::Nip => s,
+    }
 }
 
 impl FootholdSettings {
@@ -96,6 +126,7 @@ impl FootholdSettings {
             weights,
             bounds,
             fit,
+            integrator: slq_poincare(kind),
         }
     }
 }
@@ -176,7 +207,7 @@ pub fn foothold_problem(
         ..SlqOptions::default()
     };
     Ok(FootholdProblem {
-        model: PoincareModel::new(walker, Settings::default(), method),
+        model: PoincareModel::new(walker, settings.integrator, method),
         cost,
         x0,
         seed: vec![u; n],

@@ -11,6 +11,10 @@
 //! 4. for the CGW, the first step's feedback gains K_0 at touchdowns a few millimetres and
 //!    hundredths of a rad/s off x*_{n+1} ([`first_step_gain_check`]): gains that make the
 //!    walker fall there, where smaller ones do not, are scaled down before the plan is sent.
+//! 5. for the plan message and the report: how each planned touchdown was placed
+//!    ([`Placement`]: by the energy method in the replan that first planned the step landing
+//!    there, kept since as the prefix, or by the gait's fallback) and the curve of capture at it
+//!    as an energy ([`capture_energy`] at x*_i under u*_i).
 //!
 //! The replan is warm when the previous plan still applies (it was made for the touchdowns
 //! from n on and its remaining steps seed this one, over ground perceived the same): SLQ then
@@ -36,8 +40,8 @@ use footfall_model::terrain::Terrain;
 use footfall_model::{AnyWalker, ModelKind, Walker};
 use nalgebra::DVector;
 
-use crate::foothold_problem::{foothold_problem, FootholdSettings};
-use crate::seed::SeedSettings;
+use crate::foothold_problem::{foothold_problem, slq_poincare, FootholdSettings};
+use crate::seed::{capture_energy, SeedPhase, SeedSettings};
 use crate::slq::{self, Bounds, SlqSolution, Status, WarmStart};
 use crate::terrain_cost::CostCloud;
 use crate::PlanError;
@@ -76,7 +80,12 @@ pub struct MpcSettings {
     /// Horizon N, steps.
     pub steps: usize,
     pub method: JacobianMethod,
+    /// SLQ iterations of the first plan (the robot waits for it) at most.
     pub max_iterations: usize,
+    /// SLQ iterations of a replan while walking at most, in both clocks, so that a real-time
+    /// replan whose iterations fit its deadline is the lockstep one; `None`:
+    /// [`default_replan_iterations`]. Capped by `max_iterations`.
+    pub replan_iterations: Option<usize>,
     /// Gaps are planned as this much wider on each side, m: footholds keep clear of the lips by
     /// more than the robot's execution error.
     pub gap_margin_m: f64,
@@ -146,6 +155,7 @@ impl Default for MpcSettings {
             steps: 5,
             method: JacobianMethod::Analytic,
             max_iterations: 20,
+            replan_iterations: None,
             gap_margin_m: 0.05,
             warm_start: true,
             reuse_tol: None,
@@ -176,6 +186,38 @@ pub struct Replan {
     pub continued_reason: Option<String>,
     /// Where the replan's time went and what it reused.
     pub timing: ReplanTiming,
+    /// How each planned touchdown x*_0.. of `plan` was placed (one per state of `plan.x`).
+    pub placement: Vec<Placement>,
+    /// The curve of capture at each step's touchdown x*_i under its controls u*_i, as an
+    /// energy ([`capture_energy`]; NaN where it has none), J: what the energy method keeps the
+    /// touchdown's energy above. One per step of `plan`.
+    pub capture_energy_j: Vec<f64>,
+}
+
+/// How a planned touchdown's foothold was placed: by the energy method's seeder (thesis 6.2,
+/// Fig 6.6 (2)), in the replan that first planned the step that lands there (the later replans
+/// keep it as their prefix and SLQ moves it), or not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Placement {
+    /// Not known: the touchdown under way of a first plan, or a step taken from a background
+    /// search's own prefix.
+    Unknown,
+    /// The gait's controls seeded the step that lands there: the energy method found none (or
+    /// did not run).
+    Gait,
+    /// The energy method chose the step that lands there, with what it did to the energy
+    /// relative to the curve of equal energy (never [`SeedPhase::Prefix`]).
+    EnergyMethod(SeedPhase),
+}
+
+/// The curve of capture at each step's touchdown x*_i under u*_i ([`capture_energy`], NaN where
+/// it has none).
+fn capture_energies<W: Walker>(w: &W, plan: &SlqSolution) -> Vec<f64> {
+    plan.u
+        .iter()
+        .zip(&plan.x)
+        .map(|(u, x)| capture_energy(w, x.as_slice(), u.as_slice()).unwrap_or(f64::NAN))
+        .collect()
 }
 
 /// The default [`MpcSettings::reuse_tol`] of a model: how far (in section coordinates: m, rad,
@@ -193,6 +235,26 @@ pub fn default_reuse_tol(kind: ModelKind) -> f64 {
         ModelKind::Cgw | ModelKind::Nip => 0.02,
     }
 }
+
+/// The default [`MpcSettings::replan_iterations`] of a model. The 5-link's 6: in real time its
+/// replans iterate about 13 ms each ([`crate::foothold_problem::FIVE_LINK_SLQ_RTOL`]; 30 ms on
+/// a loaded machine) against a deadline of about 340 ms, and without a cap the deadline cut the
+/// 16 % of the lockstep replans that took 9-20 iterations (those where a newly seen obstacle
+/// reseeds the plan), each a walk parting from lockstep's. The next replan goes on from the
+/// capped plan. With it and SLQ at 1e-7, generated courses 1-100 are crossed 98 times in
+/// lockstep (99 before) and in real time (98 of the walks footstep for footstep the lockstep
+/// ones, against 21 of 50 before; BENCHMARKS.md, stop 36). The
+/// CGW and the NIP: uncapped (20, `max_iterations`); the CGW's real-time walks already keep
+/// their lockstep footholds.
+pub fn default_replan_iterations(kind: ModelKind) -> Option<usize> {
+    match kind {
+        ModelKind::FiveLink => Some(FIVE_LINK_REPLAN_ITERATIONS),
+        ModelKind::Cgw | ModelKind::Nip => None,
+    }
+}
+
+/// [`default_replan_iterations`] of the 5-link.
+pub const FIVE_LINK_REPLAN_ITERATIONS: usize = 6;
 
 /// The default [`MpcSettings::warm_tol`] of a model: 1e-3 for every model. The CGW's takes its warm
 /// replan from 4 iterations to 1 (2.5 % of a step to 0.74 %) with its lockstep campaigns
@@ -253,6 +315,8 @@ pub struct Mpc {
     gait: Gait,
     settings: MpcSettings,
     last: Option<(u64, SlqSolution)>,
+    /// How each touchdown of the last plan was placed (one per state of its `x`).
+    last_placed: Vec<Placement>,
     /// The terrain the last plan was made on (gaps widened).
     last_terrain: Option<Terrain>,
     data: StepData,
@@ -265,6 +329,19 @@ pub struct Mpc {
 }
 
 impl Mpc {
+    /// SLQ's iteration limit for the plan about to be made: [`MpcSettings::max_iterations`] for
+    /// the first, [`MpcSettings::replan_iterations`] once there is a plan being walked.
+    fn iterations_now(&self) -> usize {
+        let cap = self
+            .settings
+            .replan_iterations
+            .or_else(|| default_replan_iterations(self.walker.kind()));
+        match (&self.last, cap) {
+            (Some(_), Some(cap)) => cap.min(self.settings.max_iterations),
+            _ => self.settings.max_iterations,
+        }
+    }
+
     pub fn new(walker: AnyWalker, gait: Gait, settings: MpcSettings) -> Mpc {
         let data = StepData::new(&walker);
         let bounds = FootholdSettings::for_mpc(walker.kind(), 1, 0.0).bounds;
@@ -276,6 +353,7 @@ impl Mpc {
             gait,
             settings,
             last: None,
+            last_placed: Vec::new(),
             last_terrain: None,
             data,
         }
@@ -335,14 +413,15 @@ impl Mpc {
         let physical = self.walker.with_planning_margins(false).on(terrain.clone());
         let widened = widen_gaps(terrain, self.settings.gap_margin_m);
         let mut warnings = Vec::new();
-        // 1. the next touchdown, on the terrain as it is
+        // 1. the next touchdown, on the terrain as it is, at SLQ's integrator tolerance: where
+        //    the robot lands where the previous plan said, its x* is this prediction bit for bit
         step(
             &physical,
             &mut self.data,
             x_n,
             u_n,
             None,
-            &Settings::default(),
+            &slq_poincare(self.walker.kind()),
         )?;
         let x1 = DVector::from_column_slice(&self.data.x_next);
         self.predicted = Some((n + 1, self.data.x_next.clone()));
@@ -366,7 +445,18 @@ impl Mpc {
         let n_steps = self.settings.steps;
         let first = n + 1;
         let mut prefix: Vec<Vec<f64>> = Vec::new();
+        // how the touchdowns the prefix's controls lead to were placed, and the one under way
+        let mut prefix_placed: Vec<Placement> = Vec::new();
+        let mut first_placed = Placement::Unknown;
         if let Some((f, prev)) = &self.last {
+            if *f <= first {
+                let skip = (first - f) as usize;
+                first_placed = self
+                    .last_placed
+                    .get(skip)
+                    .copied()
+                    .unwrap_or(Placement::Unknown);
+            }
             if *f <= first && !matches!(prev.status, Status::Infeasible(_)) {
                 let skip = (first - f) as usize;
                 prefix.extend(
@@ -376,6 +466,12 @@ impl Mpc {
                         .take(n_steps.saturating_sub(1))
                         .map(|u| u.as_slice().to_vec()),
                 );
+                prefix_placed.extend((0..prefix.len()).map(|j| {
+                    self.last_placed
+                        .get(skip + j + 1)
+                        .copied()
+                        .unwrap_or(Placement::Unknown)
+                }));
             }
         }
         let nominal = DVector::from_column_slice(&self.gait.u);
@@ -420,8 +516,12 @@ impl Mpc {
                         let new = out.controls[prefix_len..]
                             .iter()
                             .map(|u| u.as_slice().to_vec());
+                        let kept = prefix.len();
                         prefix.extend(new);
                         prefix.truncate(n_steps.saturating_sub(1));
+                        prefix_placed.truncate(kept);
+                        prefix_placed.extend(out.placed.iter().skip(prefix_len).copied());
+                        prefix_placed.resize(prefix.len(), Placement::Unknown);
                         timing.seed_from_background = Some(f);
                     } else if skip < out.controls.len() {
                         prefix = out
@@ -431,6 +531,8 @@ impl Mpc {
                             .take(n_steps.saturating_sub(1))
                             .map(|u| u.as_slice().to_vec())
                             .collect();
+                        prefix_placed = out.placed.iter().skip(skip).copied().collect();
+                        prefix_placed.resize(prefix.len(), Placement::Unknown);
                         prefix_from_last = false;
                         timing.seed_from_background = Some(f);
                     }
@@ -511,6 +613,17 @@ impl Mpc {
         // not the previous plan's, counted for that plan below if it is needed)
         let prefix_walks = out.prefix_walks;
         let stitched = out.stitched;
+        // the touchdown under way, then the one each seed control leads to: the prefix's as
+        // they were placed, the new steps' as this seed placed them
+        let placement: Vec<Placement> = std::iter::once(first_placed)
+            .chain((0..out.controls.len()).map(|j| {
+                if j < stitched {
+                    prefix_placed.get(j).copied().unwrap_or(Placement::Unknown)
+                } else {
+                    out.placed.get(j).copied().unwrap_or(Placement::Unknown)
+                }
+            }))
+            .collect();
         warnings.extend(out.warnings);
         let seed = out.controls;
         // shorter than N while a search for the new steps runs in the background
@@ -547,7 +660,7 @@ impl Mpc {
         let gaps = planned_on.gaps.clone();
         let mut problem = foothold_problem(walker, &self.gait, cloud, &ws, self.settings.method)?;
         problem.x0 = x1.clone();
-        problem.options.max_iterations = self.settings.max_iterations;
+        problem.options.max_iterations = self.iterations_now();
         problem.options.deadline = deadline.map(|d| d - DEADLINE_MARGIN);
         problem.options.threads = self.settings.threads.max(1);
         problem.options.reuse_tol = self
@@ -660,13 +773,17 @@ impl Mpc {
                     kept.footholds.truncate(keep);
                     kept.energy.truncate(keep);
                     kept.step_period.truncate(keep);
+                    let mut placement = self.last_placed.clone();
+                    placement.resize(kept.x.len(), Placement::Unknown);
                     return Ok(Replan {
                         first_step: *f,
+                        capture_energy_j: capture_energies(&physical, &kept),
                         plan: kept,
                         stitched_steps: 0,
                         continued_reason: Some(with_seed_warnings(reason, &warnings)),
                         warnings,
                         timing,
+                        placement,
                     });
                 }
             }
@@ -694,6 +811,8 @@ impl Mpc {
                 continued_reason: Some(with_seed_warnings(reason, &warnings)),
                 warnings,
                 timing,
+                placement: vec![first_placed],
+                capture_energy_j: Vec::new(),
             });
         }
         // 4. the first step's feedback gains, checked at touchdowns off the prediction
@@ -731,7 +850,11 @@ impl Mpc {
             }
             timing.gain_check = check;
         }
+        let mut placement = placement;
+        placement.resize(plan.x.len(), Placement::Unknown);
+        let capture_energy_j = capture_energies(&physical, &plan);
         self.last = Some((first, plan.clone()));
+        self.last_placed = placement.clone();
         self.last_terrain = Some(planned_on);
         Ok(Replan {
             first_step: first,
@@ -740,6 +863,8 @@ impl Mpc {
             warnings,
             continued_reason: None,
             timing,
+            placement,
+            capture_energy_j,
         })
     }
 }

@@ -160,14 +160,7 @@ pub const FIVE_LINK_SEED_RTOL: f64 = 1e-6;
 
 /// The integrator settings of a seed search for `kind` ([`FIVE_LINK_SEED_RTOL`]).
 pub fn seed_poincare(kind: ModelKind) -> Settings {
-    let s = Settings::default();
-    match kind {
-        ModelKind::FiveLink => Settings {
-            tol: s.tol.with_rtol(FIVE_LINK_SEED_RTOL),
-            ..s
-        },
-        _ => s,
-    }
+    crate::foothold_problem::default_but_five_link_at(kind, FIVE_LINK_SEED_RTOL)
 }
 
 /// The CGW's [`SeedSettings::swing_margin`], m.
@@ -203,6 +196,10 @@ pub struct Seed {
     /// Reduced-order capture margin at each touchdown x_1..N under the next step's controls
     /// (the nominal ones after the last), J: positive = left of the curve of capture.
     pub capture_margin_j: Vec<f64>,
+    /// The curve of capture at each touchdown x_1..N under the same controls, as an energy
+    /// ([`capture_energy`]; NaN where it has none), J: the margin is positive where the
+    /// touchdown's energy (the walker's, not the local one of `energy`) is above it.
+    pub capture_energy_j: Vec<f64>,
     /// The energy target each new step aimed at (NaN for prefix steps), J.
     pub energy_target: Vec<f64>,
     /// Evaluations of P spent on the new steps.
@@ -273,7 +270,18 @@ pub fn capture_margin<W: Walker>(w: &W, x: &[f64], u: &[f64]) -> Result<f64, Mod
     let mut q = FullState::<f64>::zeros(n);
     w.unproject(x, &mut q)?;
     let mut plus = FullState::<f64>::zeros(n);
-    w.impact(&q, u, &mut plus);
+    Ok(capture_margin_of(w, &q, u, &mut plus))
+}
+
+/// [`capture_margin`] of the pre-impact state q, with `plus` as scratch for the post-impact one.
+fn capture_margin_of<W: Walker>(
+    w: &W,
+    q: &FullState<f64>,
+    u: &[f64],
+    plus: &mut FullState<f64>,
+) -> f64 {
+    let n = w.chain().dof();
+    w.impact(q, u, plus);
     let ch = w.chain();
     let m = ch.total_mass();
     let (mut cx, mut cz) = (0.0, 0.0);
@@ -284,7 +292,73 @@ pub fn capture_margin<W: Walker>(w: &W, x: &[f64], u: &[f64]) -> Result<f64, Mod
     }
     let (cx, cz) = (cx / m, cz / m);
     let t = ch.kinetic_energy([0.0; 2], &plus.phi[..n], &plus.dphi[..n]);
-    Ok(t - m * ch.gravity() * ((cx * cx + cz * cz).sqrt() - cz))
+    t - m * ch.gravity() * ((cx * cx + cz * cz).sqrt() - cz)
+}
+
+/// The curve of capture at a touchdown, as an energy (5.1 (5.7), 6.1 (6.3)): the least
+/// pre-impact energy with which the walker, in the pre-impact configuration of section state x
+/// and moving as x does (its joint rates scaled by s ≥ 0), still passes over its new stance foot
+/// under the controls u of the step it starts, i.e. where [`capture_margin`] is 0. It is the
+/// walker's energy 𝒯 + 𝒰 (as [`Walker::energy`], on the scale of a plan's predicted energies),
+/// so x lies left of the curve of capture iff its own energy is above it. For the NIP it is the
+/// energy E⁻ at which a step to x's foothold lands exactly on the curve of capture (E⁺ = mgl);
+/// for the walkers with massive legs it is the seeder's reduced-order model of Fig 6.2 / 6.3,
+/// as [`seed_horizon`] judges its candidates with.
+///
+/// The impact map is linear in the pre-impact rates and affine with the controls' impulses, so
+/// 𝒯⁺ and the margin are a quadratic a s² + b s + c of s with a ≥ 0: the root is taken from the
+/// margin at s = 0, 1, 2 and checked at the root, with a bisection where the check fails. At
+/// s = 0 the energy is the potential alone when the margin is not negative there (the impulses
+/// alone carry the walker over). `None` when x does not rebuild or no s up to 2¹⁰ gives a
+/// non-negative margin (a walker at rest with no push).
+pub fn capture_energy<W: Walker>(w: &W, x: &[f64], u: &[f64]) -> Option<f64> {
+    let n = w.chain().dof();
+    let mut q = FullState::<f64>::zeros(n);
+    w.unproject(x, &mut q).ok()?;
+    let mut scaled = q;
+    let mut plus = FullState::<f64>::zeros(n);
+    let mut at = |s: f64, scaled: &mut FullState<f64>| {
+        for i in 0..n {
+            scaled.dphi[i] = s * q.dphi[i];
+        }
+        capture_margin_of(w, scaled, u, &mut plus)
+    };
+    let c = at(0.0, &mut scaled);
+    if c >= 0.0 {
+        return Some(w.energy(&scaled));
+    }
+    let (m1, m2) = (at(1.0, &mut scaled), at(2.0, &mut scaled));
+    // margin(s) = a s² + b s + c through s = 0, 1, 2
+    let a = 0.5 * (m2 - 2.0 * m1 + c);
+    let b = m1 - c - a;
+    let disc = b * b - 4.0 * a * c;
+    let root = (a > 0.0 && disc >= 0.0).then(|| (-b + disc.sqrt()) / (2.0 * a));
+    let tol = 1e-9 * c.abs().max(1.0);
+    let s = match root {
+        Some(s) if s.is_finite() && at(s, &mut scaled).abs() <= tol => s,
+        _ => {
+            // bracket the root, then bisect: the least s found with a margin not negative
+            let (mut lo, mut hi) = (0.0, 1.0);
+            while at(hi, &mut scaled) < 0.0 {
+                lo = hi;
+                hi *= 2.0;
+                if hi > 1024.0 {
+                    return None;
+                }
+            }
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if at(mid, &mut scaled) < 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            hi
+        }
+    };
+    at(s, &mut scaled);
+    Some(w.energy(&scaled))
 }
 
 /// The pre-impact energy to aim at for a touchdown at `foothold` (see the module docs): the
@@ -830,6 +904,7 @@ pub fn seed_horizon<W: Walker + Sync>(
         energy: Vec::with_capacity(n_steps),
         phase: Vec::with_capacity(n_steps),
         capture_margin_j: Vec::with_capacity(n_steps),
+        capture_energy_j: Vec::with_capacity(n_steps),
         energy_target: Vec::with_capacity(n_steps),
         rollouts: 0,
     };
@@ -954,6 +1029,8 @@ pub fn seed_horizon<W: Walker + Sync>(
         let u_next = seed.u.get(k + 1).unwrap_or(&search.u_nom);
         let m = capture_margin(w, &seed.x[k + 1], u_next).unwrap_or(f64::NAN);
         seed.capture_margin_j.push(m);
+        let e = capture_energy(w, &seed.x[k + 1], u_next).unwrap_or(f64::NAN);
+        seed.capture_energy_j.push(e);
     }
     seed.rollouts = search.rollouts;
     Ok(seed)

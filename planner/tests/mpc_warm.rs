@@ -6,7 +6,10 @@ use footfall_model::gait::starting_gait;
 use footfall_model::poincare::Settings;
 use footfall_model::terrain::Terrain;
 use footfall_model::ModelKind;
-use footfall_planner::mpc::{default_reuse_tol, default_warm_tol, Mpc, MpcSettings, Replan};
+use footfall_planner::mpc::{
+    default_replan_iterations, default_reuse_tol, default_warm_tol, Mpc, MpcSettings, Replan,
+    FIVE_LINK_REPLAN_ITERATIONS,
+};
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
 use footfall_planner::Status;
 
@@ -53,16 +56,25 @@ fn walk_with(
     replans: u64,
     perturb: f64,
 ) -> Vec<Replan> {
-    let warm_start = reuse_tol.is_some();
-    let (walker, gait) = starting_gait(kind, 0.0, &Settings::default()).unwrap();
-    let terrain = course(kind);
-    let cloud = CostCloud::from_terrain(&terrain, &DeriveParams::default());
     let settings = MpcSettings {
-        warm_start,
+        warm_start: reuse_tol.is_some(),
         reuse_tol,
         warm_tol,
         ..MpcSettings::default()
     };
+    walk_settings(kind, settings, replans, perturb)
+}
+
+/// [`walk`] with the planner's `settings`.
+fn walk_settings(
+    kind: ModelKind,
+    settings: MpcSettings,
+    replans: u64,
+    perturb: f64,
+) -> Vec<Replan> {
+    let (walker, gait) = starting_gait(kind, 0.0, &Settings::default()).unwrap();
+    let terrain = course(kind);
+    let cloud = CostCloud::from_terrain(&terrain, &DeriveParams::default());
     let (x0, u0) = (gait.x.clone(), gait.u.clone());
     let nx = x0.len();
     let mut mpc = Mpc::new(walker, gait, settings);
@@ -219,4 +231,45 @@ fn cgw_warm_replans_stop_early_near_the_converged_plan() {
 #[test]
 fn five_link_warm_replans_stop_early_near_the_converged_plan() {
     the_warm_stopping_rule_stays_near_the_converged_plan(ModelKind::FiveLink);
+}
+
+/// The replan iteration cap (issue 12): touchdowns reported 0.05 rad/s off the prediction in
+/// every rate make the 5-link's replans iterate; with `replan_iterations` 2 none iterates more
+/// than 2 while the uncapped ones take more, the first plan (the robot waits for it) keeps
+/// `max_iterations`, and each capped replan still gives a plan that walks. The default cap is
+/// the 5-link's [`FIVE_LINK_REPLAN_ITERATIONS`] and the CGW has none.
+#[test]
+fn replans_while_walking_stop_at_the_replan_iteration_cap() {
+    assert_eq!(
+        default_replan_iterations(ModelKind::FiveLink),
+        Some(FIVE_LINK_REPLAN_ITERATIONS)
+    );
+    assert_eq!(default_replan_iterations(ModelKind::Cgw), None);
+    let kind = ModelKind::FiveLink;
+    let run = |cap: Option<usize>| {
+        let settings = MpcSettings {
+            replan_iterations: cap,
+            ..MpcSettings::default()
+        };
+        walk_settings(kind, settings, 3, 0.05)
+    };
+    let capped = run(Some(2));
+    let free = run(Some(MpcSettings::default().max_iterations));
+    let its = |r: &[Replan]| r.iter().map(|p| p.plan.iterations()).collect::<Vec<_>>();
+    println!("capped {:?}, uncapped {:?}", its(&capped), its(&free));
+    assert!(capped[0].plan.iterations() > 2, "{:?}", its(&capped));
+    assert_eq!(capped[0].plan.u, free[0].plan.u);
+    assert!(
+        free[1..].iter().any(|r| r.plan.iterations() > 2),
+        "{:?}",
+        its(&free)
+    );
+    for (n, r) in capped.iter().enumerate().skip(1) {
+        assert!(r.plan.iterations() <= 2, "replan {n}: {:?}", its(&capped));
+        assert!(
+            !matches!(r.plan.status, Status::Infeasible(_)),
+            "replan {n}: {:?}",
+            r.plan.status
+        );
+    }
 }

@@ -5,7 +5,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use footfall_msgs::{Topic, MESSAGE_ENCODING, SCHEMA_ENCODING, TOPICS};
+use footfall_msgs::{
+    upgrade_payload, Topic, LEGACY_SCHEMAS, MESSAGE_ENCODING, SCHEMA_ENCODING, TOPICS,
+};
 
 use crate::{io_err, RecorderError};
 
@@ -102,6 +104,22 @@ impl Recording {
         self.channels.get(&m.channel)
     }
 
+    /// A message's payload as this footfall encodes its type: the recorded bytes, or for a
+    /// channel recorded with one of the [`LEGACY_SCHEMAS`] the bytes upgraded to today's
+    /// encoding (the fields appended since, empty: [`upgrade_payload`]). Decode with
+    /// [`footfall_msgs::decode`].
+    pub fn payload<'a>(&self, m: &'a RecordedMessage) -> std::borrow::Cow<'a, [u8]> {
+        let legacy = self.channel(m).and_then(|c| {
+            let (name, _, text) = c.schema.as_ref()?;
+            LEGACY_SCHEMAS
+                .iter()
+                .any(|l| l.type_name == name && l.schema == text)
+                .then(|| upgrade_payload(name, text, &m.data))
+                .flatten()
+        });
+        legacy.unwrap_or(std::borrow::Cow::Borrowed(&m.data))
+    }
+
     /// Check every channel whose topic `keep` accepts against footfall's schemas
     /// ([`check_channel`]).
     pub fn check_schemas(&self, keep: impl Fn(&str) -> bool) -> Result<(), RecorderError> {
@@ -117,8 +135,10 @@ impl Recording {
 }
 
 /// Whether a channel is one footfall wrote and can use: message encoding `cdr`; a schema, if any,
-/// in `ros2msg` that is one of footfall's with the same text; a key that names a footfall topic
-/// has that topic's schema. A key that names no topic may have no schema (recorded raw).
+/// in `ros2msg` that is one of footfall's with the same text, or one an earlier footfall wrote
+/// that this one upgrades ([`LEGACY_SCHEMAS`], [`Recording::payload`]); a key that names a
+/// footfall topic has that topic's schema. A key that names no topic may have no schema
+/// (recorded raw).
 /// Returns the channel's topic, if any.
 pub fn check_channel(c: &ChannelInfo) -> Result<Option<Topic>, String> {
     if c.message_encoding != MESSAGE_ENCODING {
@@ -155,7 +175,10 @@ pub fn check_channel(c: &ChannelInfo) -> Result<Option<Topic>, String> {
                     ));
                 }
             }
-            if text != schema {
+            let legacy = LEGACY_SCHEMAS
+                .iter()
+                .any(|l| l.type_name == name && l.schema == text);
+            if text != schema && !legacy {
                 return Err(format!(
                     "schema `{name}` differs from this footfall's definition of it (recorded by another version?)"
                 ));

@@ -1,5 +1,7 @@
-//! Replay: republish a recording's messages on their keys, bytes as recorded, with the recorded
-//! receive timing scaled by a rate.
+//! Replay: republish a recording's messages on their keys, bytes as recorded (those of a channel
+//! an earlier footfall recorded with a schema since extended upgraded to today's encoding,
+//! [`crate::Recording::payload`], so that today's nodes decode them), with the recorded receive
+//! timing scaled by a rate.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -189,7 +191,9 @@ pub fn replay(opts: &ReplayOptions, stop: &AtomicBool) -> Result<ReplayReport, R
                 std::thread::sleep((due - now).min(Duration::from_millis(50)));
             }
             let p = &publishers[&*m.topic];
-            p.put(m.data.clone()).wait().map_err(RecorderError::Zenoh)?;
+            p.put(rec.payload(m).into_owned())
+                .wait()
+                .map_err(RecorderError::Zenoh)?;
             report.published += 1;
             *report.per_topic.entry(m.topic.to_string()).or_default() += 1;
         }

@@ -1,5 +1,6 @@
 //! The figures of a walk from its recording: the walk itself (the robot at every touchdown over
-//! the terrain, [`crate::walk`]), terrain truth vs map, energy per step, position error per step
+//! the terrain, [`crate::walk`]), terrain truth vs map, energy per step (with the curve of
+//! capture, as an energy, at the touchdowns the energy method placed), position error per step
 //! (executed minus planned foothold, the thesis' Fig 7.10), planning time per step with deadline
 //! misses; and a text summary.
 //!
@@ -7,7 +8,9 @@
 //! `step = n`, its executed foothold x[0] + x[1] (section state, DESIGN.md). Its planned
 //! foothold is `footholds[n - first_step]` of the newest `plan` received before that impact
 //! that covers step n. Truth and estimate energies at touchdown n are the newest `sim/truth` and
-//! `robot/state` samples stamped no later than the impact (pre-impact).
+//! `robot/state` samples stamped no later than the impact (pre-impact). Its curve of capture is
+//! that plan's `capture_energy[n - first_step]` where its `placement` says the energy method
+//! placed the touchdown.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -60,6 +63,14 @@ pub struct StepRow {
     pub energy_truth: Option<f64>,
     pub energy_estimate: Option<f64>,
     pub energy_planned: Option<f64>,
+    /// The curve of capture at the touchdown as an energy, J, from the step's plan where the
+    /// energy method placed the touchdown ([`PlanMsg::capture_energy_used`]): the least
+    /// pre-impact energy that still carries the walker over its new foot. `energy_planned`
+    /// above it: the plan is left of the curve of capture.
+    pub energy_capture: Option<f64>,
+    /// How the step's plan says the touchdown was placed ([`PlanMsg::placement`]'s code);
+    /// `None` without a plan or in a plan recorded without it.
+    pub placement: Option<u8>,
 }
 
 /// What the report found, and the files it wrote.
@@ -78,6 +89,8 @@ pub struct ReportSummary {
     pub map_rms_error: Option<f64>,
     /// The true terrain used, and where it came from (`--terrain` or the recorded sim config).
     pub terrain: Option<String>,
+    /// What the energy panel says of the curve of capture (its title's note).
+    pub capture_note: String,
     /// The robot as `walk.svg` draws it at every touchdown.
     pub poses: Vec<TouchdownPose>,
     /// Why touchdowns are missing from the walk, if any are.
@@ -124,8 +137,14 @@ pub(crate) fn gather(rec: &Recording, robot: &str) -> Walk {
             Err(_) => *bad += 1,
         }
     }
-    fn logged<M: Message>(out: &mut Vec<(u64, M)>, m: &crate::RecordedMessage, bad: &mut u64) {
-        match decode::<M>(&m.data) {
+    // a plan an earlier footfall recorded decodes upgraded, without a curve of capture
+    fn logged<M: Message>(
+        out: &mut Vec<(u64, M)>,
+        rec: &Recording,
+        m: &crate::RecordedMessage,
+        bad: &mut u64,
+    ) {
+        match decode::<M>(&rec.payload(m)) {
             Ok(d) => out.push((m.log_time, d)),
             Err(_) => *bad += 1,
         }
@@ -139,12 +158,12 @@ pub(crate) fn gather(rec: &Recording, robot: &str) -> Walk {
         }
         let bad = &mut w.undecodable;
         match t {
-            Topic::Map => logged(&mut w.maps, m, bad),
-            Topic::Impact => logged(&mut w.impacts, m, bad),
-            Topic::Plan => logged(&mut w.plans, m, bad),
+            Topic::Map => logged(&mut w.maps, rec, m, bad),
+            Topic::Impact => logged(&mut w.impacts, rec, m, bad),
+            Topic::Plan => logged(&mut w.plans, rec, m, bad),
             Topic::PlannerStatus => push(&mut w.statuses, &m.data, bad),
-            Topic::Truth => logged(&mut w.truths, m, bad),
-            Topic::State => logged(&mut w.states, m, bad),
+            Topic::Truth => logged(&mut w.truths, rec, m, bad),
+            Topic::State => logged(&mut w.states, rec, m, bad),
             Topic::Config => push(&mut w.configs, &m.data, bad),
             _ => {}
         }
@@ -190,6 +209,8 @@ fn steps(w: &Walk) -> Vec<StepRow> {
                 .find(|(_, s)| s.header.stamp_ns < stamp)
                 .map(|(_, s)| s.energy_j),
             energy_planned: plan.zip(i).and_then(|(p, i)| p.energy.get(i).copied()),
+            energy_capture: plan.zip(i).and_then(|(p, i)| p.capture_energy_used(i)),
+            placement: plan.zip(i).and_then(|(p, i)| p.placement.get(i).copied()),
         });
     }
     rows
@@ -342,9 +363,10 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
         &out("terrain"),
     )?);
 
+    let capture_note = capture_note(&rows, &w.plans);
     let charts = [
         ("position_error", error_chart(&rows)),
-        ("energy", energy_chart(&rows)),
+        ("energy", energy_chart(&rows, &capture_note)),
         ("planning_time", planning_chart(&w.statuses)),
     ];
     for (name, c) in &charts {
@@ -352,7 +374,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
     }
     let [mut b, mut c, mut d] = charts.map(|(_, chart)| chart.panel());
     b.title = "(b) executed - planned foothold per step (Fig 7.10)".into();
-    c.title = "(c) pre-impact energy per step (plans carry no capture reach)".into();
+    c.title = format!("(c) pre-impact energy per step; {capture_note}");
     d.title = "(d) planning time and deadline per step".into();
     let fig = walk_figure(WalkInputs {
         walk: &w,
@@ -391,6 +413,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
         mean_abs_error: mean(&errors),
         max_abs_error: max(&errors),
         map_rms_error: map_rms,
+        capture_note,
         terrain: truth.as_ref().map(|t| t.1.clone()),
         poses: poses.poses,
         pose_notes: poses.notes,
@@ -432,10 +455,39 @@ fn error_chart(rows: &[StepRow]) -> Chart {
     }
 }
 
-/// Pre-impact energy per step: truth, estimate and the plan's prediction.
-fn energy_chart(rows: &[StepRow]) -> Chart {
+/// What the energy panel can say of the curve of capture: at how many steps the energy method
+/// placed the touchdown (and the panel draws it), or why at none.
+fn capture_note(rows: &[StepRow], plans: &[(u64, PlanMsg)]) -> String {
+    let used = rows.iter().filter(|r| r.energy_capture.is_some()).count();
+    if used > 0 {
+        let steps = if used == 1 { "step" } else { "steps" };
+        format!("curve of capture at the {used} {steps} the energy method placed")
+    } else if plans.is_empty() {
+        "no plan, no curve of capture".into()
+    } else if plans.iter().all(|(_, p)| p.placement.is_empty()) {
+        // a recording made before plans carried it (or plans sent without it)
+        "the plans carry no curve of capture".into()
+    } else {
+        "no step placed by the energy method: no curve of capture".into()
+    }
+}
+
+/// Pre-impact energy per step: truth, estimate and the plan's prediction, and where the energy
+/// method placed the step the curve of capture (the least pre-impact energy that carries the
+/// walker over its new foot) with a bar from it up to the planned energy: the plan's margin.
+fn energy_chart(rows: &[StepRow], capture_note: &str) -> Chart {
+    let margin: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| match (r.energy_capture, r.energy_planned) {
+            (Some(c), Some(p)) if c.is_finite() && p.is_finite() => {
+                Some([(r.step as f64, c), (r.step as f64, p)])
+            }
+            _ => None,
+        })
+        .flatten()
+        .collect();
     Chart {
-        title: "Pre-impact energy per step".into(),
+        title: format!("Pre-impact energy per step; {capture_note}"),
         x_label: "step (touchdown)".into(),
         y_label: "energy (J)".into(),
         series: vec![
@@ -456,6 +508,19 @@ fn energy_chart(rows: &[StepRow]) -> Chart {
                 per_step(rows, |r| r.energy_planned),
                 Mark::LineDots,
                 plot::BLUE,
+            ),
+            Series::new(
+                "planned margin over it",
+                margin,
+                Mark::Segments,
+                plot::RED.mix(0.3),
+            )
+            .size(6),
+            Series::new(
+                "curve of capture: least energy over the new foot",
+                per_step(rows, |r| r.energy_capture),
+                Mark::Crosses,
+                plot::RED,
             ),
         ],
         empty_note: "no robot/impact in the recording".into(),
@@ -572,23 +637,37 @@ fn summary_text(rec: &Recording, w: &Walk, s: &ReportSummary) -> String {
     }
     let _ = writeln!(
         t,
-        "step  executed_x  planned_x  error_mm  E_truth  E_est  E_plan"
+        "step  executed_x  planned_x  error_mm  E_truth  E_est  E_plan  E_capture  placed"
     );
     for r in &s.steps {
         let f = |v: Option<f64>, sc: f64| v.map(|v| format!("{:.3}", v * sc)).unwrap_or("-".into());
         let _ = writeln!(
             t,
-            "{:>4}  {:>10.4}  {:>9}  {:>8}  {:>7}  {:>5}  {:>6}",
+            "{:>4}  {:>10.4}  {:>9}  {:>8}  {:>7}  {:>5}  {:>6}  {:>9}  {:>6}",
             r.step,
             r.executed_foothold,
             f(r.planned_foothold, 1.0),
             f(r.error, 1e3),
             f(r.energy_truth, 1.0),
             f(r.energy_estimate, 1.0),
-            f(r.energy_planned, 1.0)
+            f(r.energy_planned, 1.0),
+            f(r.energy_capture, 1.0),
+            placement_name(r.placement)
         );
     }
     t
+}
+
+/// A [`PlanMsg::placement`] code as a word for the summary's table.
+fn placement_name(p: Option<u8>) -> &'static str {
+    match p {
+        None => "-",
+        Some(PlanMsg::PLACED_GAIT) => "gait",
+        Some(PlanMsg::PLACED_ACCUMULATE) => "accum",
+        Some(PlanMsg::PLACED_KEEP) => "keep",
+        Some(PlanMsg::PLACED_SHED) => "shed",
+        Some(_) => "?",
+    }
 }
 
 /// The height of a polyline at x (on the first segment holding it), if x is on it.
@@ -628,7 +707,8 @@ struct Chart {
 }
 
 impl Chart {
-    /// The chart as a panel, with headroom above the data for the legend.
+    /// The chart as a panel, with headroom above the data for the legend: a quarter of the
+    /// data's range, a tenth per legend entry beyond two.
     fn panel(&self) -> Panel {
         let (lo, hi) = plot::range(
             self.series
@@ -636,10 +716,12 @@ impl Chart {
                 .flat_map(|s| s.points.iter().map(|p| p.1)),
             false,
         );
+        let entries = self.series.iter().filter(|s| !s.name.is_empty()).count();
+        let headroom = 0.25 + 0.1 * entries.saturating_sub(2) as f64;
         let mut panel = Panel::new(
             &self.title,
             Axis::new(&self.x_label),
-            Axis::new(&self.y_label).range(lo, hi + 0.25 * (hi - lo)),
+            Axis::new(&self.y_label).range(lo, hi + headroom * (hi - lo)),
         );
         panel.series = self.series.clone();
         panel.empty_note = self.empty_note.clone();

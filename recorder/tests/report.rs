@@ -42,7 +42,19 @@ fn a_recorded_walk_gives_every_figure_and_a_summary() {
         assert!((r.planned_foothold.unwrap() - r.step as f64 * STEP).abs() < 1e-12);
         assert!(r.energy_truth.is_some() && r.energy_estimate.is_some());
         assert!((r.energy_planned.unwrap() - (140.0 + 0.1 * r.step as f64)).abs() < 1e-9);
+        // the curve of capture where the plan says the energy method placed the touchdown
+        let placed_by_energy_method = r.step % 2 == 0;
+        assert_eq!(
+            r.energy_capture
+                .map(|e| (e - (139.5 + 0.1 * r.step as f64)).abs() < 1e-9),
+            placed_by_energy_method.then_some(true),
+            "{r:?}"
+        );
     }
+    assert_eq!(
+        s.capture_note,
+        "curve of capture at the 1 step the energy method placed"
+    );
     assert!((s.max_abs_error.unwrap() - 0.01).abs() < 1e-12);
     // solve times 40, 50, 60 ms against a 45 ms deadline
     assert_eq!(s.deadline_misses, 2);
@@ -67,6 +79,9 @@ fn a_recorded_walk_gives_every_figure_and_a_summary() {
         let svg = std::fs::read_to_string(dir.join("report").join(format!("{name}.svg"))).unwrap();
         assert!(svg.contains("<svg") && svg.contains("<text"), "{name}");
     }
+    let walk_svg = std::fs::read_to_string(dir.join("report/walk.svg")).unwrap();
+    assert!(walk_svg.contains(&s.capture_note), "panel (c) names it");
+    assert!(walk_svg.contains("curve of capture: least energy over the new foot"));
     let text = std::fs::read_to_string(dir.join("report/summary.txt")).unwrap();
     assert!(text.contains("deadline misses: 2"), "{text}");
     assert!(text.contains("max 10.0000 mm over 2 steps"), "{text}");

@@ -29,6 +29,19 @@ fn the_layout_shows_the_scene_energy_and_plan_time_of_the_default_robot() {
             let (key, field) = v[1..]
                 .split_once("\".")
                 .unwrap_or_else(|| panic!("{id}: {v}"));
+            // an element of an array field: `energy[0]`
+            let field = match field.split_once('[') {
+                Some((name, index)) => {
+                    assert!(
+                        index
+                            .strip_suffix(']')
+                            .is_some_and(|i| i.parse::<usize>().is_ok()),
+                        "{id}: {v}"
+                    );
+                    name
+                }
+                None => field,
+            };
             let topic = Topic::from_key(key).unwrap_or_else(|| panic!("{id}: {key}"));
             assert_eq!(key, topic.key("sim"));
             let schema = TOPICS.iter().find(|t| t.0 == topic).unwrap().2;
@@ -41,6 +54,7 @@ fn the_layout_shows_the_scene_energy_and_plan_time_of_the_default_robot() {
     }
     assert!(plotted.iter().any(|f| f == "energy_j"), "{plotted:?}");
     assert!(plotted.iter().any(|f| f == "solve_time_s"), "{plotted:?}");
+    assert!(plotted.iter().any(|f| f == "capture_energy"), "{plotted:?}");
     // every panel is placed in the layout tree
     let tree = layout["layout"].to_string();
     for id in panels.keys() {

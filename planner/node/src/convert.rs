@@ -6,7 +6,8 @@ use footfall_model::terrain::Terrain;
 use footfall_model::Walker;
 use footfall_msgs::{PlanMsg, TerrainCost, TerrainMap};
 
-use footfall_planner::mpc::Replan;
+use footfall_planner::mpc::{Placement, Replan};
+use footfall_planner::seed::SeedPhase;
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
 use footfall_planner::{Bounds, Status};
 
@@ -145,6 +146,31 @@ pub fn plan_msg(
                 Ok(()) => walker.energy(&q),
                 Err(_) => 0.0,
             });
+        // a touchdown without a curve of capture goes out as one placed nobody knows how
+        match r.capture_energy_j.get(i).copied().filter(|e| e.is_finite()) {
+            Some(e) => {
+                msg.capture_energy.push(e);
+                msg.placement
+                    .push(placement_code(r.placement.get(i).copied()));
+            }
+            None => {
+                msg.capture_energy.push(0.0);
+                msg.placement.push(PlanMsg::PLACED_UNKNOWN);
+            }
+        }
     }
     msg
+}
+
+/// The `plan` message's code of a touchdown's placement ([`PlanMsg::placement`]).
+pub fn placement_code(p: Option<Placement>) -> u8 {
+    match p {
+        None | Some(Placement::Unknown) => PlanMsg::PLACED_UNKNOWN,
+        Some(Placement::Gait) => PlanMsg::PLACED_GAIT,
+        Some(Placement::EnergyMethod(SeedPhase::Accumulate)) => PlanMsg::PLACED_ACCUMULATE,
+        Some(Placement::EnergyMethod(SeedPhase::Keep)) => PlanMsg::PLACED_KEEP,
+        Some(Placement::EnergyMethod(SeedPhase::Shed)) => PlanMsg::PLACED_SHED,
+        // the prefix's own steps are never a placement: not known
+        Some(Placement::EnergyMethod(SeedPhase::Prefix)) => PlanMsg::PLACED_UNKNOWN,
+    }
 }

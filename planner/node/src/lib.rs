@@ -38,8 +38,13 @@ pub struct PlannerConfig {
     pub slope: f64,
     /// Horizon N, steps.
     pub steps: usize,
-    /// SLQ iterations per replan at most.
+    /// SLQ iterations of the first plan at most.
     pub max_iterations: usize,
+    /// SLQ iterations of each replan while walking at most, in both clocks (so that a real-time
+    /// replan is the lockstep one when its iterations fit the deadline); `null`: the model's
+    /// default (`footfall_planner::mpc::default_replan_iterations`: 6 for the 5-link, none
+    /// but `max_iterations` for the CGW).
+    pub replan_iterations: Option<usize>,
     /// Gaps are planned this much wider on each side, m.
     pub gap_margin_m: f64,
     /// Realtime: the replan's deadline, from the touchdown's arrival, as a fraction of the
@@ -88,6 +93,7 @@ impl Default for PlannerConfig {
             slope: 0.0,
             steps: 5,
             max_iterations: 20,
+            replan_iterations: None,
             gap_margin_m: 0.05,
             deadline_fraction: 0.75,
             seed_time_limit: MpcSettings::default().seed_time_limit,
@@ -176,6 +182,7 @@ impl PlannerNode {
                 steps: cfg.steps,
                 method: JacobianMethod::Analytic,
                 max_iterations: cfg.max_iterations,
+                replan_iterations: cfg.replan_iterations,
                 gap_margin_m: cfg.gap_margin_m,
                 warm_start: true,
                 reuse_tol: cfg.reuse_tol,

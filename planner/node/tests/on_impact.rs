@@ -2,8 +2,9 @@
 
 use footfall_model::gait::starting_gait;
 use footfall_model::poincare::Settings;
-use footfall_model::ModelKind;
-use footfall_msgs::{Clock, Impact, TerrainMap};
+use footfall_model::{ModelKind, Terrain};
+use footfall_msgs::{Clock, Impact, PlanMsg, TerrainMap};
+use footfall_planner::seed::capture_energy;
 use footfall_planner_node::{PlannerConfig, PlannerNode};
 
 fn touchdown_at_nominal() -> (Impact, f64) {
@@ -52,6 +53,31 @@ fn a_touchdown_on_flat_ground_gives_a_plan_of_the_horizon_that_walks_forward() {
     assert_eq!(bits(&plan.footholds), bits(&other.footholds));
     assert_eq!(bits(&plan.u), bits(&other.u));
     assert_eq!(bits(&plan.k), bits(&other.k));
+    assert_eq!(bits(&plan.capture_energy), bits(&other.capture_energy));
+
+    // the curve of capture at each planned touchdown, under its step's controls, as the
+    // planner library computes it from the message's own x*_i and u*_i; the first plan's
+    // touchdown under way was placed by no plan, every later one by the energy method, left
+    // of its curve of capture
+    let (walker, _) = starting_gait(ModelKind::Cgw, 0.0, &Settings::default()).unwrap();
+    let walker = walker.with_planning_margins(false).on(Terrain::flat());
+    let (nx, nu) = (plan.nx as usize, plan.nu as usize);
+    assert_eq!(plan.placement.len(), cfg_steps());
+    assert_eq!(plan.placement[0], PlanMsg::PLACED_UNKNOWN);
+    for i in 0..plan.footholds.len() {
+        let x = &plan.x[i * nx..(i + 1) * nx];
+        let u = &plan.u[i * nu..(i + 1) * nu];
+        let want = capture_energy(&walker, x, u).unwrap();
+        assert_eq!(plan.capture_energy[i].to_bits(), want.to_bits(), "step {i}");
+        if i > 0 {
+            assert!(plan.placement[i] >= PlanMsg::PLACED_ACCUMULATE, "step {i}");
+            assert!(plan.capture_energy[i] < plan.energy[i], "step {i}");
+        }
+    }
+}
+
+fn cfg_steps() -> usize {
+    PlannerConfig::default().steps
 }
 
 #[test]

@@ -17,7 +17,8 @@ use footfall_model::poincare::{step, Settings, StepData};
 use footfall_model::AnyWalker;
 use nalgebra::DVector;
 
-use crate::seed::{seed_horizon, SeedError, SeedSettings};
+use super::Placement;
+use crate::seed::{seed_horizon, SeedError, SeedPhase, SeedSettings};
 
 /// In real time, the share of the time to the deadline a replan waits for its seed search
 /// before it goes on without it (the rest is SLQ's).
@@ -38,6 +39,9 @@ pub(super) struct SeedOutcome {
     pub budget: usize,
     /// The energy method found the controls (not the gait's fallback).
     pub found: bool,
+    /// How each control's touchdown was placed: the new steps by the energy method (with its
+    /// phase) or the gait; [`Placement::Unknown`] for the prefix's (the replan knows them).
+    pub placed: Vec<Placement>,
     pub warnings: Vec<String>,
 }
 
@@ -63,6 +67,7 @@ pub(super) fn seed_now(
         rollouts: 0,
         budget: ss.max_rollouts,
         found: true,
+        placed: Vec::new(),
         warnings: Vec::new(),
     };
     let result = match seed_horizon(walker, x1, prefix, n_steps, ss) {
@@ -90,11 +95,20 @@ pub(super) fn seed_now(
             out.rollouts = s.rollouts;
             out.controls = s.controls();
             out.stitched = stitched;
+            out.placed = s
+                .phase
+                .iter()
+                .map(|p| match p {
+                    SeedPhase::Prefix => Placement::Unknown,
+                    p => Placement::EnergyMethod(*p),
+                })
+                .collect();
         }
         Err(e) => {
             out.warnings
                 .push(format!("no energy-method seed ({e}); seeded with the gait"));
             out.controls = vec![nominal.clone(); n_steps];
+            out.placed = vec![Placement::Gait; n_steps];
             out.found = false;
         }
     }
@@ -114,6 +128,11 @@ pub(super) fn seed_without_search(
     why: String,
 ) -> SeedOutcome {
     let walks = walking_prefix(walker, data, x1, &prefix[..prefix.len().min(n_steps)]);
+    let placed = if walks == 0 {
+        vec![Placement::Gait; n_steps]
+    } else {
+        vec![Placement::Unknown; walks]
+    };
     let controls: Vec<DVector<f64>> = if walks == 0 {
         vec![nominal.clone(); n_steps]
     } else {
@@ -129,6 +148,7 @@ pub(super) fn seed_without_search(
         rollouts: 0,
         budget: 0,
         found: false,
+        placed,
         warnings: vec![why],
     }
 }

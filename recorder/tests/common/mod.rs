@@ -322,6 +322,16 @@ pub fn publish_walk(node: &Node, seconds: f64, every: u64) -> Traffic {
                     cost: 1.25,
                     solve_time_s: 0.03 + 0.01 * n as f64,
                     status: "converged".into(),
+                    // the energy method placed the even touchdowns, the gait the odd ones
+                    placement: (0..steps)
+                        .map(|i| match (n + 1 + i as u64) % 2 {
+                            0 => PlanMsg::PLACED_ACCUMULATE,
+                            _ => PlanMsg::PLACED_GAIT,
+                        })
+                        .collect(),
+                    capture_energy: (0..steps)
+                        .map(|i| 139.5 + 0.1 * (n + 1 + i as u64) as f64)
+                        .collect(),
                     ..Default::default()
                 },
                 stamp,
