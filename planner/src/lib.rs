@@ -27,7 +27,9 @@ pub mod seed;
 pub mod slq;
 pub mod terrain_cost;
 
-pub use problem::{Cost, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights};
+pub use problem::{
+    Cost, CostScratch, FootholdCost, LinearModel, PoincareModel, StepEval, StepModel, Weights,
+};
 pub use slq::{
     solve, solve_constrained, solve_seeded, solve_warm, Bounds, IterationLog, SectionConstraint,
     SlqOptions, SlqSolution, Status,

@@ -231,6 +231,59 @@ pub struct StageDerivatives {
     pub lux: DMatrix<f64>,
 }
 
+impl StageDerivatives {
+    /// Zero derivatives of a stage with `nx` states and `nu` controls.
+    pub fn zeros(nx: usize, nu: usize) -> Self {
+        StageDerivatives {
+            lx: DVector::zeros(nx),
+            lu: DVector::zeros(nu),
+            lxx: DMatrix::zeros(nx, nx),
+            luu: DMatrix::zeros(nu, nu),
+            lux: DMatrix::zeros(nu, nx),
+        }
+    }
+}
+
+/// The temporaries of a cost evaluation ([`Cost::total_in`]), made once per solve so that the
+/// SLQ iterations allocate nothing.
+#[derive(Debug, Clone)]
+pub struct CostScratch {
+    dx: DVector<f64>,
+    dx2: DVector<f64>,
+    du: DVector<f64>,
+    du2: DVector<f64>,
+}
+
+impl CostScratch {
+    pub fn new(nx: usize, nu: usize) -> Self {
+        CostScratch {
+            dx: DVector::zeros(nx),
+            dx2: DVector::zeros(nx),
+            du: DVector::zeros(nu),
+            du2: DVector::zeros(nu),
+        }
+    }
+}
+
+/// (v - v_des)∘(v - v_des) into `sq` (the difference into `d`), as the tracking terms weight it.
+fn squared<'a>(
+    v: &DVector<f64>,
+    v_des: &DVector<f64>,
+    d: &mut DVector<f64>,
+    sq: &'a mut DVector<f64>,
+) -> &'a DVector<f64> {
+    v.sub_to(v_des, d);
+    sq.copy_from(d);
+    sq.component_mul_assign(d);
+    sq
+}
+
+/// `m` := diag(`v`).
+fn set_diagonal(m: &mut DMatrix<f64>, v: &DVector<f64>) {
+    m.fill(0.0);
+    m.set_diagonal(v);
+}
+
 impl Cost {
     pub fn horizon(&self) -> usize {
         self.u_des.len()
@@ -262,26 +315,52 @@ impl Cost {
 
     /// Stage cost L_n(x, u).
     pub fn stage(&self, n: usize, x: &DVector<f64>, u: &DVector<f64>) -> f64 {
-        let dx = x - &self.x_des[n];
-        let du = u - &self.u_des[n];
-        0.5 * dx.component_mul(&dx).dot(&self.weights.q)
-            + 0.5 * du.component_mul(&du).dot(&self.weights.r)
-            + self.terrain_value(n, x)
+        self.stage_in(n, x, u, &mut CostScratch::new(x.len(), u.len()))
+    }
+
+    /// [`Cost::stage`] with its temporaries in `s`: allocates nothing (the SLQ iterations' own).
+    pub fn stage_in(
+        &self,
+        n: usize,
+        x: &DVector<f64>,
+        u: &DVector<f64>,
+        s: &mut CostScratch,
+    ) -> f64 {
+        let dx = squared(x, &self.x_des[n], &mut s.dx, &mut s.dx2);
+        let du = squared(u, &self.u_des[n], &mut s.du, &mut s.du2);
+        0.5 * dx.dot(&self.weights.q) + 0.5 * du.dot(&self.weights.r) + self.terrain_value(n, x)
     }
 
     /// Terminal cost Φ(x_N).
     pub fn terminal(&self, x: &DVector<f64>) -> f64 {
+        let nu = self.weights.r.len();
+        self.terminal_in(x, &mut CostScratch::new(x.len(), nu))
+    }
+
+    /// [`Cost::terminal`] with its temporaries in `s`.
+    pub fn terminal_in(&self, x: &DVector<f64>, s: &mut CostScratch) -> f64 {
         let n = self.horizon();
-        let dx = x - &self.x_des[n];
-        0.5 * dx.component_mul(&dx).dot(&self.weights.q_final) + self.terrain_value(n, x)
+        let dx = squared(x, &self.x_des[n], &mut s.dx, &mut s.dx2);
+        0.5 * dx.dot(&self.weights.q_final) + self.terrain_value(n, x)
     }
 
     /// Total cost of a trajectory.
     pub fn total(&self, xs: &[DVector<f64>], us: &[DVector<f64>]) -> f64 {
-        let n = self.horizon();
-        (0..n).map(|i| self.stage(i, &xs[i], &us[i])).sum::<f64>() + self.terminal(&xs[n])
+        let nu = self.weights.r.len();
+        self.total_in(xs, us, &mut CostScratch::new(self.weights.q.len(), nu))
     }
 
+    /// [`Cost::total`] with its temporaries in `s`.
+    pub fn total_in(&self, xs: &[DVector<f64>], us: &[DVector<f64>], s: &mut CostScratch) -> f64 {
+        let n = self.horizon();
+        (0..n)
+            .map(|i| self.stage_in(i, &xs[i], &us[i], s))
+            .sum::<f64>()
+            + self.terminal_in(&xs[n], s)
+    }
+
+    /// Adds the terrain term's gradient and Hessian at state n to `lx`, `lxx`:
+    /// w p'(f) s and w p''(f) s sᵀ.
     fn add_terrain(
         &self,
         n: usize,
@@ -291,9 +370,18 @@ impl Cost {
     ) {
         if let Some(p) = self.terrain_at(n, x) {
             let w = self.weights.terrain;
-            let f = self.foothold.dot(x);
-            *lx += &self.foothold * (w * p.gradient(f));
-            *lxx += &self.foothold * self.foothold.transpose() * (w * p.hessian());
+            let s = &self.foothold;
+            let f = s.dot(x);
+            let g = w * p.gradient(f);
+            for i in 0..s.len() {
+                lx[i] += s[i] * g;
+            }
+            let h = w * p.hessian();
+            for j in 0..s.len() {
+                for i in 0..s.len() {
+                    lxx[(i, j)] += s[i] * s[j] * h;
+                }
+            }
         }
     }
 
@@ -303,25 +391,48 @@ impl Cost {
         x: &DVector<f64>,
         u: &DVector<f64>,
     ) -> StageDerivatives {
-        let mut lx = (x - &self.x_des[n]).component_mul(&self.weights.q);
-        let lu = (u - &self.u_des[n]).component_mul(&self.weights.r);
-        let mut lxx = DMatrix::from_diagonal(&self.weights.q);
-        self.add_terrain(n, x, &mut lx, &mut lxx);
-        StageDerivatives {
-            lx,
-            lu,
-            lxx,
-            luu: DMatrix::from_diagonal(&self.weights.r),
-            lux: DMatrix::zeros(u.len(), x.len()),
-        }
+        let mut d = StageDerivatives::zeros(x.len(), u.len());
+        self.stage_derivatives_into(n, x, u, &mut d);
+        d
+    }
+
+    /// [`Cost::stage_derivatives`] into `d` (sized for the model): allocates nothing.
+    pub fn stage_derivatives_into(
+        &self,
+        n: usize,
+        x: &DVector<f64>,
+        u: &DVector<f64>,
+        d: &mut StageDerivatives,
+    ) {
+        x.sub_to(&self.x_des[n], &mut d.lx);
+        d.lx.component_mul_assign(&self.weights.q);
+        u.sub_to(&self.u_des[n], &mut d.lu);
+        d.lu.component_mul_assign(&self.weights.r);
+        set_diagonal(&mut d.lxx, &self.weights.q);
+        self.add_terrain(n, x, &mut d.lx, &mut d.lxx);
+        set_diagonal(&mut d.luu, &self.weights.r);
+        d.lux.fill(0.0);
     }
 
     pub fn terminal_derivatives(&self, x: &DVector<f64>) -> (DVector<f64>, DMatrix<f64>) {
-        let n = self.horizon();
-        let mut lx = (x - &self.x_des[n]).component_mul(&self.weights.q_final);
-        let mut lxx = DMatrix::from_diagonal(&self.weights.q_final);
-        self.add_terrain(n, x, &mut lx, &mut lxx);
+        let mut lx = DVector::zeros(x.len());
+        let mut lxx = DMatrix::zeros(x.len(), x.len());
+        self.terminal_derivatives_into(x, &mut lx, &mut lxx);
         (lx, lxx)
+    }
+
+    /// [`Cost::terminal_derivatives`] into `lx`, `lxx`: allocates nothing.
+    pub fn terminal_derivatives_into(
+        &self,
+        x: &DVector<f64>,
+        lx: &mut DVector<f64>,
+        lxx: &mut DMatrix<f64>,
+    ) {
+        let n = self.horizon();
+        x.sub_to(&self.x_des[n], lx);
+        lx.component_mul_assign(&self.weights.q_final);
+        set_diagonal(lxx, &self.weights.q_final);
+        self.add_terrain(n, x, lx, lxx);
     }
 
     /// Shift the horizon by one step for MPC: drop stage 0, repeat the last desired state and

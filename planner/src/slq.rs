@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::problem::{Cost, StepEval, StepModel};
+use crate::problem::{Cost, CostScratch, StepEval, StepModel};
 use crate::PlanError;
 
 mod backward;
@@ -27,7 +27,7 @@ mod linearize;
 mod tests;
 mod warm;
 
-use backward::backward_pass;
+use backward::{backward_pass, BackwardScratch};
 use linearize::Counting;
 pub use warm::WarmStart;
 
@@ -224,17 +224,44 @@ impl SlqSolution {
     }
 }
 
-/// A trajectory with its linearization.
+/// A trajectory with its linearization. Every rollout of a solve has the horizon's full length
+/// (N + 1 states, N controls and Jacobians), made once and overwritten by each rollout into it.
 struct Rollout {
     x: Vec<DVector<f64>>,
     u: Vec<DVector<f64>>,
+    /// Valid once the rollout is linearized.
     a: Vec<DMatrix<f64>>,
     b: Vec<DMatrix<f64>>,
-    /// Where each A_n, B_n was computed; empty: at the rollout's own (x_n, u_n).
+    /// Where each A_n, B_n was computed: the rollout's own (x_n, u_n), or a nearby point of an
+    /// earlier plan a warm start took them from. Valid once linearized.
     at: Vec<(DVector<f64>, DVector<f64>)>,
     t_c: Vec<f64>,
     energy: Vec<f64>,
     cost: f64,
+}
+
+impl Rollout {
+    /// A rollout of `n` steps to be overwritten.
+    fn zeros(nx: usize, nu: usize, n: usize) -> Self {
+        Rollout {
+            x: vec![DVector::zeros(nx); n + 1],
+            u: vec![DVector::zeros(nu); n],
+            a: vec![DMatrix::zeros(nx, nx); n],
+            b: vec![DMatrix::zeros(nx, nu); n],
+            at: vec![(DVector::zeros(nx), DVector::zeros(nu)); n],
+            t_c: vec![f64::NAN; n],
+            energy: vec![f64::NAN; n],
+            cost: 0.0,
+        }
+    }
+
+    /// Its A_n, B_n were computed at its own (x_n, u_n).
+    fn linearized_here(&mut self) {
+        for ((x, u), (xa, ua)) in self.x.iter().zip(&self.u).zip(&mut self.at) {
+            xa.copy_from(x);
+            ua.copy_from(u);
+        }
+    }
 }
 
 /// The result of a backward pass.
@@ -244,6 +271,73 @@ struct Gains {
     uff: Vec<DVector<f64>>,
     k: Vec<DMatrix<f64>>,
     uff_norm: f64,
+}
+
+impl Gains {
+    /// Gains of `n` steps to be overwritten by a backward pass.
+    fn zeros(nx: usize, nu: usize, n: usize) -> Self {
+        Gains {
+            expected: 0.0,
+            uff: vec![DVector::zeros(nu); n],
+            k: vec![DMatrix::zeros(nu, nx); n],
+            uff_norm: 0.0,
+        }
+    }
+}
+
+/// The temporaries of a rollout: P's evaluation, the cost's, and the policy's δx and K δx.
+struct Scratch {
+    eval: StepEval,
+    cost: CostScratch,
+    dx: DVector<f64>,
+    kdx: DVector<f64>,
+}
+
+impl Scratch {
+    fn new(nx: usize, nu: usize) -> Self {
+        Scratch {
+            eval: StepEval::new(nx, nu),
+            cost: CostScratch::new(nx, nu),
+            dx: DVector::zeros(nx),
+            kdx: DVector::zeros(nu),
+        }
+    }
+}
+
+/// Everything a solve's iterations write, made once before the first: past the seed's rollout,
+/// an iteration (backward pass, line search, linearization, log line) allocates nothing on the
+/// caller's thread (`planner/tests/no_alloc.rs` counts it), but where a section constraint
+/// becomes active or a stage's box QP falls back on clarabel (both stage QPs are clarabel's;
+/// the box is solved by an exact active set first, see `slq/backward.rs`), and when linearizing
+/// on several threads ([`SlqOptions::threads`]).
+struct Workspace {
+    /// The line search's trial and the best trial so far; the accepted one is swapped with the
+    /// current iterate.
+    trial: Rollout,
+    best: Rollout,
+    /// The last successful backward pass's gains, and the buffer the next one writes.
+    gains: Gains,
+    spare: Gains,
+    backward: BackwardScratch,
+    scratch: Scratch,
+    /// The log lines' foothold vectors, one per line a solve can write.
+    log_pool: Vec<Vec<f64>>,
+}
+
+impl Workspace {
+    fn new(nx: usize, nu: usize, n: usize, max_iterations: usize) -> Self {
+        Workspace {
+            trial: Rollout::zeros(nx, nu, n),
+            best: Rollout::zeros(nx, nu, n),
+            gains: Gains::zeros(nx, nu, n),
+            spare: Gains::zeros(nx, nu, n),
+            backward: BackwardScratch::new(nx, nu),
+            scratch: Scratch::new(nx, nu),
+            log_pool: (0..=max_iterations)
+                .map(|_| Vec::with_capacity(n))
+                .collect(),
+        }
+    }
 }
 
 /// Solve the N-step problem from `x0`, starting from the seed `u_init`.
@@ -362,16 +456,32 @@ fn solve_from<M: StepModel>(
     let start = Instant::now();
     let n = cost.horizon();
     check_inputs(model, cost, x0, u_init, opts)?;
+    let (nx, nu) = (model.nx(), model.nu());
     let mut u0: Vec<DVector<f64>> = u_init.to_vec();
     if let Some(b) = &opts.bounds {
         u0.iter_mut().for_each(|u| b.clamp(u));
     }
-    let mut eval = StepEval::new(model.nx(), model.nu());
+    let mut ws = Workspace::new(nx, nu, n, opts.max_iterations);
     let model = &mut Counting::new(model, opts.threads, n);
     // steps 1-3: the seed's rollout, linearization and cost
     let first = match warm {
-        Some(w) => warm::shifted_rollout(model, cost, x0, &u0, w, opts.reuse_tol, &mut eval),
-        None => rollout(model, cost, x0, &u0, None, 1.0, opts, true, &mut eval),
+        Some(w) => warm::shifted_rollout(model, cost, x0, &u0, w, opts.reuse_tol, &mut ws.scratch),
+        None => {
+            let mut r = Rollout::zeros(nx, nu, n);
+            rollout(
+                model,
+                cost,
+                x0,
+                &u0,
+                None,
+                1.0,
+                opts,
+                true,
+                &mut r,
+                &mut ws.scratch,
+            )
+            .map(|()| r)
+        }
     };
     let mut cur = match first {
         Ok(r) => r,
@@ -386,18 +496,22 @@ fn solve_from<M: StepModel>(
         }
         Err(e) => return Err(e),
     };
-    let mut log = vec![log_line(
+    let mut log = Vec::with_capacity(opts.max_iterations + 1);
+    log.push(log_line(
         0,
         &cur,
         cost,
         (0.0, 0.0, opts.mu_init),
         model,
         start,
-    )];
+        &mut ws.log_pool,
+    ));
     let mut mu = opts.mu_init;
     let mut status = Status::MaxIterations;
-    let mut last_gains: Option<Gains> = None;
-    let mut final_gains: Option<Vec<DMatrix<f64>>> = None;
+    // Whether `ws.gains` holds a backward pass's gains (the last one that succeeded), and
+    // whether they are those of the returned trajectory at the μ of the final pass.
+    let mut have_gains = false;
+    let mut final_gains = false;
     // Whether the line search has rejected every step since the last accepted one: μ then grows
     // until u_ff is tiny, which is not convergence.
     let mut rejected = false;
@@ -416,20 +530,34 @@ fn solve_from<M: StepModel>(
         // step 4, with the regularization schedule when H is not positive definite
         let mu_before = mu;
         let backward_started = Instant::now();
-        let gains = loop {
-            match backward_pass(cost, &cur, mu, opts, constraints)? {
-                Some(g) => break Some(g),
-                None if mu < opts.mu_max => mu = (mu * opts.mu_factor).max(opts.mu_min),
-                None => break None,
+        let passed = loop {
+            if backward_pass(
+                cost,
+                &cur,
+                mu,
+                opts,
+                constraints,
+                &mut ws.spare,
+                &mut ws.backward,
+            )? {
+                break true;
+            }
+            if mu < opts.mu_max {
+                mu = (mu * opts.mu_factor).max(opts.mu_min);
+            } else {
+                break false;
             }
         };
         if let Some(d) = opts.deadline {
             model.arm(d, backward_started.elapsed());
         }
-        let Some(gains) = gains else {
+        if !passed {
             status = Status::LineSearchFailed;
             break;
-        };
+        }
+        std::mem::swap(&mut ws.gains, &mut ws.spare);
+        have_gains = true;
+        let gains = &ws.gains;
         // step 7, and its cheaper twin: the backward pass already predicts too small a gain
         let predicted = -gains.expected / cur.cost.abs().max(1.0);
         // A small step is convergence only when the regularization did not make it small: after
@@ -441,8 +569,7 @@ fn solve_from<M: StepModel>(
         if small && (rejected || mu <= mu_before) {
             // these gains, about the returned trajectory at the μ of the final pass below, are
             // that pass's: it is not run again
-            final_gains = (mu >= opts.mu_min).then(|| gains.k.clone());
-            last_gains = Some(gains);
+            final_gains = mu >= opts.mu_min;
             status = if rejected {
                 Status::LineSearchFailed
             } else {
@@ -450,44 +577,53 @@ fn solve_from<M: StepModel>(
             };
             break;
         }
-        // steps 5-6
-        let (found, out_of_time) =
-            line_search(model, cost, x0, &cur, &gains, opts, constraints, &mut eval)?;
+        // steps 5-6: the accepted trial comes back in `ws.best`
+        let (found, out_of_time) = line_search(
+            model,
+            cost,
+            x0,
+            &cur,
+            gains,
+            opts,
+            constraints,
+            (&mut ws.trial, &mut ws.best),
+            &mut ws.scratch,
+        )?;
+        let uff_norm = gains.uff_norm;
         match found {
-            Some((next, alpha)) if out_of_time => {
+            Some(alpha) if out_of_time => {
                 // the best linearized trial by the deadline
-                cur = next;
+                std::mem::swap(&mut cur, &mut ws.best);
                 log.push(log_line(
                     it,
                     &cur,
                     cost,
-                    (gains.uff_norm, alpha, mu),
+                    (uff_norm, alpha, mu),
                     model,
                     start,
+                    &mut ws.log_pool,
                 ));
-                last_gains = Some(gains);
                 status = Status::Deadline;
                 break;
             }
             None if out_of_time => {
-                last_gains = Some(gains);
                 status = Status::Deadline;
                 break;
             }
-            Some((next, alpha)) => {
+            Some(alpha) => {
                 rejected = false;
-                let improvement = (cur.cost - next.cost) / cur.cost.abs().max(1.0);
-                cur = next;
+                let improvement = (cur.cost - ws.best.cost) / cur.cost.abs().max(1.0);
+                std::mem::swap(&mut cur, &mut ws.best);
                 mu = (mu / opts.mu_factor).max(opts.mu_min);
                 log.push(log_line(
                     it,
                     &cur,
                     cost,
-                    (gains.uff_norm, alpha, mu),
+                    (uff_norm, alpha, mu),
                     model,
                     start,
+                    &mut ws.log_pool,
                 ));
-                last_gains = Some(gains);
                 if improvement < opts.tol_cost {
                     status = Status::Converged;
                     break;
@@ -496,35 +632,36 @@ fn solve_from<M: StepModel>(
             None if mu < opts.mu_max => {
                 rejected = true;
                 mu = (mu * opts.mu_factor).max(opts.mu_min);
-                last_gains = Some(gains);
             }
             None => {
-                last_gains = Some(gains);
                 status = Status::LineSearchFailed;
                 break;
             }
         }
     }
     // the gains that go with the returned trajectory: one more backward pass about it
-    let k_fb = match final_gains {
-        Some(k) => k,
-        None => match backward_pass(cost, &cur, mu.max(opts.mu_min), opts, constraints)? {
-            Some(g) => g.k,
-            None => last_gains
-                .map(|g| g.k)
-                .unwrap_or_else(|| vec![DMatrix::zeros(model.nu(), model.nx()); n]),
-        },
+    let k_fb = if final_gains {
+        std::mem::take(&mut ws.gains.k)
+    } else if backward_pass(
+        cost,
+        &cur,
+        mu.max(opts.mu_min),
+        opts,
+        constraints,
+        &mut ws.spare,
+        &mut ws.backward,
+    )? {
+        std::mem::take(&mut ws.spare.k)
+    } else if have_gains {
+        std::mem::take(&mut ws.gains.k)
+    } else {
+        vec![DMatrix::zeros(nu, nx); n]
     };
     let footholds = (1..=n).map(|i| cost.foothold.dot(&cur.x[i])).collect();
     let constraint_violation = violation(constraints, &cur.x);
-    let linearized_at = if cur.at.is_empty() {
-        cur.x.iter().cloned().zip(cur.u.iter().cloned()).collect()
-    } else {
-        std::mem::take(&mut cur.at)
-    };
     Ok(SlqSolution {
         constraint_violation,
-        linearized_at,
+        linearized_at: std::mem::take(&mut cur.at),
         a: std::mem::take(&mut cur.a),
         b: std::mem::take(&mut cur.b),
         footholds,
@@ -621,7 +758,11 @@ fn log_line<M: StepModel>(
     (uff, alpha, mu): (f64, f64, f64),
     model: &mut Counting<'_, M>,
     start: Instant,
+    pool: &mut Vec<Vec<f64>>,
 ) -> IterationLog {
+    let mut footholds = pool.pop().unwrap_or_default();
+    footholds.clear();
+    footholds.extend((1..r.x.len()).map(|i| cost.foothold.dot(&r.x[i])));
     IterationLog {
         linearizations: std::mem::take(&mut model.linearized),
         iteration: it,
@@ -630,12 +771,12 @@ fn log_line<M: StepModel>(
         alpha,
         mu,
         time_s: start.elapsed().as_secs_f64(),
-        footholds: (1..r.x.len()).map(|i| cost.foothold.dot(&r.x[i])).collect(),
+        footholds,
     }
 }
 
 /// Roll out the policy u_n = u_ref,n + α u_ff,n + K_n (x_n - x_ref,n) (just U when `policy` is
-/// None), clamped to the bounds, with Jacobians along the way.
+/// None), clamped to the bounds, with Jacobians along the way, into `r`.
 #[allow(clippy::too_many_arguments)]
 fn rollout<M: StepModel>(
     model: &mut Counting<'_, M>,
@@ -646,45 +787,43 @@ fn rollout<M: StepModel>(
     alpha: f64,
     opts: &SlqOptions,
     jacobians: bool,
-    eval: &mut StepEval,
-) -> Result<Rollout, PlanError> {
+    r: &mut Rollout,
+    s: &mut Scratch,
+) -> Result<(), PlanError> {
     let n = u_ref.len();
-    let mut r = Rollout {
-        x: Vec::with_capacity(n + 1),
-        u: Vec::with_capacity(n),
-        a: Vec::with_capacity(n),
-        b: Vec::with_capacity(n),
-        at: Vec::new(),
-        t_c: Vec::with_capacity(n),
-        energy: Vec::with_capacity(n),
-        cost: 0.0,
-    };
-    r.x.push(x0.clone());
+    r.x[0].copy_from(x0);
     // on several threads, A, B are computed after the rollout, all steps at once
     let inline = jacobians && !model.parallel();
     for i in 0..n {
-        let mut u = u_ref[i].clone();
+        let u = &mut r.u[i];
+        u.copy_from(&u_ref[i]);
         if let Some((nominal, g)) = policy {
-            u += &g.uff[i] * alpha + &g.k[i] * (&r.x[i] - &nominal.x[i]);
+            // u += α u_ff + K (x - x_ref), summed as that expression is
+            r.x[i].sub_to(&nominal.x[i], &mut s.dx);
+            g.k[i].mul_to(&s.dx, &mut s.kdx);
+            for j in 0..u.len() {
+                u[j] += g.uff[i][j] * alpha + s.kdx[j];
+            }
         }
         if let Some(b) = &opts.bounds {
-            b.clamp(&mut u);
+            b.clamp(u);
         }
-        model.step(&r.x[i], &u, inline, eval)?;
-        r.x.push(eval.x_next.clone());
+        model.step(&r.x[i], &r.u[i], inline, &mut s.eval)?;
+        r.x[i + 1].copy_from(&s.eval.x_next);
         if inline {
-            r.a.push(eval.a.clone());
-            r.b.push(eval.b.clone());
+            r.a[i].copy_from(&s.eval.a);
+            r.b[i].copy_from(&s.eval.b);
         }
-        r.t_c.push(eval.t_c);
-        r.energy.push(eval.energy);
-        r.u.push(u);
+        r.t_c[i] = s.eval.t_c;
+        r.energy[i] = s.eval.energy;
     }
-    if jacobians && !inline {
-        linearize(model, &mut r, eval)?;
+    if inline {
+        r.linearized_here();
+    } else if jacobians {
+        linearize(model, r, &mut s.eval)?;
     }
-    r.cost = cost.total(&r.x, &r.u);
-    Ok(r)
+    r.cost = cost.total_in(&r.x, &r.u, &mut s.cost);
+    Ok(())
 }
 
 /// Worst violation of the section constraints along a trajectory.
@@ -707,15 +846,17 @@ fn linearize<M: StepModel>(
     r: &mut Rollout,
     eval: &mut StepEval,
 ) -> Result<(), PlanError> {
-    r.at.clear();
-    model.linearize(&r.x, &r.u, eval, &mut r.a, &mut r.b)
+    model.linearize(&r.x, &r.u, eval, &mut r.a, &mut r.b)?;
+    r.linearized_here();
+    Ok(())
 }
 
 /// Steps 5-6: try α = 1, ½, … and keep the trial of least cost (thesis 4.2.1, step 6), among
 /// those that lower the cost without worsening the worst section-constraint violation. The
 /// trials stop once the cost rises again past an acceptable one (the minimum over α has been
-/// passed) or the α run out. Never accepts a cost increase. The flag: the deadline ended the
-/// trials (the best trial is then returned only if it is linearized already).
+/// passed) or the α run out. Never accepts a cost increase. Returns the accepted trial's α (the
+/// trial itself, linearized, is left in `best`) and whether the deadline ended the trials (the
+/// best trial is then returned only if it is linearized already).
 #[allow(clippy::too_many_arguments)]
 fn line_search<M: StepModel>(
     model: &mut Counting<'_, M>,
@@ -725,15 +866,17 @@ fn line_search<M: StepModel>(
     gains: &Gains,
     opts: &SlqOptions,
     constraints: &[&dyn SectionConstraint],
-    eval: &mut StepEval,
-) -> Result<(Option<(Rollout, f64)>, bool), PlanError> {
+    (trial, best): (&mut Rollout, &mut Rollout),
+    s: &mut Scratch,
+) -> Result<(Option<f64>, bool), PlanError> {
     let allowed = violation(constraints, &cur.x).max(1e-6);
     // The full step is usually the best: linearize along it right away. Shorter trials roll out
     // without Jacobians and the chosen one is linearized afterwards (every trial, on several
     // threads: the chosen one's steps are then linearized all at once).
-    let mut best: Option<(Rollout, f64, bool)> = None;
-    for (trial, &alpha) in opts.alphas.iter().enumerate() {
-        let jac = trial == 0 && !model.parallel();
+    // The α of the trial in `best`, and whether it is linearized.
+    let mut found: Option<(f64, bool)> = None;
+    for (i, &alpha) in opts.alphas.iter().enumerate() {
+        let jac = i == 0 && !model.parallel();
         match rollout(
             model,
             cost,
@@ -743,39 +886,38 @@ fn line_search<M: StepModel>(
             alpha,
             opts,
             jac,
-            eval,
+            trial,
+            s,
         ) {
-            Ok(next) => {
+            Ok(()) => {
                 // past an acceptable trial, a costlier one means the minimum over α is behind us
-                if best
-                    .as_ref()
-                    .is_some_and(|(b, _, _)| next.cost.is_finite() && next.cost >= b.cost)
-                {
+                if found.is_some() && trial.cost.is_finite() && trial.cost >= best.cost {
                     break;
                 }
-                if next.cost.is_finite()
-                    && next.cost < cur.cost
-                    && violation(constraints, &next.x) <= allowed
+                if trial.cost.is_finite()
+                    && trial.cost < cur.cost
+                    && violation(constraints, &trial.x) <= allowed
                 {
-                    best = Some((next, alpha, jac));
+                    std::mem::swap(trial, best);
+                    found = Some((alpha, jac));
                 }
             }
             Err(PlanError::Model(_)) => continue,
             Err(PlanError::Deadline) => {
-                return Ok((best.filter(|b| b.2).map(|(r, a, _)| (r, a)), true));
+                return Ok((found.filter(|f| f.1).map(|f| f.0), true));
             }
             Err(e) => return Err(e),
         }
     }
-    match best {
-        Some((mut next, alpha, linearized)) => {
+    match found {
+        Some((alpha, linearized)) => {
             if !linearized {
-                match linearize(model, &mut next, eval) {
+                match linearize(model, best, &mut s.eval) {
                     Err(PlanError::Deadline) => return Ok((None, true)),
                     r => r?,
                 }
             }
-            Ok((Some((next, alpha)), false))
+            Ok((Some(alpha), false))
         }
         None => Ok((None, false)),
     }

@@ -232,19 +232,19 @@ pub fn fit_free(
         ))
         .into());
     }
-    let pts: Vec<[f64; 2]> = cloud
-        .window(center - h, center + h)
-        .iter()
-        .filter(|p| ((p[0] - center) / h).abs() < 1.0)
-        .copied()
-        .collect();
-    if pts.len() < min_points || pts.is_empty() {
-        return Err(CostError::TooFewPoints {
-            center,
-            found: pts.len(),
-        });
+    // the points strictly inside the window, walked over again rather than collected: SLQ
+    // fits at every cost evaluation, and its iterations allocate nothing
+    let window = cloud.window(center - h, center + h);
+    let pts = || {
+        window
+            .iter()
+            .filter(move |p| ((p[0] - center) / h).abs() < 1.0)
+    };
+    let found = pts().count();
+    if found < min_points || found == 0 {
+        return Err(CostError::TooFewPoints { center, found });
     }
-    let sigma = pts.iter().fold(0.0_f64, |m, p| m.max(p[1].abs()));
+    let sigma = pts().fold(0.0_f64, |m, p| m.max(p[1].abs()));
     if sigma == 0.0 || !sigma.is_finite() {
         // a window of zero cost: the zero polynomial, exactly
         return Ok(MovingFit {
@@ -256,10 +256,10 @@ pub fn fit_free(
             value_gradient: 0.0,
         });
     }
-    let n = pts.len() as f64;
+    let n = found as f64;
     let mut m = Matrix3::<f64>::zeros();
     let mut r = Vector3::<f64>::zeros();
-    for p in &pts {
+    for p in pts() {
         let s = (p[0] - center) / h;
         let a = Vector3::new(1.0, s, s * s);
         let (k, _) = kernel(s);
@@ -274,7 +274,7 @@ pub fn fit_free(
     // d/d center of the normal equations M b = r: M db = dr - dM b, with ds/dcenter = -1/h
     let mut dm = Matrix3::<f64>::zeros();
     let mut dr = Vector3::<f64>::zeros();
-    for p in &pts {
+    for p in pts() {
         let s = (p[0] - center) / h;
         let a = Vector3::new(1.0, s, s * s);
         let da = Vector3::new(0.0, -1.0 / h, -2.0 * s / h);

@@ -142,25 +142,24 @@ impl<'a, M: StepModel> Counting<'a, M> {
         !self.helpers.is_empty()
     }
 
-    /// A_n, B_n of P at (xs[n], us[n]) for every step n, into `a`, `b` (cleared first). On a
-    /// failed step, the error of the first step that fails, as the serial loop returns it.
+    /// A_n, B_n of P at (xs[n], us[n]) for every step n, into `a[n]`, `b[n]` (one per step;
+    /// on the caller's thread alone this allocates nothing). On a failed step, the error of the
+    /// first step that fails, as the serial loop returns it.
     pub(super) fn linearize(
         &mut self,
         xs: &[DVector<f64>],
         us: &[DVector<f64>],
         eval: &mut StepEval,
-        a: &mut Vec<DMatrix<f64>>,
-        b: &mut Vec<DMatrix<f64>>,
+        a: &mut [DMatrix<f64>],
+        b: &mut [DMatrix<f64>],
     ) -> Result<(), PlanError> {
-        a.clear();
-        b.clear();
         let n = us.len();
         if !self.parallel() {
             for i in 0..n {
                 self.linearized += 1;
                 self.timed_step(&xs[i], &us[i], true, eval)?;
-                a.push(eval.a.clone());
-                b.push(eval.b.clone());
+                a[i].copy_from(&eval.a);
+                b[i].copy_from(&eval.b);
             }
             return Ok(());
         }
@@ -218,10 +217,10 @@ impl<'a, M: StepModel> Counting<'a, M> {
         }
         // the steps the serial loop would have linearized, whoever computed them
         self.linearized += (first_error + 1).min(n);
-        for (_, r) in results.into_iter().take(first_error + 1) {
+        for (i, r) in results.into_iter().take(first_error + 1) {
             let (ai, bi) = r?;
-            a.push(ai);
-            b.push(bi);
+            a[i] = ai;
+            b[i] = bi;
         }
         Ok(())
     }

@@ -14,8 +14,8 @@
 
 use nalgebra::DVector;
 
-use super::{Rollout, SlqSolution};
-use crate::problem::{Cost, StepEval, StepModel};
+use super::{Rollout, Scratch, SlqSolution};
+use crate::problem::{Cost, StepModel};
 use crate::PlanError;
 
 /// A previous plan whose linearization a solve may reuse: step n of the new solve is step
@@ -77,8 +77,9 @@ pub(super) fn shifted_rollout<M: StepModel>(
     u: &[DVector<f64>],
     warm: WarmStart<'_>,
     tol: f64,
-    eval: &mut StepEval,
+    s: &mut Scratch,
 ) -> Result<Rollout, PlanError> {
+    let eval = &mut s.eval;
     let prev = warm.previous;
     let n = u.len();
     let mut r = Rollout {
@@ -116,6 +117,6 @@ pub(super) fn shifted_rollout<M: StepModel>(
             r.at.push((r.x[i].clone(), u[i].clone()));
         }
     }
-    r.cost = cost.total(&r.x, &r.u);
+    r.cost = cost.total_in(&r.x, &r.u, &mut s.cost);
     Ok(r)
 }

@@ -18,28 +18,32 @@ pub fn objective(p: &mut FootholdProblem, u: &[DVector<f64>]) -> Option<f64> {
     Some(p.cost.total(&x, u))
 }
 
-/// The largest component of the objective's gradient at `u`, by central differences, projected
-/// onto the control bounds (a component that pushes out of the box at a bound counts as 0) and
-/// scaled by the bound's width: the first-order optimality measure of a box-constrained
-/// minimum, independent of SLQ's own linearization. 0 at a stationary point.
+/// The steepest first-order descent of the objective at `u` along any one control, by one-sided
+/// differences of it each way (a step that would leave the box is not taken), scaled by the
+/// bound's width: the first-order optimality measure of a box-constrained minimum, independent
+/// of SLQ's own linearization. 0 at a stationary point. Where the objective is smooth this is
+/// the largest |∂J/∂u| · width of the controls not held at a bound (as central differences
+/// measure it); where it has a kink (a foothold on a cost edge: both ways up) no descent is
+/// counted, where central differences would see the kink's jump as a slope.
 pub fn projected_gradient(p: &mut FootholdProblem, u: &[DVector<f64>]) -> f64 {
     let b = p.options.bounds.clone().expect("walk problems have bounds");
+    let Some(j0) = objective(p, u) else {
+        return f64::INFINITY;
+    };
     let mut worst: f64 = 0.0;
     for n in 0..u.len() {
         for j in 0..u[n].len() {
             let width = b.upper[j] - b.lower[j];
             let h = 1e-6 * width;
-            let (mut up, mut down) = (u.to_vec(), u.to_vec());
-            up[n][j] = (u[n][j] + h).min(b.upper[j]);
-            down[n][j] = (u[n][j] - h).max(b.lower[j]);
-            let (Some(jp), Some(jm)) = (objective(p, &up), objective(p, &down)) else {
-                continue;
-            };
-            let g = (jp - jm) / (up[n][j] - down[n][j]);
-            let held_at_lower = u[n][j] <= b.lower[j] + 1e-9 && g > 0.0;
-            let held_at_upper = u[n][j] >= b.upper[j] - 1e-9 && g < 0.0;
-            if !(held_at_lower || held_at_upper) {
-                worst = worst.max(g.abs() * width);
+            for to in [(u[n][j] + h).min(b.upper[j]), (u[n][j] - h).max(b.lower[j])] {
+                if to == u[n][j] {
+                    continue;
+                }
+                let mut moved = u.to_vec();
+                moved[n][j] = to;
+                if let Some(jm) = objective(p, &moved) {
+                    worst = worst.max((j0 - jm) / (to - u[n][j]).abs() * width);
+                }
             }
         }
     }
