@@ -144,10 +144,23 @@ impl SeedSettings {
                 0.0
             },
             poincare: seed_poincare(w.kind()),
+            max_rollouts: match w.kind() {
+                ModelKind::FiveLink => FIVE_LINK_SEED_ROLLOUTS,
+                ModelKind::Cgw | ModelKind::Nip => SeedSettings::default().max_rollouts,
+            },
             ..SeedSettings::default()
         }
     }
 }
+
+/// The 5-link's [`SeedSettings::max_rollouts`] (the other models': 2000). At about 0.17 ms an
+/// evaluation (at [`FIVE_LINK_SEED_RTOL`]) a failing 5-link search ran its 2000 evaluations in
+/// 300-340 ms, against a real-time replan's deadline of about 340 ms (0.75 of a 0.45 s step):
+/// the plan that followed it came late (BENCHMARKS.md, stop 36, 1 miss in courses 51-100).
+/// At 1700 it ends about 50 ms sooner. Of the 1 371 searches of generated courses 1-50 the
+/// largest that found a seed took 1 616 evaluations (the next 1 002), so a search that
+/// finds one is not cut, in either clock, and lockstep walks keep their footholds (stop 37).
+pub const FIVE_LINK_SEED_ROLLOUTS: usize = 1700;
 
 /// The integrator tolerance of the 5-link's seed search (relative; absolute 1e-2 of it). The
 /// search only judges candidates (where a foot lands, the energy, the capture margin), and at

@@ -7,7 +7,8 @@ use footfall_model::poincare::{step, JacobianMethod, Settings, StepData};
 use footfall_model::{AnyWalker, ModelKind, Terrain, Walker};
 use footfall_planner::foothold_problem::{foothold_problem, FootholdSettings};
 use footfall_planner::seed::{
-    seed_horizon, seed_poincare, Seed, SeedError, SeedPhase, SeedSettings, FIVE_LINK_SEED_RTOL,
+    seed_horizon, seed_poincare, Seed, SeedError, SeedPhase, SeedSettings, FIVE_LINK_SEED_ROLLOUTS,
+    FIVE_LINK_SEED_RTOL,
 };
 use footfall_planner::terrain_cost::{CostCloud, DeriveParams};
 use footfall_planner::{solve, Status};
@@ -215,6 +216,37 @@ fn an_impassable_gap_is_no_feasible_step_not_a_panic() {
         }
         other => panic!("expected no feasible step, got {other:?}"),
     }
+}
+
+#[test]
+fn the_five_links_search_gives_up_within_its_own_budget() {
+    // 1.2 m of nothing for the 5-link too: its search fails within FIVE_LINK_SEED_ROLLOUTS
+    // evaluations of P (and the last new step's candidates), ending before a real-time replan's
+    // deadline where 2000 did not always (BENCHMARKS.md, stop 37); the CGW keeps 2000
+    let (w, gait) = walker(
+        ModelKind::FiveLink,
+        "profile = [[-2.0, 0.0], [12.0, 0.0]]\ngaps = [[1.0, 2.2]]\n",
+    );
+    let s = SeedSettings::for_gait(&w, &gait);
+    assert_eq!(s.max_rollouts, FIVE_LINK_SEED_ROLLOUTS);
+    assert!(FIVE_LINK_SEED_ROLLOUTS < SeedSettings::default().max_rollouts);
+    match seed_horizon(&w, &gait.x, &[], 6, &s) {
+        Err(SeedError::NoFeasibleStep { reason, .. }) => assert!(!reason.is_empty()),
+        Err(SeedError::Budget {
+            rollouts, reason, ..
+        }) => {
+            assert!(
+                rollouts > FIVE_LINK_SEED_ROLLOUTS && rollouts < FIVE_LINK_SEED_ROLLOUTS + 100,
+                "{rollouts} evaluations: {reason}"
+            );
+        }
+        other => panic!("expected no seed, got {other:?}"),
+    }
+    let (w, gait) = walker(ModelKind::Cgw, GAP);
+    assert_eq!(
+        SeedSettings::for_gait(&w, &gait).max_rollouts,
+        SeedSettings::default().max_rollouts
+    );
 }
 
 #[test]
