@@ -10,9 +10,11 @@ use crate::problem::{Cost, StageDerivatives};
 use crate::{qp, PlanError};
 
 /// The backward pass's temporaries, made once per solve: a pass allocates nothing (but where
-/// a bound or a section constraint becomes active: the stage QP is clarabel's). Each product
-/// and sum below is the one the expressions of (4.25)-(4.31) evaluate, in their order, into
-/// these buffers, so the gains are bit for bit those of the expressions.
+/// a section constraint becomes active or a box QP falls back on clarabel). Each product and
+/// sum below is the one the expressions of (4.25)-(4.31) evaluate, in their order, into these
+/// buffers; with the products column by column ([`mat_mul`]) the gains are bit for bit those
+/// of the expressions up to 5 states and controls, and within rounding beyond
+/// (`slq/tests.rs`).
 pub(super) struct BackwardScratch {
     s_vec: DVector<f64>,
     s_mat: DMatrix<f64>,
