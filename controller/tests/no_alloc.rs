@@ -3,34 +3,10 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use footfall_controller::{Controller, ControllerConfig};
 use footfall_model::ModelKind;
 
-struct Counting;
-
-thread_local! {
-    /// Allocations made by this thread only: libtest's own threads allocate now and then while
-    /// a test runs (seen as 4 stray allocations on a loaded machine), and they are not the code
-    /// under test.
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn allocs() -> usize {
-    ALLOCS.with(Cell::get)
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
+use footfall_model::alloc_count::{thread_allocations as allocs, Counting};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;

@@ -32,6 +32,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod ad;
+pub mod alloc_count;
 pub mod camera;
 pub mod chain;
 pub mod course;

@@ -7,28 +7,12 @@
 //! cargo run --release -p footfall-planner --example warm_allocations
 //! ```
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
+use footfall_model::alloc_count::{thread_allocations, Counting};
 use footfall_model::poincare::JacobianMethod;
 use footfall_model::{ModelKind, Terrain};
 use footfall_planner::mpc::default_warm_tol;
 use footfall_planner::plan_report::PlanSetup;
 use footfall_planner::{solve, solve_warm, SlqOptions};
-
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -52,9 +36,9 @@ fn main() {
             };
             // once warm: the first call sizes whatever is sized once
             solve_warm(&mut p.model, &shifted, &plan, &o, &[]).expect("a warm plan");
-            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            let before = thread_allocations();
             let warm = solve_warm(&mut p.model, &shifted, &plan, &o, &[]).expect("a warm plan");
-            let n = ALLOCATIONS.load(Ordering::Relaxed) - before;
+            let n = thread_allocations() - before;
             let linearized: usize = warm.log.iter().map(|l| l.linearizations).sum();
             println!(
                 "{}, warm_tol {tol}: {} iterations, {linearized} linearized steps, {n} allocations",

@@ -5,34 +5,12 @@
 //! the test's own thread, for the CGW over the cost band and the 5-link over the box, as
 //! `footfall bench plan` plans them.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use footfall_model::poincare::JacobianMethod;
 use footfall_model::{ModelKind, Terrain};
 use footfall_planner::plan_report::PlanSetup;
 use footfall_planner::{solve, solve_warm, SlqOptions, SlqSolution};
 
-struct Counting;
-
-thread_local! {
-    /// Allocations made by this thread only (libtest's own threads allocate now and then).
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn allocs() -> usize {
-    ALLOCS.with(Cell::get)
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
+use footfall_model::alloc_count::{thread_allocations as allocs, Counting};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
