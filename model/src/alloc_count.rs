@@ -1,12 +1,22 @@
 //! A counting global allocator for the allocation tests ("allocates nothing once warm") of the
-//! crates that step P: a test binary installs it with
+//! crates that step P: a test binary installs it and compares [`thread_allocations`] before and
+//! after the code under test.
 //!
-//! ```ignore
-//! #[global_allocator]
-//! static GLOBAL: footfall_model::alloc_count::Counting = footfall_model::alloc_count::Counting;
 //! ```
+//! use footfall_model::alloc_count::{thread_allocations, Counting};
 //!
-//! and compares [`thread_allocations`] before and after the code under test. It counts the
+//! #[global_allocator]
+//! static GLOBAL: Counting = Counting;
+//!
+//! fn main() {
+//!     let before = thread_allocations();
+//!     let v = vec![1u8; 16];
+//!     assert_eq!(thread_allocations(), before + 1);
+//!     drop(v);
+//!     assert_eq!(thread_allocations(), before + 1, "freeing is not counted");
+//! }
+//! ```
+//! It counts the
 //! calling thread's allocations only: libtest's own threads allocate now and then while a test
 //! runs (seen as 4 stray allocations on a loaded machine), and they are not the code under test.
 
