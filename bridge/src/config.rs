@@ -6,10 +6,10 @@
 //! {
 //!   family: "footfall",
 //!   joints: {
-//!     left_hip:   { module: "left_hip",   position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
-//!     left_knee:  { module: "left_knee",  position_limits_rad: [-0.3, 1.8],   effort_limit_nm: 20, gear: 1 },
-//!     right_hip:  { module: "right_hip",  sign: -1, position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
-//!     right_knee: { module: "right_knee", sign: -1, position_limits_rad: [-0.3, 1.8], effort_limit_nm: 20 },
+//!     left_hip:   { module: "left_hip",   actuator: "X5-4", position_limits_rad: [-1.2, 1.2] },
+//!     left_knee:  { module: "left_knee",  actuator: "X8-3", position_limits_rad: [-0.3, 1.8], gear: 1 },
+//!     right_hip:  { module: "right_hip",  actuator: "X5-4", sign: -1, position_limits_rad: [-1.2, 1.2] },
+//!     right_knee: { module: "right_knee", actuator: "X8-3", sign: -1, position_limits_rad: [-0.3, 1.8], effort_limit_nm: 6 },
 //!   },
 //!   imu: { module: "left_hip", axis: "y", sign: 1 },
 //!   contacts: { left: { module: "left_knee", bank: "b", pin: 1 }, right: { module: "right_knee", bank: "b", pin: 1 } },
@@ -17,6 +17,7 @@
 //! }
 //! ```
 
+use footfall_model::actuator::FiveLinkActuators;
 use serde::{Deserialize, Serialize};
 
 use crate::five_link::Leg;
@@ -250,6 +251,28 @@ impl BridgeConfig {
         None
     }
 
+    /// The 5-link's actuators as the joints name them: both hips one module, both knees one
+    /// (`None` where a joint names none); an error names the joints that differ.
+    pub fn five_link_actuators(&self) -> Result<Option<FiveLinkActuators>, String> {
+        let j = &self.joints;
+        let pair = |a: &JointConfig, b: &JointConfig, what: &str| match (a.actuator, b.actuator) {
+            (Some(x), Some(y)) if x == y => Ok(Some(x)),
+            (None, None) => Ok(None),
+            (x, y) => Err(format!(
+                "the {what}s name different actuators ({} and {}): footfall's model has one module \
+                 type at both {what}s",
+                x.map_or("none".into(), |a| a.to_string()),
+                y.map_or("none".into(), |a| a.to_string())
+            )),
+        };
+        let hip = pair(&j.left_hip, &j.right_hip, "hip")?;
+        let knee = pair(&j.left_knee, &j.right_knee, "knee")?;
+        Ok(match (hip, knee) {
+            (Some(hip), Some(knee)) => Some(FiveLinkActuators { hip, knee }),
+            _ => None,
+        })
+    }
+
     /// The module names in the group's order (see [`Joints::in_order`]).
     pub fn module_names(&self) -> Vec<&str> {
         self.joints
@@ -334,13 +357,43 @@ mod tests {
       family: "footfall",
       joints: {
         left_hip:   { module: "left_hip",   position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
-        left_knee:  { module: "left_knee",  position_limits_rad: [-0.3, 1.8],   effort_limit_nm: 20, gear: 1 },
+        left_knee:  { module: "left_knee",  position_limits_rad: [-0.3, 1.8],   effort_limit_nm: 7, actuator: "X8-3", gear: 1 },
         right_hip:  { module: "right_hip",  sign: -1, position_limits_rad: [-1.2, 1.2], effort_limit_nm: 7 },
-        right_knee: { module: "right_knee", sign: -1, position_limits_rad: [-0.3, 1.8], effort_limit_nm: 20 },
+        right_knee: { module: "right_knee", sign: -1, position_limits_rad: [-0.3, 1.8], effort_limit_nm: 7 },
       },
       imu: { module: "left_hip", axis: "y", sign: 1 },
       contacts: { left: { module: "left_knee", bank: "b", pin: 1 }, right: { module: "right_knee", bank: "b", pin: 1 } },
     }"#;
+
+    #[test]
+    fn the_bundled_robot_s_limits_are_the_actuator_table_s() {
+        let c = BridgeConfig::parse(THESIS_ROBOT, "thesis-robot.json5").unwrap();
+        assert_eq!(c.five_link_actuators(), Ok(Some(FiveLinkActuators::THESIS)));
+        for (name, joint) in c.joints.in_order() {
+            let a = joint.actuator.expect("every joint names its module");
+            let table = a.spec().peak_torque_nm * joint.gear;
+            assert_eq!(joint.effort_limit(), table, "{name}: {a}");
+        }
+        assert_eq!(c.joints.left_knee.effort_limit(), 7.0);
+        assert_eq!(c.joints.left_hip.effort_limit(), 7.0);
+    }
+
+    #[test]
+    fn an_effort_limit_above_the_module_s_peak_is_refused() {
+        let text = THESIS_ROBOT.replace(
+            r#"actuator: "X8-3", position_limits_rad: [-0.3, 1.8], gear: 1"#,
+            r#"actuator: "X8-3", position_limits_rad: [-0.3, 1.8], gear: 1, effort_limit_nm: 20"#,
+        );
+        assert_ne!(text, THESIS_ROBOT);
+        let err = BridgeConfig::parse(&text, "robot.json5").unwrap_err().to_string();
+        assert!(err.contains("left_knee") && err.contains("X8-3") && err.contains("20"), "{err}");
+        let text = THESIS_ROBOT.replacen(r#"actuator: "X5-4", "#, "", 1);
+        let err = BridgeConfig::parse(&text, "robot.json5").unwrap_err().to_string();
+        assert!(err.contains("actuator") && err.contains("left_hip"), "{err}");
+        let text = THESIS_ROBOT.replacen(r#"actuator: "X5-4", "#, r#"actuator: "X5-9", "#, 1);
+        let c = BridgeConfig::parse(&text, "robot.json5").unwrap();
+        assert!(c.five_link_actuators().unwrap_err().contains("hips"));
+    }
 
     #[test]
     fn the_documented_example_parses_with_the_safe_defaults() {

@@ -5,6 +5,7 @@
 //! `θ = sign · gear · q + zero_offset`; velocities scale by `sign · gear`, and torques by
 //! `sign / gear` (the gear multiplies the actuator's torque at the joint).
 
+use footfall_model::actuator::Actuator;
 use serde::{Deserialize, Serialize};
 
 /// One joint's mapping and limits, as written in the bridge configuration.
@@ -24,8 +25,16 @@ pub struct JointConfig {
     pub gear: f64,
     /// Joint angle limits, rad (model convention), `[min, max]`.
     pub position_limits_rad: [f64; 2],
-    /// Largest joint torque magnitude, N·m.
-    pub effort_limit_nm: f64,
+    /// The HEBI module driving the joint (`"X5-4"`, `"X8-3"`, ...: the table in
+    /// `footfall_model::actuator`): its peak torque is the joint's effort limit unless
+    /// `effort_limit_nm` sets a lower one, and the planner and the simulated robot plan and walk
+    /// with its speed-torque envelope.
+    #[serde(default)]
+    pub actuator: Option<Actuator>,
+    /// Largest joint torque magnitude, N·m (default: the actuator's peak torque times the gear;
+    /// more than that is refused).
+    #[serde(default)]
+    pub effort_limit_nm: Option<f64>,
 }
 
 pub(crate) fn one() -> f64 {
@@ -78,13 +87,34 @@ impl JointConfig {
                 "position_limits_rad must be [min, max] with min < max, not [{lo}, {hi}]"
             ));
         }
-        if !(self.effort_limit_nm.is_finite() && self.effort_limit_nm > 0.0) {
-            return bad(format!(
-                "effort_limit_nm must be positive, not {}",
-                self.effort_limit_nm
-            ));
+        match (self.effort_limit_nm, self.actuator) {
+            (None, None) => {
+                return bad("name its actuator (e.g. actuator: \"X5-4\") or give effort_limit_nm".into())
+            }
+            (Some(e), _) if !(e.is_finite() && e > 0.0) => {
+                return bad(format!("effort_limit_nm must be positive, not {e}"));
+            }
+            (Some(e), Some(a)) if e > a.spec().peak_torque_nm * self.gear + 1e-9 => {
+                return bad(format!(
+                    "effort_limit_nm {e} is more than an {a} gives: {} N·m peak at the joint \
+                     (gear {})",
+                    a.spec().peak_torque_nm * self.gear,
+                    self.gear
+                ));
+            }
+            _ => {}
         }
         Ok(())
+    }
+
+    /// The joint's effort limit, N·m: `effort_limit_nm`, else the actuator's peak torque times
+    /// the gear.
+    pub fn effort_limit(&self) -> f64 {
+        match (self.effort_limit_nm, self.actuator) {
+            (Some(e), _) => e,
+            (None, Some(a)) => a.spec().peak_torque_nm * self.gear,
+            (None, None) => 0.0,
+        }
     }
 
     /// The actuator command for `command`: position clamped to the joint's limits and effort to
@@ -105,7 +135,8 @@ impl JointConfig {
         };
         let [lo, hi] = self.position_limits_rad;
         let position = limit(command.position, lo, hi);
-        let effort = limit(command.effort, -self.effort_limit_nm, self.effort_limit_nm);
+        let e = self.effort_limit();
+        let effort = limit(command.effort, -e, e);
         let velocity = limit(command.velocity, f64::NEG_INFINITY, f64::INFINITY);
         let k = self.sign * self.gear;
         ActuatorCommand {

@@ -19,7 +19,8 @@ use std::time::{Duration, Instant};
 
 use footfall_controller::{Controller, ControllerConfig, Measurement, Mode, StepSource, Touchdown};
 use footfall_model::camera::{cast, Camera};
-use footfall_model::gait::starting_gait;
+use footfall_model::actuator::{ActuatorUse, FiveLinkActuators, FiveLinkSpec};
+use footfall_model::gait::starting_gait_of;
 use footfall_model::poincare::Settings;
 use footfall_model::terrain::Terrain;
 use footfall_model::{ModelKind, Walker};
@@ -72,6 +73,8 @@ pub struct SimConfig {
     pub startup_timeout_s: f64,
     /// Write the run's summary here as JSON.
     pub summary: Option<PathBuf>,
+    /// The 5-link's actuators and inertias (the planner must plan with the same).
+    pub five_link: FiveLinkSpec,
     pub net: NetConfig,
 }
 
@@ -122,6 +125,7 @@ impl Default for SimConfig {
             plan_timeout_s: 30.0,
             startup_timeout_s: 30.0,
             summary: None,
+            five_link: FiveLinkSpec::default(),
             net: NetConfig::default(),
         }
     }
@@ -181,6 +185,9 @@ pub struct SimSummary {
     /// start and 0.5 m past the last foothold (the ground the plans stood on), not within 3 cm
     /// of a face, a slope break or a gap's lip, m; 0 without a map.
     pub map_rms_height_error_m: f64,
+    /// The 5-link's joints, tick by tick, against the thesis robot's modules (`None` for the
+    /// CGW).
+    pub actuator: Option<ActuatorUse>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -415,6 +422,9 @@ impl Hooks<SimHardware> for SimHooks<'_> {
         self.topics
             .publish_feedback(ctl, m, force)
             .map_err(network)?;
+        if let Some(u) = self.summary.actuator.as_mut() {
+            u.observe(force, &hw.world().state().dphi[..force.len()]);
+        }
         if self.ticks.is_multiple_of(self.scan_every) {
             self.publish_scan(hw.world(), ctl).map_err(network)?;
         }
@@ -506,7 +516,8 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
     let terrain = load_terrain(cfg.terrain.as_ref())?;
     let end_x = terrain.x_range().1 - 1.0;
     let (walker, gait) =
-        starting_gait(kind, terrain.slope, &Settings::default()).map_err(NodeError::Gait)?;
+        starting_gait_of(kind, terrain.slope, &Settings::default(), &cfg.five_link)
+            .map_err(NodeError::Gait)?;
     let walker = walker.on(terrain.clone());
     let mut x0 = gait.x.clone();
     x0[0] = cfg.start_x;
@@ -585,6 +596,9 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
             pose_error_rms_m: 0.0,
             pose_error_max_m: 0.0,
             map_rms_height_error_m: 0.0,
+            actuator: (kind == ModelKind::FiveLink).then(|| {
+                ActuatorUse::new(cfg.five_link.actuators, FiveLinkActuators::THESIS)
+            }),
         },
         ending: None,
         pose_errors: ErrorStats::default(),

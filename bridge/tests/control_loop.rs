@@ -293,7 +293,7 @@ impl Hooks<HebiHardware> for CheckCommands {
                 );
                 self.knee_moving += u64::from(t.rate.abs() > 0.5);
             } else {
-                let e = effort.clamp(-joint.effort_limit_nm, joint.effort_limit_nm);
+                let e = effort.clamp(-joint.effort_limit(), joint.effort_limit());
                 assert!(
                     (read.effort - e).abs() < 1e-4 * (1.0 + e.abs()),
                     "{name}: effort {} read back for {e}",

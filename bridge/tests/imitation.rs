@@ -171,7 +171,8 @@ fn joint_mapping_is_applied_once_between_command_and_feedback() {
         zero_offset_rad: 0.25,
         gear: 1.5,
         position_limits_rad: [-0.2, 1.8],
-        effort_limit_nm: 10.0,
+        effort_limit_nm: Some(10.0),
+        actuator: None,
     };
     joint.check("left_knee").unwrap();
     let hebi = hebi();
@@ -217,7 +218,8 @@ fn commands_beyond_the_limits_are_clamped_before_they_are_sent() {
         zero_offset_rad: 0.0,
         gear: 1.0,
         position_limits_rad: [-1.0, 1.0],
-        effort_limit_nm: 5.0,
+        effort_limit_nm: Some(5.0),
+        actuator: None,
     };
     let hebi = hebi();
     let group = hebi.imitation_group(1).unwrap();

@@ -178,3 +178,28 @@ mod tests {
         assert!(check_slope(-0.1).is_ok());
     }
 }
+
+/// The 5-link's physical robot: which actuators its joints have and how Table 7.2's inertias
+/// are read. The simulated robot, its controller and the planner are all built from it.
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct FiveLinkArgs {
+    /// The 5-link's joint actuators: `thesis` (HEBI X5-4 hips, X8-3 knees: 7 N·m peak, 3.35 and
+    /// 8.80 rad/s top speed, a linear speed-torque curve) or `ideal` (unlimited torque and
+    /// speed). The CGW ignores it.
+    #[arg(long, value_name = "thesis|ideal", default_value = "ideal")]
+    pub actuators: footfall_model::actuator::ActuatorChoice,
+    /// How the 5-link's link inertias are read: `table` (Table 7.2's j_i as printed) or `bars`
+    /// (each link a uniform bar of its mass and length: the table's cannot be link inertias,
+    /// see docs). The CGW ignores it.
+    #[arg(long, value_name = "table|bars", default_value = "table")]
+    pub inertia: footfall_model::actuator::InertiaReading,
+}
+
+impl FiveLinkArgs {
+    pub fn spec(&self) -> footfall_model::actuator::FiveLinkSpec {
+        footfall_model::actuator::FiveLinkSpec {
+            actuators: self.actuators,
+            inertia: self.inertia,
+        }
+    }
+}

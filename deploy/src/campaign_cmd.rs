@@ -33,6 +33,8 @@ pub struct CampaignArgs {
     /// Walking model (cgw or five-link).
     #[arg(long, value_enum)]
     pub model: crate::args::ModelArg,
+    #[command(flatten)]
+    pub five_link: crate::args::FiveLinkArgs,
     /// How many courses.
     #[arg(long, default_value_t = 10)]
     pub courses: u64,
@@ -91,6 +93,7 @@ pub fn run(a: CampaignArgs) -> Result<()> {
         keep_all: a.keep_all,
         odometry_error: a.odometry_error,
         slam: a.slam,
+        five_link: a.five_link.spec(),
     };
     let pb = progress_bar(a.courses);
     let report = campaign::run(&spec, campaign::walk_in_stack, |w, t| {

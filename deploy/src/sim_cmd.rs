@@ -143,6 +143,8 @@ pub struct SimArgs {
     /// Walking model (cgw or five-link).
     #[arg(long, value_enum, default_value = "cgw")]
     pub model: crate::args::ModelArg,
+    #[command(flatten)]
+    pub five_link: crate::args::FiveLinkArgs,
     /// The true terrain the simulated robot walks on (TOML).
     #[arg(long, default_value = "deploy/terrains/course.toml")]
     pub terrain: PathBuf,
@@ -264,6 +266,7 @@ pub fn main(a: SimArgs) -> Result<()> {
         odometry_error: a.odometry_error,
         slam: a.slam,
         view: a.view.clone(),
+        five_link: a.five_link.spec(),
     };
     let report = stack::run(&req, &mut |e| match e {
         Event::View { url } => print_view(url),

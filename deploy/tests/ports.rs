@@ -37,6 +37,7 @@ fn request(name: &str) -> SimRequest {
         slam: false,
         record: None,
         view: None,
+        five_link: Default::default(),
     }
 }
 

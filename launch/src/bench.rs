@@ -189,6 +189,7 @@ pub fn run(messages: usize, sim_seconds: f64, walk: Option<&Path>) -> Result<Sta
             slam: false,
             record: None,
             view: None,
+            five_link: Default::default(),
         };
         let r = crate::stack::run(&req, &mut |_| {})?;
         let (_, gait) = starting_gait(ModelKind::Cgw, 0.0, &Settings::default())?;

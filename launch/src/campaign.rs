@@ -19,6 +19,7 @@ use std::sync::mpsc;
 use anyhow::{Context, Result};
 use footfall_bridge::sim_node::ContinuedStep;
 use footfall_model::course::{Course, Envelope, Obstacle, ObstacleKind};
+use footfall_model::actuator::{ActuatorUse, FiveLinkSpec};
 use footfall_model::{ModelError, ModelKind};
 use serde::Serialize;
 
@@ -49,6 +50,8 @@ pub struct CampaignSpec {
     pub odometry_error: bool,
     /// Perception places the scans with EKF SLAM's pose (`footfall sim --slam`).
     pub slam: bool,
+    /// The 5-link's actuators and inertias (`footfall sim --actuators`, `--inertia`).
+    pub five_link: FiveLinkSpec,
 }
 
 /// One walk for the launcher: the course file to walk, for how many steps, where its run
@@ -62,6 +65,7 @@ pub struct WalkSpec {
     pub realtime: bool,
     pub odometry_error: bool,
     pub slam: bool,
+    pub five_link: FiveLinkSpec,
     pub run_dir: PathBuf,
     pub record: PathBuf,
 }
@@ -94,6 +98,8 @@ pub struct WalkReport {
     pub pose_error_max_m: f64,
     pub map_rms_height_error_m: f64,
     pub odometry_error_max_m: f64,
+    /// The 5-link's joints against the thesis robot's modules (`None` for the CGW).
+    pub actuator: Option<ActuatorUse>,
 }
 
 /// How a walk ended.
@@ -254,8 +260,54 @@ pub struct CampaignReport {
     pub pose_error_max_median_m: f64,
     pub odometry_error_max_median_m: f64,
     pub map_rms_height_error_median_m: f64,
+    /// The 5-link's joints in the walk that spent the largest fraction of its ticks at a joint's
+    /// limit (`None` for the CGW): its seed and its figures.
+    pub actuator_worst: Option<WorstActuatorUse>,
     pub wall_time_s: f64,
     pub walks: Vec<Walk>,
+}
+
+/// The walk of a campaign that drove its joints hardest.
+#[derive(Debug, Clone, Serialize)]
+pub struct WorstActuatorUse {
+    pub seed: u64,
+    /// The largest fraction of ticks at a limit over the campaign's walks and their joints.
+    pub fraction_at_limit: f64,
+    /// The largest commanded |torque| over the campaign's walks, N·m, per joint.
+    pub peak_torque_nm: Vec<f64>,
+    /// Ticks above a module's peak torque, over all walks.
+    pub ticks_above_peak: u64,
+    pub walk: ActuatorUse,
+}
+
+/// The worst walk's actuator figures over `walks` (None when no walk has them).
+fn worst_actuator_use(walks: &[Walk]) -> Option<WorstActuatorUse> {
+    let with: Vec<(u64, &ActuatorUse)> = walks
+        .iter()
+        .filter_map(|w| Some((w.seed, w.report.as_ref()?.actuator.as_ref()?)))
+        .collect();
+    let (seed, worst) = with.iter().copied().max_by(|a, b| {
+        a.1.worst_fraction_at_limit()
+            .total_cmp(&b.1.worst_fraction_at_limit())
+    })?;
+    let joints = worst.joints.len();
+    let peak_torque_nm = (0..joints)
+        .map(|j| {
+            with.iter()
+                .map(|(_, u)| u.joints[j].peak_torque_nm)
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    Some(WorstActuatorUse {
+        seed,
+        fraction_at_limit: worst.worst_fraction_at_limit(),
+        peak_torque_nm,
+        ticks_above_peak: with
+            .iter()
+            .flat_map(|(_, u)| u.joints.iter().map(|j| j.ticks_above_peak))
+            .sum(),
+        walk: worst.clone(),
+    })
 }
 
 /// The running tally the progress callback sees.
@@ -337,6 +389,7 @@ pub fn walk_in_stack(ws: &WalkSpec) -> Result<WalkReport> {
         slam: ws.slam,
         record: Some(ws.record.clone()),
         view: None,
+        five_link: ws.five_link,
     };
     let r = stack::run(&req, &mut |_| {})?;
     let summary = ws.run_dir.join("sim-summary.json");
@@ -364,6 +417,7 @@ pub fn walk_in_stack(ws: &WalkSpec) -> Result<WalkReport> {
         pose_error_max_m: r.pose_error_max_m,
         map_rms_height_error_m: r.map_rms_height_error_m,
         odometry_error_max_m: r.odometry_error_max_m,
+        actuator: r.actuator,
     })
 }
 
@@ -385,6 +439,7 @@ where
         realtime: spec.realtime,
         odometry_error: spec.odometry_error,
         slam: spec.slam,
+        five_link: spec.five_link,
         record: run_dir.join("walk.mcap"),
         run_dir: run_dir.clone(),
     };
@@ -664,6 +719,7 @@ pub fn summarize(
                 .map(|r| r.map_rms_height_error_m)
                 .collect::<Vec<_>>(),
         ),
+        actuator_worst: worst_actuator_use(&walks),
         wall_time_s,
         walks,
     }
@@ -714,6 +770,7 @@ mod tests {
                 keep_all,
                 odometry_error: false,
                 slam: false,
+                five_link: Default::default(),
             };
             let r = run(&spec, walk, |_, _| {}).unwrap();
             for w in &r.walks {

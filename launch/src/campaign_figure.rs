@@ -78,6 +78,7 @@ mod tests {
             keep_all: false,
             odometry_error: false,
             slam: false,
+            five_link: Default::default(),
         };
         // walks that reach the end without the stack
         let walk = |_: &WalkSpec| -> anyhow::Result<WalkReport> {

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use footfall_bridge::sim_node::{OdometryErrorConfig, SimConfig};
+use footfall_model::actuator::{ActuatorUse, FiveLinkSpec};
 use footfall_msgs::config::NetConfig;
 use footfall_msgs::net::{free_port, Node};
 use footfall_msgs::secure::{Role, Tls};
@@ -58,6 +59,8 @@ pub struct SimRequest {
     /// Serve the live view (`footfall-view`) for Foxglove on this WebSocket `HOST:PORT`, and
     /// start the nodes only once a Foxglove client is connected, so that it sees the whole walk.
     pub view: Option<String>,
+    /// The 5-link's actuators and inertias, for the simulated robot and the planner alike.
+    pub five_link: FiveLinkSpec,
 }
 
 /// Seconds since the Unix epoch (0 if the clock is before it), to name runs by.
@@ -115,6 +118,9 @@ pub struct SimReport {
     pub pose_error_max_m: f64,
     /// RMS of mapped minus true terrain height over the ground the walk stood on, m.
     pub map_rms_height_error_m: f64,
+    /// The 5-link's joints against the thesis robot's modules (the sim summary's; `None` for
+    /// the CGW).
+    pub actuator: Option<ActuatorUse>,
     /// Faults injected during the run.
     pub faults: Vec<String>,
     /// Where the session was recorded.
@@ -362,12 +368,14 @@ pub fn node_configs(
             OdometryErrorConfig::default()
         },
         net: net(ports.sim),
+        five_link: req.five_link,
         ..SimConfig::default()
     };
     let planner = PlannerConfig {
         model: req.model.clone(),
         steps: req.horizon,
         clock,
+        five_link: req.five_link,
         net: net(ports.planner),
         ..PlannerConfig::default()
     };
@@ -831,6 +839,7 @@ pub fn run_with(
         pose_error_rms_m: f("pose_error_rms_m"),
         pose_error_max_m: f("pose_error_max_m"),
         map_rms_height_error_m: f("map_rms_height_error_m"),
+        actuator: serde_json::from_value(s["actuator"].clone()).unwrap_or(None),
         faults,
         recording,
         run_dir: req.run_dir.clone(),

@@ -11,6 +11,7 @@
 
 use nalgebra::{Complex, DMatrix, DVector};
 
+use crate::actuator::FiveLinkSpec;
 use crate::integrate::Tolerances;
 use crate::models::reference::Reference;
 use crate::models::{AnyWalker, CompassGait, FiveLink, InvertedPendulum, ModelKind, Walker};
@@ -228,6 +229,17 @@ pub fn starting_gait(
     slope: f64,
     settings: &Settings,
 ) -> Result<(AnyWalker, Gait), ModelError> {
+    starting_gait_of(kind, slope, settings, &FiveLinkSpec::default())
+}
+
+/// [`starting_gait`] with the 5-link built as `spec` says (its actuators, its inertias); the
+/// other models ignore `spec`.
+pub fn starting_gait_of(
+    kind: ModelKind,
+    slope: f64,
+    settings: &Settings,
+    spec: &FiveLinkSpec,
+) -> Result<(AnyWalker, Gait), ModelError> {
     let terrain = if slope == 0.0 {
         Terrain::flat()
     } else {
@@ -278,7 +290,7 @@ pub fn starting_gait(
             Ok((AnyWalker::Nip(w), gait))
         }
         ModelKind::FiveLink => {
-            let w = FiveLink::thesis(terrain)?;
+            let w = FiveLink::of_spec(spec, terrain)?;
             let u = five_link_controls();
             let x0 = five_link_guess(&w);
             let x = settle(&w, &x0, &u, 40, settings)?;

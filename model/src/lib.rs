@@ -31,6 +31,7 @@
 // Index loops read like the equations they implement (Σ_c μ_bc …); keep them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod actuator;
 pub mod ad;
 pub mod alloc_count;
 pub mod camera;

@@ -98,6 +98,29 @@ fn force(w: &AnyWalker, t: f64, phi: &[f64], dphi: &[f64], u: &[f64]) -> Vec<f64
 #[test]
 fn closed_form_matches_central_differences_and_dual_numbers() {
     let (w, g) = common::gait(ModelKind::FiveLink);
+    closed_form_matches(&w, &g);
+}
+
+/// With the actuators' smooth envelopes in the law (the thesis robot's X5-4 hips and X8-3
+/// knees): the chain rule through the envelope, against differences and dual numbers.
+#[test]
+fn closed_form_on_the_thesis_actuators_matches_central_differences_and_dual_numbers() {
+    let spec = footfall_model::actuator::FiveLinkSpec {
+        actuators: footfall_model::actuator::ActuatorChoice::Thesis,
+        inertia: footfall_model::actuator::InertiaReading::Bars,
+    };
+    let (w, g) = footfall_model::gait::starting_gait_of(
+        ModelKind::FiveLink,
+        0.0,
+        &Settings::default(),
+        &spec,
+    )
+    .expect("a gait");
+    closed_form_matches(&w, &g);
+}
+
+fn closed_form_matches(w: &AnyWalker, g: &footfall_model::gait::Gait) {
+    let w = w.clone();
     let pts = points(&w, &g.x, &g.u);
     assert!(pts.len() > 10);
     let (mut worst_dual, mut worst_fd): (f64, f64) = (0.0, 0.0);

@@ -4,7 +4,10 @@
 mod common;
 
 use footfall_model::poincare::{max_rel_error, step, JacobianMethod, StepData};
-use footfall_model::{ModelKind, Walker};
+use footfall_model::actuator::{ActuatorChoice, FiveLinkSpec, InertiaReading};
+use footfall_model::gait::{starting_gait_of, Gait};
+use footfall_model::poincare::Settings;
+use footfall_model::{AnyWalker, ModelKind, Walker};
 
 /// Perturb the gait's state and controls in a few directions, keeping x_stance at its value.
 fn cases(x: &[f64], u: &[f64], kind: ModelKind) -> Vec<(Vec<f64>, Vec<f64>)> {
@@ -41,6 +44,11 @@ fn cases(x: &[f64], u: &[f64], kind: ModelKind) -> Vec<(Vec<f64>, Vec<f64>)> {
 
 fn check(kind: ModelKind) {
     let (w, gait) = common::gait(kind);
+    check_walker(kind, &w, &gait);
+}
+
+fn check_walker(kind: ModelKind, w: &AnyWalker, gait: &Gait) {
+    let w = w.clone();
     let s = common::tight();
     let mut d = StepData::new(&w);
     for (x, u) in cases(&gait.x, &gait.u, kind) {
@@ -126,4 +134,18 @@ fn cgw_without_a_reference_is_passive_and_its_jacobians_still_match() {
     );
     step(&w, &mut d, &gait.x, &u, Some(JacobianMethod::Central), &s).unwrap();
     assert!(max_rel_error(&a, &d.a) < 1e-6 && max_rel_error(&b, &d.b) < 1e-6);
+}
+
+/// The 5-link on the thesis robot's actuators (the smooth speed-torque envelope inside the step
+/// model) with its inertias read as bars: its gait saturates the knees, so the envelope's
+/// derivatives are in A and B.
+#[test]
+fn analytic_jacobians_match_central_differences_five_link_on_its_actuators() {
+    let spec = FiveLinkSpec {
+        actuators: ActuatorChoice::Thesis,
+        inertia: InertiaReading::Bars,
+    };
+    let (w, gait) =
+        starting_gait_of(ModelKind::FiveLink, 0.0, &Settings::default(), &spec).expect("a gait");
+    check_walker(ModelKind::FiveLink, &w, &gait);
 }

@@ -137,6 +137,36 @@ impl World {
         Self::with_settings(walker, x0, u0, WorldSettings::default())
     }
 
+    /// The joints' actuators deliver the commanded generalized force `force` (absolute
+    /// coordinates) within their speed-torque envelopes at the joints' rates now: each joint's
+    /// torque clamped to its envelope (the 5-link's [`FiveLink::actuators`]; unlimited for the
+    /// other models and an ideal 5-link). Held over the tick like the command (a drive at the
+    /// control rate).
+    ///
+    /// [`FiveLink::actuators`]: footfall_model::models::five_link::FiveLink::actuators
+    pub fn deliver(&self, force: &mut [f64]) {
+        let AnyWalker::FiveLink(w) = &self.walker else {
+            return;
+        };
+        let Some(act) = w.actuators else {
+            return;
+        };
+        let k = force.len();
+        let mut tau = [0.0; MAX_LINKS];
+        let mut rate = [0.0; MAX_LINKS];
+        footfall_model::Chain::joint_torques_of(force, &mut tau);
+        for j in 1..k {
+            rate[j] = self.q.dphi[j] - self.q.dphi[j - 1];
+        }
+        if act.clamp_joint_torques(&mut tau[..k], &rate[..k]) == 0 {
+            return;
+        }
+        for v in force.iter_mut() {
+            *v = 0.0;
+        }
+        footfall_model::Chain::add_joint_torques(&tau[..k], force);
+    }
+
     /// [`World::new`] with explicit integrator settings.
     pub fn with_settings(
         walker: AnyWalker,
@@ -202,6 +232,10 @@ impl World {
         if dt.is_nan() || dt <= 0.0 {
             return Advance::Ran;
         }
+        let mut delivered = [0.0; MAX_LINKS];
+        delivered[..k].copy_from_slice(force);
+        self.deliver(&mut delivered[..k]);
+        let force = &delivered[..k];
         if force != &self.force[..k] {
             if self.primed {
                 // φ̈ is affine in the force: f(y0) under the new force is the old one plus

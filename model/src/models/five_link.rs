@@ -22,6 +22,7 @@ use super::{
     direction_angle, foothold, hip_from_feet, FullState, ModelKind, PositionLoop, PositionLoops,
     Walker,
 };
+use crate::actuator::{FiveLinkActuators, FiveLinkSpec, InertiaReading};
 use crate::ad::{c, wrap, Num};
 use crate::chain::{Chain, DhLink};
 use crate::terrain::Terrain;
@@ -66,6 +67,9 @@ pub struct FiveLink {
     /// A planner's walker: the hip's forward speed below which a step is a stall, m/s
     /// ([`FiveLink::with_min_hip_speed`]); `None` for the physics.
     pub min_hip_speed: Option<f64>,
+    /// The joints' actuators: the law's torques pass through their speed-torque envelopes
+    /// (smoothly, [`crate::actuator::TorqueLimits::smooth_clamp`]); `None` is unlimited.
+    pub actuators: Option<FiveLinkActuators>,
 }
 
 /// How far above a gap's lips a 5-link planner's walker keeps its swing foot along its path, m.
@@ -112,6 +116,19 @@ const STATE: &[&str] = &[
 ];
 const CONTROL: &[&str] = &["kp3", "kp4", "kd3", "kd4", "l_step", "l_swing"];
 
+/// Table 7.2's links with their inertias read as `reading` says
+/// ([`InertiaReading`]), viscous friction `friction` on joints 2-5.
+pub fn links(reading: InertiaReading, friction: f64) -> Vec<DhLink> {
+    let mut links = table_7_2(friction);
+    if reading == InertiaReading::Bars {
+        for l in &mut links {
+            let length = if l.a > 0.0 { l.a } else { 2.0 * l.lc };
+            l.inertia = l.mass * length * length / 12.0;
+        }
+    }
+    links
+}
+
 /// Table 7.2 (SI units), with viscous friction `friction` on joints 2-5.
 pub fn table_7_2(friction: f64) -> Vec<DhLink> {
     let row = |a, m, lc, j, f| DhLink {
@@ -143,7 +160,36 @@ impl FiveLink {
             friction,
             gap_clearance: None,
             min_hip_speed: None,
+            actuators: None,
         })
+    }
+
+    /// The thesis' 5-link as `spec` builds it: its inertias read as `spec.inertia`, its
+    /// actuators `spec.actuators`.
+    pub fn of_spec(spec: &FiveLinkSpec, terrain: Terrain) -> Result<Self, ModelError> {
+        let friction = 0.02;
+        Ok(Self::from_links(links(spec.inertia, friction), friction, terrain)?
+            .with_actuators(spec.actuators.five_link()))
+    }
+
+    /// The 5-link of `links` (Table 7.2's layout: stance calf, stance thigh, torso, swing
+    /// thigh, swing calf) with joint friction `friction` on joints 2-5 and the default gains.
+    pub fn from_links(links: Vec<DhLink>, friction: f64, terrain: Terrain) -> Result<Self, ModelError> {
+        Ok(FiveLink {
+            chain: Chain::new(links, GRAVITY)?,
+            terrain,
+            gains: FiveLinkGains::DEFAULT,
+            friction,
+            gap_clearance: None,
+            min_hip_speed: None,
+            actuators: None,
+        })
+    }
+
+    /// This 5-link with the joints' actuators `actuators` (`None`: unlimited).
+    pub fn with_actuators(mut self, actuators: Option<FiveLinkActuators>) -> Self {
+        self.actuators = actuators;
+        self
     }
 
     /// A planner's walker: the swing foot must stay `clearance` m above a gap's lips along its
@@ -211,6 +257,36 @@ impl FiveLink {
     /// Offset between a leg's first link and its foot-to-hip line, for knee angle θ.
     fn leg_offset<T: Num>(a1: f64, a2: f64, knee: T) -> T {
         (knee.sin() * a2).atan2(knee.cos() * a2 + a1)
+    }
+
+    /// The joint torques τ0..τ4 of the control law (τ0 = 0: the stance foot's pin), before the
+    /// actuators' limits.
+    pub(crate) fn law_torques<T: Num>(&self, t: f64, phi: &[T], dphi: &[T], u: &[T]) -> [T; 5] {
+        let g = &self.gains;
+        let (a4, a5) = (self.a(3), self.a(4));
+        let th = |i: usize| if i == 0 { phi[0] } else { phi[i] - phi[i - 1] };
+        let dth = |i: usize| {
+            if i == 0 {
+                dphi[0]
+            } else {
+                dphi[i] - dphi[i - 1]
+            }
+        };
+        let mut tau = [c::<T>(0.0); 5];
+        // stance knee straight
+        tau[1] = -(th(1) * g.knee_kp + dth(1) * g.knee_kd);
+        // stance hip holds the torso
+        tau[2] = -(u[0] * (phi[2] - c::<T>(g.torso_ref)) + u[2] * dphi[2]);
+        // swing knee: bend mid-swing, extend to the touchdown length
+        let (knee_td, bump, _) = self.swing_knee_parts(t, u[5]);
+        tau[4] = -((th(4) - knee_td - c::<T>(bump)) * g.knee_kp + dth(4) * g.knee_kd);
+        // swing hip: the swing leg's hip-to-foot angle ψ towards the touchdown angle
+        let psi = phi[3] + Self::leg_offset(a4, a5, th(4));
+        let lst = c::<T>(self.leg_length());
+        let half = (u[4] * 0.5 / lst).asin();
+        let psi_ref = c::<T>(std::f64::consts::PI) + half;
+        tau[3] = -(u[1] * (psi - psi_ref) + u[3] * dphi[3]);
+        tau
     }
 
     fn leg_len<T: Num>(a1: f64, a2: f64, knee: T) -> T {
@@ -351,30 +427,14 @@ impl Walker for FiveLink {
     }
 
     fn control_force<T: Num>(&self, t: f64, phi: &[T], dphi: &[T], u: &[T], out: &mut [T]) {
-        let g = &self.gains;
-        let (a4, a5) = (self.a(3), self.a(4));
-        let th = |i: usize| if i == 0 { phi[0] } else { phi[i] - phi[i - 1] };
-        let dth = |i: usize| {
-            if i == 0 {
-                dphi[0]
-            } else {
-                dphi[i] - dphi[i - 1]
+        let mut tau = self.law_torques(t, phi, dphi, u);
+        if let Some(act) = &self.actuators {
+            for (j, tj) in tau.iter_mut().enumerate() {
+                if let Some(a) = act.of_joint(j) {
+                    *tj = a.limits().smooth_clamp(*tj, dphi[j] - dphi[j - 1]);
+                }
             }
-        };
-        let mut tau = [c::<T>(0.0); 5];
-        // stance knee straight
-        tau[1] = -(th(1) * g.knee_kp + dth(1) * g.knee_kd);
-        // stance hip holds the torso
-        tau[2] = -(u[0] * (phi[2] - c::<T>(g.torso_ref)) + u[2] * dphi[2]);
-        // swing knee: bend mid-swing, extend to the touchdown length
-        let (knee_td, bump, _) = self.swing_knee_parts(t, u[5]);
-        tau[4] = -((th(4) - knee_td - c::<T>(bump)) * g.knee_kp + dth(4) * g.knee_kd);
-        // swing hip: the swing leg's hip-to-foot angle ψ towards the touchdown angle
-        let psi = phi[3] + Self::leg_offset(a4, a5, th(4));
-        let lst = c::<T>(self.leg_length());
-        let half = (u[4] * 0.5 / lst).asin();
-        let psi_ref = c::<T>(std::f64::consts::PI) + half;
-        tau[3] = -(u[1] * (psi - psi_ref) + u[3] * dphi[3]);
+        }
         for v in out.iter_mut().take(5) {
             *v = c(0.0);
         }
@@ -405,7 +465,7 @@ impl Walker for FiveLink {
 
     fn control_force_jacobian(
         &self,
-        _t: f64,
+        t: f64,
         phi: &[f64],
         dphi: &[f64],
         u: &[f64],
@@ -414,7 +474,7 @@ impl Walker for FiveLink {
         dq_du: &mut [f64],
     ) -> bool {
         // closed form in five_link_jacobian.rs (the knee bend's bump depends on t only)
-        self.force_jacobian_closed_form(phi, dphi, u, dq_dphi, dq_ddphi, dq_du);
+        self.force_jacobian_closed_form(t, phi, dphi, u, dq_dphi, dq_ddphi, dq_du);
         true
     }
 }

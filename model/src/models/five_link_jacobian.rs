@@ -16,6 +16,8 @@
 //! and Q_b = τ_b - τ_{b+1} (τ0 = 0, τ5 = 0). `model/tests/five_link_force_jacobian.rs` checks
 //! them against central differences and against the dual numbers.
 
+use num_dual::Dual64;
+
 use super::five_link::FiveLink;
 
 impl FiveLink {
@@ -24,6 +26,7 @@ impl FiveLink {
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn force_jacobian_closed_form(
         &self,
+        t: f64,
         phi: &[f64],
         dphi: &[f64],
         u: &[f64],
@@ -81,6 +84,26 @@ impl FiveLink {
         dt_u[3][1] = -(psi - psi_ref);
         dt_u[3][3] = -dphi[3];
         dt_u[3][4] = u[1] * (0.5 / lst) / (1.0 - arg * arg).sqrt();
+        // the actuators' envelopes: τ_j ← S(τ_j, θ̇_j), by the chain rule
+        if let Some(act) = &self.actuators {
+            let raw = self.law_torques(t, phi, dphi, u);
+            for j in 1..K {
+                let Some(a) = act.of_joint(j) else { continue };
+                let lim = a.limits();
+                let rate = dphi[j] - dphi[j - 1];
+                let s_tau = lim.smooth_clamp(Dual64::new(raw[j], 1.0), Dual64::from(rate)).eps;
+                let s_rate = lim.smooth_clamp(Dual64::from(raw[j]), Dual64::new(rate, 1.0)).eps;
+                for i in 0..K {
+                    dt_p[j][i] *= s_tau;
+                    dt_v[j][i] *= s_tau;
+                }
+                dt_v[j][j] += s_rate;
+                dt_v[j][j - 1] -= s_rate;
+                for v in dt_u[j].iter_mut() {
+                    *v *= s_tau;
+                }
+            }
+        }
         // Q_b = τ_b - τ_{b+1}
         for b in 0..K {
             for i in 0..K {

@@ -14,7 +14,8 @@ pub mod convert;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use footfall_model::gait::starting_gait;
+use footfall_model::actuator::FiveLinkSpec;
+use footfall_model::gait::starting_gait_of;
 use footfall_model::poincare::{JacobianMethod, Settings};
 use footfall_model::{ModelKind, Walker};
 use footfall_msgs::config::NetConfig;
@@ -83,6 +84,9 @@ pub struct PlannerConfig {
     /// is planned on. Perception publishes a map a few milliseconds after each scan, so in the
     /// common case a real-time replan plans on the lockstep one's map.
     pub realtime_map_wait_s: f64,
+    /// The 5-link's actuators and inertias: the robot's (`footfall sim` gives the planner the
+    /// simulated robot's).
+    pub five_link: FiveLinkSpec,
     pub net: NetConfig,
 }
 
@@ -105,6 +109,7 @@ impl Default for PlannerConfig {
             clock: Clock::Lockstep,
             map_wait_s: 10.0,
             realtime_map_wait_s: 0.02,
+            five_link: FiveLinkSpec::default(),
             net: NetConfig::default(),
         }
     }
@@ -167,7 +172,7 @@ impl PlannerNode {
             return Err(NodeError::Unsupported(kind.name()));
         }
         let (walker, gait) =
-            starting_gait(kind, cfg.slope, &Settings::default()).map_err(|source| {
+            starting_gait_of(kind, cfg.slope, &Settings::default(), &cfg.five_link).map_err(|source| {
                 NodeError::Gait {
                     model: kind.name(),
                     source,
