@@ -98,7 +98,7 @@ fn force(w: &AnyWalker, t: f64, phi: &[f64], dphi: &[f64], u: &[f64]) -> Vec<f64
 #[test]
 fn closed_form_matches_central_differences_and_dual_numbers() {
     let (w, g) = common::gait(ModelKind::FiveLink);
-    closed_form_matches(&w, &g);
+    closed_form_matches(&w, &g, 1e-6, 1e-7);
 }
 
 /// With the actuators' smooth envelopes in the law (the thesis robot's X5-4 hips and X8-3
@@ -116,10 +116,14 @@ fn closed_form_on_the_thesis_actuators_matches_central_differences_and_dual_numb
         &spec,
     )
     .expect("a gait");
-    closed_form_matches(&w, &g);
+    // the envelope's rounded corners (0.1 N m wide) curve the law sharply: central differences
+    // need a smaller step there (at 1e-6 their truncation error is 5e-6)
+    closed_form_matches(&w, &g, 1e-7, 1e-6);
 }
 
-fn closed_form_matches(w: &AnyWalker, g: &footfall_model::gait::Gait) {
+/// The closed form against dual numbers (to rounding) and central differences of step `h`
+/// (within `fd_tol`, relative).
+fn closed_form_matches(w: &AnyWalker, g: &footfall_model::gait::Gait, h: f64, fd_tol: f64) {
     let w = w.clone();
     let pts = points(&w, &g.x, &g.u);
     assert!(pts.len() > 10);
@@ -133,7 +137,6 @@ fn closed_form_matches(w: &AnyWalker, g: &footfall_model::gait::Gait) {
             largest = largest.max(a.abs());
         }
         // central differences in every input
-        let h = 1e-6;
         let inputs = [phi.clone(), dphi.clone(), u.clone()];
         for (which, jac) in cf.iter().enumerate() {
             let n_in = inputs[which].len();
@@ -157,7 +160,7 @@ fn closed_form_matches(w: &AnyWalker, g: &footfall_model::gait::Gait) {
         "closed form vs dual numbers {worst_dual:e}"
     );
     assert!(
-        worst_fd < 1e-7,
+        worst_fd < fd_tol,
         "closed form vs central differences {worst_fd:e}"
     );
     assert!(largest > 10.0, "degenerate Jacobians");

@@ -44,12 +44,12 @@ fn cases(x: &[f64], u: &[f64], kind: ModelKind) -> Vec<(Vec<f64>, Vec<f64>)> {
 
 fn check(kind: ModelKind) {
     let (w, gait) = common::gait(kind);
-    check_walker(kind, &w, &gait);
+    check_walker(kind, &w, &gait, &common::tight());
 }
 
-fn check_walker(kind: ModelKind, w: &AnyWalker, gait: &Gait) {
+fn check_walker(kind: ModelKind, w: &AnyWalker, gait: &Gait, s: &Settings) {
     let w = w.clone();
-    let s = common::tight();
+    let s = *s;
     let mut d = StepData::new(&w);
     for (x, u) in cases(&gait.x, &gait.u, kind) {
         step(&w, &mut d, &x, &u, Some(JacobianMethod::Analytic), &s).unwrap();
@@ -147,5 +147,11 @@ fn analytic_jacobians_match_central_differences_five_link_on_its_actuators() {
     };
     let (w, gait) =
         starting_gait_of(ModelKind::FiveLink, 0.0, &Settings::default(), &spec).expect("a gait");
-    check_walker(ModelKind::FiveLink, &w, &gait);
+    // the envelope's rounded corners curve P sharply where a knee saturates: central
+    // differences need a smaller step than the other models' 1e-5 (truncation 3.6e-6 there)
+    let s = Settings {
+        fd_step: 3e-6,
+        ..common::tight()
+    };
+    check_walker(ModelKind::FiveLink, &w, &gait, &s);
 }
