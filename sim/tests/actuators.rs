@@ -18,10 +18,9 @@ fn worlds() -> (World, World) {
     let (ideal, _) =
         starting_gait_of(ModelKind::FiveLink, 0.0, &s, &spec(ActuatorChoice::Ideal)).unwrap();
     assert!(matches!(&limited, AnyWalker::FiveLink(w) if w.actuators.is_some()));
-    let mut a = World::new(limited, &gait.x, &gait.u).unwrap();
-    let mut b = World::new(ideal, &gait.x, &gait.u).unwrap();
-    a.apply_impact(&gait.u).unwrap();
-    b.apply_impact(&gait.u).unwrap();
+    // a world starts in the swing after the section state's impact
+    let a = World::new(limited, &gait.x, &gait.u).unwrap();
+    let b = World::new(ideal, &gait.x, &gait.u).unwrap();
     (a, b)
 }
 

@@ -152,16 +152,7 @@ pub fn table_7_2(friction: f64) -> Vec<DhLink> {
 impl FiveLink {
     /// Table 7.2 with a small joint friction (0.02 N m s/rad; the thesis gives no value).
     pub fn thesis(terrain: Terrain) -> Result<Self, ModelError> {
-        let friction = 0.02;
-        Ok(FiveLink {
-            chain: Chain::new(table_7_2(friction), GRAVITY)?,
-            terrain,
-            gains: FiveLinkGains::DEFAULT,
-            friction,
-            gap_clearance: None,
-            min_hip_speed: None,
-            actuators: None,
-        })
+        Self::of_spec(&FiveLinkSpec::default(), terrain)
     }
 
     /// The thesis' 5-link as `spec` builds it: its inertias read as `spec.inertia`, its
