@@ -411,6 +411,10 @@ impl Controller {
         if self.force.iter().any(|v| !v.is_finite()) {
             self.force.iter_mut().for_each(|v| *v = 0.0);
         }
+        // never command more than the actuators give: the law's envelope is smooth (within
+        // a fraction of a milli-N·m of the limit), the hold PD has none
+        self.walker
+            .clamp_to_actuators(&mut self.force[..k], &q.dphi[..k]);
     }
 
     /// The joints the force of the last tick runs as position loops (see

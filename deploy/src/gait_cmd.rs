@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 
 use anyhow::Result;
-use footfall_model::report::starting_gait_report;
+use footfall_model::report::starting_gait_report_of;
 pub use footfall_model::report::GaitReport;
 use footfall_model::ModelKind;
 
@@ -31,6 +31,8 @@ pub struct GaitArgs {
     /// Walking model.
     #[arg(long, value_enum)]
     pub model: ModelArg,
+    #[command(flatten)]
+    pub five_link: crate::args::FiveLinkArgs,
     /// Terrain slope, rad, positive downhill in +x [default: 0 for cgw and five-link, 0.05236 (3°) for nip].
     #[arg(long, value_name = "RAD")]
     pub slope: Option<f64>,
@@ -42,7 +44,7 @@ pub struct GaitArgs {
 pub fn run(a: GaitArgs) -> Result<()> {
     let kind = ModelKind::from(a.model);
     let (slope, note) = resolve_slope(kind, a.slope)?;
-    let report = starting_gait_report(kind, slope)?;
+    let report = starting_gait_report_of(kind, slope, &a.five_link.spec())?;
     if a.json {
         print_json(&report)
     } else {
@@ -133,6 +135,7 @@ fn fmt_sci(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use footfall_model::report::starting_gait_report;
 
     #[test]
     fn renders_the_cgw_gait() {

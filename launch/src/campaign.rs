@@ -277,6 +277,8 @@ pub struct WorstActuatorUse {
     pub peak_torque_nm: Vec<f64>,
     /// Ticks above a module's peak torque, over all walks.
     pub ticks_above_peak: u64,
+    /// The largest fraction of a walk's joint-ticks at or within 2 % of the peak torque.
+    pub near_peak_fraction_max: f64,
     pub walk: ActuatorUse,
 }
 
@@ -306,6 +308,10 @@ fn worst_actuator_use(walks: &[Walk]) -> Option<WorstActuatorUse> {
             .iter()
             .flat_map(|(_, u)| u.joints.iter().map(|j| j.ticks_above_peak))
             .sum(),
+        near_peak_fraction_max: with
+            .iter()
+            .map(|(_, u)| u.near_peak_fraction)
+            .fold(0.0, f64::max),
         walk: worst.clone(),
     })
 }

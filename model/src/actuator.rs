@@ -142,9 +142,10 @@ impl TorqueLimits {
         ((-p * (1.0 + s)).clamp(-p, p), (p * (1.0 - s)).clamp(-p, p))
     }
 
-    /// `tau` (N·m) as the joint delivers it at `rate`: clamped to [`TorqueLimits::bounds`].
+    /// `tau` (N·m) as the joint delivers it at `rate`: clamped to [`TorqueLimits::bounds`]
+    /// (a non-finite rate, a diverged estimate's, gets the bounds at rest).
     pub fn clamp(&self, tau: f64, rate: f64) -> f64 {
-        let (lo, hi) = self.bounds(rate);
+        let (lo, hi) = self.bounds(if rate.is_finite() { rate } else { 0.0 });
         tau.clamp(lo, hi)
     }
 
@@ -170,14 +171,21 @@ impl TorqueLimits {
     }
 }
 
+/// (a + b − √((a − b)² + w²)) / 2, written as min(a, b) − w² / (2 (√(d² + w²) + |d|)) so that a
+/// huge argument (a diverging estimate's torque) gives the other one, not cancellation noise.
 fn smooth_min<T: Num>(a: T, b: T, w: f64) -> T {
     let d = a - b;
-    (a + b - (d * d + w * w).sqrt()) * 0.5
+    let ad = if d.value() < 0.0 { -d } else { d };
+    let min = if d.value() < 0.0 { a } else { b };
+    min - c::<T>(w * w) / (((d * d + w * w).sqrt() + ad) * 2.0)
 }
 
+/// (a + b + √((a − b)² + w²)) / 2, the counterpart of [`smooth_min`].
 fn smooth_max<T: Num>(a: T, b: T, w: f64) -> T {
     let d = a - b;
-    (a + b + (d * d + w * w).sqrt()) * 0.5
+    let ad = if d.value() < 0.0 { -d } else { d };
+    let max = if d.value() < 0.0 { b } else { a };
+    max + c::<T>(w * w) / (((d * d + w * w).sqrt() + ad) * 2.0)
 }
 
 /// The 5-link's actuators: one module type at both hips, one at both knees (the legs swap at
@@ -309,6 +317,10 @@ pub struct JointUse {
     pub peak_rate_rad_s: f64,
     /// Ticks whose commanded torque was at the envelope or within 2 % of the peak torque of it.
     pub ticks_at_limit: u64,
+    /// Ticks whose commanded |torque| was at the module's peak torque or within 2 % of it
+    /// (the speed-independent count; `ticks_at_limit` also counts the envelope's fall with
+    /// speed).
+    pub ticks_near_peak: u64,
     /// Ticks whose commanded |torque| exceeded the module's peak torque.
     pub ticks_above_peak: u64,
     /// `ticks_at_limit` over the walk's ticks.
@@ -323,6 +335,8 @@ pub struct ActuatorUse {
     /// Whether the simulated robot's joints were limited (`thesis`) or not (`ideal`).
     pub actuators: ActuatorChoice,
     pub ticks: u64,
+    /// Joint-ticks at or within 2 % of the module's peak torque over all joint-ticks (4 a tick).
+    pub near_peak_fraction: f64,
     pub joints: Vec<JointUse>,
 }
 
@@ -341,6 +355,7 @@ impl ActuatorUse {
                 peak_torque_nm: 0.0,
                 peak_rate_rad_s: 0.0,
                 ticks_at_limit: 0,
+                ticks_near_peak: 0,
                 ticks_above_peak: 0,
                 fraction_at_limit: 0.0,
             })
@@ -348,6 +363,7 @@ impl ActuatorUse {
         ActuatorUse {
             actuators,
             ticks: 0,
+            near_peak_fraction: 0.0,
             joints,
         }
     }
@@ -370,9 +386,14 @@ impl ActuatorUse {
                 let l = a.limits();
                 ju.ticks_at_limit += u64::from(l.at_limit(tau[j], rate, AT_LIMIT_FRACTION));
                 ju.ticks_above_peak += u64::from(tau[j].abs() > l.peak_torque_nm);
+                ju.ticks_near_peak += u64::from(
+                    tau[j].abs() >= (1.0 - AT_LIMIT_FRACTION) * l.peak_torque_nm,
+                );
             }
             ju.fraction_at_limit = ju.ticks_at_limit as f64 / self.ticks as f64;
         }
+        let near: u64 = self.joints.iter().map(|j| j.ticks_near_peak).sum();
+        self.near_peak_fraction = near as f64 / (self.ticks * self.joints.len() as u64) as f64;
     }
 
     /// The largest fraction of ticks at a limit over the joints.
@@ -413,6 +434,9 @@ mod tests {
         // braking at the same speed: the full peak
         assert_eq!(l.clamp(-20.0, 0.5 * 8.796), -7.0);
         assert!(l.at_limit(6.9, 0.0, 0.02) && !l.at_limit(6.8, 0.0, 0.02));
+        // a diverged estimate's rate does not panic the clamp
+        assert_eq!(l.clamp(20.0, f64::NAN), 7.0);
+        assert!(l.clamp(f64::NAN, 1.0).is_nan());
     }
 
     #[test]
@@ -450,6 +474,18 @@ mod tests {
         assert_eq!(u.joints[1].ticks_at_limit, 0);
         assert_eq!(u.joints[3].peak_rate_rad_s, 3.0);
         assert_eq!(u.worst_fraction_at_limit(), 0.5);
+        assert_eq!((u.joints[0].ticks_near_peak, u.joints[2].ticks_near_peak), (1, 1));
+        assert_eq!(u.near_peak_fraction, 2.0 / 8.0);
+    }
+
+    #[test]
+    fn a_huge_torque_is_clamped_to_the_limit_not_to_rounding_noise() {
+        let l = Actuator::X8_3.limits();
+        for tau in [1e90, -1e90, 1e20, -3e15] {
+            let s: f64 = l.smooth_clamp(tau, 0.3);
+            assert!((s - l.clamp(tau, 0.3)).abs() < 0.02, "{tau}: {s}");
+        }
+        assert!(l.smooth_clamp(f64::NAN, 0.0).is_nan());
     }
 
     #[test]

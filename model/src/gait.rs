@@ -291,7 +291,7 @@ pub fn starting_gait_of(
         }
         ModelKind::FiveLink => {
             let w = FiveLink::of_spec(spec, terrain)?;
-            let u = five_link_controls();
+            let u = five_link_controls_of(spec);
             let x0 = five_link_guess(&w);
             let x = settle(&w, &x0, &u, 40, settings)?;
             let gait = find_gait(&w, &x, &u, &GaitSpec::passive(), settings)?;
@@ -303,6 +303,20 @@ pub fn starting_gait_of(
 /// The 5-link's default once-per-step controls [Kp3, Kp4, Kd3, Kd4, l_step, l_swing].
 pub fn five_link_controls() -> Vec<f64> {
     vec![40.0, 30.0, 6.0, 2.0, 0.32, 0.97]
+}
+
+/// The 5-link's nominal once-per-step controls for the robot `spec` describes: on the thesis
+/// robot's actuators a slower gait whose hips stay below their X5-4s' 3.35 rad/s (Kp4 15, a
+/// longer step, the swing leg landing straighter; with [`FiveLinkGains::ON_THE_THESIS_ACTUATORS`]:
+/// period 0.90 s, 0.37 m/s, joints within 2 % of their peak torque on 0.9 % of the time; the
+/// other candidates in `model/examples/limited_gait_search.rs`), else [`five_link_controls`].
+///
+/// [`FiveLinkGains::ON_THE_THESIS_ACTUATORS`]: crate::models::five_link::FiveLinkGains::ON_THE_THESIS_ACTUATORS
+pub fn five_link_controls_of(spec: &FiveLinkSpec) -> Vec<f64> {
+    match spec.actuators.five_link() {
+        Some(_) => vec![30.0, 15.0, 3.0, 2.0, 0.36, 0.98],
+        None => five_link_controls(),
+    }
 }
 
 /// A rough pre-impact state of the 5-link to start settling from.

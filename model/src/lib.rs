@@ -90,6 +90,10 @@ pub enum Fall {
     /// face (a step's edge), where a centimetre of the map decides on which side it lands. Only
     /// a walker with planning margins reports it.
     AtFace { x: f64, face: f64 },
+    /// The physics could not be integrated on (its step size underflowed under the held force):
+    /// a walker driven so hard it left any state a robot can be in. The simulated robot's
+    /// world reports it; the model's step never does.
+    Diverged { t: f64 },
 }
 
 impl std::fmt::Display for Fall {
@@ -113,6 +117,10 @@ impl std::fmt::Display for Fall {
                 f,
                 "the swing foot met the ground at x = {x:.3} m, {step:.3} m ahead of the stance \
                  foot: within the planning margin of the shortest step"
+            ),
+            Fall::Diverged { t } => write!(
+                f,
+                "the physics diverged at t = {t:.3} s (the integrator's step size underflowed)"
             ),
             Fall::AtFace { x, face } => write!(
                 f,

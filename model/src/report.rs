@@ -225,13 +225,23 @@ pub enum GaitReportError {
 
 /// The starting gait of `kind` on `slope` and its report, as `footfall gait` shows it.
 pub fn starting_gait_report(kind: ModelKind, slope: f64) -> Result<GaitReport, GaitReportError> {
+    starting_gait_report_of(kind, slope, &crate::actuator::FiveLinkSpec::default())
+}
+
+/// [`starting_gait_report`] with the 5-link built as `spec` says.
+pub fn starting_gait_report_of(
+    kind: ModelKind,
+    slope: f64,
+    spec: &crate::actuator::FiveLinkSpec,
+) -> Result<GaitReport, GaitReportError> {
     let settings = Settings::default();
-    let (walker, gait) =
-        starting_gait(kind, slope, &settings).map_err(|source| GaitReportError::NoGait {
+    let (walker, gait) = crate::gait::starting_gait_of(kind, slope, &settings, spec).map_err(
+        |source| GaitReportError::NoGait {
             kind,
             slope,
             source,
-        })?;
+        },
+    )?;
     gait_report(kind, slope, &walker, &gait, &settings).map_err(GaitReportError::Step)
 }
 

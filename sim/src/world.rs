@@ -145,26 +145,8 @@ impl World {
     ///
     /// [`FiveLink::actuators`]: footfall_model::models::five_link::FiveLink::actuators
     pub fn deliver(&self, force: &mut [f64]) {
-        let AnyWalker::FiveLink(w) = &self.walker else {
-            return;
-        };
-        let Some(act) = w.actuators else {
-            return;
-        };
         let k = force.len();
-        let mut tau = [0.0; MAX_LINKS];
-        let mut rate = [0.0; MAX_LINKS];
-        footfall_model::Chain::joint_torques_of(force, &mut tau);
-        for j in 1..k {
-            rate[j] = self.q.dphi[j] - self.q.dphi[j - 1];
-        }
-        if act.clamp_joint_torques(&mut tau[..k], &rate[..k]) == 0 {
-            return;
-        }
-        for v in force.iter_mut() {
-            *v = 0.0;
-        }
-        footfall_model::Chain::add_joint_torques(&tau[..k], force);
+        self.walker.clamp_to_actuators(force, &self.q.dphi[..k]);
     }
 
     /// [`World::new`] with explicit integrator settings.
@@ -286,9 +268,15 @@ impl World {
             stepper.start(&mut sys, *t, &y[..2 * k], &tol);
             *primed = true;
         }
-        let outcome = stepper
-            .advance(&mut sys, dt, &tol)
-            .unwrap_or_else(|e| panic!("World::advance: {e} (force {force:?})"));
+        let outcome = match stepper.advance(&mut sys, dt, &tol) {
+            Ok(o) => o,
+            Err(e) => {
+                tracing::warn!(t = *t, force = ?force, "World::advance: {e}");
+                let fall = Fall::Diverged { t: *t };
+                self.phase = Phase::Fell(fall);
+                return Advance::Fell(fall);
+            }
+        };
         let kind = sys.kind;
         set_state(q, stepper.state(), k);
         *t = stepper.time();

@@ -51,6 +51,24 @@ impl FiveLinkGains {
         knee_bend: 0.9,
         swing_time: 0.45,
     };
+
+    /// The knee loops on the thesis robot's X8-3 knees: at 60 N m/rad the stance knee, landing
+    /// bent (0.4-0.5 rad at l_swing 0.97-0.98), asks 25-30 N m to straighten and sits at the
+    /// module's 7 N m for a fifth of the step; at 15 N m/rad the nominal gait's joints are
+    /// within 2 % of their peak torque on 0.9 % of the time (`model/examples/limited_gait_search.rs`).
+    pub const ON_THE_THESIS_ACTUATORS: FiveLinkGains = FiveLinkGains {
+        knee_kp: 15.0,
+        knee_kd: 1.0,
+        ..FiveLinkGains::DEFAULT
+    };
+
+    /// The gains of a 5-link with `actuators`.
+    pub fn for_actuators(actuators: Option<FiveLinkActuators>) -> FiveLinkGains {
+        match actuators {
+            Some(_) => FiveLinkGains::ON_THE_THESIS_ACTUATORS,
+            None => FiveLinkGains::DEFAULT,
+        }
+    }
 }
 
 /// The 5-link biped on a terrain.
@@ -159,8 +177,11 @@ impl FiveLink {
     /// actuators `spec.actuators`.
     pub fn of_spec(spec: &FiveLinkSpec, terrain: Terrain) -> Result<Self, ModelError> {
         let friction = 0.02;
-        Ok(Self::from_links(links(spec.inertia, friction), friction, terrain)?
-            .with_actuators(spec.actuators.five_link()))
+        let actuators = spec.actuators.five_link();
+        let mut w = Self::from_links(links(spec.inertia, friction), friction, terrain)?
+            .with_actuators(actuators);
+        w.gains = FiveLinkGains::for_actuators(actuators);
+        Ok(w)
     }
 
     /// The 5-link of `links` (Table 7.2's layout: stance calf, stance thigh, torso, swing

@@ -618,6 +618,36 @@ impl AnyWalker {
         }
     }
 
+    /// The joints' actuators (the 5-link's, when it has them; `None`: unlimited).
+    pub fn actuators(&self) -> Option<crate::actuator::FiveLinkActuators> {
+        match self {
+            AnyWalker::FiveLink(w) => w.actuators,
+            _ => None,
+        }
+    }
+
+    /// The generalized force `force` (absolute coordinates) as the joints' actuators can give
+    /// it at link rates `dphi`: each joint torque clamped to its envelope (unchanged without
+    /// actuators); returns how many joints were clamped.
+    pub fn clamp_to_actuators(&self, force: &mut [f64], dphi: &[f64]) -> usize {
+        let Some(act) = self.actuators() else {
+            return 0;
+        };
+        let k = force.len();
+        let mut tau = [0.0; MAX_LINKS];
+        let mut rate = [0.0; MAX_LINKS];
+        crate::Chain::joint_torques_of(force, &mut tau);
+        for j in 1..k {
+            rate[j] = dphi[j] - dphi[j - 1];
+        }
+        let n = act.clamp_joint_torques(&mut tau[..k], &rate[..k]);
+        if n > 0 {
+            force.iter_mut().for_each(|v| *v = 0.0);
+            crate::Chain::add_joint_torques(&tau[..k], force);
+        }
+        n
+    }
+
     /// The same walker (parameters, controller, reference gait) on another terrain.
     pub fn on(&self, terrain: Terrain) -> AnyWalker {
         match self {
