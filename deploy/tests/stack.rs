@@ -223,6 +223,54 @@ fn the_five_link_walks_on_flat_ground_and_over_the_box_course() {
     assert!(boxed["distance_m"].as_f64().unwrap() > 1.9, "{boxed:#}");
 }
 
+/// The 5-link on the thesis robot's modules (X5-4 hips, X8-3 knees; inertias read as bars):
+/// the box course to the end with no fall, no commanded joint torque above a module's peak, the
+/// summary's actuator figures consistent, and few joint-ticks near the peak.
+#[test]
+fn the_five_link_on_its_actuators_walks_the_box_course_within_their_limits() {
+    let dir = run_dir("five-box-actuators");
+    let r = sim(
+        &[
+            "--model",
+            "five-link",
+            "--terrain",
+            "deploy/terrains/box.toml",
+            "--steps",
+            "60",
+            "--actuators",
+            "thesis",
+            "--inertia",
+            "bars",
+        ],
+        &dir,
+    );
+    assert_eq!(r["falls"], 0, "{r:#}");
+    assert_eq!(r["reached_end"], true, "{r:#}");
+    let a = &r["actuator"];
+    assert_eq!(a["actuators"], "thesis", "{a:#}");
+    let ticks = a["ticks"].as_u64().unwrap();
+    assert!(ticks > 10_000, "{a:#}");
+    let joints = a["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), 4);
+    for j in joints {
+        assert_eq!(j["ticks_above_peak"], 0, "{j:#}");
+        let peak = j["peak_torque_nm"].as_f64().unwrap();
+        assert!(peak <= 7.0 + 1e-9 && peak > 1.0, "{j:#}");
+        let module = j["actuator"].as_str().unwrap();
+        let top = if module == "X5-4" { 3.351 } else { 8.796 };
+        assert!(j["peak_rate_rad_s"].as_f64().unwrap() < 2.0 * top, "{j:#}");
+    }
+    // measured 1.3 % (the stance knee 5 %, as it straightens after each impact)
+    assert!(a["near_peak_fraction"].as_f64().unwrap() < 0.05, "{a:#}");
+    // the planner plans on the same robot as the simulated one walks
+    for node in ["sim.json5", "planner.json5"] {
+        let text = std::fs::read_to_string(dir.join(node)).unwrap();
+        let cfg: Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(cfg["five_link"]["actuators"], "thesis", "{node}: {cfg:#}");
+        assert_eq!(cfg["five_link"]["inertia"], "bars", "{node}: {cfg:#}");
+    }
+}
+
 #[test]
 fn lockstep_runs_are_deterministic() {
     let a = sim(&["--steps", "8", "--seed", "7"], &run_dir("det-a"));

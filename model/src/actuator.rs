@@ -52,6 +52,8 @@ pub struct ActuatorSpec {
 }
 
 /// The X-series table, in [`Actuator::ALL`]'s order.
+// X8-9's 3.142 rad/s is HEBI's number (30 RPM), not π
+#[allow(clippy::approx_constant)]
 pub const X_SERIES: [ActuatorSpec; 6] = [
     spec("X5-1", 2.5, 9.425, 0.315),
     spec("X5-4", 7.0, 3.351, 0.335),
@@ -321,8 +323,12 @@ pub struct JointUse {
     /// (the speed-independent count; `ticks_at_limit` also counts the envelope's fall with
     /// speed).
     pub ticks_near_peak: u64,
-    /// Ticks whose commanded |torque| exceeded the module's peak torque.
+    /// Ticks whose commanded |torque| exceeded the module's peak torque (by more than
+    /// [`ABOVE_PEAK_TOLERANCE_NM`]: a torque clamped to the peak and carried through the
+    /// generalized forces comes back a rounding off it).
     pub ticks_above_peak: u64,
+    /// Ticks whose |rate| exceeded the module's top speed.
+    pub ticks_above_top_speed: u64,
     /// `ticks_at_limit` over the walk's ticks.
     pub fraction_at_limit: f64,
 }
@@ -343,6 +349,9 @@ pub struct ActuatorUse {
 /// A tick is at the limit when its torque is within this fraction of the peak of the envelope.
 pub const AT_LIMIT_FRACTION: f64 = 0.02;
 
+/// How far above a module's peak torque a commanded torque must be to count as above it, N·m.
+pub const ABOVE_PEAK_TOLERANCE_NM: f64 = 1e-9;
+
 impl ActuatorUse {
     /// No ticks yet, measured against `against`'s envelopes.
     pub fn new(actuators: ActuatorChoice, against: FiveLinkActuators) -> ActuatorUse {
@@ -357,6 +366,7 @@ impl ActuatorUse {
                 ticks_at_limit: 0,
                 ticks_near_peak: 0,
                 ticks_above_peak: 0,
+                ticks_above_top_speed: 0,
                 fraction_at_limit: 0.0,
             })
             .collect();
@@ -385,7 +395,9 @@ impl ActuatorUse {
             if let Ok(a) = ju.actuator.parse::<Actuator>() {
                 let l = a.limits();
                 ju.ticks_at_limit += u64::from(l.at_limit(tau[j], rate, AT_LIMIT_FRACTION));
-                ju.ticks_above_peak += u64::from(tau[j].abs() > l.peak_torque_nm);
+                ju.ticks_above_peak +=
+                    u64::from(tau[j].abs() > l.peak_torque_nm + ABOVE_PEAK_TOLERANCE_NM);
+                ju.ticks_above_top_speed += u64::from(rate.abs() > l.top_speed_rad_s);
                 ju.ticks_near_peak += u64::from(
                     tau[j].abs() >= (1.0 - AT_LIMIT_FRACTION) * l.peak_torque_nm,
                 );
@@ -473,9 +485,14 @@ mod tests {
         assert_eq!(u.joints[2].ticks_above_peak, 0);
         assert_eq!(u.joints[1].ticks_at_limit, 0);
         assert_eq!(u.joints[3].peak_rate_rad_s, 3.0);
+        assert_eq!(u.joints[3].ticks_above_top_speed, 0);
         assert_eq!(u.worst_fraction_at_limit(), 0.5);
         assert_eq!((u.joints[0].ticks_near_peak, u.joints[2].ticks_near_peak), (1, 1));
         assert_eq!(u.near_peak_fraction, 2.0 / 8.0);
+        // the swing hip at 4 rad/s, past an X5-4's 3.35
+        u.observe(&[0.0; 5], &[0.0, 0.0, 0.0, 4.0, 4.0]);
+        assert_eq!(u.joints[2].ticks_above_top_speed, 1);
+        assert_eq!(u.joints[3].ticks_above_top_speed, 0, "the swing knee turns at 0");
     }
 
     #[test]

@@ -87,6 +87,35 @@ pub fn segment_points<'a>(
         .collect()
 }
 
+/// `points` (in x order, e.g. a signal over time) thinned to at most about `max_points` for
+/// drawing, without losing its peaks: the points are cut into `max_points / 2` buckets of
+/// consecutive points, and each bucket gives its least and its greatest y (each at its own x,
+/// in x order). A line through the result covers the same band as one through every point.
+/// Non-finite y are skipped; fewer than `max_points` points come back as they are.
+pub fn decimate_min_max(points: &[(f64, f64)], max_points: usize) -> Vec<(f64, f64)> {
+    let buckets = (max_points / 2).max(1);
+    if points.len() <= max_points.max(2) {
+        return points.to_vec();
+    }
+    let per = points.len().div_ceil(buckets);
+    let mut out = Vec::with_capacity(2 * buckets);
+    for chunk in points.chunks(per) {
+        let finite = || chunk.iter().filter(|p| p.1.is_finite());
+        let lo = finite().min_by(|a, b| a.1.total_cmp(&b.1));
+        let hi = finite().max_by(|a, b| a.1.total_cmp(&b.1));
+        if let (Some(&lo), Some(&hi)) = (lo, hi) {
+            if lo == hi {
+                out.push(lo);
+            } else if lo.0 <= hi.0 {
+                out.extend([lo, hi]);
+            } else {
+                out.extend([hi, lo]);
+            }
+        }
+    }
+    out
+}
+
 /// A panel's pixels outside its plotting area, about: across (the y label area and the
 /// margins) and up (the x label area, the margins and the caption).
 pub const PANEL_FRAME_PX: (f64, f64) = (65.0 + 24.0 + 6.0, 40.0 + 24.0 + 30.0);

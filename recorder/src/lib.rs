@@ -30,7 +30,7 @@ pub use record::{
     UnknownKeys,
 };
 pub use replay::{replay, ReplayOptions, ReplayReport};
-pub use report::{report, ReportOptions, ReportSummary};
+pub use report::{report, ActuatorLoads, JointLoad, ReportOptions, ReportSummary};
 pub use walk::{touchdown_poses, PoseSource, TouchdownPose, TouchdownPoses};
 
 /// Why recording, replay or a report failed.

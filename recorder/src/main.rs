@@ -127,7 +127,9 @@ enum Cmd {
     /// Figures: walk (the robot as a stick figure at every touchdown over the true and the
     /// mapped terrain with the planned and executed footholds, after Fig 7.8, and below it the
     /// next three), position error (executed - planned foothold per step, Fig 7.10), energy per
-    /// step, planning time per step with its deadline and misses; terrain (truth vs map).
+    /// step, planning time per step with its deadline and misses; terrain (truth vs map);
+    /// actuators (a 5-link's joint torques and rates against its modules' peak torque and top
+    /// speed; empty, saying why, for other robots).
     Report {
         file: PathBuf,
         /// Output folder.

@@ -2,7 +2,8 @@
 //! the terrain, [`crate::walk`]), terrain truth vs map, energy per step (with the curve of
 //! capture, as an energy, at the touchdowns the energy method placed), position error per step
 //! (executed minus planned foothold, the thesis' Fig 7.10), planning time per step with deadline
-//! misses; and a text summary.
+//! misses; for a 5-link, each joint's commanded torque and rate against its actuator's limits
+//! ([`actuator_loads`]); and a text summary.
 //!
 //! Alignment of a step's plan with its execution: touchdown n is `robot/impact` with
 //! `step = n`, its executed foothold x[0] + x[1] (section state, DESIGN.md). Its planned
@@ -16,10 +17,12 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use footfall_model::actuator::{ActuatorChoice, ActuatorUse, FiveLinkActuators};
 use footfall_model::terrain::{Ground, Terrain};
+use footfall_model::Chain;
 use footfall_msgs::{
-    decode, Impact, Message, NodeConfig, PlanMsg, PlannerStatus, RobotState, SimTruth, TerrainMap,
-    Topic,
+    decode, Feedback, Impact, Message, NodeConfig, PlanMsg, PlannerStatus, RobotState, SimTruth,
+    TerrainMap, Topic,
 };
 
 use crate::walk::{poses, walk_figure, walk_frames, PoseSource, TouchdownPose, WalkInputs};
@@ -73,6 +76,253 @@ pub struct StepRow {
     pub placement: Option<u8>,
 }
 
+/// How hard a walk drove one of the 5-link's joints, over the `robot/feedback` ticks that carry
+/// the 5-link's five efforts, against the module the thesis robot has at the joint
+/// ([`FiveLinkActuators::THESIS`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct JointLoad {
+    /// The model's joint: `stance_knee`, `stance_hip`, `swing_hip`, `swing_knee`.
+    pub joint: String,
+    /// The module (`X8-3`, `X5-4`).
+    pub actuator: String,
+    /// The module's peak torque, N·m, and top speed, rad/s.
+    pub peak_torque_limit_nm: f64,
+    pub top_speed_limit_rad_s: f64,
+    /// The largest commanded |torque|, N·m.
+    pub max_abs_torque_nm: f64,
+    /// The largest |joint rate|, rad/s; `None` when no tick carries the 5 link rates.
+    pub max_abs_rate_rad_s: Option<f64>,
+    /// Ticks whose commanded |torque| is at the peak torque, above it or within 2 % of it
+    /// ([`AT_LIMIT_FRACTION`]), and their fraction of the ticks.
+    pub ticks_near_peak: u64,
+    pub fraction_near_peak: f64,
+    /// Ticks whose commanded |torque| exceeds the peak torque (the module cannot give it).
+    pub ticks_above_peak: u64,
+    /// Ticks at the speed-torque envelope at the tick's joint rate or within 2 % of the peak of
+    /// it ([`footfall_model::actuator::TorqueLimits::at_limit`]; it falls with speed, so this
+    /// counts more than `ticks_near_peak`); only ticks with rates.
+    pub ticks_at_envelope: u64,
+    /// Ticks whose |joint rate| exceeds the module's top speed.
+    pub ticks_above_top_speed: u64,
+}
+
+/// The `actuators` figure's numbers: [`JointLoad`] for joints 1-4 (in
+/// [`FiveLinkActuators::JOINT_NAMES`]' order) over `ticks` ticks.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ActuatorLoads {
+    pub ticks: u64,
+    pub joints: Vec<JointLoad>,
+}
+
+/// The time series behind [`ActuatorLoads`]: per joint 1-4, (t, torque N·m) and (t, rate rad/s)
+/// of every tick, t the feedback's stamp in s.
+#[derive(Debug)]
+pub(crate) struct JointSeries {
+    pub torque: [Vec<(f64, f64)>; 4],
+    pub rate: [Vec<(f64, f64)>; 4],
+}
+
+/// The 5-link's joint torques and rates from its `robot/feedback`, against the thesis robot's
+/// modules; `Err` says why there are none (no feedback, or feedback not of a 5-link).
+///
+/// Torques: `effort` is the controller's commanded generalized forces Q in absolute link
+/// coordinates (the bridge's `publish_feedback` sends the force it holds), turned into the
+/// torques of the joints between links by [`Chain::joint_torques_of`]; τ\[0\], the stance foot's
+/// pin, has no actuator and is left out.
+///
+/// Rates: `velocity` holds absolute link rates φ̇ (the bridge fills it with the controller's
+/// estimate `dphi`, the rates of the links' angles from the vertical, as `robot/state` does,
+/// although the message's own doc says joint rates), so joint j's rate is φ̇\[j\] − φ̇\[j−1\],
+/// the relative rate the joint turns at (as the sim's own actuator account takes it).
+pub(crate) fn actuator_loads(
+    feedback: &[Feedback],
+) -> Result<(ActuatorLoads, JointSeries), String> {
+    let five: Vec<&Feedback> = feedback.iter().filter(|f| f.effort.len() == 5).collect();
+    if five.is_empty() {
+        let Some(f) = feedback.first() else {
+            return Err("no robot/feedback in the recording".into());
+        };
+        return Err(format!(
+            "robot/feedback carries {} efforts, not the 5-link's 5: no actuators to draw",
+            f.effort.len()
+        ));
+    }
+    let act = FiveLinkActuators::THESIS;
+    let mut series = JointSeries {
+        torque: Default::default(),
+        rate: Default::default(),
+    };
+    // the counts are the sim's own (`ActuatorUse`, its summary's `actuator` section)
+    let mut counted = ActuatorUse::new(ActuatorChoice::Thesis, act);
+    let mut tau = [0.0; 5];
+    for f in &five {
+        let t = f.header.stamp_ns as f64 * 1e-9;
+        Chain::joint_torques_of(&f.effort, &mut tau);
+        let dphi = f.velocity.get(..5);
+        for i in 0..4 {
+            series.torque[i].push((t, tau[i + 1]));
+            if let Some(dphi) = dphi {
+                series.rate[i].push((t, dphi[i + 1] - dphi[i]));
+            }
+        }
+        // a tick without the link rates counts its torque at rest
+        counted.observe(&f.effort, dphi.unwrap_or(&[0.0; 5]));
+    }
+    let ticks = counted.ticks;
+    let joints = counted
+        .joints
+        .iter()
+        .map(|ju| {
+            let l = ju
+                .actuator
+                .parse::<footfall_model::actuator::Actuator>()
+                .map(|a| a.limits())
+                .unwrap_or(footfall_model::actuator::TorqueLimits {
+                    peak_torque_nm: f64::NAN,
+                    top_speed_rad_s: f64::NAN,
+                });
+            JointLoad {
+                joint: ju.joint.clone(),
+                actuator: ju.actuator.clone(),
+                peak_torque_limit_nm: l.peak_torque_nm,
+                top_speed_limit_rad_s: l.top_speed_rad_s,
+                max_abs_torque_nm: ju.peak_torque_nm,
+                max_abs_rate_rad_s: (ticks > 0).then_some(ju.peak_rate_rad_s),
+                ticks_near_peak: ju.ticks_near_peak,
+                fraction_near_peak: if ticks > 0 {
+                    ju.ticks_near_peak as f64 / ticks as f64
+                } else {
+                    0.0
+                },
+                ticks_above_peak: ju.ticks_above_peak,
+                ticks_at_envelope: ju.ticks_at_limit,
+                ticks_above_top_speed: ju.ticks_above_top_speed,
+            }
+        })
+        .collect();
+    Ok((ActuatorLoads { ticks, joints }, series))
+}
+
+/// Points per drawn series of the `actuators` figure: a 30 s walk at 1 kHz is thinned to this
+/// by [`plot::decimate_min_max`], which keeps every bucket's extremes (the peaks).
+const ACTUATOR_POINTS: usize = 2000;
+
+/// The `actuators` figure's axes reach at most this many times the limit (peak torque, top
+/// speed) either way.
+const ACTUATOR_AXIS_CUT: f64 = 3.0;
+
+/// The `actuators` figure: a row per joint, its commanded torque over time against ±peak torque
+/// on the left, its joint rate against ±top speed on the right; each panel's title names the
+/// joint, its module and the fraction of ticks within 2 % of the peak torque.
+fn actuator_figure(loads: &ActuatorLoads, series: &JointSeries) -> plot::Figure {
+    let act = FiveLinkActuators::THESIS;
+    let mut fig = plot::Figure::new(
+        &format!(
+            "Actuators: commanded joint torque and joint rate vs the thesis modules \
+             ({} knees, {} hips), {} ticks",
+            act.knee, act.hip, loads.ticks
+        ),
+        (1600, 1500),
+    );
+    let t_span =
+        plot::span(series.torque.iter().flat_map(|s| s.iter().map(|p| p.0))).unwrap_or((0.0, 1.0));
+    // the limits as two horizontal segments over the walk's time
+    let limit_lines = |v: f64| vec![(t_span.0, v), (t_span.1, v), (t_span.0, -v), (t_span.1, -v)];
+    // a diverging estimate commands torques of 1e20 N·m and more: the axis stops at
+    // ±ACTUATOR_AXIS_CUT limits, the points beyond drawn on its edge, and its label says so
+    let y_axis = |label: &str, data: &[(f64, f64)], limit: f64| {
+        let cut = ACTUATOR_AXIS_CUT * limit;
+        let values = data.iter().map(|p| p.1.clamp(-cut, cut));
+        let (lo, hi) = plot::range(values.chain([limit, -limit]), false);
+        let label = if data.iter().any(|p| p.1.abs() > cut) {
+            let cut = format!("{cut:.3}");
+            format!(
+                "{label}, cut at ±{}",
+                cut.trim_end_matches('0').trim_end_matches('.')
+            )
+        } else {
+            label.to_string()
+        };
+        Axis::new(&label).range(lo, hi)
+    };
+    let drawn = |data: &[(f64, f64)], limit: f64| {
+        let cut = ACTUATOR_AXIS_CUT * limit;
+        let clamped: Vec<(f64, f64)> = data.iter().map(|&(t, v)| (t, v.clamp(-cut, cut))).collect();
+        plot::decimate_min_max(&clamped, ACTUATOR_POINTS)
+    };
+    let rows = loads.joints.len() as f64;
+    for (i, ju) in loads.joints.iter().enumerate() {
+        let (y0, y1) = (i as f64 / rows, (i + 1) as f64 / rows);
+        let pct = 100.0 * ju.fraction_near_peak;
+        let mut torque = Panel::new(
+            &format!(
+                "{} {}: torque vs ±{} N·m peak; {pct:.1} % of ticks within 2 % of it",
+                ju.joint, ju.actuator, ju.peak_torque_limit_nm
+            ),
+            Axis::new("time (s)"),
+            y_axis("torque (N·m)", &series.torque[i], ju.peak_torque_limit_nm),
+        )
+        .legend(plot::Legend::None);
+        torque.push(
+            Series::new(
+                "",
+                limit_lines(ju.peak_torque_limit_nm),
+                Mark::Segments,
+                plot::RED,
+            )
+            .size(1),
+        );
+        torque.push(
+            Series::new(
+                "",
+                drawn(&series.torque[i], ju.peak_torque_limit_nm),
+                Mark::Line,
+                plot::BLUE,
+            )
+            .size(1),
+        );
+        torque.empty_note = "no torques".into();
+        let mut rate = Panel::new(
+            &format!(
+                "{} {}: rate vs ±{} rad/s top speed; {pct:.1} % of ticks near peak torque",
+                ju.joint, ju.actuator, ju.top_speed_limit_rad_s
+            ),
+            Axis::new("time (s)"),
+            y_axis(
+                "joint rate (rad/s)",
+                &series.rate[i],
+                ju.top_speed_limit_rad_s,
+            ),
+        )
+        .legend(plot::Legend::None);
+        if !series.rate[i].is_empty() {
+            rate.push(
+                Series::new(
+                    "",
+                    limit_lines(ju.top_speed_limit_rad_s),
+                    Mark::Segments,
+                    plot::RED,
+                )
+                .size(1),
+            );
+        }
+        rate.push(
+            Series::new(
+                "",
+                drawn(&series.rate[i], ju.top_speed_limit_rad_s),
+                Mark::Line,
+                plot::GREEN,
+            )
+            .size(1),
+        );
+        rate.empty_note = "robot/feedback carries no 5 link rates".into();
+        fig = fig
+            .add([0.0, y0, 0.5, y1], torque)
+            .add([0.5, y0, 1.0, y1], rate);
+    }
+    fig
+}
+
 /// What the report found, and the files it wrote.
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct ReportSummary {
@@ -97,6 +347,11 @@ pub struct ReportSummary {
     pub pose_notes: Vec<String>,
     /// With `animate`: what `walk.gif` holds, or why it was not written.
     pub animation: Option<String>,
+    /// For a 5-link recording, how hard the walk drove each joint against its actuator
+    /// (the `actuators` figure's numbers); `None` for other recordings.
+    pub actuators: Option<ActuatorLoads>,
+    /// What the `actuators` figure shows, or why it is empty.
+    pub actuator_note: String,
     /// Messages that did not decode (skipped).
     pub undecodable: u64,
     /// The summary.txt text.
@@ -114,6 +369,7 @@ pub(crate) struct Walk {
     pub truths: Vec<(u64, SimTruth)>,
     pub states: Vec<(u64, RobotState)>,
     pub configs: Vec<NodeConfig>,
+    pub feedback: Vec<Feedback>,
     pub undecodable: u64,
 }
 
@@ -165,6 +421,7 @@ pub(crate) fn gather(rec: &Recording, robot: &str) -> Walk {
             Topic::Truth => logged(&mut w.truths, rec, m, bad),
             Topic::State => logged(&mut w.states, rec, m, bad),
             Topic::Config => push(&mut w.configs, &m.data, bad),
+            Topic::Feedback => push(&mut w.feedback, &m.data, bad),
             _ => {}
         }
     }
@@ -268,8 +525,8 @@ fn true_terrain(
     }))
 }
 
-/// Write the figures (`walk`, `terrain`, `energy`, `position_error`, `planning_time`, each as
-/// .svg and .png) and `summary.txt` into `out_dir`.
+/// Write the figures (`walk`, `terrain`, `energy`, `position_error`, `planning_time`,
+/// `actuators`, each as .svg and .png) and `summary.txt` into `out_dir`.
 ///
 /// A recording without the topics a figure needs still gets the figure, empty or in part with
 /// a note saying what is missing; a recording with no messages, or with a schema footfall does
@@ -384,6 +641,31 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
         below: [b, c, d],
     });
     files.extend(fig.save(&out("walk")).map_err(plot_err)?);
+    let (actuators, actuator_note) = match actuator_loads(&w.feedback) {
+        Ok((loads, series)) => {
+            let fig = actuator_figure(&loads, &series);
+            files.extend(fig.save(&out("actuators")).map_err(plot_err)?);
+            let act = FiveLinkActuators::THESIS;
+            let note = format!(
+                "{} robot/feedback ticks of the 5-link against {} knees, {} hips",
+                loads.ticks, act.knee, act.hip
+            );
+            (Some(loads), note)
+        }
+        Err(why) => {
+            // like every figure whose topics are missing: drawn, empty, saying why
+            let chart = Chart {
+                title: "Actuators: commanded joint torque and joint rate vs the modules' limits"
+                    .into(),
+                x_label: "time (s)".into(),
+                y_label: "torque (N·m)".into(),
+                series: vec![],
+                empty_note: why.clone(),
+            };
+            files.extend(draw(&chart, &out("actuators"))?);
+            (None, why)
+        }
+    };
     let animation = if opts.animate {
         Some(match walk_frames(&w, terrain) {
             Ok((frames, delay_ms)) => {
@@ -418,6 +700,8 @@ pub fn report(opts: &ReportOptions) -> Result<ReportSummary, RecorderError> {
         poses: poses.poses,
         pose_notes: poses.notes,
         animation,
+        actuators,
+        actuator_note,
         undecodable: w.undecodable,
         steps: rows,
         text: String::new(),
@@ -632,6 +916,51 @@ fn summary_text(rec: &Recording, w: &Walk, s: &ReportSummary) -> String {
     if let Some(a) = &s.animation {
         let _ = writeln!(t, "{a}");
     }
+    match &s.actuators {
+        Some(a) => {
+            let _ = writeln!(
+                t,
+                "actuators: {}; joint torques from robot/feedback's efforts, joint rates from \
+                 its link rates",
+                s.actuator_note
+            );
+            let _ = writeln!(
+                t,
+                "  joint        module  peak_Nm  max|tau|_Nm  top_rad_s  max|rate|_rad_s  \
+                 near_peak  frac_near  above_peak  at_envelope  above_top"
+            );
+            for j in &a.joints {
+                // a diverged estimate's 1e24 N·m in a column's width
+                let num = |v: f64| {
+                    if v.abs() < 1e5 {
+                        format!("{v:.3}")
+                    } else {
+                        format!("{v:.3e}")
+                    }
+                };
+                let rate = j.max_abs_rate_rad_s.map_or("-".into(), num);
+                let _ = writeln!(
+                    t,
+                    "  {:<11}  {:<6}  {:>7.3}  {:>11}  {:>9.3}  {:>15}  {:>9}  {:>9.4}  \
+                     {:>10}  {:>11}  {:>9}",
+                    j.joint,
+                    j.actuator,
+                    j.peak_torque_limit_nm,
+                    num(j.max_abs_torque_nm),
+                    j.top_speed_limit_rad_s,
+                    rate,
+                    j.ticks_near_peak,
+                    j.fraction_near_peak,
+                    j.ticks_above_peak,
+                    j.ticks_at_envelope,
+                    j.ticks_above_top_speed
+                );
+            }
+        }
+        None => {
+            let _ = writeln!(t, "actuators: {}", s.actuator_note);
+        }
+    }
     if s.undecodable > 0 {
         let _ = writeln!(t, "undecodable messages skipped: {}", s.undecodable);
     }
@@ -784,5 +1113,95 @@ mod tests {
         assert_eq!(rows[0].energy_estimate, Some(26.5));
         assert_eq!(rows[0].energy_truth, Some(26.4));
         assert!((rows[0].executed_foothold - 0.5).abs() < 1e-15);
+    }
+
+    fn feedback(ns: u64, effort: Vec<f64>, velocity: Vec<f64>) -> Feedback {
+        let mut f = Feedback {
+            effort,
+            velocity,
+            ..Default::default()
+        };
+        f.header.stamp_ns = ns;
+        f
+    }
+
+    #[test]
+    fn joint_loads_are_relative_torques_and_rates_against_the_modules() {
+        // joint torques τ = [0.3, 8, 1, -6.9, 0.5] as absolute forces Q_b = τ_b − τ_{b+1}
+        let tau = [0.3, 8.0, 1.0, -6.9, 0.5];
+        let q: Vec<f64> = (0..5)
+            .map(|b| tau[b] - tau.get(b + 1).copied().unwrap_or(0.0))
+            .collect();
+        let fb = [
+            feedback(1_000_000, q, vec![0.0; 5]),
+            // absolute link rates: joint rates 1, 0, 0, 9 (the swing knee above 8.796)
+            feedback(2_000_000, vec![0.0; 5], vec![0.5, 1.5, 1.5, 1.5, -7.5]),
+            // no link rates: a torque tick without a rate
+            feedback(3_000_000, vec![0.0; 5], vec![]),
+        ];
+        let (loads, series) = actuator_loads(&fb).unwrap();
+        assert_eq!(loads.ticks, 3);
+        let names: Vec<_> = loads
+            .joints
+            .iter()
+            .map(|j| (&*j.joint, &*j.actuator))
+            .collect();
+        assert_eq!(
+            names,
+            [
+                ("stance_knee", "X8-3"),
+                ("stance_hip", "X5-4"),
+                ("swing_hip", "X5-4"),
+                ("swing_knee", "X8-3")
+            ]
+        );
+        let knee = &loads.joints[0];
+        assert!((knee.max_abs_torque_nm - 8.0).abs() < 1e-12);
+        assert_eq!((knee.ticks_near_peak, knee.ticks_above_peak), (1, 1));
+        assert!((knee.fraction_near_peak - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(knee.max_abs_rate_rad_s, Some(1.0));
+        // -6.9 N·m on an X5-4 (7): within 2 %, not above
+        let hip = &loads.joints[2];
+        assert_eq!((hip.ticks_near_peak, hip.ticks_above_peak), (1, 0));
+        assert_eq!(loads.joints[1].ticks_near_peak, 0);
+        assert_eq!(loads.joints[3].max_abs_rate_rad_s, Some(9.0));
+        assert_eq!(loads.joints[3].ticks_above_top_speed, 1);
+        assert_eq!(series.torque[0].len(), 3);
+        assert_eq!(series.rate[0].len(), 2);
+        let close = |p: (f64, f64), q: (f64, f64)| (p.0 - q.0).abs() + (p.1 - q.1).abs() < 1e-12;
+        assert!(
+            close(series.torque[0][0], (1e-3, 8.0)),
+            "{:?}",
+            series.torque[0]
+        );
+        assert!(
+            close(series.rate[3][1], (2e-3, -9.0)),
+            "{:?}",
+            series.rate[3]
+        );
+    }
+
+    #[test]
+    fn a_recording_not_of_the_5_link_has_no_joint_loads() {
+        let e = actuator_loads(&[feedback(0, vec![1.0, 2.0, 3.0], vec![0.0; 3])]).unwrap_err();
+        assert!(e.contains("3 efforts"), "{e}");
+        assert!(actuator_loads(&[])
+            .unwrap_err()
+            .contains("no robot/feedback"));
+    }
+
+    #[test]
+    fn decimation_keeps_the_peaks() {
+        let pts: Vec<(f64, f64)> = (0..30_000)
+            .map(|i| (i as f64 * 1e-3, (i as f64 * 1e-3).sin()))
+            .chain([(30.0, 9.0), (30.001, -9.0)])
+            .chain((30_002..31_000).map(|i| (i as f64 * 1e-3, 0.0)))
+            .collect();
+        let d = plot::decimate_min_max(&pts, 2000);
+        assert!(d.len() <= 2000 && d.len() > 1000, "{}", d.len());
+        assert!(d.contains(&(30.0, 9.0)) && d.contains(&(30.001, -9.0)));
+        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0), "in time order");
+        let short = &pts[..10];
+        assert_eq!(plot::decimate_min_max(short, 2000), short);
     }
 }
