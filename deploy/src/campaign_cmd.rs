@@ -180,6 +180,21 @@ fn print_table(r: &CampaignReport) {
         if s.slam { ", EKF SLAM" } else { "" },
         r.map_rms_height_error_median_m * 1e3
     );
+    if let Some(a) = &r.actuator_worst {
+        println!(
+            "  actuators        {} (measured against X5-4 hips, X8-3 knees): joint-ticks near the peak torque at most {:.1} % of a walk's; the walk longest at a limit, seed {}: {:.1} % of a joint's ticks; {} ticks above a peak; peak |torque| {} N m",
+            a.walk.actuators.name(),
+            a.near_peak_fraction_max * 100.0,
+            a.seed,
+            a.fraction_at_limit * 100.0,
+            a.ticks_above_peak,
+            a.peak_torque_nm
+                .iter()
+                .map(|t| format!("{t:.1}"))
+                .collect::<Vec<_>>()
+                .join(" / ")
+        );
+    }
     println!("  obstacles passed of those attempted, by kind and size:");
     for k in &r.by_kind {
         let (what, unit, f) = k.kind.size_display();

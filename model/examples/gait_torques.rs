@@ -1,5 +1,12 @@
 //! Experiment: the 5-link's nominal gait with Table 7.2's inertias scaled, its peak joint
-//! torques and rates.
+//! torques and rates (BENCHMARKS.md, "The 5-link on its actuators").
+//!
+//! `cargo run --release -p footfall-model --example gait_torques -- [SCALE ...]` (default 1,
+//! 0.3, 0.1, 0.03, 0.01 times the table's j_i). Environment: `BARS=1` starts from the bars
+//! reading instead of the table, `ACT=1` puts the thesis robot's actuators on the joints,
+//! `U=kp3,kp4,kd3,kd4,l_step,l_swing` the controls, `KNEE=kp,kd[,bend,swing_time]` the knee
+//! loops, `TRACE=1` prints the torques along the step. `over7` counts the integrator's samples
+//! with |τ| ≥ 6.86 N·m (within 2 % of a 7 N·m peak) per joint.
 use footfall_model::actuator::FiveLinkActuators;
 use footfall_model::gait::{find_gait, five_link_controls, five_link_guess, settle, GaitSpec};
 use footfall_model::models::five_link::{table_7_2, FiveLink};

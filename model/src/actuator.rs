@@ -246,6 +246,14 @@ pub enum ActuatorChoice {
 }
 
 impl ActuatorChoice {
+    /// `thesis` or `ideal`, as the option takes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ActuatorChoice::Thesis => "thesis",
+            ActuatorChoice::Ideal => "ideal",
+        }
+    }
+
     pub fn five_link(self) -> Option<FiveLinkActuators> {
         match self {
             ActuatorChoice::Thesis => Some(FiveLinkActuators::THESIS),
