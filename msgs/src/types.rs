@@ -167,7 +167,8 @@ message! {
     pub struct Feedback {
         /// Encoders: θ_0 absolute angle of link 0, θ_i relative joint angles, rad.
         position: Vec<f64> = "float64[]",
-        /// Joint rates (filtered), rad/s.
+        /// Link rates φ̇ of the controller's estimate (absolute, from the vertical; a joint turns at
+        /// φ̇_i − φ̇_{i−1}), rad/s.
         velocity: Vec<f64> = "float64[]",
         /// Commanded generalized forces of the dynamic links.
         effort: Vec<f64> = "float64[]",
