@@ -385,11 +385,21 @@ mod tests {
             r#"actuator: "X8-3", position_limits_rad: [-0.3, 1.8], gear: 1, effort_limit_nm: 20"#,
         );
         assert_ne!(text, THESIS_ROBOT);
-        let err = BridgeConfig::parse(&text, "robot.json5").unwrap_err().to_string();
-        assert!(err.contains("left_knee") && err.contains("X8-3") && err.contains("20"), "{err}");
+        let err = BridgeConfig::parse(&text, "robot.json5")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("left_knee") && err.contains("X8-3") && err.contains("20"),
+            "{err}"
+        );
         let text = THESIS_ROBOT.replacen(r#"actuator: "X5-4", "#, "", 1);
-        let err = BridgeConfig::parse(&text, "robot.json5").unwrap_err().to_string();
-        assert!(err.contains("actuator") && err.contains("left_hip"), "{err}");
+        let err = BridgeConfig::parse(&text, "robot.json5")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("actuator") && err.contains("left_hip"),
+            "{err}"
+        );
         let text = THESIS_ROBOT.replacen(r#"actuator: "X5-4", "#, r#"actuator: "X5-9", "#, 1);
         let c = BridgeConfig::parse(&text, "robot.json5").unwrap();
         assert!(c.five_link_actuators().unwrap_err().contains("hips"));

@@ -89,7 +89,9 @@ impl JointConfig {
         }
         match (self.effort_limit_nm, self.actuator) {
             (None, None) => {
-                return bad("name its actuator (e.g. actuator: \"X5-4\") or give effort_limit_nm".into())
+                return bad(
+                    "name its actuator (e.g. actuator: \"X5-4\") or give effort_limit_nm".into(),
+                )
             }
             (Some(e), _) if !(e.is_finite() && e > 0.0) => {
                 return bad(format!("effort_limit_nm must be positive, not {e}"));

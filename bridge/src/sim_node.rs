@@ -18,8 +18,8 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use footfall_controller::{Controller, ControllerConfig, Measurement, Mode, StepSource, Touchdown};
-use footfall_model::camera::{cast, Camera};
 use footfall_model::actuator::{ActuatorUse, FiveLinkActuators, FiveLinkSpec};
+use footfall_model::camera::{cast, Camera};
 use footfall_model::gait::starting_gait_of;
 use footfall_model::poincare::Settings;
 use footfall_model::terrain::Terrain;
@@ -596,9 +596,8 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary, NodeError> 
             pose_error_rms_m: 0.0,
             pose_error_max_m: 0.0,
             map_rms_height_error_m: 0.0,
-            actuator: (kind == ModelKind::FiveLink).then(|| {
-                ActuatorUse::new(cfg.five_link.actuators, FiveLinkActuators::THESIS)
-            }),
+            actuator: (kind == ModelKind::FiveLink)
+                .then(|| ActuatorUse::new(cfg.five_link.actuators, FiveLinkActuators::THESIS)),
         },
         ending: None,
         pose_errors: ErrorStats::default(),

@@ -18,8 +18,8 @@ use std::sync::mpsc;
 
 use anyhow::{Context, Result};
 use footfall_bridge::sim_node::ContinuedStep;
-use footfall_model::course::{Course, Envelope, Obstacle, ObstacleKind};
 use footfall_model::actuator::{ActuatorUse, FiveLinkSpec};
+use footfall_model::course::{Course, Envelope, Obstacle, ObstacleKind};
 use footfall_model::{ModelError, ModelKind};
 use serde::Serialize;
 

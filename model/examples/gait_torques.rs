@@ -14,12 +14,22 @@ use footfall_model::poincare::{trajectory, Settings};
 use footfall_model::{Chain, Terrain, Walker};
 
 fn main() {
-    let args: Vec<f64> = std::env::args().skip(1).map(|a| a.parse().unwrap()).collect();
-    let scales = if args.is_empty() { vec![1.0, 0.3, 0.1, 0.03, 0.01] } else { args };
+    let args: Vec<f64> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse().unwrap())
+        .collect();
+    let scales = if args.is_empty() {
+        vec![1.0, 0.3, 0.1, 0.03, 0.01]
+    } else {
+        args
+    };
     let settings = Settings::default();
     for s in scales {
         let mut links = if std::env::var("BARS").is_ok() {
-            footfall_model::models::five_link::links(footfall_model::actuator::InertiaReading::Bars, 0.02)
+            footfall_model::models::five_link::links(
+                footfall_model::actuator::InertiaReading::Bars,
+                0.02,
+            )
         } else {
             table_7_2(0.02)
         };

@@ -2,7 +2,9 @@
 //! (bars inertias) that keep the gait off the actuators' limits. Prints, per candidate that has
 //! a stable gait, the largest fraction of the step's time a joint spends within 2 % of its
 //! envelope, best first.
-use footfall_model::actuator::{ActuatorChoice, FiveLinkActuators, FiveLinkSpec, InertiaReading, AT_LIMIT_FRACTION};
+use footfall_model::actuator::{
+    ActuatorChoice, FiveLinkActuators, FiveLinkSpec, InertiaReading, AT_LIMIT_FRACTION,
+};
 use footfall_model::gait::{find_gait, five_link_guess, settle, GaitSpec};
 use footfall_model::models::five_link::FiveLink;
 use footfall_model::poincare::{trajectory, Settings};
@@ -10,25 +12,55 @@ use footfall_model::{Chain, Terrain, Walker};
 
 fn main() {
     let settings = Settings::default();
-    let spec = FiveLinkSpec { actuators: ActuatorChoice::Thesis, inertia: InertiaReading::Bars };
+    let spec = FiveLinkSpec {
+        actuators: ActuatorChoice::Thesis,
+        inertia: InertiaReading::Bars,
+    };
     let act = FiveLinkActuators::THESIS;
     let mut rows = Vec::new();
     let knees: Vec<(f64, f64, f64, f64)> = match std::env::var("BENDS") {
         Ok(_) => [(15.0, 1.0), (20.0, 1.5), (30.0, 2.0)]
             .iter()
             .flat_map(|&(k, d)| {
-                [(0.9, 0.45), (0.9, 0.55), (1.1, 0.55), (1.1, 0.65), (1.3, 0.65), (0.7, 0.65), (1.2, 0.5)]
-                    .map(move |(b, t)| (k, d, b, t))
+                [
+                    (0.9, 0.45),
+                    (0.9, 0.55),
+                    (1.1, 0.55),
+                    (1.1, 0.65),
+                    (1.3, 0.65),
+                    (0.7, 0.65),
+                    (1.2, 0.5),
+                ]
+                .map(move |(b, t)| (k, d, b, t))
             })
             .collect(),
-        Err(_) => vec![(20.0, 1.5, 0.9, 0.45), (30.0, 2.0, 0.9, 0.45), (15.0, 1.0, 0.9, 0.45)],
+        Err(_) => vec![
+            (20.0, 1.5, 0.9, 0.45),
+            (30.0, 2.0, 0.9, 0.45),
+            (15.0, 1.0, 0.9, 0.45),
+        ],
     };
     let us: Vec<[f64; 6]> = match std::env::var("BENDS") {
-        Ok(_) => vec![[30.0, 15.0, 3.0, 2.0, 0.36, 0.98], [40.0, 15.0, 3.0, 2.0, 0.36, 0.98], [30.0, 15.0, 3.0, 2.0, 0.36, 0.99]],
+        Ok(_) => vec![
+            [30.0, 15.0, 3.0, 2.0, 0.36, 0.98],
+            [40.0, 15.0, 3.0, 2.0, 0.36, 0.98],
+            [30.0, 15.0, 3.0, 2.0, 0.36, 0.99],
+        ],
         Err(_) => {
             let mut v = Vec::new();
-            for kp3 in [20.0, 30.0, 40.0] { for kd3 in [3.0, 6.0] { for kp4 in [15.0, 30.0] { for kd4 in [1.0, 2.0] {
-                for ls in [0.28, 0.32, 0.36] { for lw in [0.98, 0.99] { v.push([kp3, kp4, kd3, kd4, ls, lw]); } } } } } }
+            for kp3 in [20.0, 30.0, 40.0] {
+                for kd3 in [3.0, 6.0] {
+                    for kp4 in [15.0, 30.0] {
+                        for kd4 in [1.0, 2.0] {
+                            for ls in [0.28, 0.32, 0.36] {
+                                for lw in [0.98, 0.99] {
+                                    v.push([kp3, kp4, kd3, kd4, ls, lw]);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
             v
         }
     };
@@ -46,7 +78,9 @@ fn main() {
                                 w.gains.swing_time = swing_time;
                                 let u = u6.to_vec();
                                 let Ok(g) = settle(&w, &five_link_guess(&w), &u, 40, &settings)
-                                    .and_then(|x| find_gait(&w, &x, &u, &GaitSpec::passive(), &settings))
+                                    .and_then(|x| {
+                                        find_gait(&w, &x, &u, &GaitSpec::passive(), &settings)
+                                    })
                                 else {
                                     continue;
                                 };
@@ -77,13 +111,16 @@ fn main() {
                                             at[j] += dt;
                                         }
                                         peak[j] = peak[j].max(tau[j].abs());
-                                        if tau[j].abs() >= (1.0 - AT_LIMIT_FRACTION) * l.peak_torque_nm {
+                                        if tau[j].abs()
+                                            >= (1.0 - AT_LIMIT_FRACTION) * l.peak_torque_nm
+                                        {
                                             near += dt / 4.0;
                                         }
                                     }
                                 })
                                 .unwrap();
-                                let worst = at[1..].iter().fold(0.0f64, |a, &b| a.max(b)) / g.period_s;
+                                let worst =
+                                    at[1..].iter().fold(0.0f64, |a, &b| a.max(b)) / g.period_s;
                                 let near = near / g.period_s;
                                 rows.push((near + 0.2 * worst, format!(
                                     "knee {kk},{kd} bend {bend} over {swing_time} s u {u:?}: clearance {low:.3} period {:.3} speed {:.3} rho {:.2} near-peak {near:.3} envelope {:.3} [{:.2} {:.2} {:.2} {:.2}] peak {:.1} {:.1} {:.1} {:.1}",

@@ -406,9 +406,8 @@ impl ActuatorUse {
                 ju.ticks_above_peak +=
                     u64::from(tau[j].abs() > l.peak_torque_nm + ABOVE_PEAK_TOLERANCE_NM);
                 ju.ticks_above_top_speed += u64::from(rate.abs() > l.top_speed_rad_s);
-                ju.ticks_near_peak += u64::from(
-                    tau[j].abs() >= (1.0 - AT_LIMIT_FRACTION) * l.peak_torque_nm,
-                );
+                ju.ticks_near_peak +=
+                    u64::from(tau[j].abs() >= (1.0 - AT_LIMIT_FRACTION) * l.peak_torque_nm);
             }
             ju.fraction_at_limit = ju.ticks_at_limit as f64 / self.ticks as f64;
         }
@@ -462,15 +461,25 @@ mod tests {
     #[test]
     fn the_smooth_clamp_follows_the_hard_one_and_its_derivative_is_exact() {
         let l = Actuator::X5_4.limits();
-        for &(tau, rate) in &[(0.0, 0.0), (3.0, 1.0), (20.0, 0.0), (-20.0, 1.0), (6.5, -2.0)] {
+        for &(tau, rate) in &[
+            (0.0, 0.0),
+            (3.0, 1.0),
+            (20.0, 0.0),
+            (-20.0, 1.0),
+            (6.5, -2.0),
+        ] {
             let s: f64 = l.smooth_clamp(tau, rate);
             assert!((s - l.clamp(tau, rate)).abs() < 0.06, "{tau} {rate}: {s}");
             assert!(s <= l.peak_torque_nm + 1e-3 && s >= -l.peak_torque_nm - 1e-3);
             let h = 1e-6;
-            let d = l.smooth_clamp(Dual64::new(tau, 1.0), Dual64::from(rate)).eps;
+            let d = l
+                .smooth_clamp(Dual64::new(tau, 1.0), Dual64::from(rate))
+                .eps;
             let fd = (l.smooth_clamp(tau + h, rate) - l.smooth_clamp(tau - h, rate)) / (2.0 * h);
             assert!((d - fd).abs() < 1e-6, "d/dtau {d} vs {fd}");
-            let d = l.smooth_clamp(Dual64::from(tau), Dual64::new(rate, 1.0)).eps;
+            let d = l
+                .smooth_clamp(Dual64::from(tau), Dual64::new(rate, 1.0))
+                .eps;
             let fd = (l.smooth_clamp(tau, rate + h) - l.smooth_clamp(tau, rate - h)) / (2.0 * h);
             assert!((d - fd).abs() < 1e-6, "d/drate {d} vs {fd}");
         }
@@ -495,12 +504,18 @@ mod tests {
         assert_eq!(u.joints[3].peak_rate_rad_s, 3.0);
         assert_eq!(u.joints[3].ticks_above_top_speed, 0);
         assert_eq!(u.worst_fraction_at_limit(), 0.5);
-        assert_eq!((u.joints[0].ticks_near_peak, u.joints[2].ticks_near_peak), (1, 1));
+        assert_eq!(
+            (u.joints[0].ticks_near_peak, u.joints[2].ticks_near_peak),
+            (1, 1)
+        );
         assert_eq!(u.near_peak_fraction, 2.0 / 8.0);
         // the swing hip at 4 rad/s, past an X5-4's 3.35
         u.observe(&[0.0; 5], &[0.0, 0.0, 0.0, 4.0, 4.0]);
         assert_eq!(u.joints[2].ticks_above_top_speed, 1);
-        assert_eq!(u.joints[3].ticks_above_top_speed, 0, "the swing knee turns at 0");
+        assert_eq!(
+            u.joints[3].ticks_above_top_speed, 0,
+            "the swing knee turns at 0"
+        );
     }
 
     #[test]

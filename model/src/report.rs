@@ -235,13 +235,14 @@ pub fn starting_gait_report_of(
     spec: &crate::actuator::FiveLinkSpec,
 ) -> Result<GaitReport, GaitReportError> {
     let settings = Settings::default();
-    let (walker, gait) = crate::gait::starting_gait_of(kind, slope, &settings, spec).map_err(
-        |source| GaitReportError::NoGait {
-            kind,
-            slope,
-            source,
-        },
-    )?;
+    let (walker, gait) =
+        crate::gait::starting_gait_of(kind, slope, &settings, spec).map_err(|source| {
+            GaitReportError::NoGait {
+                kind,
+                slope,
+                source,
+            }
+        })?;
     gait_report(kind, slope, &walker, &gait, &settings).map_err(GaitReportError::Step)
 }
 

@@ -3,10 +3,10 @@
 
 mod common;
 
-use footfall_model::poincare::{max_rel_error, step, JacobianMethod, StepData};
 use footfall_model::actuator::{ActuatorChoice, FiveLinkSpec, InertiaReading};
 use footfall_model::gait::{starting_gait_of, Gait};
 use footfall_model::poincare::Settings;
+use footfall_model::poincare::{max_rel_error, step, JacobianMethod, StepData};
 use footfall_model::{AnyWalker, ModelKind, Walker};
 
 /// Perturb the gait's state and controls in a few directions, keeping x_stance at its value.

@@ -33,7 +33,13 @@ fn a_torque_above_the_envelope_is_delivered_at_the_envelope() {
     Chain::add_joint_torques(&tau, &mut force);
     let q = limited.state();
     let rate: Vec<f64> = (0..5)
-        .map(|j| if j == 0 { 0.0 } else { q.dphi[j] - q.dphi[j - 1] })
+        .map(|j| {
+            if j == 0 {
+                0.0
+            } else {
+                q.dphi[j] - q.dphi[j - 1]
+            }
+        })
         .collect();
     let act = FiveLinkActuators::THESIS;
     let mut clamped = tau;

@@ -186,7 +186,11 @@ impl FiveLink {
 
     /// The 5-link of `links` (Table 7.2's layout: stance calf, stance thigh, torso, swing
     /// thigh, swing calf) with joint friction `friction` on joints 2-5 and the default gains.
-    pub fn from_links(links: Vec<DhLink>, friction: f64, terrain: Terrain) -> Result<Self, ModelError> {
+    pub fn from_links(
+        links: Vec<DhLink>,
+        friction: f64,
+        terrain: Terrain,
+    ) -> Result<Self, ModelError> {
         Ok(FiveLink {
             chain: Chain::new(links, GRAVITY)?,
             terrain,

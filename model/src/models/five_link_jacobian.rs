@@ -91,8 +91,12 @@ impl FiveLink {
                 let Some(a) = act.of_joint(j) else { continue };
                 let lim = a.limits();
                 let rate = dphi[j] - dphi[j - 1];
-                let s_tau = lim.smooth_clamp(Dual64::new(raw[j], 1.0), Dual64::from(rate)).eps;
-                let s_rate = lim.smooth_clamp(Dual64::from(raw[j]), Dual64::new(rate, 1.0)).eps;
+                let s_tau = lim
+                    .smooth_clamp(Dual64::new(raw[j], 1.0), Dual64::from(rate))
+                    .eps;
+                let s_rate = lim
+                    .smooth_clamp(Dual64::from(raw[j]), Dual64::new(rate, 1.0))
+                    .eps;
                 for i in 0..K {
                     dt_p[j][i] *= s_tau;
                     dt_v[j][i] *= s_tau;

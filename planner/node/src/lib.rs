@@ -172,12 +172,12 @@ impl PlannerNode {
             return Err(NodeError::Unsupported(kind.name()));
         }
         let (walker, gait) =
-            starting_gait_of(kind, cfg.slope, &Settings::default(), &cfg.five_link).map_err(|source| {
-                NodeError::Gait {
+            starting_gait_of(kind, cfg.slope, &Settings::default(), &cfg.five_link).map_err(
+                |source| NodeError::Gait {
                     model: kind.name(),
                     source,
-                }
-            })?;
+                },
+            )?;
         let period_s = gait.period_s;
         let bounds = FootholdSettings::for_mpc(kind, 1, 0.0).bounds;
         let mpc = Mpc::new(
