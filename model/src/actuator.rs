@@ -322,7 +322,7 @@ pub struct JointUse {
     /// The model's joint (`stance_knee`, `stance_hip`, `swing_hip`, `swing_knee`).
     pub joint: String,
     /// The module whose envelope the ticks are measured against.
-    pub actuator: String,
+    pub actuator: Actuator,
     pub peak_torque_nm: f64,
     pub peak_rate_rad_s: f64,
     /// Ticks whose commanded torque was at the envelope or within 2 % of the peak torque of it.
@@ -368,7 +368,8 @@ impl ActuatorUse {
             .enumerate()
             .map(|(i, name)| JointUse {
                 joint: name.to_string(),
-                actuator: against.of_joint(i + 1).map_or("", |a| a.name()).to_string(),
+                // joints 1-4 all have a module
+                actuator: against.of_joint(i + 1).unwrap_or(against.knee),
                 peak_torque_nm: 0.0,
                 peak_rate_rad_s: 0.0,
                 ticks_at_limit: 0,
@@ -400,15 +401,13 @@ impl ActuatorUse {
             let rate = dphi[j] - dphi[j - 1];
             ju.peak_torque_nm = ju.peak_torque_nm.max(tau[j].abs());
             ju.peak_rate_rad_s = ju.peak_rate_rad_s.max(rate.abs());
-            if let Ok(a) = ju.actuator.parse::<Actuator>() {
-                let l = a.limits();
-                ju.ticks_at_limit += u64::from(l.at_limit(tau[j], rate, AT_LIMIT_FRACTION));
-                ju.ticks_above_peak +=
-                    u64::from(tau[j].abs() > l.peak_torque_nm + ABOVE_PEAK_TOLERANCE_NM);
-                ju.ticks_above_top_speed += u64::from(rate.abs() > l.top_speed_rad_s);
-                ju.ticks_near_peak +=
-                    u64::from(tau[j].abs() >= (1.0 - AT_LIMIT_FRACTION) * l.peak_torque_nm);
-            }
+            let l = ju.actuator.limits();
+            ju.ticks_at_limit += u64::from(l.at_limit(tau[j], rate, AT_LIMIT_FRACTION));
+            ju.ticks_above_peak +=
+                u64::from(tau[j].abs() > l.peak_torque_nm + ABOVE_PEAK_TOLERANCE_NM);
+            ju.ticks_above_top_speed += u64::from(rate.abs() > l.top_speed_rad_s);
+            ju.ticks_near_peak +=
+                u64::from(tau[j].abs() >= (1.0 - AT_LIMIT_FRACTION) * l.peak_torque_nm);
             ju.fraction_at_limit = ju.ticks_at_limit as f64 / self.ticks as f64;
         }
         let near: u64 = self.joints.iter().map(|j| j.ticks_near_peak).sum();

@@ -173,17 +173,10 @@ pub(crate) fn actuator_loads(
         .joints
         .iter()
         .map(|ju| {
-            let l = ju
-                .actuator
-                .parse::<footfall_model::actuator::Actuator>()
-                .map(|a| a.limits())
-                .unwrap_or(footfall_model::actuator::TorqueLimits {
-                    peak_torque_nm: f64::NAN,
-                    top_speed_rad_s: f64::NAN,
-                });
+            let l = ju.actuator.limits();
             JointLoad {
                 joint: ju.joint.clone(),
-                actuator: ju.actuator.clone(),
+                actuator: ju.actuator.name().to_string(),
                 peak_torque_limit_nm: l.peak_torque_nm,
                 top_speed_limit_rad_s: l.top_speed_rad_s,
                 max_abs_torque_nm: ju.peak_torque_nm,
